@@ -1,0 +1,44 @@
+# orientd: a network orientation-sync daemon (orientd) and its client (orientctl).
+# Target-based: every flag and dependency is attached to a target, none is global.
+cmake_minimum_required(VERSION 3.18)
+project(orientd VERSION 0.1.0 DESCRIPTION "orientation-sync daemon" LANGUAGES C)
+
+set(CMAKE_C_STANDARD 17)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(ORIENT_WERROR "Treat compiler warnings as errors" OFF)
+option(ORIENT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(ORIENT_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBUV REQUIRED IMPORTED_TARGET libuv)
+pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
+find_library(MATH_LIBRARY m REQUIRED)
+
+# orient_options: the warning and sanitizer settings that every target of ours links.
+add_library(orient_options INTERFACE)
+target_compile_options(orient_options INTERFACE
+  -Wall -Wextra -Wpedantic -Wshadow -Wstrict-prototypes -Wmissing-prototypes
+  -Wformat=2 -Wundef -Wvla
+  $<$<BOOL:${ORIENT_WERROR}>:-Werror>)
+target_compile_definitions(orient_options INTERFACE
+  _POSIX_C_SOURCE=200809L ORIENT_VERSION="${PROJECT_VERSION}")
+if(ORIENT_SANITIZE)
+  target_compile_options(orient_options INTERFACE
+    -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  target_link_options(orient_options INTERFACE -fsanitize=address,undefined)
+endif()
+
+add_subdirectory(proto)
+add_subdirectory(daemon)
+add_subdirectory(client)
+
+include(CTest)
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,45 @@
+# A thin wrapper over CMake for the two commands of the README's quick start:
+#   make run    installs what is missing, builds, and starts orientd on its defaults
+#   make test   installs what is missing, builds the normal and the sanitizer configuration,
+#               and runs every test of both under ctest
+JOBS      ?= 2
+BUILD     ?= build
+ASAN      ?= build-asan
+CTEST_ARGS ?= --output-on-failure -j$(JOBS)
+
+.PHONY: all deps build build-asan run test test-release test-asan format lint fuzz clean
+
+all: build
+
+deps:
+	@scripts/install-deps.sh
+
+build: deps
+	cmake -S . -B $(BUILD) -DORIENT_WERROR=ON
+	cmake --build $(BUILD) -j$(JOBS)
+
+build-asan: deps
+	cmake -S . -B $(ASAN) -DORIENT_WERROR=ON -DORIENT_SANITIZE=ON -DCMAKE_BUILD_TYPE=Debug
+	cmake --build $(ASAN) -j$(JOBS)
+
+run: build
+	./$(BUILD)/daemon/orientd
+
+test-release: build
+	ctest --test-dir $(BUILD) $(CTEST_ARGS)
+
+test-asan: build-asan
+	ctest --test-dir $(ASAN) $(CTEST_ARGS)
+
+test: test-release test-asan
+
+format:
+	clang-format -i $$(git ls-files '*.c' '*.h')
+
+lint: build
+	cppcheck --quiet --error-exitcode=1 --enable=warning,performance,portability \
+	  --inline-suppr -I proto -I daemon -I client proto daemon client
+	clang-tidy -p $(BUILD) --quiet $$(git ls-files 'proto/*.c' 'daemon/*.c' 'client/*.c')
+
+clean:
+	rm -rf $(BUILD) $(ASAN) build-fuzz

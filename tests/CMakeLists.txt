@@ -1,0 +1,19 @@
+# The test suites, all under ctest: unit tests (cmocka), corpus replay, and integration tests
+# that drive the real orientd and orientctl over loopback (Python 3 standard library only).
+pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+
+# orient_unit_test(NAME n SOURCES s... [LIBS l...]): one cmocka executable, one ctest test.
+function(orient_unit_test)
+  cmake_parse_arguments(T "" "NAME" "SOURCES;LIBS" ${ARGN})
+  add_executable(${T_NAME} ${T_SOURCES})
+  target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} orient_proto PkgConfig::CMOCKA orient_options)
+  add_test(NAME ${T_NAME} COMMAND ${T_NAME})
+  set_tests_properties(${T_NAME} PROPERTIES TIMEOUT 120)
+endfunction()
+
+add_subdirectory(unit)              # proto/: quaternion mathematics and the wire codec
+add_subdirectory(fuzz)              # replays the fuzz corpus through the parser
+add_subdirectory(unit/daemon)       # daemon/ modules: store, smoothing, subscribers, limits
+add_subdirectory(integration)       # orientd over loopback
+add_subdirectory(integration/cli)   # orientctl against a real orientd

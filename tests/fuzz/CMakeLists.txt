@@ -1,0 +1,1 @@
+# tests/fuzz: tests (filled in by their issue)

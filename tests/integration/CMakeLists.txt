@@ -1,0 +1,1 @@
+# tests/integration: tests (filled in by their issue)

@@ -1,0 +1,1 @@
+# tests/integration/cli: tests (filled in by their issue)

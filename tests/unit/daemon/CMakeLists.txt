@@ -1,0 +1,1 @@
+# tests/unit/daemon: tests (filled in by their issue)
