@@ -1,0 +1,387 @@
+/* proto/msg.h: the orientd wire codec, shared by orientd and orientctl.
+ *
+ * One JSON object per UDP datagram (docs/PROTOCOL.md is the reference). This header owns the
+ * limits, the error codes, the typed request, the request parser, the reply encoders, the
+ * state-frame writer and the reply parser. Nothing here does I/O or keeps global state.
+ *
+ * Memory: every function writes into storage the caller owns. The parsers use cJSON's tree
+ * internally and free it before returning; nothing they fill points into it. The encoders and
+ * the frame writer never allocate.
+ *
+ * Encoders return the exact number of bytes written (never NUL-terminated), or 0 when the message
+ * does not fit in cap; the buffer's contents are then unspecified. Exact lengths matter: the
+ * daemon's amplification rule compares them with the request's size. */
+#ifndef ORIENT_MSG_H
+#define ORIENT_MSG_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "quat.h"
+
+/* ---- Limits ---------------------------------------------------------------------------- */
+
+/* Object names: 1..64 bytes of [A-Za-z0-9_.:/-]. Short enough to keep a frame entry small and
+ * the store's keys inline; the charset never needs JSON escaping, so frames copy names raw. */
+#define MSG_NAME_MAX 64
+/* A string id is at most 32 bytes (decoded); a client only needs it to match replies. */
+#define MSG_ID_MAX 32
+/* An id kept as JSON text, ready to echo: a string id with every byte escaped as \u00XX plus
+ * its quotes, or a number (at most 24 characters as %.17g). */
+#define MSG_ID_JSON_MAX (2 + 6 * MSG_ID_MAX)
+/* Globs per list/subscribe filter, and bytes per glob: a handful of patterns covers any real
+ * selection, and a bounded filter keeps struct msg_request fixed-size (no allocation). */
+#define MSG_FILTER_MAX 16
+#define MSG_GLOB_MAX   128
+/* A cookie is a hex string; the daemon's keyed hash is at most 32 bytes (64 hex digits). */
+#define MSG_COOKIE_HEX_MAX 64
+/* Error details are short static strings; a parsed reply keeps at most this many bytes. */
+#define MSG_DETAIL_MAX 120
+/* Request size: default limit, and the largest a UDP datagram over IPv4 can carry. */
+#define MSG_REQUEST_MAX_DEFAULT 4096
+#define MSG_DATAGRAM_MAX        65507
+/* Frame payload: 1200 bytes fits every path's MTU (QUIC's assumption, RFC 9000 14.1). The
+ * minimum leaves room for one part header plus one entry with a 64-byte name. */
+#define MSG_PAYLOAD_DEFAULT 1200
+#define MSG_PAYLOAD_MIN     512
+/* Parts of one frame: "part":[i,n] reserves 5 digits for n so it can be patched in place. */
+#define MSG_PARTS_MAX 65535
+/* A subscribe's hz: positive, at most this; the daemon also caps it at its tick rate. */
+#define MSG_HZ_MAX 1000.0
+/* A quaternion (or axis) whose norm is below this is zero: zero_quaternion. */
+#define MSG_ZERO_NORM 1e-9
+
+/* ---- Error codes ----------------------------------------------------------------------- */
+
+/* X(ENUM, "wire name", "when it is sent"): the one table of error codes. The codec produces the
+ * first group; the daemon produces stale .. internal from its own state. */
+#define MSG_ERRORS(X)                                                                              \
+    X(BAD_JSON, "bad_json", "the datagram is not one valid JSON value, or has trailing bytes")     \
+    X(NOT_OBJECT, "not_object", "the JSON value is not an object")                                 \
+    X(UNKNOWN_OP, "unknown_op", "op names no known request")                                       \
+    X(MISSING_FIELD, "missing_field", "a required field (op, name, an orientation) is absent")     \
+    X(BAD_TYPE, "bad_type", "a field has the wrong JSON type")                                     \
+    X(BAD_VALUE, "bad_value", "a field is out of range or not one of its allowed values")          \
+    X(BAD_STRING, "bad_string", "a string contains \\u0000 or invalid UTF-8")                      \
+    X(BAD_NAME, "bad_name", "a name is empty, longer than 64 bytes or has a forbidden byte")       \
+    X(BAD_ORIENTATION, "bad_orientation",                                                          \
+      "no orientation, more than one, wrong arity, or a zero axis with a non-zero angle")          \
+    X(NON_FINITE, "non_finite", "a number is infinite (1e999) or not a number")                    \
+    X(ZERO_QUATERNION, "zero_quaternion", "a quaternion's norm is below 1e-9")                     \
+    X(BAD_ORDER, "bad_order", "order is not one of the 24 Euler sequences")                        \
+    X(DUPLICATE_KEY, "duplicate_key", "an object has the same key twice")                          \
+    X(TOO_LARGE, "too_large", "the datagram exceeds the request size limit")                       \
+    X(STALE, "stale", "seq is not newer than the last applied one (RFC 1982)")                     \
+    X(UNKNOWN_NAME, "unknown_name", "get or delete of a name that does not exist")                 \
+    X(TOO_MANY_OBJECTS, "too_many_objects", "a set would exceed the daemon's object limit")        \
+    X(TOO_MANY_SUBSCRIBERS, "too_many_subscribers", "the subscriber limit is reached")             \
+    X(RATE_LIMITED, "rate_limited", "the source exceeds its update rate")                          \
+    X(BAD_COOKIE, "bad_cookie", "the cookie is malformed, expired or for another address")         \
+    X(INTERNAL, "internal", "the daemon could not complete the request (e.g. out of memory)")
+
+enum msg_err {
+    MSG_OK = 0,
+#define MSG_X_ENUM(e, s, d) MSG_ERR_##e,
+    MSG_ERRORS(MSG_X_ENUM)
+#undef MSG_X_ENUM
+        MSG_ERR_COUNT
+};
+
+/* The wire name of an error code ("bad_json"); "ok" for MSG_OK, "internal" out of range. */
+const char *msg_err_name(enum msg_err code);
+/* The one-line description of when a code is sent (the table above). */
+const char *msg_err_description(enum msg_err code);
+/* The code with this wire name (len bytes, no NUL needed); false if none. */
+bool msg_err_from_name(const char *s, size_t len, enum msg_err *out);
+
+/* ---- Enumerations ---------------------------------------------------------------------- */
+
+/* Request ops, X(ENUM, "wire name"). MSG_OP_NONE: op absent or unreadable. */
+#define MSG_OPS(X)                                                                                 \
+    X(SET, "set")                                                                                  \
+    X(ROTATE, "rotate")                                                                            \
+    X(GET, "get")                                                                                  \
+    X(LIST, "list")                                                                                \
+    X(DELETE, "delete")                                                                            \
+    X(STATS, "stats")                                                                              \
+    X(PING, "ping")                                                                                \
+    X(SUBSCRIBE, "subscribe")                                                                      \
+    X(UNSUBSCRIBE, "unsubscribe")
+
+enum msg_op {
+    MSG_OP_NONE = 0,
+#define MSG_X_ENUM(e, s) MSG_OP_##e,
+    MSG_OPS(MSG_X_ENUM)
+#undef MSG_X_ENUM
+        MSG_OP_COUNT
+};
+/* "set", ...; "none" for MSG_OP_NONE or out of range. */
+const char *msg_op_name(enum msg_op op);
+
+/* Reply and frame ops (daemon to client). */
+#define MSG_REPLY_OPS(X)                                                                           \
+    X(ACK, "ack")                                                                                  \
+    X(ERROR, "error")                                                                              \
+    X(OBJECT, "object")                                                                            \
+    X(NAMES, "names")                                                                              \
+    X(STATS, "stats")                                                                              \
+    X(PONG, "pong")                                                                                \
+    X(SUBSCRIBED, "subscribed")                                                                    \
+    X(CHALLENGE, "challenge")                                                                      \
+    X(STATE, "state")
+
+enum msg_reply_op {
+    MSG_REPLY_NONE = 0,
+#define MSG_X_ENUM(e, s) MSG_REPLY_##e,
+    MSG_REPLY_OPS(MSG_X_ENUM)
+#undef MSG_X_ENUM
+        MSG_REPLY_COUNT
+};
+const char *msg_reply_op_name(enum msg_reply_op op);
+
+/* Smoothing mode of a set/rotate. MSG_MODE_DEFAULT: the field was absent (daemon's --mode). */
+enum msg_mode { MSG_MODE_DEFAULT = 0, MSG_MODE_SNAP, MSG_MODE_FOLLOW, MSG_MODE_INTERP };
+/* "snap", "follow", "interp"; "default" for MSG_MODE_DEFAULT. */
+const char *msg_mode_name(enum msg_mode mode);
+
+/* Composition frame of a rotate. world: target = delta * target; local: target = target * delta
+ * (quat_mul order). */
+enum msg_frame { MSG_FRAME_WORLD = 0, MSG_FRAME_LOCAL };
+const char *msg_frame_name(enum msg_frame frame);
+
+/* Which ORIENTATION form a request used (informational; q is always filled). */
+enum msg_orient_form {
+    MSG_ORIENT_NONE = 0,
+    MSG_ORIENT_Q,       /* "q":[w,x,y,z] */
+    MSG_ORIENT_Q_NAMED, /* "q":{"w":..,"x":..,"y":..,"z":..} */
+    MSG_ORIENT_AXIS_ANGLE,
+    MSG_ORIENT_ROTVEC,
+    MSG_ORIENT_EULER
+};
+
+/* ---- Small value types ----------------------------------------------------------------- */
+
+/* A request id as JSON text, echoed verbatim in the reply: a number (e.g. 17) or a quoted,
+ * escaped string (e.g. "a\"b"). len == 0: no id. */
+struct msg_id {
+    char text[MSG_ID_JSON_MAX + 1]; /* NUL-terminated for convenience */
+    uint8_t len;
+};
+
+/* A glob of a filter: fnmatch(3) pattern, flags 0 (so '*' also matches '/'). */
+struct msg_glob {
+    char text[MSG_GLOB_MAX + 1]; /* NUL-terminated, ready for fnmatch */
+    uint8_t len;
+};
+
+/* ---- Requests -------------------------------------------------------------------------- */
+
+/* A parsed request. Fields not used by op are zero. Every string is NUL-terminated. */
+struct msg_request {
+    enum msg_op op;
+    struct msg_id id;
+
+    /* set, rotate, get, delete; also the "after" of list */
+    char name[MSG_NAME_MAX + 1];
+    size_t name_len;
+
+    /* set, rotate: the orientation (rotate: the delta), already normalized, w-first */
+    enum msg_orient_form form;
+    quat q;
+    bool has_seq;
+    uint32_t seq;
+    bool has_t;
+    double t; /* sender's clock, seconds, finite */
+    bool ack;
+    bool teleport;
+    enum msg_mode mode;
+    enum msg_frame frame; /* rotate only */
+
+    /* list (filter, after) and subscribe (filter, hz, cookie) */
+    size_t n_filters; /* 0: everything */
+    struct msg_glob filters[MSG_FILTER_MAX];
+    bool has_after;
+    char after[MSG_NAME_MAX + 1];
+    size_t after_len;
+    bool has_hz;
+    double hz;                           /* in (0, MSG_HZ_MAX] */
+    char cookie[MSG_COOKIE_HEX_MAX + 1]; /* lower- or upper-case hex digits, as sent */
+    size_t cookie_len;                   /* 0: no cookie */
+};
+
+/* Parses one datagram of len bytes (NOT NUL-terminated; never read past len). A datagram longer
+ * than max_len is too_large and nothing of it is parsed. Returns MSG_OK and fills *out, or an
+ * error code with a static detail string in *detail (may be NULL). On error, out->op and out->id
+ * are still set when they could be read, so the reply can echo the id. Never crashes; allocates
+ * only cJSON's tree and frees it before returning. This is the daemon's per-datagram call. */
+enum msg_err msg_parse_request(const char *buf, size_t len, size_t max_len, struct msg_request *out,
+                               const char **detail);
+
+/* Encodes a request (the client's side): op, id, and the fields that op uses; a set/rotate
+ * carries its orientation as "q":[w,x,y,z]. mode DEFAULT, frame WORLD, n_filters 0 and absent
+ * flags are left out. Returns the bytes written, or 0 if it does not fit. */
+size_t msg_encode_request(char *buf, size_t cap, const struct msg_request *req);
+
+/* ---- Replies (daemon to client) -------------------------------------------------------- */
+/* id may be NULL or empty (len 0): the "id" field is then left out. Each returns the bytes
+ * written, or 0 if the reply does not fit in cap. */
+
+/* {"op":"ack","id":..,"seq":..}; seq only when has_seq. */
+size_t msg_encode_ack(char *buf, size_t cap, const struct msg_id *id, bool has_seq, uint32_t seq);
+
+/* {"op":"error","code":"..","detail":"..","id":..}; detail may be NULL (then left out); it is
+ * JSON-escaped. */
+size_t msg_encode_error(char *buf, size_t cap, enum msg_err code, const char *detail,
+                        const struct msg_id *id);
+
+/* The get reply. name must be a valid name (it is copied unescaped). */
+struct msg_object_info {
+    const char *name;
+    size_t name_len;
+    quat q;           /* broadcast (smoothed) orientation */
+    quat target;      /* target orientation */
+    double age;       /* seconds since the last update */
+    uint64_t updates; /* updates applied */
+    enum msg_mode mode;
+};
+/* {"op":"object","name":N,"q":[..],"target":[..],"age":s,"updates":n,"mode":"..","id":..} */
+size_t msg_encode_object(char *buf, size_t cap, const struct msg_object_info *obj,
+                         const struct msg_id *id);
+
+/* The list reply, built incrementally so the daemon can walk its store in any order:
+ * begin, add names until one does not fit, then end with more = true (the client asks again
+ * with "after" = the last name sent) or more = false. */
+struct msg_names_writer {
+    char *buf;
+    size_t cap, len;
+    size_t count; /* names added */
+    const struct msg_id *id;
+    bool ok;
+};
+/* Starts {"op":"names","names":[ in buf. id is borrowed until msg_names_end. */
+void msg_names_begin(struct msg_names_writer *w, char *buf, size_t cap, const struct msg_id *id);
+/* Appends one valid name (copied unescaped). False if it would not leave room for the end;
+ * nothing is then added. */
+bool msg_names_add(struct msg_names_writer *w, const char *name, size_t len);
+/* Closes with ],"more":B,"id":..}. Returns the total bytes, or 0 if even an empty reply did not
+ * fit cap. */
+size_t msg_names_end(struct msg_names_writer *w, bool more);
+
+/* One entry of the stats reply: a counter, a gauge, or the start/end of a nested object (e.g.
+ * "rejected":{"bad_json":3}). key is JSON-escaped; BEGIN/END must nest properly. */
+enum msg_stat_kind { MSG_STAT_U64, MSG_STAT_F64, MSG_STAT_BEGIN, MSG_STAT_END };
+struct msg_stat {
+    const char *key; /* NUL-terminated; unused for END */
+    enum msg_stat_kind kind;
+    union {
+        uint64_t u;
+        double d; /* non-finite values are written as null */
+    } v;
+};
+/* {"op":"stats",<key>:<value>...,"id":..}: the daemon chooses the counters. */
+size_t msg_encode_stats(char *buf, size_t cap, const struct msg_stat *stats, size_t n,
+                        const struct msg_id *id);
+
+/* {"op":"pong","id":..,"t":T}; t is the daemon's clock in seconds. */
+size_t msg_encode_pong(char *buf, size_t cap, double t, const struct msg_id *id);
+
+/* {"op":"subscribed","expires":s,"hz":h,"every":k,"id":..}: the subscription lasts `expires`
+ * seconds unless renewed; frames come at `hz`, one every `every` ticks. */
+size_t msg_encode_subscribed(char *buf, size_t cap, double expires, double hz, uint32_t every,
+                             const struct msg_id *id);
+
+/* {"op":"challenge","cookie":"hex","id":..}; cookie is hex digits (not escaped). */
+size_t msg_encode_challenge(char *buf, size_t cap, const char *cookie, size_t cookie_len,
+                            const struct msg_id *id);
+
+/* ---- State frames (hot path) ----------------------------------------------------------- */
+/* A frame is split into parts, each a complete JSON object of at most `payload` bytes:
+ *   {"op":"state","tick":K,"t":T,"full":B,"part":[i,n],"objects":[{"name":N,"q":[w,x,y,z]},..],
+ *    "removed":[N,..]}
+ * Part i is written at arena + i * payload, its length in part_len[i]. Add every object first,
+ * then every removed name. Quaternion components are written with 10 decimals (error < 1e-10).
+ * No allocation, no printf: one frame is encoded per tick per subscriber group. */
+struct msg_frame_writer {
+    char *arena;
+    size_t payload;
+    size_t max_parts;
+    size_t *part_len;
+    size_t nparts; /* parts started */
+    size_t len;    /* bytes in the current part */
+    size_t count;  /* entries in the current array of the current part */
+    size_t n_objects, n_removed;
+    bool in_removed; /* the current part's objects array is closed */
+    bool ok;
+    char head[96]; /* the part header up to "part":[ , reused for every part */
+    size_t head_len;
+};
+
+/* Starts a frame. arena holds max_parts * payload bytes, part_len max_parts entries; both are
+ * borrowed until msg_frame_end. payload must be >= MSG_PAYLOAD_MIN, max_parts in
+ * 1..MSG_PARTS_MAX. t is the daemon's clock in seconds. */
+void msg_frame_begin(struct msg_frame_writer *w, char *arena, size_t payload, size_t max_parts,
+                     size_t *part_len, uint64_t tick, double t, bool full);
+/* Adds one object (name valid, copied unescaped; q is written as given, w-first). False when
+ * the arena is full (max_parts used); the frame so far stays valid. */
+bool msg_frame_add_object(struct msg_frame_writer *w, const char *name, size_t len, quat q);
+/* Adds one removed name, after all objects. False when the arena is full. */
+bool msg_frame_add_removed(struct msg_frame_writer *w, const char *name, size_t len);
+/* Closes the last part and writes n into every part. Returns the number of parts (>= 1: an
+ * empty frame is one part with empty arrays). */
+size_t msg_frame_end(struct msg_frame_writer *w);
+
+/* ---- Reply parsing (client side, tests) ------------------------------------------------ */
+
+/* A parsed reply or frame; fields not used by op are zero. */
+struct msg_reply {
+    enum msg_reply_op op;
+    struct msg_id id;
+    bool has_seq;
+    uint32_t seq; /* ack */
+    enum msg_err code;
+    char detail[MSG_DETAIL_MAX + 1]; /* error (truncated if longer) */
+    char name[MSG_NAME_MAX + 1];     /* object */
+    size_t name_len;
+    quat q, target; /* object; not normalized */
+    double age;
+    uint64_t updates;
+    enum msg_mode mode;
+    double t; /* pong, state */
+    double expires, hz;
+    uint32_t every;                      /* subscribed */
+    char cookie[MSG_COOKIE_HEX_MAX + 1]; /* challenge */
+    size_t cookie_len;
+    bool more;      /* names */
+    size_t n_names; /* names */
+    uint64_t tick;  /* state */
+    bool full;
+    uint32_t part, parts;
+    size_t n_objects, n_removed;
+};
+
+/* Callbacks for the arrays of a reply (each may be NULL). Strings are valid during the call. */
+struct msg_reply_handlers {
+    void *ctx;
+    void (*name)(void *ctx, const char *name, size_t len);           /* names reply */
+    void (*object)(void *ctx, const char *name, size_t len, quat q); /* state frame */
+    void (*removed)(void *ctx, const char *name, size_t len);        /* state frame */
+    /* stats reply; nested objects give keys joined with '.', e.g. "rejected.bad_json" */
+    void (*stat)(void *ctx, const char *key, double value);
+};
+
+/* Parses a reply or frame of len bytes (not NUL-terminated), calling h's handlers for its
+ * arrays. Returns MSG_OK, or an error code (with *detail) for a malformed one. */
+enum msg_err msg_parse_reply(const char *buf, size_t len, struct msg_reply *out,
+                             const struct msg_reply_handlers *h, const char **detail);
+
+/* ---- Rules shared by both sides -------------------------------------------------------- */
+
+/* True if len bytes at s are a valid name: 1..MSG_NAME_MAX of [A-Za-z0-9_.:/-]. */
+bool msg_name_valid(const char *s, size_t len);
+
+/* RFC 1982 serial arithmetic on 32 bits: true if a is newer than b, i.e. a != b and
+ * (a - b) mod 2^32 < 2^31. Exactly 2^31 apart is undefined in the RFC and counts as not newer. */
+bool msg_seq_newer(uint32_t a, uint32_t b);
+
+#endif /* ORIENT_MSG_H */
