@@ -1,0 +1,48 @@
+/* daemon/cookie.h: stateless address validation, as QUIC's Retry token (RFC 9000 section 8).
+ * Owns the random per-process key. A cookie proves that a client receives at the address and
+ * port it sends from, without the daemon keeping any per-client state.
+ *
+ * cookie = lower-case hex of a 16-byte keyed BLAKE2b (libsodium crypto_generichash) over
+ * (address family, port, IPv6 scope, address, window index), window index = floor(now / 15 s).
+ * cookie_check accepts the current and the previous window, so a cookie is valid for 15 to 30
+ * seconds after it was made. Comparison is constant-time (sodium_memcmp). Time is the daemon
+ * clock in seconds. */
+#ifndef ORIENTD_COOKIE_H
+#define ORIENTD_COOKIE_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <sys/socket.h>
+
+/* Width of a time window (s); a cookie lives one to two windows. */
+#define COOKIE_WINDOW_S 15.0
+/* Bytes of keyed hash, and the hex text that carries them (without NUL). 16 bytes: forging
+ * one needs 2^128 guesses, and the challenge stays small under the 3x amplification budget. */
+#define COOKIE_HASH_BYTES 16
+#define COOKIE_HEX_LEN    (2 * COOKIE_HASH_BYTES)
+
+/* The key. The caller owns the memory; fields are private. */
+struct cookie_key {
+    unsigned char k[32]; /* crypto_generichash_KEYBYTES */
+};
+
+/* Calls sodium_init and draws a fresh random key (randombytes_buf). 0, or -1 if libsodium
+ * cannot initialize. */
+int cookie_init(struct cookie_key *key);
+
+/* Wipes the key (sodium_memzero). Accepts NULL. */
+void cookie_close(struct cookie_key *key);
+
+/* Writes the cookie for address sa at now into out: COOKIE_HEX_LEN lower-case hex digits and a
+ * NUL. Returns COOKIE_HEX_LEN, or 0 (out = "") for NULL, an unsupported family or a non-finite
+ * or negative now. */
+size_t cookie_make(const struct cookie_key *key, const struct sockaddr *sa, double now,
+                   char out[COOKIE_HEX_LEN + 1]);
+
+/* True if the len bytes at hex (no NUL needed) are the cookie of sa for the window of now or the
+ * one before; hex digits in either case. False for any other length, a non-hex character,
+ * another address or port, an expired window, or a cookie from a later window. */
+bool cookie_check(const struct cookie_key *key, const struct sockaddr *sa, const char *hex,
+                  size_t len, double now);
+
+#endif /* ORIENTD_COOKIE_H */

@@ -1,0 +1,69 @@
+/* daemon/interp.h: snapshot interpolation for objects in interp mode. Owns struct interp_ring, a
+ * small fixed array of timestamped orientations kept in time order, and the rule that turns it
+ * into the orientation at a render time (now - interp delay).
+ *
+ * Times are the daemon clock in seconds: a sample's time is the sender's t mapped through
+ * source_to_daemon_time, or its arrival time. No allocation, no I/O; every operation is bounded
+ * by INTERP_CAP, not by the number of objects.
+ *
+ * Rules: a sample is inserted where its time belongs, so late (reordered) ones land in order; a
+ * sample whose time equals one already held is dropped (duplicate); when the ring is full the
+ * oldest sample gives way, and a sample older than every held one is then dropped (outside the
+ * window). Sampling at render time r: before the oldest sample, the oldest; between two, the
+ * slerp of the two bracketing samples; exactly on one, that one; past the newest, the newest
+ * (hold), or with max_extrapolate_s > 0 the newest carried on along the angular velocity of the
+ * last two samples for at most max_extrapolate_s seconds, then held there. */
+#ifndef ORIENTD_INTERP_H
+#define ORIENTD_INTERP_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "quat.h"
+
+/* Samples per ring. The render time lags the newest sample by the interp delay, so a ring must
+ * span delay x sender rate + 1 samples: 8 covers 100 ms at up to 70 Hz. A faster sender only
+ * shortens the effective delay (render time falls before the oldest: the oldest is shown). The
+ * ring is 8 * 40 + 8 = 328 bytes, allocated only for objects that use interp. */
+#define INTERP_CAP 8
+
+struct interp_sample {
+    double t; /* daemon clock, seconds */
+    quat q;   /* unit */
+};
+
+/* Samples s[0..n-1], strictly increasing in t. The caller owns the memory (store_ring). */
+struct interp_ring {
+    struct interp_sample s[INTERP_CAP];
+    uint32_t n;
+};
+
+/* Why interp_add kept or dropped a sample. */
+enum interp_add_result {
+    INTERP_ADDED = 0,     /* inserted in time order (the oldest may have given way) */
+    INTERP_DUPLICATE = 1, /* a sample with exactly this t is held: dropped */
+    INTERP_TOO_OLD = 2,   /* the ring is full and t is older than every sample: dropped */
+    INTERP_BAD = 3        /* t is not finite: dropped */
+};
+
+/* Empties the ring. */
+void interp_reset(struct interp_ring *r);
+
+/* Adds sample (t, q) by the rules above; q must be unit (the codec normalizes). */
+enum interp_add_result interp_add(struct interp_ring *r, double t, quat q);
+
+/* The orientation at render time rt into *out by the rules above; false (and *out untouched) if
+ * the ring is empty. max_extrapolate_s <= 0 (or not finite) holds the newest sample. */
+bool interp_sample(const struct interp_ring *r, double rt, double max_extrapolate_s, quat *out);
+
+/* True while sampling at render times after rt can still give a different orientation: rt is
+ * before the newest sample, or extrapolation (max_extrapolate_s > 0, at least two samples) has
+ * not yet reached its cap. False for an empty ring. The tick keeps an interp object moving
+ * while this holds. */
+bool interp_in_motion(const struct interp_ring *r, double rt, double max_extrapolate_s);
+
+/* Number of samples held (0..INTERP_CAP), and the time of the newest (NaN if empty). */
+uint32_t interp_count(const struct interp_ring *r);
+double interp_newest_t(const struct interp_ring *r);
+
+#endif /* ORIENTD_INTERP_H */
