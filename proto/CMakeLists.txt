@@ -1,5 +1,11 @@
 # orient_proto: what orientd and orientctl share (quaternion mathematics, wire codec).
 add_library(orient_proto STATIC
-  quat.c)
+  quat.c
+  numfmt.c
+  msg.c
+  msg_parse.c
+  msg_encode.c
+  msg_frame.c
+  msg_reply.c)
 target_include_directories(orient_proto PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(orient_proto PUBLIC PkgConfig::CJSON ${MATH_LIBRARY} PRIVATE orient_options)

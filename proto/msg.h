@@ -60,13 +60,14 @@
     X(BAD_JSON, "bad_json", "the datagram is not one valid JSON value, or has trailing bytes")     \
     X(NOT_OBJECT, "not_object", "the JSON value is not an object")                                 \
     X(UNKNOWN_OP, "unknown_op", "op names no known request")                                       \
-    X(MISSING_FIELD, "missing_field", "a required field (op, name, an orientation) is absent")     \
+    X(MISSING_FIELD, "missing_field",                                                              \
+      "a required field is absent (op, name, an orientation, angle of axis, order of euler)")      \
     X(BAD_TYPE, "bad_type", "a field has the wrong JSON type")                                     \
     X(BAD_VALUE, "bad_value", "a field is out of range or not one of its allowed values")          \
     X(BAD_STRING, "bad_string", "a string contains \\u0000 or invalid UTF-8")                      \
     X(BAD_NAME, "bad_name", "a name is empty, longer than 64 bytes or has a forbidden byte")       \
     X(BAD_ORIENTATION, "bad_orientation",                                                          \
-      "no orientation, more than one, wrong arity, or a zero axis with a non-zero angle")          \
+      "more than one orientation, wrong arity, or a zero axis with a non-zero angle")              \
     X(NON_FINITE, "non_finite", "a number is infinite (1e999) or not a number")                    \
     X(ZERO_QUATERNION, "zero_quaternion", "a quaternion's norm is below 1e-9")                     \
     X(BAD_ORDER, "bad_order", "order is not one of the 24 Euler sequences")                        \
@@ -313,7 +314,7 @@ struct msg_frame_writer {
     size_t n_objects, n_removed;
     bool in_removed; /* the current part's objects array is closed */
     bool ok;
-    char head[96]; /* the part header up to "part":[ , reused for every part */
+    char head[128]; /* the part header up to "part":[ , reused for every part */
     size_t head_len;
 };
 
@@ -328,7 +329,7 @@ bool msg_frame_add_object(struct msg_frame_writer *w, const char *name, size_t l
 /* Adds one removed name, after all objects. False when the arena is full. */
 bool msg_frame_add_removed(struct msg_frame_writer *w, const char *name, size_t len);
 /* Closes the last part and writes n into every part. Returns the number of parts (>= 1: an
- * empty frame is one part with empty arrays). */
+ * empty frame is one part with empty arrays), or 0 if msg_frame_begin's arguments were invalid. */
 size_t msg_frame_end(struct msg_frame_writer *w);
 
 /* ---- Reply parsing (client side, tests) ------------------------------------------------ */

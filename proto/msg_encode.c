@@ -1,0 +1,296 @@
+/* proto/msg_encode.c: the encoders of replies (daemon side) and requests (client side).
+ *
+ * Each writes one JSON object with jsonw.h into the caller's buffer and returns its exact
+ * length, or 0 when it does not fit. The id goes last in replies, as JSON text kept from the
+ * request (struct msg_id), so it is echoed without re-parsing. */
+#include "msg.h"
+
+#include <math.h>
+
+#include "jsonw.h"
+
+static void put_id(struct jw *w, const struct msg_id *id)
+{
+    if (id == NULL || id->len == 0)
+        return;
+    jw_lit(w, ",\"id\":");
+    jw_raw(w, id->text, id->len);
+}
+
+static void put_quat(struct jw *w, quat q)
+{
+    jw_quat4(w, q.w, q.x, q.y, q.z);
+}
+
+size_t msg_encode_ack(char *buf, size_t cap, const struct msg_id *id, bool has_seq, uint32_t seq)
+{
+    struct jw w;
+    jw_init(&w, buf, cap);
+    jw_lit(&w, "{\"op\":\"ack\"");
+    put_id(&w, id);
+    if (has_seq) {
+        jw_lit(&w, ",\"seq\":");
+        jw_u64(&w, seq);
+    }
+    jw_raw(&w, "}", 1);
+    return jw_done(&w);
+}
+
+size_t msg_encode_error(char *buf, size_t cap, enum msg_err code, const char *detail,
+                        const struct msg_id *id)
+{
+    struct jw w;
+    jw_init(&w, buf, cap);
+    jw_lit(&w, "{\"op\":\"error\",\"code\":\"");
+    jw_lit(&w, msg_err_name(code));
+    jw_raw(&w, "\"", 1);
+    if (detail != NULL) {
+        jw_lit(&w, ",\"detail\":");
+        jw_str(&w, detail, strlen(detail));
+    }
+    put_id(&w, id);
+    jw_raw(&w, "}", 1);
+    return jw_done(&w);
+}
+
+size_t msg_encode_object(char *buf, size_t cap, const struct msg_object_info *obj,
+                         const struct msg_id *id)
+{
+    struct jw w;
+    jw_init(&w, buf, cap);
+    jw_lit(&w, "{\"op\":\"object\",\"name\":\"");
+    jw_raw(&w, obj->name, obj->name_len);
+    jw_lit(&w, "\",\"q\":");
+    put_quat(&w, obj->q);
+    jw_lit(&w, ",\"target\":");
+    put_quat(&w, obj->target);
+    jw_lit(&w, ",\"age\":");
+    jw_fixed(&w, obj->age, 6);
+    jw_lit(&w, ",\"updates\":");
+    jw_u64(&w, obj->updates);
+    jw_lit(&w, ",\"mode\":\"");
+    jw_lit(&w, msg_mode_name(obj->mode));
+    jw_raw(&w, "\"", 1);
+    put_id(&w, id);
+    jw_raw(&w, "}", 1);
+    return jw_done(&w);
+}
+
+/* ---- names ------------------------------------------------------------------------------ */
+
+/* Bytes msg_names_end needs: ],"more":false,"id":<id>} */
+static size_t names_tail(const struct msg_names_writer *w)
+{
+    size_t n = sizeof "],\"more\":false}" - 1;
+    if (w->id != NULL && w->id->len > 0)
+        n += sizeof ",\"id\":" - 1 + w->id->len;
+    return n;
+}
+
+void msg_names_begin(struct msg_names_writer *w, char *buf, size_t cap, const struct msg_id *id)
+{
+    static const char head[] = "{\"op\":\"names\",\"names\":[";
+    w->buf = buf;
+    w->cap = cap;
+    w->id = id;
+    w->count = 0;
+    w->len = sizeof head - 1;
+    w->ok = buf != NULL && cap >= w->len + names_tail(w);
+    if (w->ok)
+        memcpy(buf, head, w->len);
+}
+
+bool msg_names_add(struct msg_names_writer *w, const char *name, size_t len)
+{
+    size_t need = len + 2 + (w->count > 0);
+    if (!w->ok || w->cap - w->len < need + names_tail(w))
+        return false;
+    char *p = w->buf + w->len;
+    if (w->count > 0)
+        *p++ = ',';
+    *p++ = '"';
+    memcpy(p, name, len);
+    p[len] = '"';
+    w->len += need;
+    w->count++;
+    return true;
+}
+
+size_t msg_names_end(struct msg_names_writer *w, bool more)
+{
+    if (!w->ok)
+        return 0;
+    struct jw j;
+    jw_init(&j, w->buf, w->cap);
+    j.len = w->len;
+    jw_lit(&j, more ? "],\"more\":true" : "],\"more\":false");
+    put_id(&j, w->id);
+    jw_raw(&j, "}", 1);
+    return jw_done(&j);
+}
+
+/* ---- stats, pong, subscribed, challenge ------------------------------------------------- */
+
+size_t msg_encode_stats(char *buf, size_t cap, const struct msg_stat *stats, size_t n,
+                        const struct msg_id *id)
+{
+    struct jw w;
+    jw_init(&w, buf, cap);
+    jw_lit(&w, "{\"op\":\"stats\"");
+    bool first = false; /* true right after a BEGIN: no comma before the first member */
+    int depth = 0;
+    for (size_t i = 0; i < n && w.ok; i++) {
+        const struct msg_stat *s = &stats[i];
+        if (s->kind == MSG_STAT_END) {
+            if (depth == 0)
+                return 0;
+            depth--;
+            jw_raw(&w, "}", 1);
+            first = false;
+            continue;
+        }
+        if (!first)
+            jw_raw(&w, ",", 1);
+        jw_str(&w, s->key, strlen(s->key));
+        jw_raw(&w, ":", 1);
+        first = false;
+        if (s->kind == MSG_STAT_BEGIN) {
+            jw_raw(&w, "{", 1);
+            depth++;
+            first = true;
+        } else if (s->kind == MSG_STAT_U64) {
+            jw_u64(&w, s->v.u);
+        } else {
+            jw_double(&w, s->v.d);
+        }
+    }
+    if (depth != 0)
+        return 0;
+    put_id(&w, id);
+    jw_raw(&w, "}", 1);
+    return jw_done(&w);
+}
+
+size_t msg_encode_pong(char *buf, size_t cap, double t, const struct msg_id *id)
+{
+    struct jw w;
+    jw_init(&w, buf, cap);
+    jw_lit(&w, "{\"op\":\"pong\",\"t\":");
+    jw_fixed(&w, t, 9);
+    put_id(&w, id);
+    jw_raw(&w, "}", 1);
+    return jw_done(&w);
+}
+
+size_t msg_encode_subscribed(char *buf, size_t cap, double expires, double hz, uint32_t every,
+                             const struct msg_id *id)
+{
+    struct jw w;
+    jw_init(&w, buf, cap);
+    jw_lit(&w, "{\"op\":\"subscribed\",\"expires\":");
+    jw_double(&w, expires);
+    jw_lit(&w, ",\"hz\":");
+    jw_double(&w, hz);
+    jw_lit(&w, ",\"every\":");
+    jw_u64(&w, every);
+    put_id(&w, id);
+    jw_raw(&w, "}", 1);
+    return jw_done(&w);
+}
+
+size_t msg_encode_challenge(char *buf, size_t cap, const char *cookie, size_t cookie_len,
+                            const struct msg_id *id)
+{
+    struct jw w;
+    jw_init(&w, buf, cap);
+    jw_lit(&w, "{\"op\":\"challenge\",\"cookie\":");
+    jw_str(&w, cookie, cookie_len);
+    put_id(&w, id);
+    jw_raw(&w, "}", 1);
+    return jw_done(&w);
+}
+
+/* ---- requests (client side) ------------------------------------------------------------- */
+
+static void put_filter(struct jw *w, const struct msg_request *req)
+{
+    if (req->n_filters == 0)
+        return;
+    jw_lit(w, ",\"filter\":[");
+    for (size_t i = 0; i < req->n_filters && i < MSG_FILTER_MAX; i++) {
+        if (i > 0)
+            jw_raw(w, ",", 1);
+        jw_str(w, req->filters[i].text, req->filters[i].len);
+    }
+    jw_raw(w, "]", 1);
+}
+
+static void put_update(struct jw *w, const struct msg_request *req)
+{
+    jw_lit(w, ",\"q\":");
+    put_quat(w, req->q);
+    if (req->has_seq) {
+        jw_lit(w, ",\"seq\":");
+        jw_u64(w, req->seq);
+    }
+    if (req->has_t) {
+        jw_lit(w, ",\"t\":");
+        jw_double(w, req->t);
+    }
+    if (req->ack)
+        jw_lit(w, ",\"ack\":true");
+    if (req->teleport)
+        jw_lit(w, ",\"teleport\":true");
+    if (req->mode != MSG_MODE_DEFAULT) {
+        jw_lit(w, ",\"mode\":\"");
+        jw_lit(w, msg_mode_name(req->mode));
+        jw_raw(w, "\"", 1);
+    }
+    if (req->op == MSG_OP_ROTATE && req->frame == MSG_FRAME_LOCAL)
+        jw_lit(w, ",\"frame\":\"local\"");
+}
+
+size_t msg_encode_request(char *buf, size_t cap, const struct msg_request *req)
+{
+    if (req->op <= MSG_OP_NONE || req->op >= MSG_OP_COUNT)
+        return 0;
+    struct jw w;
+    jw_init(&w, buf, cap);
+    jw_lit(&w, "{\"op\":\"");
+    jw_lit(&w, msg_op_name(req->op));
+    jw_raw(&w, "\"", 1);
+    put_id(&w, &req->id);
+    switch (req->op) {
+    case MSG_OP_SET:
+    case MSG_OP_ROTATE:
+    case MSG_OP_GET:
+    case MSG_OP_DELETE:
+        jw_lit(&w, ",\"name\":");
+        jw_str(&w, req->name, req->name_len);
+        if (req->op == MSG_OP_SET || req->op == MSG_OP_ROTATE)
+            put_update(&w, req);
+        break;
+    case MSG_OP_LIST:
+        put_filter(&w, req);
+        if (req->has_after) {
+            jw_lit(&w, ",\"after\":");
+            jw_str(&w, req->after, req->after_len);
+        }
+        break;
+    case MSG_OP_SUBSCRIBE:
+        put_filter(&w, req);
+        if (req->has_hz) {
+            jw_lit(&w, ",\"hz\":");
+            jw_double(&w, req->hz);
+        }
+        break;
+    default:
+        break;
+    }
+    if (req->cookie_len > 0) {
+        jw_lit(&w, ",\"cookie\":");
+        jw_str(&w, req->cookie, req->cookie_len);
+    }
+    jw_raw(&w, "}", 1);
+    return jw_done(&w);
+}

@@ -1,0 +1,201 @@
+/* proto/msg_frame.c: the state-frame writer, on the hot path (one frame per tick per
+ * subscriber group), so it writes bytes directly: no cJSON, no printf, no allocation.
+ *
+ * Each part is {head}{i},{NNNNN}],"objects":[...],"removed":[...]} in its own payload-sized slot
+ * of the caller's arena. The part count n is unknown until the end, so 5 bytes are reserved
+ * after "i," and msg_frame_end writes n there and moves the rest of the part left over the
+ * unused bytes (one memmove of at most a payload per part). Before each entry the writer keeps
+ * room for the part's closing bytes, so closing never fails. */
+#include "msg.h"
+
+#include <string.h>
+
+#include "numfmt.h"
+
+#define PART_N_WIDTH 5 /* digits of MSG_PARTS_MAX */
+static const char objects_open[] = "],\"objects\":[";
+static const char tail_objects[] = "],\"removed\":[]}"; /* closing a part inside objects */
+static const char tail_removed[] = "]}";                /* closing a part inside removed */
+static const char removed_open[] = "],\"removed\":[";
+/* An object entry: {"name":"N","q":[w,x,y,z]}, with the widest numbers numfmt writes. */
+#define ENTRY_FIXED    (sizeof "{\"name\":\"\",\"q\":[,,,]}" - 1)
+#define ENTRY_MAX(len) ((len) + ENTRY_FIXED + 4 * NUMFMT_MAX)
+
+static size_t tail_len(const struct msg_frame_writer *w)
+{
+    return w->in_removed ? sizeof tail_removed - 1 : sizeof tail_objects - 1;
+}
+
+static char *part_base(const struct msg_frame_writer *w, size_t i)
+{
+    return w->arena + i * w->payload;
+}
+
+/* Starts part number w->nparts: head, index, reserved n, and the open objects array. */
+static bool start_part(struct msg_frame_writer *w)
+{
+    if (w->nparts >= w->max_parts)
+        return false;
+    char *p = part_base(w, w->nparts);
+    memcpy(p, w->head, w->head_len);
+    size_t len = w->head_len;
+    len += numfmt_u64(p + len, w->nparts);
+    p[len++] = ',';
+    memset(p + len, ' ', PART_N_WIDTH);
+    len += PART_N_WIDTH;
+    memcpy(p + len, objects_open, sizeof objects_open - 1);
+    len += sizeof objects_open - 1;
+    w->nparts++;
+    w->len = len;
+    w->count = 0;
+    if (w->in_removed) {
+        memcpy(p + len, removed_open, sizeof removed_open - 1);
+        w->len += sizeof removed_open - 1;
+    }
+    return true;
+}
+
+static void close_part(struct msg_frame_writer *w)
+{
+    char *p = part_base(w, w->nparts - 1);
+    size_t n = tail_len(w);
+    memcpy(p + w->len, w->in_removed ? tail_removed : tail_objects, n);
+    w->part_len[w->nparts - 1] = w->len + n;
+}
+
+void msg_frame_begin(struct msg_frame_writer *w, char *arena, size_t payload, size_t max_parts,
+                     size_t *part_len, uint64_t tick, double t, bool full)
+{
+    w->arena = arena;
+    w->payload = payload;
+    w->max_parts = max_parts > MSG_PARTS_MAX ? MSG_PARTS_MAX : max_parts;
+    w->part_len = part_len;
+    w->nparts = 0;
+    w->n_objects = w->n_removed = 0;
+    w->in_removed = false;
+    w->ok = arena != NULL && part_len != NULL && payload >= MSG_PAYLOAD_MIN && max_parts > 0;
+
+    char *h = w->head;
+    size_t n = 0;
+    static const char h0[] = "{\"op\":\"state\",\"tick\":";
+    memcpy(h + n, h0, sizeof h0 - 1);
+    n += sizeof h0 - 1;
+    n += numfmt_u64(h + n, tick);
+    memcpy(h + n, ",\"t\":", 5);
+    n += 5;
+    n += numfmt_fixed(h + n, t, 6);
+    static const char ht[] = ",\"full\":true,\"part\":[";
+    static const char hf[] = ",\"full\":false,\"part\":[";
+    memcpy(h + n, full ? ht : hf, full ? sizeof ht - 1 : sizeof hf - 1);
+    n += full ? sizeof ht - 1 : sizeof hf - 1;
+    w->head_len = n;
+    if (w->ok)
+        w->ok = start_part(w);
+}
+
+/* Writes one object entry at dst; returns its length (at most ENTRY_MAX(len)). */
+static size_t write_entry(char *dst, const char *name, size_t len, quat q)
+{
+    char *p = dst;
+    memcpy(p, "{\"name\":\"", 9);
+    p += 9;
+    memcpy(p, name, len);
+    p += len;
+    memcpy(p, "\",\"q\":[", 7);
+    p += 7;
+    p += numfmt_unit(p, q.w);
+    *p++ = ',';
+    p += numfmt_unit(p, q.x);
+    *p++ = ',';
+    p += numfmt_unit(p, q.y);
+    *p++ = ',';
+    p += numfmt_unit(p, q.z);
+    *p++ = ']';
+    *p++ = '}';
+    return (size_t)(p - dst);
+}
+
+/* Makes room for `need` more bytes (comma included by the caller when count > 0), starting a
+ * new part if the current one is full. Returns false when the arena is full. */
+static bool room(struct msg_frame_writer *w, size_t need)
+{
+    if (w->len + (w->count > 0) + need + tail_len(w) <= w->payload)
+        return true;
+    if (w->count == 0)
+        return false; /* does not fit an empty part: cannot happen for valid names */
+    close_part(w);
+    if (!start_part(w)) {
+        w->ok = false;
+        return false;
+    }
+    return w->len + need + tail_len(w) <= w->payload;
+}
+
+bool msg_frame_add_object(struct msg_frame_writer *w, const char *name, size_t len, quat q)
+{
+    if (!w->ok || w->in_removed || len > MSG_NAME_MAX)
+        return false;
+    char tmp[ENTRY_MAX(MSG_NAME_MAX)];
+    size_t need = ENTRY_MAX(len);
+    char *p = part_base(w, w->nparts - 1) + w->len + (w->count > 0);
+    bool direct = w->len + (w->count > 0) + need + tail_len(w) <= w->payload;
+    /* near the end of a part the exact length decides, so write it aside first */
+    size_t n = write_entry(direct ? p : tmp, name, len, q);
+    if (!direct) {
+        if (!room(w, n))
+            return false;
+        p = part_base(w, w->nparts - 1) + w->len + (w->count > 0);
+        memcpy(p, tmp, n);
+    }
+    if (w->count > 0)
+        p[-1] = ',';
+    w->len += n + (w->count > 0);
+    w->count++;
+    w->n_objects++;
+    return true;
+}
+
+bool msg_frame_add_removed(struct msg_frame_writer *w, const char *name, size_t len)
+{
+    if (!w->ok || len > MSG_NAME_MAX)
+        return false;
+    if (!w->in_removed) {
+        /* the tail reserved room for ],"removed":[ ... ]} already */
+        char *p = part_base(w, w->nparts - 1) + w->len;
+        memcpy(p, removed_open, sizeof removed_open - 1);
+        w->len += sizeof removed_open - 1;
+        w->in_removed = true;
+        w->count = 0;
+    }
+    if (!room(w, len + 2))
+        return false;
+    char *p = part_base(w, w->nparts - 1) + w->len;
+    if (w->count > 0)
+        *p++ = ',';
+    *p++ = '"';
+    memcpy(p, name, len);
+    p[len] = '"';
+    w->len += len + 2 + (w->count > 0);
+    w->count++;
+    w->n_removed++;
+    return true;
+}
+
+size_t msg_frame_end(struct msg_frame_writer *w)
+{
+    if (w->nparts == 0)
+        return 0;
+    close_part(w);
+    char digits[NUMFMT_MAX];
+    size_t nd = numfmt_u64(digits, w->nparts);
+    for (size_t i = 0; i < w->nparts; i++) {
+        char *p = part_base(w, i);
+        char idx[NUMFMT_MAX];
+        size_t at = w->head_len + numfmt_u64(idx, i) + 1;
+        memcpy(p + at, digits, nd);
+        size_t gap = PART_N_WIDTH - nd;
+        memmove(p + at + nd, p + at + PART_N_WIDTH, w->part_len[i] - at - PART_N_WIDTH);
+        w->part_len[i] -= gap;
+    }
+    return w->nparts;
+}

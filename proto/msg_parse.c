@@ -1,0 +1,626 @@
+/* proto/msg_parse.c: the request parser, the daemon's per-datagram call (msg_parse_request).
+ *
+ * Order of checks: size limit (nothing parsed beyond it), JSON syntax with no trailing bytes,
+ * strings (UTF-8, no \u0000: cJSON would cut a string there, so "a\u0000b" would pass as "a"),
+ * object, one pass over the members (known keys into slots, duplicates found with a small hash
+ * table), id and op first so that any later error can echo them, then the fields of the op.
+ * Only the fields an op uses are validated; unknown fields are ignored. Details are static. */
+#include "msg.h"
+
+#include <cjson/cJSON.h>
+#include <math.h>
+#include <string.h>
+
+#include "jsonw.h"
+
+/* Members of one object we check for duplicates with a 16 KiB stack table; a request needs
+ * about 12, and a default-size (4096-byte) datagram cannot hold more than 682 ("\"a\":0,"). */
+#define MSG_PARSE_MEMBERS_MAX 1024
+/* Up to this many members, pairwise comparison is cheaper than hashing. */
+#define MSG_PARSE_PAIRWISE_MAX 16
+#define MSG_PARSE_DEG          (3.14159265358979323846 / 180.0)
+
+enum field {
+    F_OP,
+    F_ID,
+    F_NAME,
+    F_Q,
+    F_AXIS,
+    F_ANGLE,
+    F_ROTVEC,
+    F_EULER,
+    F_ORDER,
+    F_DEG,
+    F_SEQ,
+    F_T,
+    F_ACK,
+    F_TELEPORT,
+    F_MODE,
+    F_FRAME,
+    F_FILTER,
+    F_AFTER,
+    F_HZ,
+    F_COOKIE,
+    F_COUNT
+};
+
+static const char *const field_keys[F_COUNT] = {
+    [F_OP] = "op",         [F_ID] = "id",
+    [F_NAME] = "name",     [F_Q] = "q",
+    [F_AXIS] = "axis",     [F_ANGLE] = "angle",
+    [F_ROTVEC] = "rotvec", [F_EULER] = "euler",
+    [F_ORDER] = "order",   [F_DEG] = "deg",
+    [F_SEQ] = "seq",       [F_T] = "t",
+    [F_ACK] = "ack",       [F_TELEPORT] = "teleport",
+    [F_MODE] = "mode",     [F_FRAME] = "frame",
+    [F_FILTER] = "filter", [F_AFTER] = "after",
+    [F_HZ] = "hz",         [F_COOKIE] = "cookie",
+};
+
+struct parse {
+    const cJSON *f[F_COUNT];
+    const char *detail;
+};
+
+static enum msg_err fail(struct parse *p, enum msg_err code, const char *detail)
+{
+    p->detail = detail;
+    return code;
+}
+
+/* ---- Bytes ------------------------------------------------------------------------------ */
+
+static bool is_ws(char c)
+{
+    return c == ' ' || c == '\t' || c == '\n' || c == '\r';
+}
+
+/* Length of the valid UTF-8 sequence at s (n bytes left), or 0 if invalid (overlong forms,
+ * surrogates and code points above U+10FFFF are invalid, RFC 3629). */
+static size_t utf8_seq(const unsigned char *s, size_t n)
+{
+    unsigned char c = s[0];
+    if (c < 0x80)
+        return 1;
+    size_t len;
+    unsigned char lo = 0x80, hi = 0xBF;
+    if (c >= 0xC2 && c <= 0xDF) {
+        len = 2;
+    } else if (c >= 0xE0 && c <= 0xEF) {
+        len = 3;
+        if (c == 0xE0)
+            lo = 0xA0;
+        else if (c == 0xED)
+            hi = 0x9F;
+    } else if (c >= 0xF0 && c <= 0xF4) {
+        len = 4;
+        if (c == 0xF0)
+            lo = 0x90;
+        else if (c == 0xF4)
+            hi = 0x8F;
+    } else {
+        return 0;
+    }
+    if (n < len || s[1] < lo || s[1] > hi)
+        return 0;
+    for (size_t i = 2; i < len; i++) {
+        if (s[i] < 0x80 || s[i] > 0xBF)
+            return 0;
+    }
+    return len;
+}
+
+/* Checks the strings of syntactically valid JSON text: valid UTF-8 and no \u0000 escape. */
+static enum msg_err scan_strings(struct parse *p, const char *buf, size_t len)
+{
+    const unsigned char *s = (const unsigned char *)buf;
+    bool in_string = false;
+    for (size_t i = 0; i < len;) {
+        unsigned char c = s[i];
+        if (c >= 0x80) {
+            size_t k = utf8_seq(s + i, len - i);
+            if (k == 0)
+                return fail(p, MSG_ERR_BAD_STRING, "invalid UTF-8");
+            i += k;
+            continue;
+        }
+        if (c == '"') {
+            in_string = !in_string;
+        } else if (c == '\\' && in_string && i + 1 < len) {
+            if (s[i + 1] == 'u' && i + 5 < len && memcmp(s + i + 2, "0000", 4) == 0)
+                return fail(p, MSG_ERR_BAD_STRING, "strings must not contain \\u0000");
+            i += 2; /* the escaped byte is never a closing quote */
+            continue;
+        }
+        i++;
+    }
+    return MSG_OK;
+}
+
+/* ---- Members ---------------------------------------------------------------------------- */
+
+static uint32_t key_hash(const char *s)
+{
+    uint32_t h = 2166136261u; /* FNV-1a */
+    for (; *s; s++)
+        h = (h ^ (unsigned char)*s) * 16777619u;
+    return h;
+}
+
+/* True if two members of obj share a key (n members). */
+static bool has_duplicate(const cJSON *obj, size_t n)
+{
+    if (n <= MSG_PARSE_PAIRWISE_MAX) {
+        for (const cJSON *a = obj->child; a; a = a->next) {
+            for (const cJSON *b = a->next; b; b = b->next) {
+                if (strcmp(a->string, b->string) == 0)
+                    return true;
+            }
+        }
+        return false;
+    }
+    /* open addressing, at most half full; 2 * MSG_PARSE_MEMBERS_MAX slots */
+    static const size_t slots_n = 2 * MSG_PARSE_MEMBERS_MAX;
+    const char *slots[2 * MSG_PARSE_MEMBERS_MAX];
+    memset(slots, 0, sizeof slots);
+    for (const cJSON *a = obj->child; a; a = a->next) {
+        size_t i = key_hash(a->string) & (slots_n - 1);
+        while (slots[i] != NULL) {
+            if (strcmp(slots[i], a->string) == 0)
+                return true;
+            i = (i + 1) & (slots_n - 1);
+        }
+        slots[i] = a->string;
+    }
+    return false;
+}
+
+static size_t count_members(const cJSON *obj)
+{
+    size_t n = 0;
+    for (const cJSON *c = obj->child; c; c = c->next)
+        n++;
+    return n;
+}
+
+static int field_of(const char *key)
+{
+    for (int i = 0; i < F_COUNT; i++) {
+        if (key[0] == field_keys[i][0] && strcmp(key, field_keys[i]) == 0)
+            return i;
+    }
+    return -1;
+}
+
+/* ---- Scalars ---------------------------------------------------------------------------- */
+
+static enum msg_err get_number(struct parse *p, const cJSON *v, double *out, const char *type)
+{
+    if (!cJSON_IsNumber(v))
+        return fail(p, MSG_ERR_BAD_TYPE, type);
+    if (!isfinite(v->valuedouble))
+        return fail(p, MSG_ERR_NON_FINITE, "numbers must be finite");
+    *out = v->valuedouble;
+    return MSG_OK;
+}
+
+static enum msg_err get_bool(struct parse *p, const cJSON *v, bool *out, const char *type)
+{
+    if (v == NULL)
+        return MSG_OK;
+    if (!cJSON_IsBool(v))
+        return fail(p, MSG_ERR_BAD_TYPE, type);
+    *out = cJSON_IsTrue(v);
+    return MSG_OK;
+}
+
+/* n finite numbers from an array of exactly n. */
+static enum msg_err get_vector(struct parse *p, const cJSON *v, double *out, int n,
+                               const char *type, const char *arity)
+{
+    if (!cJSON_IsArray(v))
+        return fail(p, MSG_ERR_BAD_TYPE, type);
+    int i = 0;
+    for (const cJSON *c = v->child; c; c = c->next) {
+        if (i == n)
+            return fail(p, MSG_ERR_BAD_ORIENTATION, arity);
+        i++;
+    }
+    if (i != n)
+        return fail(p, MSG_ERR_BAD_ORIENTATION, arity);
+    i = 0;
+    for (const cJSON *c = v->child; c; c = c->next) {
+        enum msg_err e = get_number(p, c, &out[i++], type);
+        if (e)
+            return e;
+    }
+    return MSG_OK;
+}
+
+static enum msg_err parse_id(struct parse *p, const cJSON *v, struct msg_id *id)
+{
+    struct jw w;
+    jw_init(&w, id->text, MSG_ID_JSON_MAX);
+    if (cJSON_IsNumber(v)) {
+        if (!isfinite(v->valuedouble))
+            return fail(p, MSG_ERR_NON_FINITE, "numbers must be finite");
+        jw_double(&w, v->valuedouble);
+    } else if (cJSON_IsString(v)) {
+        size_t n = strlen(v->valuestring);
+        if (n > MSG_ID_MAX)
+            return fail(p, MSG_ERR_BAD_VALUE, "id must be at most 32 bytes");
+        jw_str(&w, v->valuestring, n);
+    } else {
+        return fail(p, MSG_ERR_BAD_TYPE, "id must be a number or a string");
+    }
+    size_t n = jw_done(&w);
+    id->text[n] = '\0';
+    id->len = (uint8_t)n;
+    return MSG_OK;
+}
+
+static enum msg_err parse_op(struct parse *p, const cJSON *v, enum msg_op *op)
+{
+    if (v == NULL)
+        return fail(p, MSG_ERR_MISSING_FIELD, "op is required");
+    if (!cJSON_IsString(v))
+        return fail(p, MSG_ERR_BAD_TYPE, "op must be a string");
+    for (unsigned i = 1; i < MSG_OP_COUNT; i++) {
+        if (strcmp(v->valuestring, msg_op_name((enum msg_op)i)) == 0) {
+            *op = (enum msg_op)i;
+            return MSG_OK;
+        }
+    }
+    return fail(p, MSG_ERR_UNKNOWN_OP, "op names no known request");
+}
+
+/* A valid name into dst (MSG_NAME_MAX + 1 bytes). */
+static enum msg_err get_name(struct parse *p, const cJSON *v, char *dst, size_t *len,
+                             const char *missing, const char *type, const char *bad)
+{
+    if (v == NULL)
+        return fail(p, MSG_ERR_MISSING_FIELD, missing);
+    if (!cJSON_IsString(v))
+        return fail(p, MSG_ERR_BAD_TYPE, type);
+    size_t n = strlen(v->valuestring);
+    if (!msg_name_valid(v->valuestring, n))
+        return fail(p, MSG_ERR_BAD_NAME, bad);
+    memcpy(dst, v->valuestring, n + 1);
+    *len = n;
+    return MSG_OK;
+}
+
+/* ---- Orientation ------------------------------------------------------------------------ */
+
+static enum msg_err finish_quat(struct parse *p, quat q, struct msg_request *out)
+{
+    if (!quat_is_finite(q))
+        return fail(p, MSG_ERR_NON_FINITE, "the orientation is not finite");
+    if (quat_norm(q) < MSG_ZERO_NORM)
+        return fail(p, MSG_ERR_ZERO_QUATERNION, "q has norm below 1e-9");
+    if (!quat_normalize(q, &out->q))
+        return fail(p, MSG_ERR_ZERO_QUATERNION, "q has norm below 1e-9");
+    return MSG_OK;
+}
+
+static enum msg_err parse_q_named(struct parse *p, const cJSON *v, quat *q)
+{
+    static const char *const bad = "q object needs exactly w, x, y, z";
+    size_t n = count_members(v);
+    if (has_duplicate(v, n))
+        return fail(p, MSG_ERR_DUPLICATE_KEY, "q has a duplicate key");
+    if (n != 4)
+        return fail(p, MSG_ERR_BAD_ORIENTATION, bad);
+    double c[4];
+    for (const cJSON *m = v->child; m; m = m->next) {
+        const char *k = m->string;
+        int i = k[0] == 'w' ? 0 : k[0] == 'x' ? 1 : k[0] == 'y' ? 2 : k[0] == 'z' ? 3 : -1;
+        if (i < 0 || k[1] != '\0')
+            return fail(p, MSG_ERR_BAD_ORIENTATION, bad);
+        enum msg_err e = get_number(p, m, &c[i], "q components must be numbers");
+        if (e)
+            return e;
+    }
+    *q = (quat){c[0], c[1], c[2], c[3]};
+    return MSG_OK;
+}
+
+static enum msg_err parse_orientation(struct parse *p, struct msg_request *out)
+{
+    const cJSON *const *f = p->f;
+    int forms = (f[F_Q] != NULL) + (f[F_AXIS] || f[F_ANGLE]) + (f[F_ROTVEC] != NULL) +
+                (f[F_EULER] || f[F_ORDER]);
+    if (forms == 0)
+        return fail(p, MSG_ERR_MISSING_FIELD,
+                    "an orientation is required: q, axis+angle, rotvec or euler+order");
+    if (forms > 1)
+        return fail(p, MSG_ERR_BAD_ORIENTATION,
+                    "exactly one of q, axis+angle, rotvec, euler+order is allowed");
+    bool deg = false;
+    enum msg_err e = get_bool(p, f[F_DEG], &deg, "deg must be true or false");
+    if (e)
+        return e;
+    double scale = deg ? MSG_PARSE_DEG : 1.0;
+    double c[4];
+    quat q;
+
+    if (f[F_Q] && cJSON_IsObject(f[F_Q])) {
+        out->form = MSG_ORIENT_Q_NAMED;
+        if ((e = parse_q_named(p, f[F_Q], &q)))
+            return e;
+    } else if (f[F_Q]) {
+        out->form = MSG_ORIENT_Q;
+        if ((e = get_vector(p, f[F_Q], c, 4, "q must be an array of 4 numbers or an object",
+                            "q needs 4 numbers")))
+            return e;
+        q = (quat){c[0], c[1], c[2], c[3]};
+    } else if (f[F_AXIS] || f[F_ANGLE]) {
+        out->form = MSG_ORIENT_AXIS_ANGLE;
+        if (!f[F_ANGLE])
+            return fail(p, MSG_ERR_MISSING_FIELD, "axis needs angle");
+        if (!f[F_AXIS])
+            return fail(p, MSG_ERR_MISSING_FIELD, "angle needs axis");
+        double angle;
+        if ((e = get_vector(p, f[F_AXIS], c, 3, "axis must be an array of 3 numbers",
+                            "axis needs 3 numbers")))
+            return e;
+        if ((e = get_number(p, f[F_ANGLE], &angle, "angle must be a number")))
+            return e;
+        vec3 axis = {c[0], c[1], c[2]};
+        angle *= scale;
+        if (vec3_norm(axis) < MSG_ZERO_NORM) {
+            if (angle != 0.0)
+                return fail(p, MSG_ERR_BAD_ORIENTATION, "zero axis with a non-zero angle");
+            q = quat_identity();
+        } else {
+            q = quat_from_axis_angle(axis, angle);
+        }
+    } else if (f[F_ROTVEC]) {
+        out->form = MSG_ORIENT_ROTVEC;
+        if ((e = get_vector(p, f[F_ROTVEC], c, 3, "rotvec must be an array of 3 numbers",
+                            "rotvec needs 3 numbers")))
+            return e;
+        vec3 r = {c[0] * scale, c[1] * scale, c[2] * scale};
+        if (!isfinite(vec3_norm(r)))
+            return fail(p, MSG_ERR_NON_FINITE, "rotvec angle is not finite");
+        q = quat_from_rotvec(r);
+    } else {
+        out->form = MSG_ORIENT_EULER;
+        if (!f[F_ORDER])
+            return fail(p, MSG_ERR_MISSING_FIELD, "euler needs order");
+        if (!f[F_EULER])
+            return fail(p, MSG_ERR_MISSING_FIELD, "order needs euler");
+        if ((e = get_vector(p, f[F_EULER], c, 3, "euler must be an array of 3 numbers",
+                            "euler needs 3 numbers")))
+            return e;
+        if (!cJSON_IsString(f[F_ORDER]))
+            return fail(p, MSG_ERR_BAD_TYPE, "order must be a string");
+        vec3 a = {c[0] * scale, c[1] * scale, c[2] * scale};
+        if (!quat_euler_seq_valid(f[F_ORDER]->valuestring) ||
+            !quat_from_euler(f[F_ORDER]->valuestring, a, &q))
+            return fail(p, MSG_ERR_BAD_ORDER, "order must be one of the 24 Euler sequences");
+    }
+    return finish_quat(p, q, out);
+}
+
+/* ---- Fields of the ops ------------------------------------------------------------------ */
+
+static enum msg_err parse_mode(struct parse *p, const cJSON *v, enum msg_mode *mode)
+{
+    if (v == NULL)
+        return MSG_OK;
+    if (!cJSON_IsString(v))
+        return fail(p, MSG_ERR_BAD_TYPE, "mode must be a string");
+    for (enum msg_mode m = MSG_MODE_SNAP; m <= MSG_MODE_INTERP; m++) {
+        if (strcmp(v->valuestring, msg_mode_name(m)) == 0) {
+            *mode = m;
+            return MSG_OK;
+        }
+    }
+    return fail(p, MSG_ERR_BAD_VALUE, "mode must be snap, follow or interp");
+}
+
+static enum msg_err parse_update(struct parse *p, struct msg_request *out)
+{
+    const cJSON *const *f = p->f;
+    enum msg_err e = get_name(p, f[F_NAME], out->name, &out->name_len, "name is required",
+                              "name must be a string", "name must be 1 to 64 of [A-Za-z0-9_.:/-]");
+    if (e || (e = parse_orientation(p, out)))
+        return e;
+    if (f[F_SEQ]) {
+        double s;
+        if ((e = get_number(p, f[F_SEQ], &s, "seq must be a number")))
+            return e;
+        if (s < 0 || s > 4294967295.0 || s != floor(s))
+            return fail(p, MSG_ERR_BAD_VALUE, "seq must be an integer in 0..4294967295");
+        out->has_seq = true;
+        out->seq = (uint32_t)s;
+    }
+    if (f[F_T]) {
+        if ((e = get_number(p, f[F_T], &out->t, "t must be a number")))
+            return e;
+        out->has_t = true;
+    }
+    if ((e = get_bool(p, f[F_ACK], &out->ack, "ack must be true or false")) ||
+        (e = get_bool(p, f[F_TELEPORT], &out->teleport, "teleport must be true or false")) ||
+        (e = parse_mode(p, f[F_MODE], &out->mode)))
+        return e;
+    if (out->op == MSG_OP_ROTATE && f[F_FRAME]) {
+        const cJSON *v = f[F_FRAME];
+        if (!cJSON_IsString(v))
+            return fail(p, MSG_ERR_BAD_TYPE, "frame must be a string");
+        if (strcmp(v->valuestring, "world") == 0)
+            out->frame = MSG_FRAME_WORLD;
+        else if (strcmp(v->valuestring, "local") == 0)
+            out->frame = MSG_FRAME_LOCAL;
+        else
+            return fail(p, MSG_ERR_BAD_VALUE, "frame must be world or local");
+    }
+    return MSG_OK;
+}
+
+static enum msg_err parse_glob(struct parse *p, const cJSON *v, struct msg_glob *g)
+{
+    if (!cJSON_IsString(v))
+        return fail(p, MSG_ERR_BAD_TYPE, "filter must be a glob or an array of globs");
+    size_t n = strlen(v->valuestring);
+    if (n == 0 || n > MSG_GLOB_MAX)
+        return fail(p, MSG_ERR_BAD_VALUE, "a glob must be 1 to 128 bytes");
+    for (size_t i = 0; i < n; i++) {
+        unsigned char c = (unsigned char)v->valuestring[i];
+        if (c <= 0x20 || c >= 0x7f)
+            return fail(p, MSG_ERR_BAD_VALUE, "a glob must be printable ASCII without spaces");
+    }
+    memcpy(g->text, v->valuestring, n + 1);
+    g->len = (uint8_t)n;
+    return MSG_OK;
+}
+
+static enum msg_err parse_filter(struct parse *p, const cJSON *v, struct msg_request *out)
+{
+    if (v == NULL)
+        return MSG_OK;
+    if (cJSON_IsString(v)) {
+        out->n_filters = 1;
+        return parse_glob(p, v, &out->filters[0]);
+    }
+    if (!cJSON_IsArray(v))
+        return fail(p, MSG_ERR_BAD_TYPE, "filter must be a glob or an array of globs");
+    size_t n = 0;
+    for (const cJSON *c = v->child; c; c = c->next) {
+        if (n == MSG_FILTER_MAX)
+            return fail(p, MSG_ERR_BAD_VALUE, "filter needs 1 to 16 globs");
+        enum msg_err e = parse_glob(p, c, &out->filters[n]);
+        if (e)
+            return e;
+        n++;
+    }
+    if (n == 0)
+        return fail(p, MSG_ERR_BAD_VALUE, "filter needs 1 to 16 globs");
+    out->n_filters = n;
+    return MSG_OK;
+}
+
+static enum msg_err parse_cookie(struct parse *p, const cJSON *v, struct msg_request *out)
+{
+    if (v == NULL)
+        return MSG_OK;
+    if (!cJSON_IsString(v))
+        return fail(p, MSG_ERR_BAD_COOKIE, "cookie must be a string of hex digits");
+    size_t n = strlen(v->valuestring);
+    if (n == 0 || n > MSG_COOKIE_HEX_MAX)
+        return fail(p, MSG_ERR_BAD_COOKIE, "cookie must be 1 to 64 hex digits");
+    for (size_t i = 0; i < n; i++) {
+        char c = v->valuestring[i];
+        if (!((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f') || (c >= 'A' && c <= 'F')))
+            return fail(p, MSG_ERR_BAD_COOKIE, "cookie must be 1 to 64 hex digits");
+    }
+    memcpy(out->cookie, v->valuestring, n + 1);
+    out->cookie_len = n;
+    return MSG_OK;
+}
+
+static enum msg_err parse_list(struct parse *p, struct msg_request *out)
+{
+    enum msg_err e = parse_filter(p, p->f[F_FILTER], out);
+    if (e || p->f[F_AFTER] == NULL)
+        return e;
+    out->has_after = true;
+    return get_name(p, p->f[F_AFTER], out->after, &out->after_len, "", "after must be a string",
+                    "after must be a valid name");
+}
+
+static enum msg_err parse_subscribe(struct parse *p, struct msg_request *out)
+{
+    enum msg_err e = parse_filter(p, p->f[F_FILTER], out);
+    if (e || p->f[F_HZ] == NULL)
+        return e;
+    if ((e = get_number(p, p->f[F_HZ], &out->hz, "hz must be a number")))
+        return e;
+    if (!(out->hz > 0 && out->hz <= MSG_HZ_MAX))
+        return fail(p, MSG_ERR_BAD_VALUE, "hz must be in (0, 1000]");
+    out->has_hz = true;
+    return MSG_OK;
+}
+
+static enum msg_err parse_fields(struct parse *p, struct msg_request *out)
+{
+    enum msg_err e = parse_cookie(p, p->f[F_COOKIE], out);
+    if (e)
+        return e;
+    switch (out->op) {
+    case MSG_OP_SET:
+    case MSG_OP_ROTATE:
+        return parse_update(p, out);
+    case MSG_OP_GET:
+    case MSG_OP_DELETE:
+        return get_name(p, p->f[F_NAME], out->name, &out->name_len, "name is required",
+                        "name must be a string", "name must be 1 to 64 of [A-Za-z0-9_.:/-]");
+    case MSG_OP_LIST:
+        return parse_list(p, out);
+    case MSG_OP_SUBSCRIBE:
+        return parse_subscribe(p, out);
+    default:
+        return MSG_OK;
+    }
+}
+
+/* The object's members: slots, duplicates, then id, op and the op's fields. */
+static enum msg_err parse_object(struct parse *p, const cJSON *root, struct msg_request *out)
+{
+    size_t n = count_members(root);
+    if (n > MSG_PARSE_MEMBERS_MAX)
+        return fail(p, MSG_ERR_TOO_LARGE, "more than 1024 members in one object");
+    for (const cJSON *m = root->child; m; m = m->next) {
+        int i = field_of(m->string);
+        if (i >= 0 && p->f[i] == NULL)
+            p->f[i] = m;
+    }
+    enum msg_err e;
+    if (p->f[F_ID] && (e = parse_id(p, p->f[F_ID], &out->id)))
+        return e;
+    enum msg_err op_err = parse_op(p, p->f[F_OP], &out->op);
+    const char *op_detail = p->detail;
+    if (has_duplicate(root, n))
+        return fail(p, MSG_ERR_DUPLICATE_KEY, "a key appears twice");
+    if (op_err)
+        return fail(p, op_err, op_detail);
+    return parse_fields(p, out);
+}
+
+enum msg_err msg_parse_request(const char *buf, size_t len, size_t max_len, struct msg_request *out,
+                               const char **detail)
+{
+    struct parse p = {.detail = ""};
+    enum msg_err e;
+    memset(out, 0, sizeof *out);
+
+    if (len > max_len) {
+        e = fail(&p, MSG_ERR_TOO_LARGE, "the datagram exceeds the request size limit");
+    } else if (buf == NULL || len == 0) {
+        e = fail(&p, MSG_ERR_BAD_JSON, "empty datagram");
+    } else {
+        const char *end = NULL;
+        cJSON *root = cJSON_ParseWithLengthOpts(buf, len, &end, false);
+        if (root == NULL) {
+            e = fail(&p, MSG_ERR_BAD_JSON, "not valid JSON");
+        } else {
+            size_t used = (size_t)(end - buf);
+            e = MSG_OK;
+            for (size_t i = used; i < len && e == MSG_OK; i++) {
+                if (!is_ws(buf[i]))
+                    e = fail(&p, MSG_ERR_BAD_JSON, "trailing bytes after the JSON value");
+            }
+            if (e == MSG_OK)
+                e = scan_strings(&p, buf, used);
+            if (e == MSG_OK && !cJSON_IsObject(root))
+                e = fail(&p, MSG_ERR_NOT_OBJECT, "a request must be a JSON object");
+            if (e == MSG_OK)
+                e = parse_object(&p, root, out);
+            cJSON_Delete(root);
+        }
+    }
+    if (detail)
+        *detail = e ? p.detail : "";
+    return e;
+}

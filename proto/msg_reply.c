@@ -1,0 +1,277 @@
+/* proto/msg_reply.c: the reply and frame parser, for orientctl and the tests
+ * (msg_parse_reply). Not on the daemon's path, so it favours plain code over speed: cJSON
+ * lookups by key, arrays handed to callbacks so nothing is allocated beyond cJSON's tree. */
+#include "msg.h"
+
+#include <cjson/cJSON.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "jsonw.h"
+
+/* Nesting of stats objects, and the longest dotted key passed to the stat handler. */
+#define REPLY_STATS_DEPTH 4
+#define REPLY_KEY_MAX     256
+
+struct rparse {
+    const struct msg_reply_handlers *h;
+    const char *detail;
+};
+
+static enum msg_err rfail(struct rparse *p, enum msg_err code, const char *detail)
+{
+    p->detail = detail;
+    return code;
+}
+
+static const cJSON *member(const cJSON *obj, const char *key)
+{
+    return cJSON_GetObjectItemCaseSensitive(obj, key);
+}
+
+static enum msg_err num(struct rparse *p, const cJSON *obj, const char *key, double *out,
+                        bool required)
+{
+    const cJSON *v = member(obj, key);
+    if (v == NULL)
+        return required ? rfail(p, MSG_ERR_MISSING_FIELD, "a required field is absent") : MSG_OK;
+    if (!cJSON_IsNumber(v))
+        return rfail(p, MSG_ERR_BAD_TYPE, "a number field has another type");
+    *out = v->valuedouble;
+    return MSG_OK;
+}
+
+static enum msg_err quat4(struct rparse *p, const cJSON *v, quat *q)
+{
+    double c[4];
+    int i = 0;
+    if (!cJSON_IsArray(v))
+        return rfail(p, MSG_ERR_BAD_TYPE, "q must be an array of 4 numbers");
+    for (const cJSON *e = v->child; e; e = e->next) {
+        if (i == 4 || !cJSON_IsNumber(e))
+            return rfail(p, MSG_ERR_BAD_ORIENTATION, "q needs 4 numbers");
+        c[i++] = e->valuedouble;
+    }
+    if (i != 4)
+        return rfail(p, MSG_ERR_BAD_ORIENTATION, "q needs 4 numbers");
+    *q = (quat){c[0], c[1], c[2], c[3]};
+    return MSG_OK;
+}
+
+/* Copies a string member into dst (cap bytes with the NUL), truncating. */
+static enum msg_err str(struct rparse *p, const cJSON *obj, const char *key, char *dst, size_t cap,
+                        size_t *len)
+{
+    const cJSON *v = member(obj, key);
+    if (v == NULL)
+        return MSG_OK;
+    if (!cJSON_IsString(v))
+        return rfail(p, MSG_ERR_BAD_TYPE, "a string field has another type");
+    size_t n = strlen(v->valuestring);
+    if (n >= cap)
+        n = cap - 1;
+    memcpy(dst, v->valuestring, n);
+    dst[n] = '\0';
+    if (len)
+        *len = n;
+    return MSG_OK;
+}
+
+static enum msg_err name_array(struct rparse *p, const cJSON *v, size_t *count,
+                               void (*cb)(void *, const char *, size_t))
+{
+    if (v == NULL)
+        return MSG_OK;
+    if (!cJSON_IsArray(v))
+        return rfail(p, MSG_ERR_BAD_TYPE, "names must be an array of strings");
+    for (const cJSON *e = v->child; e; e = e->next) {
+        if (!cJSON_IsString(e))
+            return rfail(p, MSG_ERR_BAD_TYPE, "names must be an array of strings");
+        if (cb)
+            cb(p->h->ctx, e->valuestring, strlen(e->valuestring));
+        (*count)++;
+    }
+    return MSG_OK;
+}
+
+static enum msg_err state_objects(struct rparse *p, const cJSON *v, struct msg_reply *out)
+{
+    if (v == NULL)
+        return MSG_OK;
+    if (!cJSON_IsArray(v))
+        return rfail(p, MSG_ERR_BAD_TYPE, "objects must be an array");
+    for (const cJSON *e = v->child; e; e = e->next) {
+        const cJSON *n = member(e, "name");
+        quat q;
+        if (!cJSON_IsObject(e) || !cJSON_IsString(n))
+            return rfail(p, MSG_ERR_BAD_TYPE, "an object entry needs name and q");
+        enum msg_err err = quat4(p, member(e, "q"), &q);
+        if (err)
+            return err;
+        if (p->h && p->h->object)
+            p->h->object(p->h->ctx, n->valuestring, strlen(n->valuestring), q);
+        out->n_objects++;
+    }
+    return MSG_OK;
+}
+
+static void stats_walk(struct rparse *p, const cJSON *obj, char *key, size_t klen, int depth)
+{
+    for (const cJSON *m = obj->child; m; m = m->next) {
+        if (depth == 0 && (strcmp(m->string, "op") == 0 || strcmp(m->string, "id") == 0))
+            continue;
+        size_t n = strlen(m->string);
+        size_t at = klen ? klen + 1 : 0;
+        if (at + n >= REPLY_KEY_MAX)
+            continue;
+        if (klen)
+            key[klen] = '.';
+        memcpy(key + at, m->string, n + 1);
+        if (cJSON_IsNumber(m))
+            p->h->stat(p->h->ctx, key, m->valuedouble);
+        else if (cJSON_IsNull(m))
+            p->h->stat(p->h->ctx, key, NAN);
+        else if (cJSON_IsObject(m) && depth + 1 < REPLY_STATS_DEPTH)
+            stats_walk(p, m, key, at + n, depth + 1);
+        key[klen] = '\0';
+    }
+}
+
+static enum msg_err reply_id(struct rparse *p, const cJSON *v, struct msg_id *id)
+{
+    struct jw w;
+    if (v == NULL)
+        return MSG_OK;
+    jw_init(&w, id->text, MSG_ID_JSON_MAX);
+    if (cJSON_IsNumber(v))
+        jw_double(&w, v->valuedouble);
+    else if (cJSON_IsString(v))
+        jw_str(&w, v->valuestring, strlen(v->valuestring));
+    else
+        return rfail(p, MSG_ERR_BAD_TYPE, "id must be a number or a string");
+    size_t n = jw_done(&w);
+    id->text[n] = '\0';
+    id->len = (uint8_t)n;
+    return MSG_OK;
+}
+
+static enum msg_err reply_fields(struct rparse *p, const cJSON *root, struct msg_reply *out)
+{
+    enum msg_err e = MSG_OK;
+    double d = 0;
+    const cJSON *v;
+    switch (out->op) {
+    case MSG_REPLY_ACK:
+        if ((v = member(root, "seq")) && cJSON_IsNumber(v)) {
+            out->has_seq = true;
+            out->seq = (uint32_t)v->valuedouble;
+        }
+        break;
+    case MSG_REPLY_ERROR:
+        v = member(root, "code");
+        if (!cJSON_IsString(v))
+            return rfail(p, MSG_ERR_MISSING_FIELD, "error needs code");
+        if (!msg_err_from_name(v->valuestring, strlen(v->valuestring), &out->code))
+            out->code = MSG_ERR_INTERNAL;
+        e = str(p, root, "detail", out->detail, sizeof out->detail, NULL);
+        break;
+    case MSG_REPLY_OBJECT:
+        if ((e = str(p, root, "name", out->name, sizeof out->name, &out->name_len)) ||
+            (e = quat4(p, member(root, "q"), &out->q)) ||
+            (e = quat4(p, member(root, "target"), &out->target)) ||
+            (e = num(p, root, "age", &out->age, false)) || (e = num(p, root, "updates", &d, false)))
+            return e;
+        out->updates = d > 0 ? (uint64_t)d : 0;
+        if ((v = member(root, "mode")) && cJSON_IsString(v)) {
+            for (enum msg_mode m = MSG_MODE_SNAP; m <= MSG_MODE_INTERP; m++) {
+                if (strcmp(v->valuestring, msg_mode_name(m)) == 0)
+                    out->mode = m;
+            }
+        }
+        break;
+    case MSG_REPLY_NAMES:
+        e = name_array(p, member(root, "names"), &out->n_names, p->h ? p->h->name : NULL);
+        out->more = cJSON_IsTrue(member(root, "more"));
+        break;
+    case MSG_REPLY_STATS:
+        if (p->h && p->h->stat) {
+            char key[REPLY_KEY_MAX] = "";
+            stats_walk(p, root, key, 0, 0);
+        }
+        break;
+    case MSG_REPLY_PONG:
+        e = num(p, root, "t", &out->t, true);
+        break;
+    case MSG_REPLY_SUBSCRIBED:
+        if ((e = num(p, root, "expires", &out->expires, true)) ||
+            (e = num(p, root, "hz", &out->hz, false)) || (e = num(p, root, "every", &d, false)))
+            return e;
+        out->every = d > 0 && d < 4294967296.0 ? (uint32_t)d : 0;
+        break;
+    case MSG_REPLY_CHALLENGE:
+        e = str(p, root, "cookie", out->cookie, sizeof out->cookie, &out->cookie_len);
+        if (e == MSG_OK && out->cookie_len == 0)
+            e = rfail(p, MSG_ERR_MISSING_FIELD, "challenge needs cookie");
+        break;
+    case MSG_REPLY_STATE: {
+        if ((e = num(p, root, "tick", &d, true)) || (e = num(p, root, "t", &out->t, true)))
+            return e;
+        out->tick = d > 0 ? (uint64_t)d : 0;
+        out->full = cJSON_IsTrue(member(root, "full"));
+        const cJSON *part = member(root, "part");
+        if (!cJSON_IsArray(part) || cJSON_GetArraySize(part) != 2 || !cJSON_IsNumber(part->child) ||
+            !cJSON_IsNumber(part->child->next))
+            return rfail(p, MSG_ERR_BAD_TYPE, "part must be [i, n]");
+        out->part = (uint32_t)part->child->valuedouble;
+        out->parts = (uint32_t)part->child->next->valuedouble;
+        if ((e = state_objects(p, member(root, "objects"), out)))
+            return e;
+        e = name_array(p, member(root, "removed"), &out->n_removed, p->h ? p->h->removed : NULL);
+        break;
+    }
+    default:
+        break;
+    }
+    return e;
+}
+
+enum msg_err msg_parse_reply(const char *buf, size_t len, struct msg_reply *out,
+                             const struct msg_reply_handlers *h, const char **detail)
+{
+    static const struct msg_reply_handlers none = {0};
+    struct rparse p = {.h = h ? h : &none, .detail = ""};
+    enum msg_err e = MSG_OK;
+    memset(out, 0, sizeof *out);
+    const char *end = NULL;
+    cJSON *root = buf && len ? cJSON_ParseWithLengthOpts(buf, len, &end, false) : NULL;
+    if (root == NULL) {
+        e = rfail(&p, MSG_ERR_BAD_JSON, "not valid JSON");
+    } else {
+        for (size_t i = (size_t)(end - buf); i < len && e == MSG_OK; i++) {
+            if (buf[i] != ' ' && buf[i] != '\t' && buf[i] != '\n' && buf[i] != '\r')
+                e = rfail(&p, MSG_ERR_BAD_JSON, "trailing bytes after the JSON value");
+        }
+        const cJSON *op = cJSON_IsObject(root) ? member(root, "op") : NULL;
+        if (e == MSG_OK && !cJSON_IsObject(root))
+            e = rfail(&p, MSG_ERR_NOT_OBJECT, "a reply must be a JSON object");
+        else if (e == MSG_OK && !cJSON_IsString(op))
+            e = rfail(&p, MSG_ERR_MISSING_FIELD, "op is required");
+        if (e == MSG_OK) {
+            for (unsigned i = 1; i < MSG_REPLY_COUNT; i++) {
+                if (strcmp(op->valuestring, msg_reply_op_name((enum msg_reply_op)i)) == 0)
+                    out->op = (enum msg_reply_op)i;
+            }
+            if (out->op == MSG_REPLY_NONE)
+                e = rfail(&p, MSG_ERR_UNKNOWN_OP, "op names no known reply");
+        }
+        if (e == MSG_OK)
+            e = reply_id(&p, member(root, "id"), &out->id);
+        if (e == MSG_OK)
+            e = reply_fields(&p, root, out);
+        cJSON_Delete(root);
+    }
+    if (detail)
+        *detail = e ? p.detail : "";
+    return e;
+}
