@@ -327,7 +327,8 @@ static double scale_keep_zero(double s, double c)
 quat quat_exp(quat q)
 {
     if (!quat_is_finite(q)) {
-        return quat_all_nan();
+        bool log_of_zero = q.w == -INFINITY && isfinite(q.x) && isfinite(q.y) && isfinite(q.z);
+        return log_of_zero ? (quat){0.0, 0.0, 0.0, 0.0} : quat_all_nan();
     }
     vec3 v = quat_vec(q);
     double s = vec3_norm(v);
@@ -658,13 +659,18 @@ quat quat_from_to(vec3 from, vec3 to)
     if (!vec3_normalize(from, &f) || !vec3_normalize(to, &t)) {
         return quat_identity();
     }
-    /* (f.h, f x h) with the half-way vector h = f + t: the rotation by twice the angle between f
-     * and h. Unlike (1 + f.t, f x t) it stays accurate near antiparallel, where h is small but
-     * exactly what the rotation must preserve. */
-    vec3 h = vec3_add(f, t);
-    quat q;
-    if (quat_normalize(quat_from_parts(vec3_dot(f, h), vec3_cross(f, h)), &q)) {
-        return q;
+    /* The axis is f x t computed as f x (f + t): near antiparallel, f + t is exact (Sterbenz) and
+     * small, so the cross product keeps full relative precision where f x t would not; the angle
+     * comes from atan2, never from 1 + f.t, which cancels there. */
+    vec3 c = vec3_cross(f, vec3_add(f, t));
+    double sin_t = vec3_norm(c);
+    double cos_t = vec3_dot(f, t);
+    if (sin_t > 0.0) {
+        double half = 0.5 * atan2(sin_t, cos_t);
+        return quat_from_parts(cos(half), vec3_scale(c, sin(half) / sin_t));
+    }
+    if (cos_t > 0.0) {
+        return quat_identity(); /* parallel */
     }
     /* Exactly antiparallel: any axis perpendicular to f works; cross f with the basis axis of its
      * smallest component, which is far from parallel to f. */

@@ -133,7 +133,8 @@ quat quat_from_rotvec(vec3 r);
 vec3 quat_to_rotvec(quat q);
 
 /* General quaternion exponential: e^w (cos|v|, sin(|v|) v/|v|) for any q; zero vector part gives
- * (e^w, 0, 0, 0). Overflows to Inf like exp() for w above ~709; non-finite input: all NaN. */
+ * (e^w, 0, 0, 0). Overflows to Inf like exp() for w above ~709 (zero components stay 0); w = -Inf
+ * with a finite vector part gives 0 (so exp(log 0) = 0); any other non-finite input: all NaN. */
 quat quat_exp(quat q);
 
 /* General quaternion logarithm: (ln|q|, atan2(|v|, w) v/|v|), the principal value (vector part of

@@ -1,0 +1,2 @@
+# Unit tests of proto/quat.c, one executable per topic; included from tests/unit/CMakeLists.txt.
+orient_unit_test(NAME test_quat SOURCES test_quat.c)
