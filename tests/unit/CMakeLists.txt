@@ -1,2 +1,7 @@
 # Unit tests of proto/: one executable per topic.
-orient_unit_test(NAME test_quat SOURCES test_quat.c)
+include(${CMAKE_CURRENT_SOURCE_DIR}/quat.cmake)
+
+# proto/msg*.c and proto/numfmt.c: the wire codec.
+orient_unit_test(NAME test_msg_malformed SOURCES test_msg_malformed.c)
+target_compile_definitions(test_msg_malformed PRIVATE
+  MALFORMED_TABLE="${PROJECT_SOURCE_DIR}/tests/fuzz/malformed.txt")
