@@ -1,0 +1,297 @@
+/* daemon/config.c: the flag table, getopt_long parsing, range checks and --help.
+ *
+ * One table drives parsing, range checking and the usage text, so a flag's default, range and
+ * help can never disagree. */
+#include "config.h"
+
+#include <arpa/inet.h>
+#include <sys/socket.h>
+#include <errno.h>
+#include <getopt.h>
+#include <math.h>
+#include <stddef.h>
+#include <stdlib.h>
+#include <string.h>
+
+enum opt_kind { K_BIND, K_PORT, K_UINT, K_U32, K_DOUBLE, K_MODE, K_LEVEL, K_HELP, K_VERSION };
+
+struct opt_spec {
+    const char *name;
+    int short_name; /* 0: long only */
+    enum opt_kind kind;
+    size_t offset; /* of the field in struct config */
+    double min, max;
+    const char *arg;  /* metavariable in --help */
+    const char *help; /* one line */
+};
+
+#define OFF(f) offsetof(struct config, f)
+
+/* Ranges: wide enough for every sane deployment, narrow enough that a typo (ms for s, an extra
+ * zero) is caught at startup rather than as a daemon that silently misbehaves. */
+static const struct opt_spec specs[] = {
+    {"bind", 'b', K_BIND, OFF(bind), 0, 0, "ADDR", "IPv4 or IPv6 address to bind (:: for all)"},
+    {"port", 'p', K_PORT, OFF(port), 0, 65535, "PORT", "UDP port; 0 picks a free one"},
+    {"tick-hz", 0, K_UINT, OFF(tick_hz), 1, 1000, "HZ", "ticks per second (1..1000)"},
+    {"mode", 0, K_MODE, OFF(mode), 0, 0, "MODE", "default smoothing: snap|follow|interp"},
+    {"smoothing-ms", 0, K_DOUBLE, OFF(smoothing_ms), 0.001, 3600e3, "MS",
+     "follow: time constant tau of exp(-dt/tau)"},
+    {"max-dps", 0, K_DOUBLE, OFF(max_dps), 0, 1e9, "DPS",
+     "follow: cap on angular speed, degrees/s (0 = off)"},
+    {"settle-rad", 0, K_DOUBLE, OFF(settle_rad), 0, 3.14159, "RAD",
+     "follow: snap to the target within this angle"},
+    {"interp-delay-ms", 0, K_DOUBLE, OFF(interp_delay_ms), 0, 60e3, "MS",
+     "interp: render at now minus this delay"},
+    {"max-extrapolate-ms", 0, K_DOUBLE, OFF(max_extrapolate_ms), 0, 60e3, "MS",
+     "interp: extrapolate past the newest sample at most this long (0 = hold)"},
+    {"max-objects", 0, K_U32, OFF(max_objects), 1, 16777216, "N", "most objects held"},
+    {"object-ttl", 0, K_DOUBLE, OFF(object_ttl_s), 0, 31536000, "S",
+     "remove an object after S seconds without update (0 = never)"},
+    {"sub-timeout", 0, K_DOUBLE, OFF(sub_timeout_s), 0.05, 86400, "S",
+     "a subscription expires unless renewed within S seconds"},
+    {"max-subscribers", 0, K_U32, OFF(max_subscribers), 1, 1048576, "N",
+     "most subscribers at once"},
+    {"keyframe-ms", 0, K_DOUBLE, OFF(keyframe_ms), 0, 3600e3, "MS",
+     "a full frame this often, deltas between (0 = always full)"},
+    {"rate-limit", 0, K_DOUBLE, OFF(rate_limit), 0, 1e8, "N",
+     "datagrams/s per source address, burst one second's worth (0 = off)"},
+    {"max-sources", 0, K_U32, OFF(max_sources), 16, 16777216, "N",
+     "source addresses remembered for rate and clock (least recent evicted)"},
+    {"max-request", 0, K_U32, OFF(max_request), 256, MSG_DATAGRAM_MAX, "BYTES",
+     "largest request datagram; larger is too_large"},
+    {"payload-size", 0, K_U32, OFF(payload_size), MSG_PAYLOAD_MIN, MSG_DATAGRAM_MAX, "BYTES",
+     "largest frame datagram (frames split into parts)"},
+    {"rcvbuf", 0, K_U32, OFF(rcvbuf), 0, 1073741824, "BYTES",
+     "socket receive buffer to ask for (0 = system default)"},
+    {"log-level", 0, K_LEVEL, OFF(log_level), 0, 0, "LEVEL", "error|warn|info|debug"},
+    {"help", 'h', K_HELP, 0, 0, 0, NULL, "print this help and exit"},
+    {"version", 'V', K_VERSION, 0, 0, 0, NULL, "print the version and exit"},
+};
+#define N_SPECS (sizeof specs / sizeof specs[0])
+
+void config_defaults(struct config *cfg)
+{
+    memset(cfg, 0, sizeof *cfg);
+    strcpy(cfg->bind, "127.0.0.1");
+    cfg->port = 47800;
+    cfg->tick_hz = 60;
+    cfg->mode = MSG_MODE_FOLLOW;
+    cfg->smoothing_ms = 100;
+    cfg->max_dps = 0;
+    cfg->settle_rad = 1e-6;
+    cfg->interp_delay_ms = 100;
+    cfg->max_extrapolate_ms = 0;
+    cfg->max_objects = 65536;
+    cfg->object_ttl_s = 0;
+    cfg->sub_timeout_s = 10;
+    cfg->max_subscribers = 1024;
+    cfg->keyframe_ms = 1000;
+    cfg->rate_limit = 10000;
+    cfg->max_sources = 65536;
+    cfg->max_request = MSG_REQUEST_MAX_DEFAULT;
+    cfg->payload_size = MSG_PAYLOAD_DEFAULT;
+    cfg->rcvbuf = 4u << 20; /* 4 MiB: ~40,000 datagrams of 100 bytes of burst */
+    cfg->log_level = LOG_INFO;
+}
+
+/* The default of spec s, as text, taken from a defaults struct so it cannot drift. */
+static void format_default(const struct opt_spec *s, const struct config *d, char *buf, size_t cap)
+{
+    const char *base = (const char *)d;
+    switch (s->kind) {
+    case K_BIND:
+        snprintf(buf, cap, "%s", d->bind);
+        break;
+    case K_PORT:
+        snprintf(buf, cap, "%u", (unsigned)d->port);
+        break;
+    case K_UINT:
+        snprintf(buf, cap, "%u", *(const unsigned *)(const void *)(base + s->offset));
+        break;
+    case K_U32:
+        snprintf(buf, cap, "%lu",
+                 (unsigned long)*(const uint32_t *)(const void *)(base + s->offset));
+        break;
+    case K_DOUBLE:
+        snprintf(buf, cap, "%g", *(const double *)(const void *)(base + s->offset));
+        break;
+    case K_MODE:
+        snprintf(buf, cap, "%s", msg_mode_name(d->mode));
+        break;
+    case K_LEVEL:
+        snprintf(buf, cap, "%s", log_level_name(d->log_level));
+        break;
+    default:
+        buf[0] = '\0';
+    }
+}
+
+void config_usage(FILE *out)
+{
+    struct config d;
+    config_defaults(&d);
+    fprintf(out, "usage: orientd [OPTION]...\n"
+                 "Holds named orientations, smooths them on a fixed tick and broadcasts them to\n"
+                 "subscribers over UDP (JSON datagrams; see docs/PROTOCOL.md).\n\n");
+    for (size_t i = 0; i < N_SPECS; i++) {
+        const struct opt_spec *s = &specs[i];
+        char flag[64], def[64];
+        if (s->short_name) {
+            snprintf(flag, sizeof flag, "-%c, --%s%s%s", s->short_name, s->name, s->arg ? " " : "",
+                     s->arg ? s->arg : "");
+        } else {
+            snprintf(flag, sizeof flag, "    --%s%s%s", s->name, s->arg ? " " : "",
+                     s->arg ? s->arg : "");
+        }
+        format_default(s, &d, def, sizeof def);
+        if (def[0]) {
+            fprintf(out, "  %-30s %s (default %s)\n", flag, s->help, def);
+        } else {
+            fprintf(out, "  %-30s %s\n", flag, s->help);
+        }
+    }
+    fprintf(out, "\nSIGINT or SIGTERM stops it cleanly. Exit status: 0 ok, 1 runtime error, "
+                 "2 usage error.\n");
+}
+
+static bool parse_double(const char *s, double *out)
+{
+    char *end;
+    errno = 0;
+    double v = strtod(s, &end);
+    if (end == s || *end != '\0' || errno == ERANGE || !isfinite(v)) {
+        return false;
+    }
+    *out = v;
+    return true;
+}
+
+/* Parses and range-checks one value into cfg; false (with one line on err) if it is bad. */
+static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg, FILE *err)
+{
+    char *base = (char *)cfg;
+    double v;
+    switch (s->kind) {
+    case K_BIND: {
+        unsigned char tmp[16];
+        if (strlen(arg) > CONFIG_BIND_MAX ||
+            (inet_pton(AF_INET, arg, tmp) != 1 && inet_pton(AF_INET6, arg, tmp) != 1)) {
+            fprintf(err, "orientd: --bind %s: not a numeric IPv4 or IPv6 address\n", arg);
+            return false;
+        }
+        strcpy(cfg->bind, arg);
+        return true;
+    }
+    case K_MODE:
+        if (strcmp(arg, "snap") == 0) {
+            cfg->mode = MSG_MODE_SNAP;
+        } else if (strcmp(arg, "follow") == 0) {
+            cfg->mode = MSG_MODE_FOLLOW;
+        } else if (strcmp(arg, "interp") == 0) {
+            cfg->mode = MSG_MODE_INTERP;
+        } else {
+            fprintf(err, "orientd: --mode %s: expected snap, follow or interp\n", arg);
+            return false;
+        }
+        return true;
+    case K_LEVEL:
+        if (!log_level_parse(arg, &cfg->log_level)) {
+            fprintf(err, "orientd: --log-level %s: expected error, warn, info or debug\n", arg);
+            return false;
+        }
+        return true;
+    default:
+        break;
+    }
+    if (!parse_double(arg, &v)) {
+        fprintf(err, "orientd: --%s %s: not a number\n", s->name, arg);
+        return false;
+    }
+    bool integral = s->kind != K_DOUBLE;
+    if ((integral && v != floor(v)) || v < s->min || v > s->max) {
+        fprintf(err, "orientd: --%s %s: out of range (%s%g to %g)\n", s->name, arg,
+                integral ? "an integer, " : "", s->min, s->max);
+        return false;
+    }
+    switch (s->kind) {
+    case K_PORT:
+        cfg->port = (uint16_t)v;
+        break;
+    case K_UINT:
+        *(unsigned *)(void *)(base + s->offset) = (unsigned)v;
+        break;
+    case K_U32:
+        *(uint32_t *)(void *)(base + s->offset) = (uint32_t)v;
+        break;
+    default:
+        *(double *)(void *)(base + s->offset) = v;
+        break;
+    }
+    return true;
+}
+
+enum config_result config_parse(struct config *cfg, int argc, char **argv, FILE *out, FILE *err)
+{
+    struct option longopts[N_SPECS + 1];
+    char shortopts[2 * N_SPECS + 2];
+    size_t ns = 0;
+    shortopts[ns++] = ':'; /* report a missing argument as ':' so the message can name it */
+    for (size_t i = 0; i < N_SPECS; i++) {
+        bool has_arg = specs[i].arg != NULL;
+        longopts[i] = (struct option){specs[i].name, has_arg ? required_argument : no_argument,
+                                      NULL, 256 + (int)i};
+        if (specs[i].short_name) {
+            shortopts[ns++] = (char)specs[i].short_name;
+            if (has_arg) {
+                shortopts[ns++] = ':';
+            }
+        }
+    }
+    shortopts[ns] = '\0';
+    longopts[N_SPECS] = (struct option){NULL, 0, NULL, 0};
+
+    config_defaults(cfg);
+    opterr = 0;
+    optind = 1;
+    for (;;) {
+        int c = getopt_long(argc, argv, shortopts, longopts, NULL);
+        if (c == -1) {
+            break;
+        }
+        if (c == '?' || c == ':') {
+            const char *what = argv[optind - 1 < argc ? optind - 1 : argc - 1];
+            fprintf(err, "orientd: %s: %s (try --help)\n", what,
+                    c == ':' ? "needs a value" : "unknown option");
+            return CONFIG_USAGE;
+        }
+        const struct opt_spec *s = NULL;
+        if (c >= 256) {
+            s = &specs[c - 256];
+        } else {
+            for (size_t i = 0; i < N_SPECS; i++) {
+                if (specs[i].short_name == c) {
+                    s = &specs[i];
+                }
+            }
+        }
+        if (s == NULL) {
+            return CONFIG_USAGE;
+        }
+        if (s->kind == K_HELP) {
+            config_usage(out);
+            return CONFIG_EXIT;
+        }
+        if (s->kind == K_VERSION) {
+            fprintf(out, "orientd %s\n", ORIENT_VERSION);
+            return CONFIG_EXIT;
+        }
+        if (!apply(s, optarg, cfg, err)) {
+            return CONFIG_USAGE;
+        }
+    }
+    if (optind < argc) {
+        fprintf(err, "orientd: %s: unexpected argument (try --help)\n", argv[optind]);
+        return CONFIG_USAGE;
+    }
+    return CONFIG_RUN;
+}

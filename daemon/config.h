@@ -1,0 +1,60 @@
+/* daemon/config.h: orientd's command-line configuration: every flag, its default and its range.
+ *
+ * config_parse is the only reader of argv. Units are those of the flags (ms, s, Hz, bytes);
+ * the server converts them where it needs to. Each flag's default is printed by --help. */
+#ifndef ORIENTD_CONFIG_H
+#define ORIENTD_CONFIG_H
+
+#include <stdbool.h>
+#include <stdint.h>
+#include <stdio.h>
+
+#include "log.h"
+#include "msg.h"
+
+/* --bind takes a numeric IPv4 or IPv6 address (no name lookup at startup: a daemon binding to a
+ * name that resolves differently on each start is a surprise); 45 is INET6_ADDRSTRLEN - 1. */
+#define CONFIG_BIND_MAX 45
+
+struct config {
+    char bind[CONFIG_BIND_MAX + 1]; /* --bind, default 127.0.0.1: safe by default */
+    uint16_t port;                  /* --port, default 47800; 0 picks a free port */
+    unsigned tick_hz;               /* --tick-hz, 1..1000, default 60 */
+    enum msg_mode mode;             /* --mode, default follow (never MSG_MODE_DEFAULT) */
+    double smoothing_ms;            /* --smoothing-ms: follow's time constant tau, default 100 */
+    double max_dps;                 /* --max-dps: angular speed cap in degrees/s, 0 = off */
+    double settle_rad;              /* --settle-rad, default 1e-6 */
+    double interp_delay_ms;         /* --interp-delay-ms, default 100 */
+    double max_extrapolate_ms;      /* --max-extrapolate-ms, default 0 (hold) */
+    uint32_t max_objects;           /* --max-objects, default 65536 */
+    double object_ttl_s;            /* --object-ttl, seconds, default 0 = never */
+    double sub_timeout_s;           /* --sub-timeout, seconds, default 10 */
+    uint32_t max_subscribers;       /* --max-subscribers, default 1024 */
+    double keyframe_ms;             /* --keyframe-ms, default 1000; 0 = every frame full */
+    double rate_limit;              /* --rate-limit, datagrams/s per source, 0 = off */
+    uint32_t max_sources;           /* --max-sources: source addresses remembered, LRU */
+    uint32_t max_request;           /* --max-request: bytes, default 4096 */
+    uint32_t payload_size;          /* --payload-size: frame part bytes, default 1200 */
+    uint32_t rcvbuf;                /* --rcvbuf: SO_RCVBUF asked for, 0 = the system's */
+    enum log_level log_level;       /* --log-level, default info */
+};
+
+/* What main should do after config_parse. */
+enum config_result {
+    CONFIG_RUN = 0,  /* start the daemon with the parsed configuration */
+    CONFIG_EXIT = 1, /* --help or --version was printed: exit 0 */
+    CONFIG_USAGE = 2 /* a bad flag or value: one line went to err; exit 2 */
+};
+
+/* Fills cfg with every default. */
+void config_defaults(struct config *cfg);
+
+/* Parses argv into cfg (starting from the defaults). --help and --version print to out; a bad
+ * flag or an out-of-range value prints one line naming it to err. Uses getopt_long, so it
+ * resets optind first and may be called more than once (tests). */
+enum config_result config_parse(struct config *cfg, int argc, char **argv, FILE *out, FILE *err);
+
+/* Prints the usage text with every flag's default. */
+void config_usage(FILE *out);
+
+#endif /* ORIENTD_CONFIG_H */

@@ -1,0 +1,128 @@
+/* daemon/stats.c: histogram arithmetic and the stats reply's layout (see stats.h). */
+#include "stats.h"
+
+#include <string.h>
+
+void stats_init(struct stats *st)
+{
+    memset(st, 0, sizeof *st);
+}
+
+static unsigned bucket_of(uint64_t v)
+{
+    if (v < (1u << STATS_HIST_LINEAR_BITS)) {
+        return (unsigned)v;
+    }
+    unsigned msb = 63u - (unsigned)__builtin_clzll(v); /* >= STATS_HIST_LINEAR_BITS */
+    if (msb >= STATS_HIST_MAX_BITS) {
+        return STATS_HIST_BUCKETS - 1;
+    }
+    unsigned sub = (unsigned)(v >> (msb - STATS_HIST_SUB_BITS)) & ((1u << STATS_HIST_SUB_BITS) - 1);
+    return (1u << STATS_HIST_LINEAR_BITS) +
+           ((msb - STATS_HIST_LINEAR_BITS) << STATS_HIST_SUB_BITS) + sub;
+}
+
+/* The largest value that falls in bucket b. */
+static uint64_t bucket_upper(unsigned b)
+{
+    if (b < (1u << STATS_HIST_LINEAR_BITS)) {
+        return b;
+    }
+    unsigned rel = b - (1u << STATS_HIST_LINEAR_BITS);
+    unsigned msb = STATS_HIST_LINEAR_BITS + (rel >> STATS_HIST_SUB_BITS);
+    uint64_t sub = rel & ((1u << STATS_HIST_SUB_BITS) - 1);
+    uint64_t step = (uint64_t)1 << (msb - STATS_HIST_SUB_BITS);
+    return ((uint64_t)1 << msb) + (sub + 1) * step - 1;
+}
+
+void stats_hist_record(struct stats_hist *h, uint64_t value)
+{
+    h->buckets[bucket_of(value)]++;
+    h->count++;
+    if (value > h->max) {
+        h->max = value;
+    }
+}
+
+uint64_t stats_hist_quantile(const struct stats_hist *h, double p)
+{
+    if (h->count == 0) {
+        return 0;
+    }
+    if (p < 0) {
+        p = 0;
+    }
+    /* rank of the p-quantile, 1-based: the smallest value with at least p of the samples at or
+     * below it */
+    uint64_t rank = (uint64_t)(p * (double)h->count);
+    if ((double)rank < p * (double)h->count || rank == 0) {
+        rank++;
+    }
+    if (rank > h->count) {
+        rank = h->count;
+    }
+    uint64_t seen = 0;
+    for (unsigned b = 0; b < STATS_HIST_BUCKETS; b++) {
+        seen += h->buckets[b];
+        if (seen >= rank) {
+            uint64_t up = bucket_upper(b);
+            return up < h->max ? up : h->max;
+        }
+    }
+    return h->max;
+}
+
+#define U64(k, val) ((struct msg_stat){.key = (k), .kind = MSG_STAT_U64, .v.u = (val)})
+#define F64(k, val) ((struct msg_stat){.key = (k), .kind = MSG_STAT_F64, .v.d = (val)})
+#define BEGIN(k)    ((struct msg_stat){.key = (k), .kind = MSG_STAT_BEGIN})
+#define END()       ((struct msg_stat){.key = NULL, .kind = MSG_STAT_END})
+
+size_t stats_encode(const struct stats *st, const struct stats_gauges *g, char *buf, size_t cap,
+                    const struct msg_id *id)
+{
+    struct msg_stat s[64 + MSG_OP_COUNT + MSG_ERR_COUNT];
+    size_t n = 0;
+    s[n++] = F64("uptime", g->uptime_s);
+    s[n++] = U64("datagrams_in", st->datagrams_in);
+    s[n++] = U64("bytes_in", st->bytes_in);
+    s[n++] = U64("datagrams_out", st->datagrams_out);
+    s[n++] = U64("bytes_out", st->bytes_out);
+    s[n++] = BEGIN("requests");
+    for (int op = 1; op < MSG_OP_COUNT; op++) {
+        s[n++] = U64(msg_op_name((enum msg_op)op), st->requests[op]);
+    }
+    s[n++] = END();
+    s[n++] = BEGIN("updates");
+    s[n++] = U64("set", st->updates_set);
+    s[n++] = U64("rotate", st->updates_rotate);
+    s[n++] = U64("delete", st->deletes);
+    s[n++] = U64("expired", st->expired);
+    s[n++] = END();
+    s[n++] = BEGIN("rejected");
+    for (int c = 1; c < MSG_ERR_COUNT; c++) {
+        s[n++] = U64(msg_err_name((enum msg_err)c), st->rejected[c]);
+    }
+    s[n++] = END();
+    s[n++] = U64("stale", st->stale);
+    s[n++] = U64("rate_limited", st->rate_limited);
+    s[n++] = U64("send_drops", st->send_drops);
+    s[n++] = U64("challenges", st->challenges);
+    s[n++] = U64("suppressed", st->suppressed);
+    s[n++] = U64("objects", g->objects);
+    s[n++] = U64("moving", g->moving);
+    s[n++] = U64("subscribers", g->subscribers);
+    s[n++] = U64("groups", g->groups);
+    s[n++] = U64("sources", g->sources);
+    s[n++] = U64("sub_expired", st->sub_expired);
+    s[n++] = U64("frames", st->frames);
+    s[n++] = U64("frame_datagrams", st->frame_datagrams);
+    s[n++] = U64("ticks", st->ticks);
+    s[n++] = U64("overruns", st->overruns);
+    s[n++] = BEGIN("tick_us");
+    s[n++] = U64("p50", stats_hist_quantile(&st->tick_us, 0.50));
+    s[n++] = U64("p99", stats_hist_quantile(&st->tick_us, 0.99));
+    s[n++] = U64("max", st->tick_us.max);
+    s[n++] = END();
+    s[n++] = U64("rcvbuf", g->rcvbuf);
+    return msg_encode_stats(buf, cap, s, n, id);
+}

@@ -1,0 +1,70 @@
+/* daemon/stats.h: the daemon's counters and the tick-duration histogram behind the stats reply.
+ *
+ * Plain counters bumped on the hot paths (no allocation, no locking: one thread) and a fixed
+ * log-linear histogram of tick durations in microseconds, so p50/p99 cost O(1) to record and a
+ * bounded walk to read. Gauges (objects, subscribers, ...) are not stored twice: the server
+ * passes their current values when it encodes the reply. */
+#ifndef ORIENTD_STATS_H
+#define ORIENTD_STATS_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "msg.h"
+
+/* Histogram layout: values below 2^STATS_HIST_LINEAR_BITS us get a bucket each; above, every
+ * power of two is split into 2^STATS_HIST_SUB_BITS buckets (relative error under 1/16, 6%),
+ * up to 2^STATS_HIST_MAX_BITS us (about 67 s); larger values land in the last bucket. */
+#define STATS_HIST_LINEAR_BITS 6
+#define STATS_HIST_SUB_BITS    4
+#define STATS_HIST_MAX_BITS    26
+#define STATS_HIST_BUCKETS                                                                         \
+    ((1u << STATS_HIST_LINEAR_BITS) +                                                              \
+     ((STATS_HIST_MAX_BITS - STATS_HIST_LINEAR_BITS) << STATS_HIST_SUB_BITS))
+
+struct stats_hist {
+    uint64_t count;
+    uint64_t max;
+    uint64_t buckets[STATS_HIST_BUCKETS];
+};
+
+struct stats {
+    uint64_t datagrams_in, bytes_in;
+    uint64_t datagrams_out, bytes_out;
+    uint64_t requests[MSG_OP_COUNT]; /* valid requests by op (index MSG_OP_*) */
+    uint64_t updates_set, updates_rotate, deletes, expired;
+    uint64_t rejected[MSG_ERR_COUNT]; /* rejections by code (index MSG_ERR_*) */
+    uint64_t stale;                   /* updates dropped as stale (also in rejected) */
+    uint64_t rate_limited;            /* datagrams dropped by the token bucket */
+    uint64_t send_drops;              /* datagrams the socket would not take without blocking */
+    uint64_t challenges;              /* challenges sent */
+    uint64_t suppressed;              /* replies not sent: even a challenge exceeded 3x */
+    uint64_t frames,
+        frame_datagrams;       /* frames encoded (one per group per frame tick), parts sent */
+    uint64_t ticks, overruns;  /* overruns: ticks started a whole period late */
+    uint64_t sub_expired;      /* subscriptions that timed out */
+    struct stats_hist tick_us; /* tick durations, microseconds */
+};
+
+/* Current values the server reads at reply time. */
+struct stats_gauges {
+    uint64_t objects, moving, subscribers, groups, sources;
+    double uptime_s;
+    uint32_t rcvbuf; /* the SO_RCVBUF the kernel gave us, bytes */
+};
+
+/* Zeroes every counter. */
+void stats_init(struct stats *st);
+
+/* Records one value in the histogram: O(1), no allocation. */
+void stats_hist_record(struct stats_hist *h, uint64_t value);
+/* The value at quantile p in [0, 1] (the upper edge of its bucket, never above the maximum);
+ * 0 for an empty histogram. */
+uint64_t stats_hist_quantile(const struct stats_hist *h, double p);
+
+/* Encodes the stats reply: counters, the gauges, tick p50/p99/max in us. Returns the bytes
+ * written, or 0 if it does not fit cap (msg_encode_stats). */
+size_t stats_encode(const struct stats *st, const struct stats_gauges *g, char *buf, size_t cap,
+                    const struct msg_id *id);
+
+#endif /* ORIENTD_STATS_H */
