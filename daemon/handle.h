@@ -1,0 +1,25 @@
+/* daemon/handle.h: what orientd does with one received datagram. Owns the dispatch table of
+ * handle_<op> functions and the reply policy (amplification limit, challenges, error replies).
+ *
+ * Path: count it; look up its source (token bucket: over the rate, drop and count, with at most
+ * one rate_limited error a second); parse it with msg_parse_request (a rejection is counted by
+ * code and answered with an error); check its cookie; call the op's handler, which validates
+ * against the daemon's state, changes it and replies. Every reply to a source that has not
+ * proven its address (no valid cookie in this request) stays within 3 times the request's
+ * bytes: a bigger answer, and every subscribe, gets a challenge instead (or nothing, counted as
+ * suppressed, when even the challenge would be too big). Never crashes on any input. */
+#ifndef ORIENTD_HANDLE_H
+#define ORIENTD_HANDLE_H
+
+#include <stddef.h>
+#include <sys/socket.h>
+
+struct server;
+
+/* The amplification factor of RFC 9000 section 8. */
+#define HANDLE_AMPLIFICATION 3
+
+/* Handles one datagram of len bytes from `from` at the current daemon time. */
+void handle_datagram(struct server *s, const struct sockaddr *from, const char *buf, size_t len);
+
+#endif /* ORIENTD_HANDLE_H */

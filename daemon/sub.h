@@ -1,0 +1,121 @@
+/* daemon/sub.h: subscribers and their groups. Owns every struct subscriber and struct
+ * sub_group, the hash index of subscribers by exact source address, the hash index of groups by
+ * (filter set, frame interval), and the expiry order.
+ *
+ * A group gathers the subscribers that want the same frames: the same set of globs (order and
+ * duplicates do not matter) and the same interval `every` (a frame every `every` ticks). The
+ * tick encodes one frame per group and sends that buffer to each member, so encoding cost grows
+ * with groups, not subscribers. Groups are created and freed with their first and last member.
+ *
+ * Expiry: every subscription lasts the same timeout, so the order of (re)subscription is the
+ * order of expiry; a renewal moves the subscriber to the newest end and sub_expire takes from
+ * the oldest end in O(1) per expired subscriber. No per-tick scan.
+ *
+ * Costs: find, subscribe, renew, unsubscribe are O(1) amortized (indexes double as they fill);
+ * memory is recycled through free lists and freed by sub_table_close. No I/O. */
+#ifndef ORIENTD_SUB_H
+#define ORIENTD_SUB_H
+
+#include <netinet/in.h>
+#include <stdbool.h>
+#include <stdint.h>
+#include <sys/socket.h>
+
+#include "msg.h"
+
+/* A source address exactly as the socket reported it (IPv4 or IPv6 with port). */
+struct sub_addr {
+    union {
+        struct sockaddr sa;
+        struct sockaddr_in in4;
+        struct sockaddr_in6 in6;
+    } u;
+    socklen_t len;
+};
+
+struct subscriber;
+
+struct sub_group {
+    uint32_t every;                          /* ticks between frames, >= 1 */
+    size_t n_filters;                        /* 0: everything */
+    struct msg_glob filters[MSG_FILTER_MAX]; /* sorted, no duplicates */
+    bool match_all;                          /* no filters, or one of them is "*": skip fnmatch */
+    uint64_t hash;
+    struct subscriber *members; /* doubly linked through group_prev/group_next */
+    uint32_t n_members;
+    /* Frame schedule, kept here for the tick (sub_ never reads these beyond setting them up).
+     * A new group frames at the next tick, full. */
+    uint64_t next_frame_tick; /* send a frame when tick >= this; 0 = next tick */
+    uint64_t last_frame_tick; /* tick of the previous frame; 0 = none yet */
+    double next_keyframe_t;   /* daemon clock of the next full frame */
+    bool need_full;           /* a member joined since the last frame */
+    struct sub_group *hash_next;
+    struct sub_group *prev, *next; /* every live group */
+};
+
+struct subscriber {
+    struct sub_addr addr;
+    uint64_t hash;
+    double expires; /* daemon clock, seconds */
+    struct sub_group *group;
+    struct subscriber *group_prev, *group_next;
+    struct subscriber *hash_next;
+    struct subscriber *older, *newer; /* expiry order */
+};
+
+struct sub_table {
+    struct subscriber **buckets;
+    uint32_t nbuckets, count, max_subscribers;
+    struct sub_group **gbuckets;
+    uint32_t ngbuckets, gcount;
+    struct sub_group *groups;           /* every live group */
+    struct subscriber *oldest, *newest; /* expiry order */
+    struct subscriber *free_subs;
+    struct sub_group *free_groups;
+    unsigned char key[16]; /* crypto_shorthash key for both indexes */
+};
+
+/* ---- Lifecycle ------------------------------------------------------------------------ */
+
+/* An empty table for at most max_subscribers (>= 1). MSG_OK, or MSG_ERR_INTERNAL if libsodium or
+ * malloc fails (nothing to close then). */
+enum msg_err sub_table_init(struct sub_table *t, uint32_t max_subscribers);
+/* Frees every subscriber and group, live or recycled. Accepts NULL and a closed table. */
+void sub_table_close(struct sub_table *t);
+
+/* ---- Per request ---------------------------------------------------------------------- */
+
+/* Fills a from a sockaddr of length len (AF_INET or AF_INET6); false for any other family. */
+bool sub_addr_set(struct sub_addr *a, const struct sockaddr *sa, socklen_t len);
+
+/* The subscriber at exactly this address, or NULL. */
+struct subscriber *sub_find(const struct sub_table *t, const struct sub_addr *a);
+
+/* Subscribes a, or renews it: expires = now + timeout_s. The globs (n of them, 0 = all) and the
+ * interval `every` select its group; a subscriber whose globs or interval changed moves to the
+ * matching group. *out and *created are set on MSG_OK. MSG_ERR_TOO_MANY_SUBSCRIBERS when a new
+ * subscriber would be one too many; MSG_ERR_INTERNAL if memory runs out (nothing changes). */
+enum msg_err sub_subscribe(struct sub_table *t, const struct sub_addr *a,
+                           const struct msg_glob *globs, size_t n, uint32_t every, double now,
+                           double timeout_s, struct subscriber **out, bool *created);
+
+/* Removes s (the pointer dies); its group goes with its last member. */
+void sub_unsubscribe(struct sub_table *t, struct subscriber *s);
+
+/* Removes every subscriber whose expiry is at or before now; returns how many. */
+uint32_t sub_expire(struct sub_table *t, double now);
+
+/* ---- Used by the tick ----------------------------------------------------------------- */
+
+/* True if a name of len bytes matches any of g's globs (fnmatch, flags 0). */
+bool sub_group_matches(const struct sub_group *g, const char *name, size_t len);
+
+/* Live subscribers and groups. */
+uint32_t sub_count(const struct sub_table *t);
+uint32_t sub_group_count(const struct sub_table *t);
+
+/* The frame interval for a wanted rate: ceil(tick_hz / hz), at least 1; hz <= 0 (absent) or
+ * above tick_hz gives 1. */
+uint32_t sub_every(double tick_hz, double hz);
+
+#endif /* ORIENTD_SUB_H */
