@@ -92,9 +92,9 @@ bool source_may_send_rate_error(struct source *src, double now);
 void source_observe_clock(struct source *src, double sender_t, double arrival);
 
 /* sender_t on the daemon clock: sender_t + the smallest arrival - t seen in the last
- * SOURCE_CLOCK_SLOTS seconds before arrival (the least delayed datagram best shows the offset).
- * Without an estimate in the window, or for non-finite sender_t, returns arrival. Call
- * source_observe_clock for the datagram first; the result is then never after arrival. */
+ * SOURCE_CLOCK_SLOTS seconds before arrival (the least delayed datagram best shows the offset),
+ * and never after arrival (a sample cannot come from the future). Without an estimate in the
+ * window, or for non-finite sender_t, returns arrival. Call source_observe_clock first. */
 double source_to_daemon_time(const struct source *src, double sender_t, double arrival);
 
 #endif /* ORIENTD_SOURCE_H */

@@ -1,1 +1,11 @@
-# tests/unit/daemon: tests (filled in by their issue)
+# tests/unit/daemon: cmocka tests of the daemon's state modules, one executable per module
+# (daemon/state.cmake's orientd_state). Each is a ctest test named after its module.
+orient_unit_test(NAME test_serial SOURCES test_serial.c LIBS orientd_state)
+orient_unit_test(NAME test_store SOURCES test_store.c LIBS orientd_state)
+# orient_unit_test(NAME test_interp SOURCES test_interp.c LIBS orientd_state)  # pending
+# orient_unit_test(NAME test_smooth SOURCES test_smooth.c LIBS orientd_state)  # pending
+# orient_unit_test(NAME test_source SOURCES test_source.c LIBS orientd_state)  # pending
+# orient_unit_test(NAME test_cookie SOURCES test_cookie.c LIBS orientd_state)  # pending
+
+# The server's unit tests, if its owner adds them, live in their own file beside these.
+include(${CMAKE_CURRENT_LIST_DIR}/server_tests.cmake OPTIONAL)

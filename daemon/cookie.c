@@ -1,0 +1,100 @@
+/* daemon/cookie.c: stateless address-validation cookies (see cookie.h for the contract).
+ *
+ * The hashed message is the normalized address of source.h (family, port, scope, address: the
+ * same bytes for the same endpoint however the sockaddr was filled) followed by the window
+ * index as 8 little-endian bytes, so the cookie does not depend on the host's byte order. */
+#include "cookie.h"
+
+#include <math.h>
+#include <sodium.h>
+#include <stdint.h>
+#include <string.h>
+
+#include "source.h"
+
+_Static_assert(sizeof(((struct cookie_key *)0)->k) == crypto_generichash_KEYBYTES,
+               "cookie key size is libsodium's generichash key size");
+
+int cookie_init(struct cookie_key *key)
+{
+    if (sodium_init() < 0)
+        return -1;
+    randombytes_buf(key->k, sizeof key->k);
+    return 0;
+}
+
+void cookie_close(struct cookie_key *key)
+{
+    if (key != NULL)
+        sodium_memzero(key->k, sizeof key->k);
+}
+
+/* floor(now / window) into *w; false for a time no cookie can belong to. */
+static bool window_of(double now, int64_t *w)
+{
+    if (!isfinite(now) || now < 0 || now > 1e15)
+        return false;
+    *w = (int64_t)floor(now / COOKIE_WINDOW_S);
+    return true;
+}
+
+/* The hex cookie of address a in window w (COOKIE_HEX_LEN digits and a NUL). */
+static void make_hex(const struct cookie_key *key, const struct source_addr *a, int64_t w,
+                     char out[COOKIE_HEX_LEN + 1])
+{
+    unsigned char msg[sizeof *a + 8];
+    unsigned char hash[COOKIE_HASH_BYTES];
+    uint64_t uw = (uint64_t)w;
+
+    memcpy(msg, a, sizeof *a);
+    for (int i = 0; i < 8; i++)
+        msg[sizeof *a + (size_t)i] = (unsigned char)(uw >> (8 * i));
+    crypto_generichash(hash, sizeof hash, msg, sizeof msg, key->k, sizeof key->k);
+    sodium_bin2hex(out, COOKIE_HEX_LEN + 1, hash, sizeof hash);
+}
+
+size_t cookie_make(const struct cookie_key *key, const struct sockaddr *sa, double now,
+                   char out[COOKIE_HEX_LEN + 1])
+{
+    struct source_addr a;
+    int64_t w;
+
+    out[0] = '\0';
+    if (!window_of(now, &w) || !source_addr_from_sockaddr(sa, &a))
+        return 0;
+    make_hex(key, &a, w, out);
+    return COOKIE_HEX_LEN;
+}
+
+/* Lower-cases len hex digits into out; false on any other byte. */
+static bool lower_hex(const char *hex, size_t len, char *out)
+{
+    for (size_t i = 0; i < len; i++) {
+        char c = hex[i];
+        if (c >= 'A' && c <= 'F')
+            c = (char)(c - 'A' + 'a');
+        if (!((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f')))
+            return false;
+        out[i] = c;
+    }
+    return true;
+}
+
+bool cookie_check(const struct cookie_key *key, const struct sockaddr *sa, const char *hex,
+                  size_t len, double now)
+{
+    struct source_addr a;
+    char got[COOKIE_HEX_LEN], cur[COOKIE_HEX_LEN + 1], prev[COOKIE_HEX_LEN + 1];
+    int64_t w;
+
+    if (hex == NULL || len != COOKIE_HEX_LEN || !lower_hex(hex, len, got))
+        return false;
+    if (!window_of(now, &w) || !source_addr_from_sockaddr(sa, &a))
+        return false;
+    make_hex(key, &a, w, cur);
+    make_hex(key, &a, w - 1, prev);
+    /* Both comparisons always run: the time taken says nothing about which window matched. */
+    bool ok_cur = sodium_memcmp(got, cur, COOKIE_HEX_LEN) == 0;
+    bool ok_prev = w > 0 && sodium_memcmp(got, prev, COOKIE_HEX_LEN) == 0;
+    return ok_cur || ok_prev;
+}

@@ -1,0 +1,198 @@
+/* daemon/smooth.c: applying updates to objects and stepping moving objects (see smooth.h).
+ *
+ * Follow decays the angle to the target by exactly exp(-dt / tau) per step: quat_slerp moves at
+ * constant angular speed, so a fraction f of the way leaves (1 - f) of the angle, and
+ * f = -expm1(-dt / tau) keeps full precision for dt much smaller than tau. */
+#include "smooth.h"
+
+#include <math.h>
+
+#include "interp.h"
+
+void smooth_config_default(struct smooth_config *c)
+{
+    c->tau_s = SMOOTH_TAU_DEFAULT_S;
+    c->max_rad_per_s = 0;
+    c->settle_rad = SMOOTH_SETTLE_DEFAULT_RAD;
+    c->interp_delay_s = SMOOTH_INTERP_DELAY_DEFAULT;
+    c->max_extrapolate_s = 0;
+    c->default_mode = MSG_MODE_FOLLOW;
+}
+
+bool smooth_update_from_request(const struct msg_request *req, double sample_t,
+                                struct smooth_update *u)
+{
+    if (req->op == MSG_OP_SET)
+        u->op = SMOOTH_SET;
+    else if (req->op == MSG_OP_ROTATE)
+        u->op = req->frame == MSG_FRAME_LOCAL ? SMOOTH_ROTATE_LOCAL : SMOOTH_ROTATE_WORLD;
+    else
+        return false;
+    u->q = req->q;
+    u->mode = req->mode;
+    u->teleport = req->teleport;
+    u->sample_t = sample_t;
+    return true;
+}
+
+static bool same_quat(quat a, quat b)
+{
+    return a.w == b.w && a.x == b.x && a.y == b.y && a.z == b.z;
+}
+
+/* Sets shown to q and records the change, if it is one (or always, when force). */
+static void show(struct store *s, struct store_object *o, quat q, uint64_t tick, bool force)
+{
+    if (!force && same_quat(o->shown, q))
+        return;
+    o->shown = q;
+    store_mark_changed(s, o, tick);
+}
+
+static bool valid_mode(enum msg_mode m)
+{
+    return m == MSG_MODE_SNAP || m == MSG_MODE_FOLLOW || m == MSG_MODE_INTERP;
+}
+
+static enum msg_mode resolve_mode(const struct smooth_config *c, const struct store_object *o,
+                                  enum msg_mode requested)
+{
+    if (valid_mode(requested))
+        return requested;
+    if (o->updates > 0)
+        return o->mode;
+    return valid_mode(c->default_mode) ? c->default_mode : MSG_MODE_FOLLOW;
+}
+
+/* The composed target, renormalized so that long chains of rotates do not drift off unit. */
+static quat compose(quat target, const struct smooth_update *u)
+{
+    quat q = u->q, out;
+    if (u->op == SMOOTH_ROTATE_WORLD)
+        q = quat_mul(u->q, target);
+    else if (u->op == SMOOTH_ROTATE_LOCAL)
+        q = quat_mul(target, u->q);
+    if (!quat_normalize(q, &out))
+        return target; /* only for non-unit garbage, which the codec never passes */
+    return out;
+}
+
+/* Interp: puts the new sample in o's ring; the target becomes the newest sample. A ring that
+ * starts in an object already shown elsewhere (a switch from follow or snap) is seeded with
+ * shown at the current render time, so the switch blends instead of jumping. */
+static enum msg_err add_sample(const struct smooth_config *c, struct store *s,
+                               struct store_object *o, const struct smooth_update *u, quat q,
+                               double now, bool restart)
+{
+    struct interp_ring *ring = store_ring(s, o);
+    if (ring == NULL)
+        return MSG_ERR_INTERNAL;
+    double rt = now - c->interp_delay_s;
+    if (restart || o->mode != MSG_MODE_INTERP) {
+        interp_reset(ring);
+        if (!restart && rt < u->sample_t)
+            interp_add(ring, rt, o->shown);
+    }
+    interp_add(ring, u->sample_t, q);
+    uint32_t n = interp_count(ring);
+    o->target = n > 0 ? ring->s[n - 1].q : q; /* empty only if sample_t was not finite */
+    return MSG_OK;
+}
+
+enum msg_err smooth_apply(const struct smooth_config *c, struct store *s, struct store_object *o,
+                          const struct smooth_update *u, double now, uint64_t tick)
+{
+    bool first = o->updates == 0;
+    enum msg_mode mode = resolve_mode(c, o, u->mode);
+    quat target = compose(o->target, u);
+
+    if (mode == MSG_MODE_INTERP) {
+        enum msg_err err = add_sample(c, s, o, u, target, now, first || u->teleport);
+        if (err != MSG_OK)
+            return err;
+    } else {
+        o->target = target;
+    }
+    o->mode = mode;
+    if (first || u->teleport) {
+        show(s, o, o->target, tick, true);
+        store_set_moving(s, o, false);
+    } else if (mode == MSG_MODE_SNAP) {
+        show(s, o, o->target, tick, false);
+        store_set_moving(s, o, false);
+    } else if (mode == MSG_MODE_INTERP || !same_quat(o->shown, o->target)) {
+        store_set_moving(s, o, true);
+    }
+    store_touch(s, o, now);
+    return MSG_OK;
+}
+
+/* Follow: one exponential step toward the target; false once settled on it. */
+static bool step_follow(const struct smooth_config *c, struct store *s, struct store_object *o,
+                        double dt, uint64_t tick)
+{
+    double angle = quat_angle(o->shown, o->target);
+
+    if (!(angle > c->settle_rad)) { /* NaN too: never leave an object stuck on garbage */
+        show(s, o, o->target, tick, false);
+        return false;
+    }
+    if (!(dt > 0) || !isfinite(dt))
+        return true;
+    double f = c->tau_s > 0 ? -expm1(-dt / c->tau_s) : 1.0;
+    if (c->max_rad_per_s > 0 && f * angle > c->max_rad_per_s * dt)
+        f = c->max_rad_per_s * dt / angle;
+    if ((1.0 - f) * angle <= c->settle_rad) {
+        show(s, o, o->target, tick, false);
+        return false;
+    }
+    show(s, o, quat_slerp(o->shown, o->target, f), tick, false);
+    return true;
+}
+
+/* Interp: shown = the ring at render time; moving while later render times can differ. */
+static bool step_interp(const struct smooth_config *c, struct store *s, struct store_object *o,
+                        double now, uint64_t tick)
+{
+    double rt = now - c->interp_delay_s;
+    quat q;
+
+    if (o->ring == NULL || !interp_sample(o->ring, rt, c->max_extrapolate_s, &q)) {
+        show(s, o, o->target, tick, false);
+        return false;
+    }
+    show(s, o, q, tick, false);
+    return interp_in_motion(o->ring, rt, c->max_extrapolate_s);
+}
+
+bool smooth_step(const struct smooth_config *c, struct store *s, struct store_object *o, double now,
+                 double dt, uint64_t tick)
+{
+    bool moving;
+
+    if (o->mode == MSG_MODE_INTERP) {
+        moving = step_interp(c, s, o, now, tick);
+    } else if (o->mode == MSG_MODE_SNAP) {
+        show(s, o, o->target, tick, false);
+        moving = false;
+    } else {
+        moving = step_follow(c, s, o, dt, tick);
+    }
+    if (!moving)
+        store_set_moving(s, o, false);
+    return moving;
+}
+
+uint32_t smooth_tick(const struct smooth_config *c, struct store *s, double now, double dt,
+                     uint64_t tick)
+{
+    uint32_t changed = 0;
+    struct store_object *next;
+
+    for (struct store_object *o = store_moving_first(s); o != NULL; o = next) {
+        next = store_moving_next(o);
+        smooth_step(c, s, o, now, dt, tick);
+        changed += o->shown_tick == tick;
+    }
+    return changed;
+}
