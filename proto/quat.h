@@ -186,7 +186,8 @@ quat quat_nlerp(quat a, quat b, double t);
 
 /* Spherical linear interpolation along the shorter arc at constant angular speed, t in [0, 1]
  * (outside: extrapolation). Exactly a at t = 0 and b (negated if dot(a, b) < 0) at t = 1;
- * renormalized; nlerp below QUAT_SLERP_MIN_ANGLE. Assumes unit a, b. */
+ * renormalized; nlerp below QUAT_SLERP_MIN_ANGLE. Assumes unit a, b; zero or non-finite input (or
+ * t) gives the identity except at exactly t = 0 and t = 1. */
 quat quat_slerp(quat a, quat b, double t);
 
 /* Rotation angle between two orientations, in [0, pi] (q and -q alike), accurate at small and large
