@@ -7,7 +7,7 @@ BUILD     ?= build
 ASAN      ?= build-asan
 CTEST_ARGS ?= --output-on-failure -j$(JOBS)
 
-.PHONY: all deps build build-asan run test test-release test-asan format lint fuzz clean
+.PHONY: all deps build build-asan run test test-release test-asan bench format lint fuzz clean
 
 all: build
 
@@ -32,6 +32,11 @@ test-asan: build-asan
 	ctest --test-dir $(ASAN) $(CTEST_ARGS)
 
 test: test-release test-asan
+
+bench: deps
+	cmake -S . -B build-bench -DCMAKE_BUILD_TYPE=Release
+	cmake --build build-bench -j$(JOBS)
+	bench/run build-bench
 
 format:
 	clang-format -i $$(git ls-files '*.c' '*.h')

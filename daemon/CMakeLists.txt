@@ -1,3 +1,3 @@
-# orientd: the daemon. Its modules form a library so that unit tests can link them.
-add_executable(orientd main.c)
-target_link_libraries(orientd PRIVATE orient_proto PkgConfig::LIBUV orient_options)
+# orientd: the daemon. Its modules form libraries so that unit tests can link them.
+include(${CMAKE_CURRENT_SOURCE_DIR}/state.cmake)
+include(${CMAKE_CURRENT_SOURCE_DIR}/server.cmake)
