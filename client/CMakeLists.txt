@@ -1,3 +1,20 @@
-# orientctl: the command-line client.
+# orientctl: the command-line client. Its modules form a library so that unit tests can link
+# them; main.c only calls cli_parse and cli_run.
+add_library(orientctl_lib STATIC
+  args.c        # numbers and ORIENTATION options
+  cli.c         # option tables, help, parsing, dispatch
+  conn.c        # UDP request/reply, timeout, cookie handshake
+  output.c      # round-trip numbers, orientations, JSON lines
+  session.c     # subscribe, renew, unsubscribe (watch, monitor)
+  objtab.c      # monitor's per-object table
+  cmd_update.c  # set, rotate, spin
+  cmd_query.c   # get, list, delete, stats, ping, send
+  cmd_watch.c   # watch
+  cmd_monitor.c # monitor
+)
+target_include_directories(orientctl_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(orientctl_lib PUBLIC orient_proto PkgConfig::LIBUV PkgConfig::CJSON
+  PRIVATE orient_options)
+
 add_executable(orientctl main.c)
-target_link_libraries(orientctl PRIVATE orient_proto PkgConfig::LIBUV orient_options)
+target_link_libraries(orientctl PRIVATE orientctl_lib orient_options)

@@ -1,13 +1,14 @@
-/* orientctl entry point: until the client's issue lands it only knows --help and --version. */
-#include <stdio.h>
-#include <string.h>
+/* orientctl entry point: parse the command line, run the command, exit with its status. */
+#include <stdlib.h>
+
+#include "cli.h"
 
 int main(int argc, char **argv)
 {
-    if (argc > 1 && strcmp(argv[1], "--version") == 0) {
-        printf("orientctl %s\n", ORIENT_VERSION);
-        return 0;
-    }
-    printf("usage: orientctl [--help] [--version]\n");
-    return argc > 1 && strcmp(argv[1], "--help") == 0 ? 0 : 2;
+    struct cli_args args;
+    int rc =
+        cli_parse(argc, argv, getenv("ORIENT_HOST"), getenv("ORIENT_PORT"), &args, stdout, stderr);
+    if (rc != CLI_OK || args.cmd == NULL)
+        return rc;
+    return cli_run(&args);
 }

@@ -1,0 +1,561 @@
+/* client/cli.c: orientctl's option tables, help texts and parser (see cli.h).
+ *
+ * The parser is table-driven rather than getopt_long: each option takes a fixed number of
+ * values, so "--quat 1 -0.5 0 0" reads -0.5 as a value, and "--euler" can take three angles in
+ * set/rotate but one sequence in get/watch. The help texts document every output format. */
+#include "cli.h"
+
+#include <stdarg.h>
+#include <string.h>
+
+#include "cmd.h"
+
+/* ---- Options --------------------------------------------------------------------------- */
+
+enum cli_opt_id {
+    OPT_HOST,
+    OPT_PORT,
+    OPT_TIMEOUT,
+    OPT_JSON,
+    OPT_VERBOSE,
+    OPT_HELP,
+    OPT_VERSION,
+    /* per command; each is one bit of struct cli_command.options */
+    OPT_QUAT,
+    OPT_AXIS_ANGLE,
+    OPT_ROTVEC,
+    OPT_EULER3,
+    OPT_ORDER,
+    OPT_DEG,
+    OPT_MODE,
+    OPT_SEQ,
+    OPT_LOCAL,
+    OPT_TELEPORT,
+    OPT_SHOW_EULER,
+    OPT_HZ,
+    OPT_COUNT,
+    OPT_DURATION,
+    OPT_AXIS,
+    OPT_DPS,
+};
+
+#define BIT(o) (1u << (o))
+#define ORIENT_OPTS                                                                                \
+    (BIT(OPT_QUAT) | BIT(OPT_AXIS_ANGLE) | BIT(OPT_ROTVEC) | BIT(OPT_EULER3) | BIT(OPT_ORDER) |    \
+     BIT(OPT_DEG) | BIT(OPT_MODE) | BIT(OPT_SEQ) | BIT(OPT_TELEPORT))
+
+struct cli_opt {
+    const char *long_name;
+    char short_name;
+    int nargs;
+    enum cli_opt_id id;
+};
+
+static const struct cli_opt global_opts[] = {
+    {"--host", 'H', 1, OPT_HOST},       {"--port", 'p', 1, OPT_PORT},
+    {"--timeout", 0, 1, OPT_TIMEOUT},   {"--json", 0, 0, OPT_JSON},
+    {"--verbose", 'v', 0, OPT_VERBOSE}, {"--help", 'h', 0, OPT_HELP},
+    {"--version", 0, 0, OPT_VERSION},
+};
+
+static const struct cli_opt command_opts[] = {
+    {"--quat", 0, 4, OPT_QUAT},        {"--axis-angle", 0, 4, OPT_AXIS_ANGLE},
+    {"--rotvec", 0, 3, OPT_ROTVEC},    {"--euler", 0, 3, OPT_EULER3},
+    {"--order", 0, 1, OPT_ORDER},      {"--deg", 0, 0, OPT_DEG},
+    {"--mode", 0, 1, OPT_MODE},        {"--seq", 0, 1, OPT_SEQ},
+    {"--local", 0, 0, OPT_LOCAL},      {"--teleport", 0, 0, OPT_TELEPORT},
+    {"--euler", 0, 1, OPT_SHOW_EULER}, {"--hz", 0, 1, OPT_HZ},
+    {"--count", 'c', 1, OPT_COUNT},    {"--duration", 'd', 1, OPT_DURATION},
+    {"--axis", 0, 3, OPT_AXIS},        {"--dps", 0, 1, OPT_DPS},
+};
+
+#define N_ELEMS(a) (sizeof(a) / sizeof((a)[0]))
+
+/* ---- Commands and their help ----------------------------------------------------------- */
+
+#define ORIENT_HELP                                                                                \
+    "ORIENTATION is exactly one of:\n"                                                             \
+    "  --quat W X Y Z           a quaternion, scalar first (normalized by the daemon)\n"           \
+    "  --axis-angle X Y Z A     rotation by angle A about axis (X, Y, Z)\n"                        \
+    "  --rotvec X Y Z           rotation vector: axis times angle\n"                               \
+    "  --euler A B C            Euler angles in the order of --order (default ZYX: upper-case\n"   \
+    "                           intrinsic, lower-case extrinsic, the 24 sequences of scipy)\n"     \
+    "  --deg                    angles in degrees (default radians)\n"                             \
+    "The client converts it to a quaternion and sends \"q\":[w,x,y,z].\n"                          \
+    "Options:\n"                                                                                   \
+    "  --mode snap|follow|interp  smoothing of this object (default: the daemon's --mode)\n"       \
+    "  --seq N                  sequence number (0..4294967295); older ones are stale\n"           \
+    "  --teleport               jump: the broadcast orientation is set at once\n"
+
+static const struct cli_command commands[] = {
+    {"set", 1, 1, "set NAME ORIENTATION [--mode M] [--seq N] [--teleport]",
+     "replace an object's target orientation",
+     "Replaces NAME's target orientation and waits for the daemon's ack. Prints nothing on\n"
+     "success (-v: a confirmation line; --json: the ack as received).\n" ORIENT_HELP,
+     ORIENT_OPTS, cmd_set},
+    {"rotate", 1, 1, "rotate NAME ORIENTATION [--local] [--mode M] [--seq N]",
+     "compose a rotation onto an object's target",
+     "Composes ORIENTATION onto NAME's target and waits for the ack: in the world frame,\n"
+     "target = delta * target; with --local, target = target * delta. An unknown NAME starts\n"
+     "from the identity. Prints nothing on success (-v: a confirmation; --json: the ack).\n"
+     "  --local                  compose in the object's own frame\n" ORIENT_HELP,
+     ORIENT_OPTS | BIT(OPT_LOCAL), cmd_rotate},
+    {"get", 1, 1, "get NAME [--euler ORDER] [--deg]", "show one object",
+     "Shows NAME, one 'key value...' line each, keys padded to 16 columns:\n"
+     "  name      NAME\n"
+     "  q         W X Y Z          the broadcast (smoothed) orientation\n"
+     "  target    W X Y Z          the target orientation\n"
+     "  q.axis    X Y Z ANGLE      axis-angle of q (angle in [0, pi], or degrees with --deg)\n"
+     "  q.euler   ORDER A B C      with --euler ORDER: Euler angles of q\n"
+     "  target.axis, target.euler  the same for the target\n"
+     "  age       SECONDS          since the last update\n"
+     "  updates   N                updates applied\n"
+     "  mode      snap|follow|interp\n"
+     "Numbers have enough digits to round-trip. --json prints the daemon's reply as received.\n"
+     "  --euler ORDER            also show Euler angles in ORDER (e.g. ZYX, xyz)\n"
+     "  --deg                    angles in degrees\n",
+     BIT(OPT_SHOW_EULER) | BIT(OPT_DEG), cmd_get},
+    {"list", 0, 1, "list [GLOB]", "list object names",
+     "Prints every object name (matching the fnmatch GLOB, e.g. 'arm/*'), one per line,\n"
+     "following the daemon's pages. --json: {\"names\":[...]}.\n",
+     0, cmd_list},
+    {"delete", 1, 1, "delete NAME", "delete an object",
+     "Deletes NAME and waits for the ack. Prints nothing on success (-v: a confirmation;\n"
+     "--json: the ack). An unknown NAME is the daemon's error unknown_name (exit 1).\n",
+     0, cmd_delete},
+    {"stats", 0, 0, "stats", "show the daemon's counters",
+     "Prints the daemon's counters as a table, one 'key value' line each, nested counters as\n"
+     "'group.key' (e.g. rejected.bad_json). --json prints the daemon's reply as received.\n",
+     0, cmd_stats},
+    {"ping", 0, 0, "ping [--count N]", "measure the round-trip time",
+     "Sends ping and prints one line per pong:\n"
+     "  pong HOST PORT rtt_ms=MS t=DAEMON_CLOCK_SECONDS\n"
+     "--json: one {\"op\":\"pong\",\"host\":..,\"port\":..,\"rtt_ms\":..,\"t\":..} per line.\n"
+     "  -c, --count N            send N pings, one after the other (default 1)\n",
+     BIT(OPT_COUNT), cmd_ping},
+    {"watch", 0, CLI_MAX_GLOBS,
+     "watch [GLOB...] [--hz N] [--count N] [--duration S] [--euler ORDER] [--deg]",
+     "print the state frames of a subscription",
+     "Subscribes to the objects matching the GLOBs (default all), renews before the\n"
+     "subscription expires, and prints every object of every frame, one aligned line each:\n"
+     "  TICK NAME W X Y Z [A B C]   (A B C: Euler angles when --euler ORDER is given)\n"
+     "and '-' TICK NAME for a removed name. --json: each frame datagram as received, one per\n"
+     "line (NDJSON). Ends, unsubscribing, on Ctrl-C, after N frames or S seconds.\n"
+     "  --hz N                   frames per second (default: the daemon's tick rate)\n"
+     "  -c, --count N            stop after N frames\n"
+     "  -d, --duration S         stop after S seconds\n"
+     "  --euler ORDER, --deg     add Euler angles (radians, or degrees)\n",
+     BIT(OPT_HZ) | BIT(OPT_COUNT) | BIT(OPT_DURATION) | BIT(OPT_SHOW_EULER) | BIT(OPT_DEG),
+     cmd_watch},
+    {"monitor", 0, CLI_MAX_GLOBS, "monitor [GLOB...] [--hz N] [--duration S]",
+     "a live per-object table, refreshed every second",
+     "Subscribes and, once a second, shows one row per object:\n"
+     "  NAME UPD/S FRM/S LOST AGE W X Y Z\n"
+     "UPD/S: frames per second that changed its orientation; FRM/S: frames per second that\n"
+     "carried it; LOST: frames it missed that should have reached this subscriber (gaps in\n"
+     "the tick numbers while it was moving, and keyframes without it); AGE: seconds since its\n"
+     "orientation last changed; then the orientation. A summary row follows with the\n"
+     "subscription's frames/s and losses and the daemon's own counters from stats.\n"
+     "--json: one JSON object per second instead. Ends on Ctrl-C or after S seconds.\n"
+     "  --hz N                   frames per second to subscribe at\n"
+     "  -d, --duration S         stop after S seconds\n",
+     BIT(OPT_HZ) | BIT(OPT_DURATION), cmd_monitor},
+    {"spin", 1, 1, "spin NAME --axis X Y Z --dps RATE [--hz 30] [--duration S] [--mode M]",
+     "send a steadily rotating orientation",
+     "Sends NAME a rotation about the axis at RATE degrees per second, --hz times a second,\n"
+     "with seq and t (seconds since the start), until Ctrl-C or S seconds. The first update\n"
+     "asks for an ack, so a missing daemon is noticed; the rest are fire-and-forget.\n"
+     "-v prints each update sent.\n"
+     "  --axis X Y Z             rotation axis (required)\n"
+     "  --dps RATE               degrees per second (required)\n"
+     "  --hz N                   updates per second (default 30)\n"
+     "  -d, --duration S         stop after S seconds\n"
+     "  --mode snap|follow|interp  smoothing mode sent with each update\n",
+     BIT(OPT_AXIS) | BIT(OPT_DPS) | BIT(OPT_HZ) | BIT(OPT_DURATION) | BIT(OPT_MODE), cmd_spin},
+    {"send", 1, 1, "send JSON", "send one raw datagram and print the reply",
+     "Sends JSON as one datagram, as is, and prints the reply as received. No cookie handshake\n"
+     "is done: a challenge is printed like any reply. Exit 1 if the reply is an error. A set\n"
+     "or rotate without \"ack\":true gets no reply on success: orientctl then waits for the\n"
+     "timeout in case of an error and exits 0.\n",
+     0, cmd_send},
+};
+
+static const struct cli_command *find_command(const char *name)
+{
+    for (size_t i = 0; i < N_ELEMS(commands); i++) {
+        if (strcmp(commands[i].name, name) == 0)
+            return &commands[i];
+    }
+    return NULL;
+}
+
+static void print_general_help(FILE *f)
+{
+    fprintf(f, "usage: orientctl [OPTIONS] COMMAND [ARGS...]\n"
+               "\n"
+               "The command-line client of orientd (JSON over UDP).\n"
+               "\n"
+               "Options (before or after the command):\n"
+               "  -H, --host HOST   daemon host name or address, IPv4 or IPv6\n"
+               "                    (default " CLI_DEFAULT_HOST ", or $ORIENT_HOST)\n"
+               "  -p, --port PORT   daemon UDP port (default 47800, or $ORIENT_PORT)\n"
+               "      --timeout MS  how long to wait for each reply (default 1000)\n"
+               "      --json        machine-readable output\n"
+               "  -v, --verbose     say what was done\n"
+               "  -h, --help        this help; 'orientctl COMMAND --help' for a command\n"
+               "      --version     print the version\n"
+               "\n"
+               "Commands:\n");
+    for (size_t i = 0; i < N_ELEMS(commands); i++)
+        fprintf(f, "  %-8s %s\n", commands[i].name, commands[i].summary);
+    fprintf(f, "\n"
+               "Exit status: 0 success; 1 the daemon answered with an error (code and detail on\n"
+               "stderr); 2 usage error; 3 no answer within the timeout.\n");
+}
+
+static void print_command_help(FILE *f, const struct cli_command *c)
+{
+    fprintf(f, "usage: orientctl [OPTIONS] %s\n\n%s\n%s", c->synopsis, c->summary, c->help);
+    fprintf(f, "Global options: -H HOST, -p PORT, --timeout MS, --json, -v (see orientctl "
+               "--help).\n");
+}
+
+/* ---- Parsing --------------------------------------------------------------------------- */
+
+/* Parser state: what is seen so far, for the checks that need the whole line. */
+struct parse {
+    struct cli_args *a;
+    FILE *err;
+    bool help, version;
+    int orient_forms; /* ORIENTATION options given */
+    bool order_given;
+};
+
+static int usage(struct parse *p, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
+static int usage(struct parse *p, const char *fmt, ...)
+{
+    va_list ap;
+    fputs("orientctl: ", p->err);
+    va_start(ap, fmt);
+    vfprintf(p->err, fmt, ap);
+    va_end(ap);
+    if (p->a->cmd)
+        fprintf(p->err, " (see 'orientctl %s --help')\n", p->a->cmd->name);
+    else
+        fputs(" (see 'orientctl --help')\n", p->err);
+    return CLI_EUSAGE;
+}
+
+int cli_usage_error(const struct cli_args *args, const char *fmt, ...)
+{
+    va_list ap;
+    fputs("orientctl: ", stderr);
+    va_start(ap, fmt);
+    vfprintf(stderr, fmt, ap);
+    va_end(ap);
+    fprintf(stderr, " (see 'orientctl %s --help')\n", args->cmd ? args->cmd->name : "");
+    return CLI_EUSAGE;
+}
+
+static const struct cli_opt *find_opt(const struct cli_opt *tab, size_t n, const char *name,
+                                      uint32_t allowed)
+{
+    for (size_t i = 0; i < n; i++) {
+        const struct cli_opt *o = &tab[i];
+        bool match = strcmp(o->long_name, name) == 0 ||
+                     (o->short_name && name[0] == '-' && name[1] == o->short_name && !name[2]);
+        if (match && (allowed & BIT(o->id)))
+            return o;
+    }
+    return NULL;
+}
+
+static bool is_any_command_opt(const char *name)
+{
+    return find_opt(command_opts, N_ELEMS(command_opts), name, ~0u) != NULL;
+}
+
+static int parse_positive(struct parse *p, const char *opt, const char *s, double max, double *out)
+{
+    double v;
+    if (!args_parse_double(s, &v) || !(v > 0) || v > max)
+        return usage(p, "%s: \"%.48s\" is not a number in (0, %g]", opt, s, max);
+    *out = v;
+    return CLI_OK;
+}
+
+static int parse_mode(struct parse *p, const char *s)
+{
+    static const struct {
+        const char *name;
+        enum msg_mode mode;
+    } modes[] = {{"snap", MSG_MODE_SNAP}, {"follow", MSG_MODE_FOLLOW}, {"interp", MSG_MODE_INTERP}};
+    for (size_t i = 0; i < N_ELEMS(modes); i++) {
+        if (strcmp(s, modes[i].name) == 0) {
+            p->a->mode = modes[i].mode;
+            return CLI_OK;
+        }
+    }
+    return usage(p, "--mode: \"%.48s\" is not one of snap, follow, interp", s);
+}
+
+static int apply_global(struct parse *p, enum cli_opt_id id, const char *v)
+{
+    struct cli_args *a = p->a;
+    uint64_t n;
+    switch (id) {
+    case OPT_HOST:
+        if (*v == '\0')
+            return usage(p, "--host: empty host name");
+        a->host = v;
+        return CLI_OK;
+    case OPT_PORT:
+        if (!args_parse_u64(v, 1, 65535, &n))
+            return usage(p, "--port: \"%.48s\" is not a port number (1..65535)", v);
+        a->port = (uint16_t)n;
+        return CLI_OK;
+    case OPT_TIMEOUT:
+        if (!args_parse_u64(v, 1, 3600000, &n))
+            return usage(p, "--timeout: \"%.48s\" is not a number of milliseconds (1..3600000)", v);
+        a->timeout_ms = (unsigned)n;
+        return CLI_OK;
+    case OPT_JSON:
+        a->json = true;
+        return CLI_OK;
+    case OPT_VERBOSE:
+        a->verbose++;
+        return CLI_OK;
+    case OPT_HELP:
+        p->help = true;
+        return CLI_OK;
+    case OPT_VERSION:
+        p->version = true;
+        return CLI_OK;
+    default:
+        break;
+    }
+    return usage(p, "internal: unhandled option");
+}
+
+static int apply_orient(struct parse *p, enum args_orient_form form, char **vals)
+{
+    char err[ARGS_ERR_MAX];
+    if (p->orient_forms++ > 0)
+        return usage(p, "give only one of --quat, --axis-angle, --rotvec, --euler");
+    if (!args_orient_numbers(&p->a->orient, form, (const char *const *)vals, err, sizeof err))
+        return usage(p, "%s", err);
+    return CLI_OK;
+}
+
+static int apply_command_opt(struct parse *p, enum cli_opt_id id, char **vals)
+{
+    struct cli_args *a = p->a;
+    char err[ARGS_ERR_MAX];
+    uint64_t n;
+    switch (id) {
+    case OPT_QUAT:
+        return apply_orient(p, ARGS_ORIENT_QUAT, vals);
+    case OPT_AXIS_ANGLE:
+        return apply_orient(p, ARGS_ORIENT_AXIS_ANGLE, vals);
+    case OPT_ROTVEC:
+        return apply_orient(p, ARGS_ORIENT_ROTVEC, vals);
+    case OPT_EULER3:
+        return apply_orient(p, ARGS_ORIENT_EULER, vals);
+    case OPT_ORDER:
+        p->order_given = true;
+        if (!args_euler_order("--order", vals[0], a->orient.order, err, sizeof err))
+            return usage(p, "%s", err);
+        return CLI_OK;
+    case OPT_SHOW_EULER:
+        if (!args_euler_order("--euler", vals[0], a->show_euler, err, sizeof err))
+            return usage(p, "%s", err);
+        return CLI_OK;
+    case OPT_DEG:
+        a->deg = true;
+        a->orient.deg = true;
+        return CLI_OK;
+    case OPT_MODE:
+        return parse_mode(p, vals[0]);
+    case OPT_SEQ:
+        if (!args_parse_u64(vals[0], 0, UINT32_MAX, &n))
+            return usage(p, "--seq: \"%.48s\" is not a number in 0..4294967295", vals[0]);
+        a->has_seq = true;
+        a->seq = (uint32_t)n;
+        return CLI_OK;
+    case OPT_LOCAL:
+        a->local = true;
+        return CLI_OK;
+    case OPT_TELEPORT:
+        a->teleport = true;
+        return CLI_OK;
+    case OPT_HZ:
+        return parse_positive(p, "--hz", vals[0], MSG_HZ_MAX, &a->hz);
+    case OPT_COUNT:
+        if (!args_parse_u64(vals[0], 1, UINT64_MAX, &n))
+            return usage(p, "--count: \"%.48s\" is not a positive integer", vals[0]);
+        a->count = n;
+        return CLI_OK;
+    case OPT_DURATION:
+        return parse_positive(p, "--duration", vals[0], 1e7, &a->duration);
+    case OPT_AXIS:
+        for (int i = 0; i < 3; i++) {
+            double *dst = i == 0 ? &a->axis.x : i == 1 ? &a->axis.y : &a->axis.z;
+            if (!args_parse_double(vals[i], dst))
+                return usage(p, "--axis: \"%.48s\" is not a finite decimal number", vals[i]);
+        }
+        return CLI_OK;
+    case OPT_DPS:
+        if (!args_parse_double(vals[0], &a->dps))
+            return usage(p, "--dps: \"%.48s\" is not a finite decimal number", vals[0]);
+        return CLI_OK;
+    default:
+        break;
+    }
+    return usage(p, "internal: unhandled option");
+}
+
+/* One token that starts with '-': a global option, or one of the command's. */
+static int parse_option(struct parse *p, int argc, char **argv, int *i)
+{
+    char name[64];
+    const char *arg = argv[*i];
+    const char *eq = strncmp(arg, "--", 2) == 0 ? strchr(arg, '=') : NULL;
+    size_t len = eq ? (size_t)(eq - arg) : strlen(arg);
+    if (len >= sizeof name)
+        return usage(p, "unknown option \"%.48s\"", arg);
+    memcpy(name, arg, len);
+    name[len] = '\0';
+
+    const struct cli_opt *o = find_opt(global_opts, N_ELEMS(global_opts), name, ~0u);
+    bool global = o != NULL;
+    if (!o && p->a->cmd)
+        o = find_opt(command_opts, N_ELEMS(command_opts), name, p->a->cmd->options);
+    if (!o) {
+        if (!p->a->cmd && is_any_command_opt(name))
+            return usage(p, "%s must follow a command", name);
+        if (p->a->cmd)
+            return usage(p, "%s is not an option of %s", name, p->a->cmd->name);
+        return usage(p, "unknown option %s", name);
+    }
+
+    char *vals[4];
+    int have = 0;
+    if (eq) {
+        if (o->nargs != 1)
+            return usage(p, "%s does not take \"=value\"", name);
+        vals[have++] = (char *)eq + 1;
+    }
+    while (have < o->nargs) {
+        if (*i + 1 >= argc)
+            return usage(p, "%s needs %d value%s", name, o->nargs, o->nargs > 1 ? "s" : "");
+        vals[have++] = argv[++*i];
+    }
+    return global ? apply_global(p, o->id, vals[0]) : apply_command_opt(p, o->id, vals);
+}
+
+static bool looks_like_number(const char *s)
+{
+    double v;
+    return args_parse_double(s, &v);
+}
+
+static void set_defaults(struct cli_args *a)
+{
+    memset(a, 0, sizeof *a);
+    a->host = CLI_DEFAULT_HOST;
+    a->port = CLI_DEFAULT_PORT;
+    a->timeout_ms = CLI_DEFAULT_TIMEOUT_MS;
+    memcpy(a->orient.order, "ZYX", 4);
+}
+
+static int apply_env(struct parse *p, const char *env_host, const char *env_port)
+{
+    uint64_t n;
+    if (env_host && *env_host)
+        p->a->host = env_host;
+    if (env_port && *env_port) {
+        if (!args_parse_u64(env_port, 1, 65535, &n))
+            return usage(p, "ORIENT_PORT=\"%.48s\" is not a port number (1..65535)", env_port);
+        p->a->port = (uint16_t)n;
+    }
+    return CLI_OK;
+}
+
+/* The checks that need the whole command line. */
+static int check_complete(struct parse *p)
+{
+    struct cli_args *a = p->a;
+    const struct cli_command *c = a->cmd;
+    if (a->npos < c->min_pos)
+        return usage(p, "%s: missing argument; usage: orientctl %s", c->name, c->synopsis);
+    if (c->options & BIT(OPT_QUAT)) {
+        if (a->orient.form == ARGS_ORIENT_NONE)
+            return usage(p, "%s needs an orientation: --quat, --axis-angle, --rotvec or --euler",
+                         c->name);
+        if (p->order_given && a->orient.form != ARGS_ORIENT_EULER)
+            return usage(p, "--order goes with --euler");
+    }
+    if (c->options & BIT(OPT_AXIS)) {
+        if (vec3_norm(a->axis) == 0.0)
+            return usage(p, "spin needs --axis X Y Z with a non-zero axis");
+        if (a->dps == 0.0)
+            return usage(p, "spin needs --dps RATE (degrees per second, non-zero)");
+    }
+    return CLI_OK;
+}
+
+int cli_parse(int argc, char **argv, const char *env_host, const char *env_port,
+              struct cli_args *out, FILE *out_stream, FILE *err_stream)
+{
+    struct parse p = {.a = out, .err = err_stream};
+    set_defaults(out);
+    int rc = apply_env(&p, env_host, env_port);
+    bool opts_done = false;
+    for (int i = 1; rc == CLI_OK && i < argc; i++) {
+        const char *arg = argv[i];
+        if (!opts_done && strcmp(arg, "--") == 0) {
+            opts_done = true;
+        } else if (!opts_done && arg[0] == '-' && arg[1] && !looks_like_number(arg)) {
+            rc = parse_option(&p, argc, argv, &i);
+        } else if (!out->cmd) {
+            if (strcmp(arg, "help") == 0) {
+                p.help = true;
+                if (i + 1 < argc && !(out->cmd = find_command(argv[i + 1])))
+                    return usage(&p, "unknown command \"%.48s\"", argv[i + 1]);
+                break;
+            }
+            out->cmd = find_command(arg);
+            if (!out->cmd)
+                return usage(&p, "unknown command \"%.48s\"", arg);
+        } else if (out->npos >= out->cmd->max_pos) {
+            return usage(&p, "%s: too many arguments (\"%.48s\"); usage: orientctl %s",
+                         out->cmd->name, arg, out->cmd->synopsis);
+        } else {
+            out->pos[out->npos++] = arg;
+        }
+    }
+    if (rc != CLI_OK)
+        return rc;
+    if (p.help) {
+        if (out->cmd)
+            print_command_help(out_stream, out->cmd);
+        else
+            print_general_help(out_stream);
+        out->cmd = NULL;
+        return CLI_OK;
+    }
+    if (p.version) {
+        fprintf(out_stream, "orientctl %s\n", ORIENT_VERSION);
+        out->cmd = NULL;
+        return CLI_OK;
+    }
+    if (!out->cmd)
+        return usage(&p, "no command given");
+    return check_complete(&p);
+}
+
+int cli_run(const struct cli_args *args)
+{
+    return args->cmd->run(args);
+}

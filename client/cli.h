@@ -1,0 +1,96 @@
+/* client/cli.h: orientctl's command line: global options, the command table, per-command
+ * options, usage and help text, and the exit statuses every command returns.
+ *
+ * cli_parse turns argv into a struct cli_args, checking every number, Euler order and argument
+ * count before anything is sent; cli_run dispatches to the command. Options take a fixed number
+ * of values, so negative numbers ("--quat 1 -0.5 0 0") are values, never options. Global
+ * options may stand before or after the command. */
+#ifndef ORIENT_CLIENT_CLI_H
+#define ORIENT_CLIENT_CLI_H
+
+#include <stdbool.h>
+#include <stdint.h>
+#include <stdio.h>
+
+#include "args.h"
+#include "msg.h"
+
+/* Exit statuses (issue 5): the same for every command. */
+enum cli_status {
+    CLI_OK = 0,      /* success */
+    CLI_EDAEMON = 1, /* the daemon answered with an error (code and detail on stderr) */
+    CLI_EUSAGE = 2,  /* a usage error (one line naming the problem, pointing to --help) */
+    CLI_ENOREPLY = 3 /* no answer within the timeout (names host and port) */
+};
+
+/* Defaults of the global options; $ORIENT_HOST and $ORIENT_PORT override the first two. */
+#define CLI_DEFAULT_HOST       "127.0.0.1"
+#define CLI_DEFAULT_PORT       47800
+#define CLI_DEFAULT_TIMEOUT_MS 1000
+/* Globs a watch or monitor may name: the codec's filter limit. */
+#define CLI_MAX_GLOBS MSG_FILTER_MAX
+/* A spin's default rate: smooth to the eye, light on the daemon. */
+#define CLI_SPIN_DEFAULT_HZ 30.0
+
+struct cli_command;
+
+/* Everything the command line said, validated. Strings point into argv. */
+struct cli_args {
+    /* global */
+    const char *host;
+    uint16_t port;
+    unsigned timeout_ms;
+    bool json;
+    int verbose; /* -v count */
+
+    const struct cli_command *cmd;
+    const char *pos[CLI_MAX_GLOBS]; /* positionals: NAME, GLOB..., JSON */
+    int npos;
+
+    /* set, rotate */
+    struct args_orient orient;
+    enum msg_mode mode;
+    bool has_seq;
+    uint32_t seq;
+    bool local;    /* rotate --local */
+    bool teleport; /* set/rotate --teleport */
+
+    /* get, watch, monitor: Euler angles shown in this order ("" = none); --deg for output */
+    char show_euler[4];
+    bool deg;
+
+    /* watch, monitor, spin, ping */
+    double hz;       /* 0 = the daemon's tick rate (watch) / CLI_SPIN_DEFAULT_HZ (spin) */
+    uint64_t count;  /* frames (watch) or pings (ping); 0 = unlimited / 1 for ping */
+    double duration; /* seconds; 0 = until Ctrl-C */
+    vec3 axis;       /* spin */
+    double dps;      /* spin: degrees per second */
+};
+
+/* One command: its name, positional arity, help, and the function that runs it. */
+struct cli_command {
+    const char *name;
+    int min_pos, max_pos;
+    const char *synopsis; /* e.g. "set NAME ORIENTATION [--mode M] [--seq N]" */
+    const char *summary;  /* one line for the general help */
+    const char *help;     /* the per-command help body */
+    uint32_t options;     /* bit set of the per-command options it accepts */
+    int (*run)(const struct cli_args *args);
+};
+
+/* Parses argv (argc entries, argv[0] the program). Returns CLI_OK with *out filled and a
+ * command to run; or, having printed help or the version to `out_stream`, CLI_OK with
+ * out->cmd == NULL; or CLI_EUSAGE, having printed one line naming the problem to err_stream.
+ * env_host and env_port are $ORIENT_HOST and $ORIENT_PORT (NULL when unset). */
+int cli_parse(int argc, char **argv, const char *env_host, const char *env_port,
+              struct cli_args *out, FILE *out_stream, FILE *err_stream);
+
+/* Runs the parsed command; returns its exit status. */
+int cli_run(const struct cli_args *args);
+
+/* Prints "orientctl: <message>; see 'orientctl <cmd> --help'" to stderr and returns CLI_EUSAGE:
+ * the one-line usage error of issue 5, for checks a command makes after parsing. */
+int cli_usage_error(const struct cli_args *args, const char *fmt, ...)
+    __attribute__((format(printf, 2, 3)));
+
+#endif /* ORIENT_CLIENT_CLI_H */

@@ -1,0 +1,314 @@
+/* client/cmd_monitor.c: monitor: a live table of a subscription, refreshed once a second: per
+ * object the updates and frames per second seen, frames lost, age and orientation, and a
+ * summary row with the subscription's totals and the daemon's own counters from stats.
+ *
+ * Losses are gaps in the tick numbers: frames come every `every` ticks (the subscribed reply
+ * says), so a jump of k * every ticks means k - 1 frames did not arrive. They are charged to
+ * the objects the frame before the gap carried (the ones that were moving, hence would have
+ * been in the missing frames too). */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "cmd.h"
+#include "objtab.h"
+#include "output.h"
+#include "session.h"
+
+#define MONITOR_REFRESH_MS   1000
+#define MONITOR_STATS_MAX    128
+#define MONITOR_STAT_KEY_MAX 64
+
+/* The daemon counters of the summary row, when its stats reply has them. */
+static const char *const summary_keys[] = {
+    "objects", "moving", "subscribers", "ticks", "overruns", "send_drops", "uptime",
+};
+
+struct monitor_stat {
+    char key[MONITOR_STAT_KEY_MAX];
+    double value;
+};
+
+struct monitor {
+    const struct cli_args *a;
+    struct session *s;
+    struct conn *c;
+    struct objtab tab;
+    uv_timer_t refresh;
+    uint64_t start_ns, window_ns; /* uv_hrtime at the start and of the current window */
+    uint64_t frames_sec, frames_total, lost_total;
+    bool have_tick;
+    uint64_t tick;
+    struct monitor_stat stats[MONITOR_STATS_MAX];
+    size_t n_stats, n_stats_new;
+    bool tty;
+    struct monitor_stat *collect; /* while parsing a stats reply */
+    struct objtab_entry **sorted;
+    size_t sorted_cap;
+    bool oom;
+};
+
+/* ---- Frames ---------------------------------------------------------------------------- */
+
+static void charge_gap(struct monitor *m, uint64_t missed)
+{
+    m->lost_total += missed;
+    for (size_t i = 0; i < m->tab.cap; i++) {
+        struct objtab_entry *e = &m->tab.slots[i];
+        if (e->name_len && !e->removed && e->last_tick == m->tick)
+            e->lost += missed;
+    }
+}
+
+/* The first datagram of a frame: count it, and any frames missed since the last one. */
+static void new_frame(struct monitor *m, uint64_t tick)
+{
+    uint32_t every = m->s->every ? m->s->every : 1;
+    if (m->have_tick && tick > m->tick && (tick - m->tick) / every > 1)
+        charge_gap(m, (tick - m->tick) / every - 1);
+    m->have_tick = true;
+    m->tick = tick;
+    m->frames_sec++;
+    m->frames_total++;
+}
+
+static void monitor_on_object(void *ctx, const char *name, size_t len, quat q)
+{
+    struct monitor *m = ctx;
+    bool created;
+    struct objtab_entry *e = objtab_get(&m->tab, name, len, &created);
+    if (!e) {
+        m->oom = true;
+        return;
+    }
+    e->frames_sec++;
+    if (created || memcmp(&e->q, &q, sizeof q) != 0) {
+        e->changes_sec++;
+        e->changed_ns = uv_hrtime();
+        e->q = q;
+    }
+    e->last_tick = m->tick;
+    e->removed = false;
+}
+
+static void monitor_on_removed(void *ctx, const char *name, size_t len)
+{
+    struct monitor *m = ctx;
+    bool created;
+    struct objtab_entry *e = objtab_get(&m->tab, name, len, &created);
+    if (e)
+        e->removed = true;
+}
+
+static void monitor_on_frame(struct session *s, const char *buf, size_t len,
+                             const struct msg_reply *hdr, void *ctx)
+{
+    struct monitor *m = ctx;
+    (void)s;
+    if (!m->have_tick || hdr->tick != m->tick)
+        new_frame(m, hdr->tick);
+    struct msg_reply rep;
+    struct msg_reply_handlers h = {
+        .ctx = m, .object = monitor_on_object, .removed = monitor_on_removed};
+    (void)msg_parse_reply(buf, len, &rep, &h, NULL); /* conn already parsed it once */
+}
+
+/* ---- The daemon's counters --------------------------------------------------------------- */
+
+static void monitor_on_stat(void *ctx, const char *key, double value)
+{
+    struct monitor *m = ctx;
+    if (m->n_stats_new == MONITOR_STATS_MAX)
+        return;
+    struct monitor_stat *st = &m->collect[m->n_stats_new++];
+    snprintf(st->key, sizeof st->key, "%s", key);
+    st->value = value;
+}
+
+static void on_stats(struct conn *c, enum conn_result r, const char *buf, size_t len,
+                     const struct msg_reply *rep, void *ctx)
+{
+    struct monitor *m = ctx;
+    (void)c;
+    if (r == CONN_REPLY && rep->op == MSG_REPLY_STATS) {
+        struct monitor_stat fresh[MONITOR_STATS_MAX];
+        struct msg_reply parsed;
+        struct msg_reply_handlers h = {.ctx = m, .stat = monitor_on_stat};
+        m->collect = fresh;
+        m->n_stats_new = 0;
+        if (msg_parse_reply(buf, len, &parsed, &h, NULL) == MSG_OK) {
+            memcpy(m->stats, fresh, m->n_stats_new * sizeof fresh[0]);
+            m->n_stats = m->n_stats_new;
+        }
+    }
+    session_request_finished(m->s);
+}
+
+static void ask_stats(struct monitor *m)
+{
+    struct msg_request req = {.op = MSG_OP_STATS};
+    if (m->s->stopping || m->c->pend.active)
+        return; /* a renewal is in flight: next second's row uses the last counters */
+    (void)conn_start(m->c, &req, on_stats, m);
+}
+
+static const struct monitor_stat *find_stat(const struct monitor *m, const char *key)
+{
+    for (size_t i = 0; i < m->n_stats; i++) {
+        if (strcmp(m->stats[i].key, key) == 0)
+            return &m->stats[i];
+    }
+    return NULL;
+}
+
+/* ---- Output ---------------------------------------------------------------------------- */
+
+static double rate(uint64_t n, double secs)
+{
+    return secs > 0 ? (double)n / secs : 0.0;
+}
+
+static void print_human(struct monitor *m, size_t n, double secs, uint64_t now)
+{
+    char num[OUT_NUM_MAX];
+    if (m->tty)
+        fputs("\033[H\033[J", stdout); /* home, clear: a refreshed screen, not a scroll */
+    printf("%-24s %7s %7s %6s %9s  %s\n", "NAME", "UPD/S", "FRM/S", "LOST", "AGE", "W X Y Z");
+    uint64_t changes = 0;
+    for (size_t i = 0; i < n; i++) {
+        struct objtab_entry *e = m->sorted[i];
+        changes += e->changes_sec;
+        printf("%-24s %7.1f %7.1f %6llu %9.3f ", e->name, rate(e->changes_sec, secs),
+               rate(e->frames_sec, secs), (unsigned long long)e->lost,
+               (double)(now - e->changed_ns) / 1e9);
+        out_quat(stdout, e->q, OUT_NUM_WIDTH);
+        fputc('\n', stdout);
+    }
+    printf("%-24s %7.1f %7.1f %6llu %9s  daemon:", "(all)", rate(changes, secs),
+           rate(m->frames_sec, secs), (unsigned long long)m->lost_total, "");
+    for (size_t i = 0; i < sizeof summary_keys / sizeof summary_keys[0]; i++) {
+        const struct monitor_stat *st = find_stat(m, summary_keys[i]);
+        if (st) {
+            out_num(num, st->value);
+            printf(" %s=%s", st->key, num);
+        }
+    }
+    fputs(m->tty ? "\n" : "\n\n", stdout);
+}
+
+static cJSON *json_row(const struct objtab_entry *e, double secs, uint64_t now)
+{
+    cJSON *o = cJSON_CreateObject();
+    if (!o)
+        return NULL;
+    cJSON_AddStringToObject(o, "name", e->name);
+    cJSON_AddNumberToObject(o, "updates_per_s", rate(e->changes_sec, secs));
+    cJSON_AddNumberToObject(o, "frames_per_s", rate(e->frames_sec, secs));
+    cJSON_AddNumberToObject(o, "lost", (double)e->lost);
+    cJSON_AddNumberToObject(o, "age", (double)(now - e->changed_ns) / 1e9);
+    cJSON_AddItemToObject(o, "q", out_json_quat(e->q));
+    return o;
+}
+
+static void print_json(struct monitor *m, size_t n, double secs, uint64_t now)
+{
+    cJSON *o = cJSON_CreateObject();
+    cJSON *objs = cJSON_CreateArray();
+    cJSON *stats = cJSON_CreateObject();
+    if (!o || !objs || !stats) {
+        cJSON_Delete(o), cJSON_Delete(objs), cJSON_Delete(stats);
+        m->oom = true;
+        return;
+    }
+    cJSON_AddNumberToObject(o, "t", (double)(now - m->start_ns) / 1e9);
+    cJSON_AddNumberToObject(o, "frames_per_s", rate(m->frames_sec, secs));
+    cJSON_AddNumberToObject(o, "frames", (double)m->frames_total);
+    cJSON_AddNumberToObject(o, "lost", (double)m->lost_total);
+    for (size_t i = 0; i < n; i++)
+        cJSON_AddItemToArray(objs, json_row(m->sorted[i], secs, now));
+    cJSON_AddItemToObject(o, "objects", objs);
+    for (size_t i = 0; i < m->n_stats; i++)
+        cJSON_AddNumberToObject(stats, m->stats[i].key, m->stats[i].value);
+    cJSON_AddItemToObject(o, "stats", stats);
+    out_json_line(stdout, o);
+}
+
+/* The visible rows: every object not removed, sorted by name. */
+static size_t visible_rows(struct monitor *m)
+{
+    if (m->sorted_cap < m->tab.count) {
+        free(m->sorted);
+        m->sorted_cap = m->tab.count * 2;
+        m->sorted = malloc(m->sorted_cap * sizeof *m->sorted);
+        if (!m->sorted) {
+            m->sorted_cap = 0;
+            m->oom = true;
+            return 0;
+        }
+    }
+    size_t n = objtab_sorted(&m->tab, m->sorted), k = 0;
+    for (size_t i = 0; i < n; i++) {
+        if (!m->sorted[i]->removed)
+            m->sorted[k++] = m->sorted[i];
+    }
+    return k;
+}
+
+static void reset_window(struct monitor *m, uint64_t now)
+{
+    m->window_ns = now;
+    m->frames_sec = 0;
+    for (size_t i = 0; i < m->tab.cap; i++)
+        m->tab.slots[i].frames_sec = m->tab.slots[i].changes_sec = 0;
+}
+
+static void on_refresh(uv_timer_t *t)
+{
+    struct monitor *m = t->data;
+    uint64_t now = uv_hrtime();
+    double secs = (double)(now - m->window_ns) / 1e9;
+    size_t n = visible_rows(m);
+    if (m->a->json)
+        print_json(m, n, secs, now);
+    else
+        print_human(m, n, secs, now);
+    fflush(stdout);
+    reset_window(m, now);
+    if (m->oom) {
+        fprintf(stderr, "orientctl: monitor: out of memory\n");
+        session_stop(m->s, CLI_ENOREPLY);
+        return;
+    }
+    ask_stats(m);
+}
+
+int cmd_monitor(const struct cli_args *args)
+{
+    struct conn c;
+    struct session s;
+    struct monitor *m = calloc(1, sizeof *m);
+    if (!m) {
+        fprintf(stderr, "orientctl: out of memory\n");
+        return CLI_ENOREPLY;
+    }
+    m->a = args;
+    m->s = &s;
+    m->c = &c;
+    m->tty = isatty(STDOUT_FILENO) && !args->json;
+    objtab_init(&m->tab);
+    int rc = CLI_ENOREPLY;
+    if (conn_open(&c, args->host, args->port, args->timeout_ms, args->verbose) == 0) {
+        uv_timer_init(&c.loop, &m->refresh);
+        m->refresh.data = m;
+        m->start_ns = m->window_ns = uv_hrtime();
+        uv_timer_start(&m->refresh, on_refresh, MONITOR_REFRESH_MS, MONITOR_REFRESH_MS);
+        rc = session_run(&s, &c, args, monitor_on_frame, m);
+        uv_close((uv_handle_t *)&m->refresh, NULL);
+    }
+    conn_close(&c);
+    objtab_close(&m->tab);
+    free(m->sorted);
+    free(m);
+    return rc;
+}

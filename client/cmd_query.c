@@ -1,0 +1,386 @@
+/* client/cmd_query.c: the one-request commands: get, list (following pages), delete, stats,
+ * ping, and send (one raw datagram). Each opens a connection, asks, prints, closes. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cmd.h"
+#include "conn.h"
+#include "output.h"
+
+/* Width of the key column of get and stats. */
+#define KEY_WIDTH 16
+/* Stats rows kept to size the key column; a daemon with more gets the rest unsorted. */
+#define STATS_ROWS_MAX 512
+#define STATS_KEY_MAX  96
+
+/* One command's connection and reply buffer, kept off the stack of the callers' callers. */
+struct query {
+    struct conn c;
+    char reply[CONN_DATAGRAM_MAX];
+    size_t len;
+    struct msg_reply rep;
+};
+
+static int query_open(struct query *q, const struct cli_args *a)
+{
+    if (conn_open(&q->c, a->host, a->port, a->timeout_ms, a->verbose) != 0)
+        return CLI_ENOREPLY;
+    return CLI_OK;
+}
+
+/* Sends req and checks the reply is `want`: the exit status, with its message printed. */
+static int query_call(struct query *q, const struct msg_request *req, enum msg_reply_op want)
+{
+    enum conn_result r = conn_call(&q->c, req, q->reply, sizeof q->reply, &q->len, &q->rep);
+    if (r != CONN_REPLY) {
+        conn_report_no_reply(&q->c, r, msg_op_name(req->op));
+        return CLI_ENOREPLY;
+    }
+    if (q->rep.op != want) {
+        conn_report_error(&q->rep);
+        return CLI_EDAEMON;
+    }
+    return CLI_OK;
+}
+
+static struct query *query_new(void)
+{
+    struct query *q = calloc(1, sizeof *q);
+    if (!q)
+        fprintf(stderr, "orientctl: out of memory\n");
+    return q;
+}
+
+static void query_free(struct query *q)
+{
+    if (!q)
+        return;
+    conn_close(&q->c);
+    free(q);
+}
+
+static int set_name(const struct cli_args *a, struct msg_request *req, const char *name)
+{
+    size_t n = strlen(name);
+    if (n > MSG_NAME_MAX)
+        return cli_usage_error(a, "NAME is longer than %d bytes", MSG_NAME_MAX);
+    memcpy(req->name, name, n + 1);
+    req->name_len = n;
+    return CLI_OK;
+}
+
+/* Runs one request whose reply is `want`; on success the reply is in q. *qp is to be freed. */
+static int one_request(const struct cli_args *a, struct msg_request *req, enum msg_reply_op want,
+                       struct query **qp)
+{
+    struct query *q = *qp = query_new();
+    if (!q)
+        return CLI_ENOREPLY;
+    int rc = query_open(q, a);
+    return rc == CLI_OK ? query_call(q, req, want) : rc;
+}
+
+/* ---- get ------------------------------------------------------------------------------- */
+
+static void print_key(const char *key)
+{
+    printf("%-*s", KEY_WIDTH, key);
+}
+
+static void print_orientation(const char *key, quat q, const struct cli_args *a)
+{
+    char k[KEY_WIDTH + 16];
+    print_key(key);
+    out_quat(stdout, q, 0);
+    snprintf(k, sizeof k, "%s.axis", key);
+    printf("\n");
+    print_key(k);
+    out_axis_angle(stdout, q, a->deg);
+    printf("\n");
+    if (a->show_euler[0]) {
+        snprintf(k, sizeof k, "%s.euler", key);
+        print_key(k);
+        printf("%s ", a->show_euler);
+        out_euler(stdout, a->show_euler, q, a->deg, 0);
+        printf("\n");
+    }
+}
+
+int cmd_get(const struct cli_args *args)
+{
+    struct msg_request req = {.op = MSG_OP_GET};
+    int rc = set_name(args, &req, args->pos[0]);
+    if (rc != CLI_OK)
+        return rc;
+    struct query *q = NULL;
+    rc = one_request(args, &req, MSG_REPLY_OBJECT, &q);
+    if (rc == CLI_OK && args->json) {
+        out_raw_line(stdout, q->reply, q->len);
+    } else if (rc == CLI_OK) {
+        const struct msg_reply *r = &q->rep;
+        char num[OUT_NUM_MAX];
+        print_key("name");
+        printf("%s\n", r->name);
+        print_orientation("q", r->q, args);
+        print_orientation("target", r->target, args);
+        out_num(num, r->age);
+        print_key("age");
+        printf("%s\n", num);
+        print_key("updates");
+        printf("%llu\n", (unsigned long long)r->updates);
+        print_key("mode");
+        printf("%s\n", msg_mode_name(r->mode));
+    }
+    query_free(q);
+    return rc;
+}
+
+/* ---- list ------------------------------------------------------------------------------ */
+
+struct list_ctx {
+    const struct cli_args *a;
+    cJSON *names; /* --json: every name; NULL otherwise */
+    char last[MSG_NAME_MAX + 1];
+    size_t count; /* names in the current page */
+};
+
+static void list_on_name(void *ctx, const char *name, size_t len)
+{
+    struct list_ctx *l = ctx;
+    if (len > MSG_NAME_MAX)
+        return;
+    memcpy(l->last, name, len);
+    l->last[len] = '\0';
+    l->count++;
+    if (l->names)
+        cJSON_AddItemToArray(l->names, cJSON_CreateString(l->last));
+    else
+        printf("%s\n", l->last);
+}
+
+/* Asks for pages until one says more = false. */
+static int list_pages(struct query *q, struct msg_request *req, struct list_ctx *l)
+{
+    struct msg_reply_handlers h = {.ctx = l, .name = list_on_name};
+    for (;;) {
+        int rc = query_call(q, req, MSG_REPLY_NAMES);
+        if (rc != CLI_OK)
+            return rc;
+        const char *detail = NULL;
+        l->count = 0;
+        if (msg_parse_reply(q->reply, q->len, &q->rep, &h, &detail) != MSG_OK) {
+            fprintf(stderr, "orientctl: list: malformed names reply: %s\n", detail);
+            return CLI_EDAEMON;
+        }
+        if (!q->rep.more)
+            return CLI_OK;
+        if (l->count == 0) { /* "more" without names would never end */
+            fprintf(stderr, "orientctl: list: the daemon said more but sent no names\n");
+            return CLI_EDAEMON;
+        }
+        req->has_after = true;
+        req->after_len = strlen(l->last);
+        memcpy(req->after, l->last, req->after_len + 1);
+    }
+}
+
+int cmd_list(const struct cli_args *args)
+{
+    struct msg_request req = {.op = MSG_OP_LIST};
+    if (args->npos == 1) {
+        size_t n = strlen(args->pos[0]);
+        if (n == 0 || n > MSG_GLOB_MAX)
+            return cli_usage_error(args, "GLOB must be 1 to %d bytes", MSG_GLOB_MAX);
+        memcpy(req.filters[0].text, args->pos[0], n + 1);
+        req.filters[0].len = (uint8_t)n;
+        req.n_filters = 1;
+    }
+    struct list_ctx l = {.a = args};
+    if (args->json && !(l.names = cJSON_CreateArray())) {
+        fprintf(stderr, "orientctl: out of memory\n");
+        return CLI_ENOREPLY;
+    }
+    struct query *q = query_new();
+    int rc = q ? query_open(q, args) : CLI_ENOREPLY;
+    if (rc == CLI_OK)
+        rc = list_pages(q, &req, &l);
+    if (rc == CLI_OK && l.names) {
+        cJSON *o = cJSON_CreateObject();
+        if (o && cJSON_AddItemToObject(o, "names", l.names)) {
+            l.names = NULL;
+            out_json_line(stdout, o);
+        } else {
+            cJSON_Delete(o);
+        }
+    }
+    cJSON_Delete(l.names);
+    query_free(q);
+    return rc;
+}
+
+/* ---- delete ---------------------------------------------------------------------------- */
+
+int cmd_delete(const struct cli_args *args)
+{
+    struct msg_request req = {.op = MSG_OP_DELETE};
+    int rc = set_name(args, &req, args->pos[0]);
+    if (rc != CLI_OK)
+        return rc;
+    struct query *q = NULL;
+    rc = one_request(args, &req, MSG_REPLY_ACK, &q);
+    if (rc == CLI_OK && args->json)
+        out_raw_line(stdout, q->reply, q->len);
+    if (rc == CLI_OK && args->verbose)
+        fprintf(stderr, "orientctl: deleted %s\n", req.name);
+    query_free(q);
+    return rc;
+}
+
+/* ---- stats ----------------------------------------------------------------------------- */
+
+struct stat_row {
+    char key[STATS_KEY_MAX];
+    double value;
+};
+
+struct stats_ctx {
+    struct stat_row rows[STATS_ROWS_MAX];
+    size_t n;
+    size_t dropped;
+};
+
+static void stats_on_stat(void *ctx, const char *key, double value)
+{
+    struct stats_ctx *s = ctx;
+    if (s->n == STATS_ROWS_MAX) {
+        s->dropped++;
+        return;
+    }
+    snprintf(s->rows[s->n].key, STATS_KEY_MAX, "%s", key);
+    s->rows[s->n++].value = value;
+}
+
+static void print_stat_value(double v)
+{
+    char num[OUT_NUM_MAX];
+    if (v == floor(v) && fabs(v) < 9007199254740992.0) /* an exact integer: no exponent */
+        printf("%.0f\n", v);
+    else
+        printf("%s\n", (out_num(num, v), num));
+}
+
+int cmd_stats(const struct cli_args *args)
+{
+    struct msg_request req = {.op = MSG_OP_STATS};
+    struct query *q = NULL;
+    int rc = one_request(args, &req, MSG_REPLY_STATS, &q);
+    if (rc == CLI_OK && args->json) {
+        out_raw_line(stdout, q->reply, q->len);
+    } else if (rc == CLI_OK) {
+        struct stats_ctx *s = calloc(1, sizeof *s);
+        struct msg_reply_handlers h = {.ctx = s, .stat = stats_on_stat};
+        const char *detail = NULL;
+        if (!s || msg_parse_reply(q->reply, q->len, &q->rep, &h, &detail) != MSG_OK) {
+            fprintf(stderr, "orientctl: stats: cannot read the reply: %s\n",
+                    s ? detail : "out of memory");
+            rc = CLI_EDAEMON;
+        }
+        int width = KEY_WIDTH;
+        for (size_t i = 0; s && i < s->n; i++) {
+            int n = (int)strlen(s->rows[i].key) + 2;
+            width = n > width ? n : width;
+        }
+        for (size_t i = 0; rc == CLI_OK && i < s->n; i++) {
+            printf("%-*s", width, s->rows[i].key);
+            print_stat_value(s->rows[i].value);
+        }
+        if (s && s->dropped)
+            fprintf(stderr, "orientctl: stats: %zu more counters not shown\n", s->dropped);
+        free(s);
+    }
+    query_free(q);
+    return rc;
+}
+
+/* ---- ping ------------------------------------------------------------------------------ */
+
+static void print_pong(const struct cli_args *a, const struct conn *c, double rtt_ms, double t)
+{
+    if (a->json) {
+        cJSON *o = cJSON_CreateObject();
+        if (o) {
+            cJSON_AddStringToObject(o, "op", "pong");
+            cJSON_AddStringToObject(o, "host", c->host);
+            cJSON_AddNumberToObject(o, "port", c->port);
+            cJSON_AddNumberToObject(o, "rtt_ms", rtt_ms);
+            cJSON_AddNumberToObject(o, "t", t);
+        }
+        out_json_line(stdout, o);
+        return;
+    }
+    char rtt[OUT_NUM_MAX], tt[OUT_NUM_MAX];
+    snprintf(rtt, sizeof rtt, "%.3f", rtt_ms);
+    out_num(tt, t);
+    printf("pong %s %u rtt_ms=%s t=%s\n", c->host, (unsigned)c->port, rtt, tt);
+}
+
+int cmd_ping(const struct cli_args *args)
+{
+    struct msg_request req = {.op = MSG_OP_PING};
+    struct query *q = query_new();
+    int rc = q ? query_open(q, args) : CLI_ENOREPLY;
+    uint64_t count = args->count ? args->count : 1;
+    for (uint64_t i = 0; rc == CLI_OK && i < count; i++) {
+        rc = query_call(q, &req, MSG_REPLY_PONG);
+        if (rc == CLI_OK) {
+            print_pong(args, &q->c, conn_elapsed(&q->c) * 1e3, q->rep.t);
+            fflush(stdout);
+        }
+    }
+    query_free(q);
+    return rc;
+}
+
+/* ---- send ------------------------------------------------------------------------------ */
+
+/* A set or rotate that parses and does not ask for an ack gets no reply when it succeeds. */
+static bool expects_no_reply(const char *json, size_t len)
+{
+    struct msg_request req;
+    if (msg_parse_request(json, len, MSG_DATAGRAM_MAX, &req, NULL) != MSG_OK)
+        return false;
+    return (req.op == MSG_OP_SET || req.op == MSG_OP_ROTATE) && !req.ack;
+}
+
+int cmd_send(const struct cli_args *args)
+{
+    const char *json = args->pos[0];
+    size_t len = strlen(json);
+    if (len == 0 || len > MSG_DATAGRAM_MAX)
+        return cli_usage_error(args, "JSON must be 1 to %d bytes", MSG_DATAGRAM_MAX);
+    struct query *q = query_new();
+    int rc = q ? query_open(q, args) : CLI_ENOREPLY;
+    if (rc != CLI_OK) {
+        query_free(q);
+        return rc;
+    }
+    enum conn_result r =
+        conn_call_raw(&q->c, json, len, q->reply, sizeof q->reply, &q->len, &q->rep);
+    if (r == CONN_REPLY) {
+        out_raw_line(stdout, q->reply, q->len);
+        if (q->rep.op == MSG_REPLY_ERROR) {
+            conn_report_error(&q->rep);
+            rc = CLI_EDAEMON;
+        }
+    } else if (r == CONN_TIMEOUT && expects_no_reply(json, len)) {
+        if (args->verbose)
+            fprintf(stderr, "orientctl: no reply (none is sent for an update without ack)\n");
+    } else {
+        conn_report_no_reply(&q->c, r, "send");
+        rc = CLI_ENOREPLY;
+    }
+    query_free(q);
+    return rc;
+}

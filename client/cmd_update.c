@@ -1,0 +1,249 @@
+/* client/cmd_update.c: the commands that change orientations: set and rotate (one update,
+ * acknowledged) and spin (a steady rotation at a fixed rate, a source for demos and tests). */
+#include <stdio.h>
+#include <string.h>
+
+#include "cmd.h"
+#include "conn.h"
+#include "output.h"
+
+/* The end of a command that waited for one reply: the exit status, with the message. */
+static int reply_status(struct conn *c, enum conn_result r, const struct msg_reply *rep,
+                        const char *what)
+{
+    if (r != CONN_REPLY) {
+        conn_report_no_reply(c, r, what);
+        return CLI_ENOREPLY;
+    }
+    if (rep->op != MSG_REPLY_ACK) {
+        conn_report_error(rep);
+        return CLI_EDAEMON;
+    }
+    return CLI_OK;
+}
+
+/* Fills a set/rotate request from the command line; false (usage error printed) if the
+ * orientation cannot be sent. */
+static int build_update(const struct cli_args *a, enum msg_op op, struct msg_request *req)
+{
+    char err[ARGS_ERR_MAX];
+    memset(req, 0, sizeof *req);
+    req->op = op;
+    size_t n = strlen(a->pos[0]);
+    if (n > MSG_NAME_MAX)
+        return cli_usage_error(a, "NAME is longer than %d bytes", MSG_NAME_MAX);
+    memcpy(req->name, a->pos[0], n + 1);
+    req->name_len = n;
+    if (!args_orient_to_quat(&a->orient, &req->q, err, sizeof err))
+        return cli_usage_error(a, "%s", err);
+    req->form = MSG_ORIENT_Q;
+    req->has_seq = a->has_seq;
+    req->seq = a->seq;
+    req->ack = true;
+    req->teleport = a->teleport;
+    req->mode = a->mode;
+    req->frame = a->local ? MSG_FRAME_LOCAL : MSG_FRAME_WORLD;
+    return CLI_OK;
+}
+
+static int run_update(const struct cli_args *a, enum msg_op op)
+{
+    struct msg_request req;
+    int rc = build_update(a, op, &req);
+    if (rc != CLI_OK)
+        return rc;
+    struct conn c;
+    if (conn_open(&c, a->host, a->port, a->timeout_ms, a->verbose) != 0) {
+        conn_close(&c);
+        return CLI_ENOREPLY;
+    }
+    char reply[CONN_DATAGRAM_MAX];
+    size_t len = 0;
+    struct msg_reply rep;
+    enum conn_result r = conn_call(&c, &req, reply, sizeof reply, &len, &rep);
+    rc = reply_status(&c, r, &rep, msg_op_name(op));
+    if (rc == CLI_OK && a->json)
+        out_raw_line(stdout, reply, len);
+    if (rc == CLI_OK && a->verbose) {
+        fprintf(stderr, "orientctl: %s %s q ", msg_op_name(op), req.name);
+        out_quat(stderr, req.q, 0);
+        fprintf(stderr, "%s: acknowledged\n", op == MSG_OP_ROTATE && a->local ? " (local)" : "");
+    }
+    conn_close(&c);
+    return rc;
+}
+
+int cmd_set(const struct cli_args *args)
+{
+    return run_update(args, MSG_OP_SET);
+}
+
+int cmd_rotate(const struct cli_args *args)
+{
+    return run_update(args, MSG_OP_ROTATE);
+}
+
+/* ---- spin ------------------------------------------------------------------------------ */
+
+/* A spin in progress: a one-shot timer per update, aimed at absolute times so the rate does
+ * not drift with libuv's millisecond timer resolution. */
+struct spin {
+    struct conn *c;
+    const struct cli_args *a;
+    struct msg_request req;
+    uv_timer_t timer;
+    uv_signal_t sigint, sigterm;
+    uint64_t start_ns;
+    uint64_t sent;
+    int status;
+    bool done;
+};
+
+static void spin_stop(struct spin *s, int status)
+{
+    if (s->done)
+        return;
+    s->done = true;
+    s->status = status;
+    uv_timer_stop(&s->timer);
+    uv_signal_stop(&s->sigint);
+    uv_signal_stop(&s->sigterm);
+    uv_udp_recv_stop(&s->c->udp);
+}
+
+/* The update for time t seconds after the start: angle = dps * t about the axis. */
+static void spin_fill(struct spin *s, double t)
+{
+    double angle = args_deg_to_rad(s->a->dps * t);
+    s->req.q = quat_from_axis_angle(s->a->axis, angle);
+    s->req.has_t = true;
+    s->req.t = t;
+    s->req.has_seq = true;
+    s->req.seq = (uint32_t)s->sent + 1;
+}
+
+static void spin_tick(uv_timer_t *t);
+
+static void spin_schedule(struct spin *s)
+{
+    double hz = s->a->hz > 0 ? s->a->hz : CLI_SPIN_DEFAULT_HZ;
+    uint64_t due_ns = s->start_ns + (uint64_t)((double)s->sent * 1e9 / hz);
+    uint64_t now = uv_hrtime();
+    uint64_t wait_ms = due_ns > now ? (due_ns - now + 999999) / 1000000 : 0;
+    uv_timer_start(&s->timer, spin_tick, wait_ms, 0);
+}
+
+static void spin_send(struct spin *s)
+{
+    double t = (double)(uv_hrtime() - s->start_ns) / 1e9;
+    if (s->a->duration > 0 && t >= s->a->duration) {
+        spin_stop(s, CLI_OK);
+        return;
+    }
+    spin_fill(s, t);
+    int rc = conn_send_only(s->c, &s->req);
+    if (rc != 0) {
+        fprintf(stderr, "orientctl: spin: send failed: %s\n", uv_strerror(rc));
+        spin_stop(s, CLI_ENOREPLY);
+        return;
+    }
+    if (s->a->verbose) {
+        fprintf(stderr, "orientctl: spin %s seq %u t %.6f q ", s->req.name, (unsigned)s->req.seq,
+                t);
+        out_quat(stderr, s->req.q, 0);
+        fputc('\n', stderr);
+    }
+    s->sent++;
+    spin_schedule(s);
+}
+
+static void spin_tick(uv_timer_t *t)
+{
+    spin_send(t->data);
+}
+
+static void spin_on_signal(uv_signal_t *sig, int signum)
+{
+    (void)signum;
+    spin_stop(sig->data, CLI_OK);
+}
+
+/* Errors the daemon sends back while spinning (a bad name, rate_limited, stale) end it. */
+static void spin_on_datagram(struct conn *c, const char *buf, size_t len,
+                             const struct msg_reply *rep, void *ctx)
+{
+    struct spin *s = ctx;
+    (void)c, (void)buf, (void)len;
+    if (rep->op == MSG_REPLY_ERROR) {
+        conn_report_error(rep);
+        spin_stop(s, CLI_EDAEMON);
+    }
+}
+
+/* The first update asks for an ack, so a missing daemon or a bad name is noticed at once. */
+static void spin_on_first_ack(struct conn *c, enum conn_result r, const char *buf, size_t len,
+                              const struct msg_reply *rep, void *ctx)
+{
+    struct spin *s = ctx;
+    (void)buf, (void)len;
+    int rc = reply_status(c, r, rep, "spin");
+    if (rc != CLI_OK) {
+        spin_stop(s, rc);
+        return;
+    }
+    s->req.ack = false;
+    s->req.id.len = 0; /* fire-and-forget from here on: no reply traffic */
+    s->req.id.text[0] = '\0';
+    spin_schedule(s);
+}
+
+static int spin_start(struct spin *s)
+{
+    struct conn *c = s->c;
+    uv_timer_init(&c->loop, &s->timer);
+    uv_signal_init(&c->loop, &s->sigint);
+    uv_signal_init(&c->loop, &s->sigterm);
+    s->timer.data = s->sigint.data = s->sigterm.data = s;
+    uv_signal_start(&s->sigint, spin_on_signal, SIGINT);
+    uv_signal_start(&s->sigterm, spin_on_signal, SIGTERM);
+    conn_set_datagram_handler(c, spin_on_datagram, s);
+    s->start_ns = uv_hrtime();
+    spin_fill(s, 0.0);
+    s->req.ack = true;
+    int rc = conn_start(c, &s->req, spin_on_first_ack, s);
+    if (rc != 0) {
+        s->c->last_error = rc;
+        conn_report_no_reply(c, CONN_FAILED, "spin");
+        return CLI_ENOREPLY;
+    }
+    s->sent = 1;
+    return CLI_OK;
+}
+
+int cmd_spin(const struct cli_args *args)
+{
+    struct conn c;
+    struct spin s = {.c = &c, .a = args, .status = CLI_OK};
+    s.req.op = MSG_OP_SET;
+    s.req.mode = args->mode;
+    size_t n = strlen(args->pos[0]);
+    if (n > MSG_NAME_MAX)
+        return cli_usage_error(args, "NAME is longer than %d bytes", MSG_NAME_MAX);
+    memcpy(s.req.name, args->pos[0], n + 1);
+    s.req.name_len = n;
+    s.req.form = MSG_ORIENT_Q;
+    if (conn_open(&c, args->host, args->port, args->timeout_ms, args->verbose) != 0) {
+        conn_close(&c);
+        return CLI_ENOREPLY;
+    }
+    int rc = spin_start(&s);
+    if (rc == CLI_OK) {
+        while (!s.done)
+            uv_run(&c.loop, UV_RUN_ONCE);
+        rc = s.status;
+    }
+    if (args->verbose)
+        fprintf(stderr, "orientctl: spin sent %llu updates\n", (unsigned long long)s.sent);
+    conn_close(&c);
+    return rc;
+}

@@ -1,0 +1,100 @@
+/* client/cmd_watch.c: watch: print every state frame of a subscription, one aligned line per
+ * object (human) or each datagram as received (NDJSON), until Ctrl-C, --count frames or
+ * --duration seconds.
+ *
+ * A frame may come in several parts (datagrams) that share its tick; --count counts frames, so
+ * the last frame is printed whole: the watch ends when its last part has arrived, or when a
+ * part of a later frame shows up first (and is not printed). */
+#include <stdio.h>
+#include <string.h>
+
+#include "cmd.h"
+#include "output.h"
+#include "session.h"
+
+/* Narrowest name column: most names fit, so lines align from the first frame. */
+#define WATCH_NAME_WIDTH 16
+
+struct watch {
+    const struct cli_args *a;
+    struct session *s;
+    uint64_t frames; /* frames (distinct ticks) started */
+    uint64_t tick;   /* the current frame's tick */
+    int name_width;  /* grows to the longest name seen, so columns stay aligned */
+    const struct msg_reply *hdr;
+};
+
+static void watch_on_object(void *ctx, const char *name, size_t len, quat q)
+{
+    struct watch *w = ctx;
+    double v[7] = {q.w, q.x, q.y, q.z};
+    size_t n = 4;
+    vec3 e;
+    if (w->a->show_euler[0] && quat_to_euler(w->a->show_euler, q, &e, NULL)) {
+        double k = w->a->deg ? args_rad_to_deg(1.0) : 1.0;
+        v[4] = e.x * k, v[5] = e.y * k, v[6] = e.z * k;
+        n = 7;
+    }
+    if ((int)len > w->name_width)
+        w->name_width = (int)len;
+    printf("%-8llu %-*.*s", (unsigned long long)w->hdr->tick, w->name_width, (int)len, name);
+    out_nums(stdout, v, n, OUT_NUM_WIDTH);
+    fputc('\n', stdout);
+}
+
+static void watch_on_removed(void *ctx, const char *name, size_t len)
+{
+    struct watch *w = ctx;
+    printf("%-8llu %-*.*s removed\n", (unsigned long long)w->hdr->tick, w->name_width, (int)len,
+           name);
+}
+
+static void watch_print(struct watch *w, const char *buf, size_t len, const struct msg_reply *hdr)
+{
+    if (w->a->json) {
+        out_raw_line(stdout, buf, len);
+        return;
+    }
+    struct msg_reply rep;
+    struct msg_reply_handlers h = {
+        .ctx = w, .object = watch_on_object, .removed = watch_on_removed};
+    const char *detail = NULL;
+    w->hdr = hdr;
+    if (msg_parse_reply(buf, len, &rep, &h, &detail) != MSG_OK)
+        fprintf(stderr, "orientctl: watch: malformed frame: %s\n", detail ? detail : "");
+}
+
+static void watch_on_frame(struct session *s, const char *buf, size_t len,
+                           const struct msg_reply *hdr, void *ctx)
+{
+    struct watch *w = ctx;
+    uint64_t limit = w->a->count;
+    if (w->frames == 0 || hdr->tick != w->tick) {
+        if (limit && w->frames == limit) { /* a part of frame limit+1: stop before it */
+            session_stop(s, CLI_OK);
+            return;
+        }
+        w->frames++;
+        w->tick = hdr->tick;
+    }
+    watch_print(w, buf, len, hdr);
+    fflush(stdout);
+    if (limit && w->frames == limit && hdr->part + 1 >= hdr->parts)
+        session_stop(s, CLI_OK);
+}
+
+int cmd_watch(const struct cli_args *args)
+{
+    struct conn c;
+    struct session s;
+    struct watch w = {.a = args, .s = &s, .name_width = WATCH_NAME_WIDTH};
+    if (conn_open(&c, args->host, args->port, args->timeout_ms, args->verbose) != 0) {
+        conn_close(&c);
+        return CLI_ENOREPLY;
+    }
+    int rc = session_run(&s, &c, args, watch_on_frame, &w);
+    if (args->verbose)
+        fprintf(stderr, "orientctl: watch received %llu frames\n", (unsigned long long)w.frames);
+    conn_close(&c);
+    return rc;
+}

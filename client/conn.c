@@ -1,0 +1,419 @@
+/* client/conn.c: UDP request/reply with timeout and the cookie handshake (see conn.h). */
+#include "conn.h"
+
+#include <stdio.h>
+#include <string.h>
+
+/* ---- Replies and the pending request --------------------------------------------------- */
+
+static void finish(struct conn *c, enum conn_result result, const char *buf, size_t len,
+                   const struct msg_reply *rep)
+{
+    static const struct msg_reply none;
+    struct conn_pending *p = &c->pend;
+    uv_timer_stop(&c->timer);
+    p->active = false;
+    /* The callback may start the next request, so take what it needs first. */
+    conn_reply_cb cb = p->cb;
+    void *ctx = p->ctx;
+    cb(c, result, buf, len, rep ? rep : &none, ctx);
+}
+
+static void on_timeout(uv_timer_t *t)
+{
+    struct conn *c = t->data;
+    if (c->pend.active)
+        finish(c, CONN_TIMEOUT, NULL, 0, NULL);
+}
+
+static void trace(const struct conn *c, const char *dir, const char *buf, size_t len)
+{
+    if (c->verbose >= 2)
+        fprintf(stderr, "orientctl: %s %.*s\n", dir, (int)(len > 2000 ? 2000 : len), buf);
+}
+
+static int send_bytes(struct conn *c, const char *buf, size_t len)
+{
+    uv_buf_t b = uv_buf_init((char *)buf, (unsigned)len);
+    trace(c, ">", buf, len);
+    int rc = uv_udp_try_send(&c->udp, &b, 1, NULL);
+    return rc < 0 ? rc : 0;
+}
+
+/* Encodes req with the connection's cookie (if any) and sends it. */
+static int send_request(struct conn *c, struct msg_request *req)
+{
+    memcpy(req->cookie, c->cookie, c->cookie_len + 1);
+    req->cookie_len = c->cookie_len;
+    size_t n = msg_encode_request(c->send_buf, sizeof c->send_buf, req);
+    if (n == 0)
+        return UV_ENOBUFS;
+    return send_bytes(c, c->send_buf, n);
+}
+
+static int arm(struct conn *c)
+{
+    c->pend.sent_ns = uv_hrtime();
+    return uv_timer_start(&c->timer, on_timeout, c->timeout_ms, 0);
+}
+
+/* Resends the pending request (after a challenge or a bad cookie); a failure ends it. */
+static void resend(struct conn *c)
+{
+    int rc = send_request(c, &c->pend.req);
+    if (rc == 0)
+        rc = arm(c);
+    if (rc != 0) {
+        c->last_error = rc;
+        finish(c, CONN_FAILED, NULL, 0, NULL);
+    }
+}
+
+static bool is_reply_to_pending(const struct conn *c, const struct msg_reply *rep)
+{
+    if (rep->id.len == 0) /* e.g. an error for a datagram whose id could not be read */
+        return true;
+    return strcmp(rep->id.text, c->pend.id_text) == 0;
+}
+
+/* A reply to the pending typed request: answer a challenge, retry once after bad_cookie. */
+static void on_typed_reply(struct conn *c, const char *buf, size_t len, const struct msg_reply *rep)
+{
+    struct conn_pending *p = &c->pend;
+    if (rep->op == MSG_REPLY_CHALLENGE && p->challenges < CONN_MAX_CHALLENGES &&
+        rep->cookie_len > 0) {
+        p->challenges++;
+        memcpy(c->cookie, rep->cookie, rep->cookie_len);
+        c->cookie[rep->cookie_len] = '\0';
+        c->cookie_len = rep->cookie_len;
+        if (c->verbose >= 2)
+            fprintf(stderr, "orientctl: answering the challenge with its cookie\n");
+        resend(c);
+        return;
+    }
+    if (rep->op == MSG_REPLY_ERROR && rep->code == MSG_ERR_BAD_COOKIE && c->cookie_len > 0 &&
+        !p->cookie_retry) {
+        p->cookie_retry = true; /* an expired cookie: ask for a fresh challenge */
+        c->cookie[0] = '\0';
+        c->cookie_len = 0;
+        resend(c);
+        return;
+    }
+    finish(c, CONN_REPLY, buf, len, rep);
+}
+
+static void on_datagram(struct conn *c, const char *buf, size_t len)
+{
+    struct msg_reply rep;
+    const char *detail = NULL;
+    trace(c, "<", buf, len);
+    enum msg_err err = msg_parse_reply(buf, len, &rep, NULL, &detail);
+    if (err != MSG_OK) {
+        memset(&rep, 0, sizeof rep);
+        if (c->pend.active && c->pend.raw) { /* send shows whatever comes back */
+            finish(c, CONN_REPLY, buf, len, &rep);
+        } else if (c->verbose) {
+            fprintf(stderr, "orientctl: ignoring a malformed datagram (%s: %s)\n",
+                    msg_err_name(err), detail ? detail : "");
+        }
+        return;
+    }
+    if (rep.op != MSG_REPLY_STATE && c->pend.active) {
+        if (c->pend.raw) {
+            finish(c, CONN_REPLY, buf, len, &rep);
+            return;
+        }
+        if (is_reply_to_pending(c, &rep)) {
+            on_typed_reply(c, buf, len, &rep);
+            return;
+        }
+    }
+    if (c->on_datagram)
+        c->on_datagram(c, buf, len, &rep, c->datagram_ctx);
+}
+
+/* ---- libuv callbacks ------------------------------------------------------------------- */
+
+static void on_alloc(uv_handle_t *h, size_t suggested, uv_buf_t *buf)
+{
+    struct conn *c = h->data;
+    (void)suggested;
+    *buf = uv_buf_init(c->recv_buf, sizeof c->recv_buf);
+}
+
+static void on_recv(uv_udp_t *u, ssize_t nread, const uv_buf_t *buf, const struct sockaddr *addr,
+                    unsigned flags)
+{
+    struct conn *c = u->data;
+    (void)addr;
+    if (nread < 0) {
+        /* On a connected socket, an ICMP port unreachable comes back as ECONNREFUSED. */
+        c->last_error = (int)nread;
+        if (c->pend.active)
+            finish(c, CONN_FAILED, NULL, 0, NULL);
+        return;
+    }
+    if (nread == 0 || (flags & UV_UDP_PARTIAL))
+        return;
+    on_datagram(c, buf->base, (size_t)nread);
+}
+
+/* ---- Opening and closing --------------------------------------------------------------- */
+
+/* Copies host without the brackets of "[::1]". */
+static int copy_host(char *dst, size_t cap, const char *host)
+{
+    size_t n = strlen(host);
+    if (n >= 2 && host[0] == '[' && host[n - 1] == ']') {
+        host++;
+        n -= 2;
+    }
+    if (n == 0 || n >= cap)
+        return UV_EINVAL;
+    memcpy(dst, host, n);
+    dst[n] = '\0';
+    return 0;
+}
+
+/* The first IPv4 address of the answer, else the first IPv6 one: a name such as localhost
+ * that has both reaches orientd's default bind address, 127.0.0.1. */
+static const struct addrinfo *pick_address(const struct addrinfo *ai)
+{
+    const struct addrinfo *v6 = NULL;
+    for (; ai; ai = ai->ai_next) {
+        if (ai->ai_family == AF_INET)
+            return ai;
+        if (ai->ai_family == AF_INET6 && !v6)
+            v6 = ai;
+    }
+    return v6;
+}
+
+static int resolve(struct conn *c)
+{
+    char port[8];
+    struct addrinfo hints = {.ai_family = AF_UNSPEC, .ai_socktype = SOCK_DGRAM};
+    uv_getaddrinfo_t req;
+    snprintf(port, sizeof port, "%u", (unsigned)c->port);
+    /* A NULL callback makes uv_getaddrinfo synchronous: nothing else runs yet. */
+    int rc = uv_getaddrinfo(&c->loop, &req, NULL, c->host, port, &hints);
+    if (rc != 0)
+        return rc;
+    const struct addrinfo *ai = pick_address(req.addrinfo);
+    if (!ai) {
+        uv_freeaddrinfo(req.addrinfo);
+        return UV_EAI_ADDRFAMILY;
+    }
+    memcpy(&c->peer, ai->ai_addr, ai->ai_addrlen);
+    uv_freeaddrinfo(req.addrinfo);
+    if (c->peer.ss_family == AF_INET)
+        uv_ip4_name((const struct sockaddr_in *)&c->peer, c->peer_text, sizeof c->peer_text);
+    else
+        uv_ip6_name((const struct sockaddr_in6 *)&c->peer, c->peer_text, sizeof c->peer_text);
+    return 0;
+}
+
+static int open_socket(struct conn *c)
+{
+    int rc = uv_udp_init_ex(&c->loop, &c->udp, c->peer.ss_family);
+    if (rc != 0)
+        return rc;
+    c->udp.data = c;
+    c->open = true;
+    rc = uv_udp_connect(&c->udp, (const struct sockaddr *)&c->peer);
+    if (rc != 0)
+        return rc;
+    int size = CONN_RCVBUF_BYTES;
+    (void)uv_recv_buffer_size((uv_handle_t *)&c->udp, &size); /* best effort: a hint */
+    return uv_udp_recv_start(&c->udp, on_alloc, on_recv);
+}
+
+int conn_open(struct conn *c, const char *host, uint16_t port, unsigned timeout_ms, int verbose)
+{
+    memset(c, 0, sizeof *c);
+    c->port = port;
+    c->timeout_ms = timeout_ms;
+    c->verbose = verbose;
+    c->next_id = 1;
+    int rc = uv_loop_init(&c->loop);
+    if (rc != 0) {
+        fprintf(stderr, "orientctl: cannot start the event loop: %s\n", uv_strerror(rc));
+        return rc;
+    }
+    c->loop_ok = true;
+    uv_timer_init(&c->loop, &c->timer);
+    c->timer.data = c;
+    rc = copy_host(c->host, sizeof c->host, host);
+    if (rc == 0)
+        rc = resolve(c);
+    if (rc != 0) {
+        fprintf(stderr, "orientctl: cannot resolve host \"%.200s\" (port %u): %s\n", host,
+                (unsigned)port, uv_strerror(rc));
+        return rc;
+    }
+    rc = open_socket(c);
+    if (rc != 0) {
+        fprintf(stderr, "orientctl: cannot open a UDP socket to %s port %u: %s\n", c->host,
+                (unsigned)port, uv_strerror(rc));
+        return rc;
+    }
+    if (verbose >= 2)
+        fprintf(stderr, "orientctl: %s port %u is %s\n", c->host, (unsigned)port, c->peer_text);
+    return 0;
+}
+
+static void close_one(uv_handle_t *h, void *arg)
+{
+    (void)arg;
+    if (!uv_is_closing(h))
+        uv_close(h, NULL);
+}
+
+void conn_close(struct conn *c)
+{
+    if (!c->loop_ok)
+        return;
+    /* Every handle on this loop, including ones a command forgot: the loop must close. */
+    uv_walk(&c->loop, close_one, NULL);
+    uv_run(&c->loop, UV_RUN_DEFAULT);
+    if (uv_loop_close(&c->loop) != 0)
+        fprintf(stderr, "orientctl: internal: the event loop did not close\n");
+    c->loop_ok = false;
+}
+
+void conn_set_datagram_handler(struct conn *c, conn_datagram_cb cb, void *ctx)
+{
+    c->on_datagram = cb;
+    c->datagram_ctx = ctx;
+}
+
+/* ---- Requests -------------------------------------------------------------------------- */
+
+static int begin(struct conn *c, bool raw, conn_reply_cb cb, void *ctx)
+{
+    if (c->pend.active)
+        return UV_EBUSY;
+    memset(&c->pend, 0, sizeof c->pend);
+    c->pend.raw = raw;
+    c->pend.cb = cb;
+    c->pend.ctx = ctx;
+    return 0;
+}
+
+int conn_start(struct conn *c, const struct msg_request *req, conn_reply_cb cb, void *ctx)
+{
+    int rc = begin(c, false, cb, ctx);
+    if (rc != 0)
+        return rc;
+    struct conn_pending *p = &c->pend;
+    p->req = *req;
+    int n = snprintf(p->id_text, sizeof p->id_text, "%u", (unsigned)c->next_id++);
+    memcpy(p->req.id.text, p->id_text, (size_t)n + 1);
+    p->req.id.len = (uint8_t)n;
+    rc = send_request(c, &p->req);
+    if (rc == 0)
+        rc = arm(c);
+    p->active = rc == 0;
+    return rc;
+}
+
+int conn_start_raw(struct conn *c, const char *buf, size_t len, conn_reply_cb cb, void *ctx)
+{
+    int rc = begin(c, true, cb, ctx);
+    if (rc != 0)
+        return rc;
+    rc = send_bytes(c, buf, len);
+    if (rc == 0)
+        rc = arm(c);
+    c->pend.active = rc == 0;
+    return rc;
+}
+
+int conn_send_only(struct conn *c, const struct msg_request *req)
+{
+    struct msg_request r = *req;
+    return send_request(c, &r);
+}
+
+/* What a blocking call waits for. */
+struct call {
+    bool done;
+    enum conn_result result;
+    char *reply;
+    size_t cap, *len;
+    struct msg_reply *rep;
+};
+
+static void on_call_reply(struct conn *c, enum conn_result result, const char *buf, size_t len,
+                          const struct msg_reply *rep, void *ctx)
+{
+    struct call *k = ctx;
+    (void)c;
+    k->done = true;
+    k->result = result;
+    if (k->rep)
+        *k->rep = *rep;
+    if (k->reply) {
+        size_t n = len < k->cap ? len : k->cap;
+        if (n)
+            memcpy(k->reply, buf, n);
+        *k->len = n;
+    }
+}
+
+static enum conn_result wait_call(struct conn *c, struct call *k, int rc)
+{
+    if (rc != 0) {
+        c->last_error = rc;
+        return CONN_FAILED;
+    }
+    while (!k->done)
+        uv_run(&c->loop, UV_RUN_ONCE); /* blocks in poll until a datagram or the timer */
+    return k->result;
+}
+
+enum conn_result conn_call(struct conn *c, const struct msg_request *req, char *reply, size_t cap,
+                           size_t *len, struct msg_reply *rep)
+{
+    struct call k = {.reply = reply, .cap = cap, .len = len, .rep = rep};
+    return wait_call(c, &k, conn_start(c, req, on_call_reply, &k));
+}
+
+enum conn_result conn_call_raw(struct conn *c, const char *buf, size_t len, char *reply, size_t cap,
+                               size_t *reply_len, struct msg_reply *rep)
+{
+    struct call k = {.reply = reply, .cap = cap, .len = reply_len, .rep = rep};
+    return wait_call(c, &k, conn_start_raw(c, buf, len, on_call_reply, &k));
+}
+
+double conn_elapsed(const struct conn *c)
+{
+    return (double)(uv_hrtime() - c->pend.sent_ns) / 1e9;
+}
+
+/* ---- Messages -------------------------------------------------------------------------- */
+
+void conn_report_no_reply(const struct conn *c, enum conn_result result, const char *what)
+{
+    if (result == CONN_FAILED)
+        fprintf(stderr,
+                "orientctl: %s: cannot reach orientd at %s port %u (%s): %s; is orientd running "
+                "there (orientd --port %u)?\n",
+                what, c->host, (unsigned)c->port, c->peer_text, uv_strerror(c->last_error),
+                (unsigned)c->port);
+    else
+        fprintf(stderr,
+                "orientctl: %s: no answer from orientd at %s port %u (%s) within %u ms; is "
+                "orientd running there (orientd --port %u)?\n",
+                what, c->host, (unsigned)c->port, c->peer_text, c->timeout_ms, (unsigned)c->port);
+}
+
+void conn_report_error(const struct msg_reply *rep)
+{
+    if (rep->op == MSG_REPLY_ERROR)
+        fprintf(stderr, "orientctl: orientd answered error %s: %s\n", msg_err_name(rep->code),
+                rep->detail[0] ? rep->detail : msg_err_description(rep->code));
+    else
+        fprintf(stderr, "orientctl: unexpected reply \"%s\" from orientd\n",
+                msg_reply_op_name(rep->op));
+}

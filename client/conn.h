@@ -1,0 +1,136 @@
+/* client/conn.h: orientctl's connection to orientd: one UDP socket on its own libuv loop,
+ * request/reply with a timeout, and the cookie handshake done for the caller.
+ *
+ * The socket is connected to the daemon's address, so only its datagrams arrive and an ICMP
+ * "port unreachable" ends a wait early. Every typed request gets a numeric id; the reply is the
+ * next non-frame datagram with that id (or with none: an error for a datagram whose id could
+ * not be read). A `challenge` reply is answered by resending the same request with its cookie,
+ * and the cookie is kept for later requests; a bad_cookie (an expired one) clears it and
+ * resends once. Everything else that arrives (state frames, unsolicited errors) goes to the
+ * datagram handler. One request is outstanding at a time.
+ *
+ * Lifecycle: conn_open, then conn_call (blocking: runs the loop until the reply) or
+ * conn_start (asynchronous, for commands that run the loop themselves), then conn_close. */
+#ifndef ORIENT_CLIENT_CONN_H
+#define ORIENT_CLIENT_CONN_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <sys/socket.h>
+#include <uv.h>
+
+#include "msg.h"
+
+/* The largest datagram the client receives: anything UDP can carry. */
+#define CONN_DATAGRAM_MAX 65536
+/* Challenges answered per request before giving up: one is normal, a second means the cookie
+ * window turned over in between; more would be a loop. */
+#define CONN_MAX_CHALLENGES 2
+/* Receive buffer asked of the kernel, so a burst of multi-part frames is not dropped. */
+#define CONN_RCVBUF_BYTES (4 * 1024 * 1024)
+
+/* How a request ended. */
+enum conn_result {
+    CONN_REPLY = 0, /* a reply arrived (it may be an error reply) */
+    CONN_TIMEOUT,   /* nothing within the timeout */
+    CONN_FAILED     /* a socket error (e.g. connection refused), see conn->last_error */
+};
+
+struct conn;
+
+/* A reply to the pending request: buf/len the datagram (valid during the call), rep its parsed
+ * header (arrays not walked: parse buf again with handlers for names, stats or objects). On
+ * CONN_TIMEOUT and CONN_FAILED, buf is NULL and rep is zeroed. */
+typedef void (*conn_reply_cb)(struct conn *c, enum conn_result result, const char *buf, size_t len,
+                              const struct msg_reply *rep, void *ctx);
+
+/* A datagram that is not the reply to a pending request: state frames, late replies, errors
+ * sent without a request (rate_limited). rep is its parsed header; bad ones are dropped. */
+typedef void (*conn_datagram_cb)(struct conn *c, const char *buf, size_t len,
+                                 const struct msg_reply *rep, void *ctx);
+
+struct conn_pending {
+    bool active;
+    bool raw;               /* conn_start_raw: no id matching, no handshake */
+    struct msg_request req; /* typed request, re-encoded with the cookie on a challenge */
+    char id_text[16];
+    int challenges;
+    bool cookie_retry;
+    uint64_t sent_ns; /* uv_hrtime of the last send */
+    conn_reply_cb cb;
+    void *ctx;
+};
+
+struct conn {
+    uv_loop_t loop;
+    uv_udp_t udp;
+    uv_timer_t timer; /* the pending request's timeout */
+    struct sockaddr_storage peer;
+    char host[256];     /* as given, for messages */
+    char peer_text[64]; /* the resolved address, e.g. "::1" */
+    uint16_t port;
+    unsigned timeout_ms;
+    int verbose;
+    bool loop_ok; /* uv_loop_init succeeded: conn_close has a loop to close */
+    bool open;
+
+    char cookie[MSG_COOKIE_HEX_MAX + 1]; /* the last cookie a challenge gave; "" if none */
+    size_t cookie_len;
+    uint32_t next_id;
+    struct conn_pending pend;
+    int last_error; /* libuv error of the last CONN_FAILED */
+
+    conn_datagram_cb on_datagram;
+    void *datagram_ctx;
+
+    char send_buf[MSG_DATAGRAM_MAX];
+    char recv_buf[CONN_DATAGRAM_MAX];
+};
+
+/* Resolves host (a name, an IPv4 or IPv6 address, [::1] accepted) with libuv's getaddrinfo,
+ * creates the socket on c's own loop and connects it to port. Returns 0, or a libuv error code
+ * (host not found, no route), having printed a line naming host and port to stderr. c is
+ * initialised in place and must not move until conn_close. */
+int conn_open(struct conn *c, const char *host, uint16_t port, unsigned timeout_ms, int verbose);
+
+/* Sets the handler for datagrams that are not replies (NULL: drop them). */
+void conn_set_datagram_handler(struct conn *c, conn_datagram_cb cb, void *ctx);
+
+/* Sends req (its id is set by the connection; cookie added when one is known) and calls cb
+ * once, from the loop, with the reply, a timeout or a failure. Returns 0, or a libuv error if
+ * it could not be sent (cb is then not called), or UV_EBUSY if a request is pending. */
+int conn_start(struct conn *c, const struct msg_request *req, conn_reply_cb cb, void *ctx);
+
+/* As conn_start for len raw bytes: no id, no handshake; the first non-frame datagram is the
+ * reply. */
+int conn_start_raw(struct conn *c, const char *buf, size_t len, conn_reply_cb cb, void *ctx);
+
+/* Sends req without waiting for anything (fire-and-forget updates: spin). Errors the daemon
+ * sends back arrive at the datagram handler. Returns 0 or a libuv error. */
+int conn_send_only(struct conn *c, const struct msg_request *req);
+
+/* The blocking form: sends req, runs the loop until its reply, and copies the reply into
+ * reply/cap (*len its length) and *rep. Returns CONN_REPLY, CONN_TIMEOUT or CONN_FAILED.
+ * reply may be NULL when only rep is wanted. Must not be called from a loop callback. */
+enum conn_result conn_call(struct conn *c, const struct msg_request *req, char *reply, size_t cap,
+                           size_t *len, struct msg_reply *rep);
+
+/* Like conn_call for raw bytes (see conn_start_raw). */
+enum conn_result conn_call_raw(struct conn *c, const char *buf, size_t len, char *reply, size_t cap,
+                               size_t *reply_len, struct msg_reply *rep);
+
+/* Seconds between the last send of the pending (or just answered) request and now. */
+double conn_elapsed(const struct conn *c);
+
+/* Prints the message for exit status 3 (no answer, or a socket failure) to stderr: it names
+ * host and port and suggests checking that orientd runs. */
+void conn_report_no_reply(const struct conn *c, enum conn_result result, const char *what);
+
+/* Prints a daemon error reply ("orientctl: orientd error unknown_name: detail") to stderr. */
+void conn_report_error(const struct msg_reply *rep);
+
+/* Closes every handle and the loop. Safe on a conn that failed to open. */
+void conn_close(struct conn *c);
+
+#endif /* ORIENT_CLIENT_CONN_H */

@@ -1,0 +1,93 @@
+/* client/output.c: number and orientation printing for orientctl (see output.h). */
+#include "output.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define OUT_RAD_TO_DEG (180.0 / 3.14159265358979323846)
+
+size_t out_num(char buf[OUT_NUM_MAX], double v)
+{
+    if (isnan(v))
+        return (size_t)snprintf(buf, OUT_NUM_MAX, "nan");
+    if (isinf(v))
+        return (size_t)snprintf(buf, OUT_NUM_MAX, v < 0 ? "-inf" : "inf");
+    /* 17 significant digits always round-trip; fewer often do and read better. */
+    int n = 0;
+    for (int prec = 1; prec <= 17; prec++) {
+        n = snprintf(buf, OUT_NUM_MAX, "%.*g", prec, v);
+        if (strtod(buf, NULL) == v)
+            break;
+    }
+    return (size_t)n;
+}
+
+void out_nums(FILE *f, const double *v, size_t n, int width)
+{
+    char buf[OUT_NUM_MAX];
+    for (size_t i = 0; i < n; i++) {
+        out_num(buf, v[i]);
+        const char *sep = i ? " " : "";
+        if (width > 0) {
+            bool last = i + 1 == n;
+            const char *sign = buf[0] == '-' ? "" : " ";
+            int pad = last ? 0 : width - (int)strlen(sign);
+            fprintf(f, "%s%s%-*s", sep, sign, pad, buf);
+        } else {
+            fprintf(f, "%s%s", sep, buf);
+        }
+    }
+}
+
+void out_quat(FILE *f, quat q, int width)
+{
+    double v[4] = {q.w, q.x, q.y, q.z};
+    out_nums(f, v, 4, width);
+}
+
+bool out_euler(FILE *f, const char *seq, quat q, bool deg, int width)
+{
+    vec3 a;
+    if (!quat_to_euler(seq, q, &a, NULL))
+        return false;
+    double k = deg ? OUT_RAD_TO_DEG : 1.0;
+    double v[3] = {a.x * k, a.y * k, a.z * k};
+    out_nums(f, v, 3, width);
+    return true;
+}
+
+void out_axis_angle(FILE *f, quat q, bool deg)
+{
+    vec3 axis;
+    double angle;
+    quat_to_axis_angle(q, &axis, &angle);
+    double v[4] = {axis.x, axis.y, axis.z, deg ? angle * OUT_RAD_TO_DEG : angle};
+    out_nums(f, v, 4, 0);
+}
+
+void out_raw_line(FILE *f, const char *buf, size_t len)
+{
+    fwrite(buf, 1, len, f);
+    fputc('\n', f);
+}
+
+bool out_json_line(FILE *f, cJSON *item)
+{
+    if (!item)
+        return false;
+    char *s = cJSON_PrintUnformatted(item);
+    cJSON_Delete(item);
+    if (!s)
+        return false;
+    fputs(s, f);
+    fputc('\n', f);
+    cJSON_free(s);
+    return true;
+}
+
+cJSON *out_json_quat(quat q)
+{
+    double v[4] = {q.w, q.x, q.y, q.z};
+    return cJSON_CreateDoubleArray(v, 4);
+}
