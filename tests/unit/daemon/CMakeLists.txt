@@ -2,8 +2,8 @@
 # (daemon/state.cmake's orientd_state). Each is a ctest test named after its module.
 orient_unit_test(NAME test_serial SOURCES test_serial.c LIBS orientd_state)
 orient_unit_test(NAME test_store SOURCES test_store.c LIBS orientd_state)
-# orient_unit_test(NAME test_interp SOURCES test_interp.c LIBS orientd_state)  # pending
-# orient_unit_test(NAME test_smooth SOURCES test_smooth.c LIBS orientd_state)  # pending
+orient_unit_test(NAME test_interp SOURCES test_interp.c LIBS orientd_state)
+orient_unit_test(NAME test_smooth SOURCES test_smooth.c LIBS orientd_state)
 # orient_unit_test(NAME test_source SOURCES test_source.c LIBS orientd_state)  # pending
 # orient_unit_test(NAME test_cookie SOURCES test_cookie.c LIBS orientd_state)  # pending
 
