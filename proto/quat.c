@@ -315,7 +315,8 @@ vec3 quat_to_rotvec(quat q)
 
 static quat quat_all_nan(void)
 {
-    return (quat){NAN, NAN, NAN, NAN};
+    double nan = (double)NAN;
+    return (quat){nan, nan, nan, nan};
 }
 
 /* s * c, except that a zero c stays zero even when s overflowed to Inf. */
@@ -327,7 +328,8 @@ static double scale_keep_zero(double s, double c)
 quat quat_exp(quat q)
 {
     if (!quat_is_finite(q)) {
-        bool log_of_zero = q.w == -INFINITY && isfinite(q.x) && isfinite(q.y) && isfinite(q.z);
+        bool log_of_zero =
+            q.w == -(double)INFINITY && isfinite(q.x) && isfinite(q.y) && isfinite(q.z);
         return log_of_zero ? (quat){0.0, 0.0, 0.0, 0.0} : quat_all_nan();
     }
     vec3 v = quat_vec(q);
@@ -346,7 +348,7 @@ quat quat_log(quat q)
     }
     double n = quat_norm(q);
     if (n == 0.0) {
-        return (quat){-INFINITY, 0.0, 0.0, 0.0};
+        return (quat){-(double)INFINITY, 0.0, 0.0, 0.0};
     }
     vec3 v = quat_vec(q);
     double s = vec3_norm(v);
@@ -640,7 +642,7 @@ quat quat_slerp(quat a, quat b, double t)
 double quat_angle(quat a, quat b)
 {
     if (!quat_usable(a) || !quat_usable(b)) {
-        return NAN;
+        return (double)NAN;
     }
     quat r = quat_mul(quat_conj(a), b);
     return 2.0 * atan2(vec3_norm(quat_vec(r)), fabs(r.w));

@@ -13,12 +13,17 @@
  *
  * Every function is pure: double precision, no allocation, no I/O, no global state, thread-safe.
  * Functions marked "assumes unit q" do no normalization (they sit on hot paths); every other
- * function accepts any quaternion and documents what it returns for zero, NaN and Inf input.
+ * function accepts any quaternion and documents what it returns for zero, NaN and Inf input, where
+ * "zero" includes any quaternion whose largest |component| is below QUAT_NORM_MIN.
  */
 #ifndef ORIENT_QUAT_H
 #define ORIENT_QUAT_H
 
 #include <stdbool.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 /* A quaternion with its largest |component| below this is treated as zero by quat_normalize and
  * the functions that normalize: its direction is noise, not an orientation. */
@@ -214,5 +219,9 @@ quat quat_look_rotation(vec3 forward, vec3 up);
  * omega_world the angular velocity in the world frame (rad/s), dt seconds; renormalized. Non-finite
  * omega_world * dt leaves q unchanged (normalized); zero or non-finite q gives the identity. */
 quat quat_integrate(quat q, vec3 omega_world, double dt);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* ORIENT_QUAT_H */
