@@ -4,8 +4,8 @@ orient_unit_test(NAME test_serial SOURCES test_serial.c LIBS orientd_state)
 orient_unit_test(NAME test_store SOURCES test_store.c LIBS orientd_state)
 orient_unit_test(NAME test_interp SOURCES test_interp.c LIBS orientd_state)
 orient_unit_test(NAME test_smooth SOURCES test_smooth.c LIBS orientd_state)
-# orient_unit_test(NAME test_source SOURCES test_source.c LIBS orientd_state)  # pending
-# orient_unit_test(NAME test_cookie SOURCES test_cookie.c LIBS orientd_state)  # pending
+orient_unit_test(NAME test_source SOURCES test_source.c LIBS orientd_state)
+orient_unit_test(NAME test_cookie SOURCES test_cookie.c LIBS orientd_state)
 
 # The server's unit tests, if its owner adds them, live in their own file beside these.
 include(${CMAKE_CURRENT_LIST_DIR}/server_tests.cmake OPTIONAL)

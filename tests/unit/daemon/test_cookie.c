@@ -1,0 +1,245 @@
+/* tests/unit/daemon/test_cookie.c: stateless address-validation cookies (daemon/cookie.h):
+ * valid for the address, port and 15-30 s they were made for, and nothing else. */
+#include "testutil.h"
+
+#include <arpa/inet.h>
+#include <ctype.h>
+#include <netinet/in.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cookie.h"
+
+static struct sockaddr_in v4(const char *ip, uint16_t port)
+{
+    struct sockaddr_in a;
+    memset(&a, 0, sizeof a);
+    a.sin_family = AF_INET;
+    a.sin_port = htons(port);
+    assert_int_equal(inet_pton(AF_INET, ip, &a.sin_addr), 1);
+    return a;
+}
+
+static struct sockaddr_in6 v6(const char *ip, uint16_t port)
+{
+    struct sockaddr_in6 a;
+    memset(&a, 0, sizeof a);
+    a.sin6_family = AF_INET6;
+    a.sin6_port = htons(port);
+    assert_int_equal(inet_pton(AF_INET6, ip, &a.sin6_addr), 1);
+    return a;
+}
+
+#define SA(x) ((const struct sockaddr *)&(x))
+
+static int setup(void **state)
+{
+    struct cookie_key *key = malloc(sizeof *key);
+    if (key == NULL || cookie_init(key) != 0) {
+        free(key);
+        return -1;
+    }
+    *state = key;
+    return 0;
+}
+
+static int teardown(void **state)
+{
+    cookie_close(*state);
+    free(*state);
+    return 0;
+}
+
+static void a_cookie_is_32_lower_case_hex_digits(void **state)
+{
+    const struct cookie_key *k = *state;
+    struct sockaddr_in a = v4("127.0.0.1", 5000);
+    char c[COOKIE_HEX_LEN + 1];
+    assert_int_equal(cookie_make(k, SA(a), 100.0, c), COOKIE_HEX_LEN);
+    assert_int_equal(strlen(c), COOKIE_HEX_LEN);
+    for (int i = 0; i < COOKIE_HEX_LEN; i++)
+        assert_true(isdigit((unsigned char)c[i]) || (c[i] >= 'a' && c[i] <= 'f'));
+}
+
+static void a_fresh_cookie_is_valid_for_its_address(void **state)
+{
+    const struct cookie_key *k = *state;
+    struct sockaddr_in a = v4("127.0.0.1", 5000);
+    struct sockaddr_in6 b = v6("::1", 5000);
+    char c[COOKIE_HEX_LEN + 1];
+    cookie_make(k, SA(a), 100.0, c);
+    assert_true(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 100.0));
+    cookie_make(k, SA(b), 100.0, c);
+    assert_true(cookie_check(k, SA(b), c, COOKIE_HEX_LEN, 100.0));
+}
+
+static void the_same_window_gives_the_same_cookie(void **state)
+{
+    const struct cookie_key *k = *state;
+    struct sockaddr_in a = v4("127.0.0.1", 5000);
+    char c1[COOKIE_HEX_LEN + 1], c2[COOKIE_HEX_LEN + 1], c3[COOKIE_HEX_LEN + 1];
+    cookie_make(k, SA(a), 15.0, c1);
+    cookie_make(k, SA(a), 29.999, c2);
+    cookie_make(k, SA(a), 30.0, c3);
+    assert_string_equal(c1, c2);
+    assert_string_not_equal(c1, c3);
+}
+
+static void a_cookie_lives_through_the_next_window_and_no_longer(void **state)
+{
+    const struct cookie_key *k = *state;
+    struct sockaddr_in a = v4("127.0.0.1", 5000);
+    char c[COOKIE_HEX_LEN + 1];
+    cookie_make(k, SA(a), 29.9, c); /* window 1 = [15, 30) */
+    assert_true(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 30.0));
+    assert_true(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 44.999));
+    assert_false(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 45.0)); /* expired */
+    cookie_make(k, SA(a), 15.0, c); /* made at a window's start: valid 30 s */
+    assert_true(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 44.9));
+    assert_false(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 45.1));
+}
+
+static void a_cookie_from_a_later_window_is_refused(void **state)
+{
+    const struct cookie_key *k = *state;
+    struct sockaddr_in a = v4("127.0.0.1", 5000);
+    char c[COOKIE_HEX_LEN + 1];
+    cookie_make(k, SA(a), 100.0, c);
+    assert_false(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 80.0));
+}
+
+static void a_cookie_for_another_address_or_port_is_refused(void **state)
+{
+    const struct cookie_key *k = *state;
+    struct sockaddr_in a = v4("127.0.0.1", 5000), port = v4("127.0.0.1", 5001),
+                       host = v4("127.0.0.2", 5000);
+    struct sockaddr_in6 mapped = v6("::ffff:127.0.0.1", 5000);
+    char c[COOKIE_HEX_LEN + 1];
+    cookie_make(k, SA(a), 100.0, c);
+    assert_false(cookie_check(k, SA(port), c, COOKIE_HEX_LEN, 100.0));
+    assert_false(cookie_check(k, SA(host), c, COOKIE_HEX_LEN, 100.0));
+    assert_false(cookie_check(k, SA(mapped), c, COOKIE_HEX_LEN, 100.0));
+}
+
+static void a_cookie_under_another_key_is_refused(void **state)
+{
+    const struct cookie_key *k = *state;
+    struct cookie_key other;
+    struct sockaddr_in a = v4("127.0.0.1", 5000);
+    char c[COOKIE_HEX_LEN + 1];
+    assert_int_equal(cookie_init(&other), 0);
+    cookie_make(&other, SA(a), 100.0, c);
+    assert_false(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 100.0));
+    assert_true(cookie_check(&other, SA(a), c, COOKIE_HEX_LEN, 100.0));
+    cookie_close(&other);
+}
+
+static void upper_case_hex_is_accepted(void **state)
+{
+    const struct cookie_key *k = *state;
+    struct sockaddr_in a = v4("127.0.0.1", 5000);
+    char c[COOKIE_HEX_LEN + 1];
+    cookie_make(k, SA(a), 100.0, c);
+    for (int i = 0; i < COOKIE_HEX_LEN; i++)
+        c[i] = (char)toupper((unsigned char)c[i]);
+    assert_true(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 100.0));
+}
+
+static void garbage_is_refused(void **state)
+{
+    const struct cookie_key *k = *state;
+    struct sockaddr_in a = v4("127.0.0.1", 5000);
+    char c[COOKIE_HEX_LEN + 2], bad[COOKIE_HEX_LEN + 1];
+    cookie_make(k, SA(a), 100.0, c);
+    assert_false(cookie_check(k, SA(a), c, COOKIE_HEX_LEN - 1, 100.0)); /* truncated */
+    c[COOKIE_HEX_LEN] = '0';
+    assert_false(cookie_check(k, SA(a), c, COOKIE_HEX_LEN + 1, 100.0)); /* too long */
+    assert_false(cookie_check(k, SA(a), "", 0, 100.0));
+    assert_false(cookie_check(k, SA(a), NULL, COOKIE_HEX_LEN, 100.0));
+    memcpy(bad, c, COOKIE_HEX_LEN);
+    bad[5] = 'g';
+    assert_false(cookie_check(k, SA(a), bad, COOKIE_HEX_LEN, 100.0));
+    memcpy(bad, c, COOKIE_HEX_LEN);
+    bad[0] = '\0';
+    assert_false(cookie_check(k, SA(a), bad, COOKIE_HEX_LEN, 100.0));
+    memcpy(bad, c, COOKIE_HEX_LEN);
+    bad[COOKIE_HEX_LEN - 1] = bad[COOKIE_HEX_LEN - 1] == '0' ? '1' : '0'; /* one digit off */
+    assert_false(cookie_check(k, SA(a), bad, COOKIE_HEX_LEN, 100.0));
+    memset(bad, '0', COOKIE_HEX_LEN);
+    assert_false(cookie_check(k, SA(a), bad, COOKIE_HEX_LEN, 100.0));
+}
+
+static void random_guesses_are_refused(void **state)
+{
+    const struct cookie_key *k = *state;
+    struct sockaddr_in a = v4("127.0.0.1", 5000);
+    struct rng g = {0xc00c1e};
+    char guess[COOKIE_HEX_LEN];
+    for (int i = 0; i < 10000; i++) {
+        for (int j = 0; j < COOKIE_HEX_LEN; j++)
+            guess[j] = "0123456789abcdef"[rng_below(&g, 16)];
+        assert_false(cookie_check(k, SA(a), guess, COOKIE_HEX_LEN, 100.0));
+    }
+}
+
+static void an_unsupported_address_or_time_gets_no_cookie(void **state)
+{
+    const struct cookie_key *k = *state;
+    struct sockaddr other = {.sa_family = AF_UNIX};
+    struct sockaddr_in a = v4("127.0.0.1", 5000);
+    char c[COOKIE_HEX_LEN + 1] = "x";
+    assert_int_equal(cookie_make(k, &other, 100.0, c), 0);
+    assert_string_equal(c, "");
+    assert_int_equal(cookie_make(k, NULL, 100.0, c), 0);
+    assert_int_equal(cookie_make(k, SA(a), NAN, c), 0);
+    assert_int_equal(cookie_make(k, SA(a), -1.0, c), 0);
+    assert_int_equal(cookie_make(k, SA(a), INFINITY, c), 0);
+    cookie_make(k, SA(a), 100.0, c);
+    assert_false(cookie_check(k, &other, c, COOKIE_HEX_LEN, 100.0));
+    assert_false(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, NAN));
+}
+
+static void the_first_window_has_no_previous_one(void **state)
+{
+    const struct cookie_key *k = *state;
+    struct sockaddr_in a = v4("127.0.0.1", 5000);
+    char c[COOKIE_HEX_LEN + 1];
+    cookie_make(k, SA(a), 0.0, c);
+    assert_true(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 14.9));
+    assert_true(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 29.9));
+    assert_false(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 30.0));
+}
+
+static void close_wipes_the_key_and_accepts_null(void **state)
+{
+    (void)state;
+    struct cookie_key key;
+    static const unsigned char zero[sizeof key.k];
+    assert_int_equal(cookie_init(&key), 0);
+    assert_memory_not_equal(key.k, zero, sizeof zero);
+    cookie_close(&key);
+    assert_memory_equal(key.k, zero, sizeof zero);
+    cookie_close(NULL);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+#define T(name) cmocka_unit_test_setup_teardown(name, setup, teardown)
+        T(a_cookie_is_32_lower_case_hex_digits),
+        T(a_fresh_cookie_is_valid_for_its_address),
+        T(the_same_window_gives_the_same_cookie),
+        T(a_cookie_lives_through_the_next_window_and_no_longer),
+        T(a_cookie_from_a_later_window_is_refused),
+        T(a_cookie_for_another_address_or_port_is_refused),
+        T(a_cookie_under_another_key_is_refused),
+        T(upper_case_hex_is_accepted),
+        T(garbage_is_refused),
+        T(random_guesses_are_refused),
+        T(an_unsupported_address_or_time_gets_no_cookie),
+        T(the_first_window_has_no_previous_one),
+#undef T
+        cmocka_unit_test(close_wipes_the_key_and_accepts_null),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
