@@ -2,8 +2,8 @@
  *
  * Writes into a caller's buffer; the first write that does not fit clears `ok` and every later
  * write is a no-op, so an encoder checks once at the end. Strings are escaped as JSON requires
- * (quote, backslash, control bytes as \u00XX); bytes >= 0x80 pass through (callers only write
- * UTF-8 they validated or produced). */
+ * (quote, backslash, \n \t \r \b \f, other control bytes as \u00XX); bytes >= 0x80 pass through
+ * (callers only write UTF-8 they validated or produced). */
 #ifndef ORIENT_JSONW_H
 #define ORIENT_JSONW_H
 
@@ -52,6 +52,13 @@ static inline void jw_str(struct jw *w, const char *s, size_t n)
         unsigned char c = (unsigned char)s[i];
         if (c == '"' || c == '\\') {
             char e[2] = {'\\', (char)c};
+            jw_raw(w, e, 2);
+        } else if (c == '\n' || c == '\t' || c == '\r' || c == '\b' || c == '\f') {
+            char e[2] = {'\\', c == '\n'   ? 'n'
+                               : c == '\t' ? 't'
+                               : c == '\r' ? 'r'
+                               : c == '\b' ? 'b'
+                                           : 'f'};
             jw_raw(w, e, 2);
         } else if (c < 0x20) {
             char e[6] = {'\\', 'u', '0', '0', hex[c >> 4], hex[c & 15]};

@@ -308,9 +308,10 @@ struct msg_frame_writer {
     size_t payload;
     size_t max_parts;
     size_t *part_len;
-    size_t nparts; /* parts started */
-    size_t len;    /* bytes in the current part */
-    size_t count;  /* entries in the current array of the current part */
+    size_t nparts;       /* parts started */
+    size_t len;          /* bytes in the current part */
+    size_t count;        /* entries in the current array of the current part */
+    size_t part_entries; /* entries (objects and removed) in the current part */
     size_t n_objects, n_removed;
     bool in_removed; /* the current part's objects array is closed */
     bool ok;

@@ -48,6 +48,7 @@ static bool start_part(struct msg_frame_writer *w)
     w->nparts++;
     w->len = len;
     w->count = 0;
+    w->part_entries = 0;
     if (w->in_removed) {
         memcpy(p + len, removed_open, sizeof removed_open - 1);
         w->len += sizeof removed_open - 1;
@@ -121,7 +122,7 @@ static bool room(struct msg_frame_writer *w, size_t need)
 {
     if (w->len + (w->count > 0) + need + tail_len(w) <= w->payload)
         return true;
-    if (w->count == 0)
+    if (w->part_entries == 0)
         return false; /* does not fit an empty part: cannot happen for valid names */
     close_part(w);
     if (!start_part(w)) {
@@ -151,6 +152,7 @@ bool msg_frame_add_object(struct msg_frame_writer *w, const char *name, size_t l
         p[-1] = ',';
     w->len += n + (w->count > 0);
     w->count++;
+    w->part_entries++;
     w->n_objects++;
     return true;
 }
@@ -177,6 +179,7 @@ bool msg_frame_add_removed(struct msg_frame_writer *w, const char *name, size_t 
     p[len] = '"';
     w->len += len + 2 + (w->count > 0);
     w->count++;
+    w->part_entries++;
     w->n_removed++;
     return true;
 }

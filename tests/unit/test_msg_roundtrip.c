@@ -1,0 +1,422 @@
+/* tests/unit/test_msg_roundtrip.c: encode, then parse, every message type: the client's
+ * requests through msg_parse_request, the daemon's replies through msg_parse_reply; decoded
+ * orientations within 1e-8 rad of the source. Seeded random content. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "msg.h"
+
+#define ROUNDS    2000
+#define ANGLE_EPS 1e-8
+
+static uint64_t rng_state = 0x94D049BB133111EBull;
+static uint64_t next_u64(void)
+{
+    rng_state ^= rng_state >> 12;
+    rng_state ^= rng_state << 25;
+    rng_state ^= rng_state >> 27;
+    return rng_state * 2685821657736338717ull;
+}
+static double uniform(double lo, double hi)
+{
+    return lo + (hi - lo) * (double)(next_u64() >> 11) / 9007199254740992.0;
+}
+
+static quat random_unit(void)
+{
+    quat q, out;
+    do {
+        q = (quat){uniform(-1, 1), uniform(-1, 1), uniform(-1, 1), uniform(-1, 1)};
+    } while (!quat_normalize(q, &out) || quat_norm(q) < 0.1);
+    return out;
+}
+
+static size_t random_name(char *dst)
+{
+    static const char set[] = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.:/-";
+    size_t n = 1 + next_u64() % MSG_NAME_MAX;
+    for (size_t i = 0; i < n; i++)
+        dst[i] = set[next_u64() % (sizeof set - 1)];
+    dst[n] = '\0';
+    return n;
+}
+
+/* A random id: none, an integer, or a string with bytes that need escaping. */
+static void random_id(struct msg_id *id)
+{
+    switch (next_u64() % 3) {
+    case 0:
+        id->len = 0;
+        id->text[0] = '\0';
+        break;
+    case 1:
+        id->len = (uint8_t)snprintf(id->text, sizeof id->text, "%u", (unsigned)next_u64());
+        break;
+    default:
+        id->len = (uint8_t)snprintf(id->text, sizeof id->text, "\"r\\\"%u\\\\\\n\"",
+                                    (unsigned)(next_u64() % 100000));
+    }
+}
+
+/* Encodes req, then parses the bytes from an exact-size copy. */
+static struct msg_request through_the_wire(const struct msg_request *req)
+{
+    char buf[MSG_REQUEST_MAX_DEFAULT];
+    size_t n = msg_encode_request(buf, sizeof buf, req);
+    assert_true(n > 0);
+    /* one byte less does not fit: the length is exact */
+    assert_int_equal(msg_encode_request(buf, n - 1, req), 0);
+    assert_int_equal(msg_encode_request(buf, n, req), n);
+    char *copy = malloc(n);
+    assert_non_null(copy);
+    memcpy(copy, buf, n);
+    struct msg_request out;
+    const char *detail;
+    enum msg_err e = msg_parse_request(copy, n, MSG_REQUEST_MAX_DEFAULT, &out, &detail);
+    if (e)
+        print_error("%.*s: %s (%s)\n", (int)n, buf, msg_err_name(e), detail);
+    assert_int_equal(e, MSG_OK);
+    free(copy);
+    return out;
+}
+
+static void updates_round_trip_with_orientation_within_1e_8_rad(void **state)
+{
+    (void)state;
+    double worst = 0;
+    for (int i = 0; i < ROUNDS; i++) {
+        struct msg_request r;
+        memset(&r, 0, sizeof r);
+        r.op = (i & 1) ? MSG_OP_ROTATE : MSG_OP_SET;
+        random_id(&r.id);
+        r.name_len = random_name(r.name);
+        r.q = random_unit();
+        r.has_seq = next_u64() & 1;
+        r.seq = (uint32_t)next_u64();
+        r.has_t = next_u64() & 1;
+        r.t = uniform(-1e9, 1e9);
+        r.ack = next_u64() & 1;
+        r.teleport = next_u64() & 1;
+        r.mode = (enum msg_mode)(next_u64() % 4);
+        r.frame = (enum msg_frame)(next_u64() % 2);
+        struct msg_request got = through_the_wire(&r);
+        assert_int_equal(got.op, r.op);
+        assert_int_equal(got.id.len, r.id.len);
+        assert_memory_equal(got.id.text, r.id.text, r.id.len);
+        assert_string_equal(got.name, r.name);
+        double a = quat_angle(got.q, r.q);
+        worst = a > worst ? a : worst;
+        assert_true(a <= ANGLE_EPS);
+        assert_int_equal(got.has_seq, r.has_seq);
+        if (r.has_seq)
+            assert_int_equal(got.seq, r.seq);
+        assert_int_equal(got.has_t, r.has_t);
+        if (r.has_t)
+            assert_true(got.t == r.t);
+        assert_int_equal(got.ack, r.ack);
+        assert_int_equal(got.teleport, r.teleport);
+        assert_int_equal(got.mode, r.mode);
+        assert_int_equal(got.frame, r.op == MSG_OP_ROTATE ? r.frame : MSG_FRAME_WORLD);
+    }
+    print_message("worst orientation error after a round trip: %.3g rad\n", worst);
+}
+
+static void queries_round_trip(void **state)
+{
+    (void)state;
+    static const enum msg_op ops[] = {MSG_OP_GET,        MSG_OP_DELETE, MSG_OP_LIST,
+                                      MSG_OP_STATS,      MSG_OP_PING,   MSG_OP_SUBSCRIBE,
+                                      MSG_OP_UNSUBSCRIBE};
+    for (int i = 0; i < ROUNDS; i++) {
+        struct msg_request r;
+        memset(&r, 0, sizeof r);
+        r.op = ops[next_u64() % (sizeof ops / sizeof ops[0])];
+        random_id(&r.id);
+        r.name_len = random_name(r.name);
+        r.n_filters = next_u64() % (MSG_FILTER_MAX + 1);
+        for (size_t k = 0; k < r.n_filters; k++) {
+            size_t n = random_name(r.filters[k].text);
+            r.filters[k].text[n - 1] = '*';
+            r.filters[k].len = (uint8_t)n;
+        }
+        r.has_after = next_u64() & 1;
+        r.after_len = random_name(r.after);
+        r.has_hz = next_u64() & 1;
+        r.hz = (double)(1 + next_u64() % 1000);
+        r.cookie_len = next_u64() % (MSG_COOKIE_HEX_MAX + 1);
+        for (size_t k = 0; k < r.cookie_len; k++)
+            r.cookie[k] = "0123456789abcdef"[next_u64() % 16];
+        r.cookie[r.cookie_len] = '\0';
+        struct msg_request got = through_the_wire(&r);
+        assert_int_equal(got.op, r.op);
+        assert_int_equal(got.id.len, r.id.len);
+        assert_int_equal(got.cookie_len, r.cookie_len);
+        assert_memory_equal(got.cookie, r.cookie, r.cookie_len);
+        if (r.op == MSG_OP_GET || r.op == MSG_OP_DELETE)
+            assert_string_equal(got.name, r.name);
+        if (r.op == MSG_OP_LIST || r.op == MSG_OP_SUBSCRIBE) {
+            assert_int_equal(got.n_filters, r.n_filters);
+            for (size_t k = 0; k < r.n_filters; k++)
+                assert_string_equal(got.filters[k].text, r.filters[k].text);
+        }
+        if (r.op == MSG_OP_LIST) {
+            assert_int_equal(got.has_after, r.has_after);
+            if (r.has_after)
+                assert_string_equal(got.after, r.after);
+        }
+        if (r.op == MSG_OP_SUBSCRIBE) {
+            assert_int_equal(got.has_hz, r.has_hz);
+            if (r.has_hz)
+                assert_true(got.hz == r.hz);
+        }
+    }
+}
+
+/* Parses a reply from an exact-size copy. */
+static struct msg_reply reply_of(const char *buf, size_t n, const struct msg_reply_handlers *h)
+{
+    assert_true(n > 0);
+    char *copy = malloc(n);
+    assert_non_null(copy);
+    memcpy(copy, buf, n);
+    struct msg_reply r;
+    const char *detail;
+    enum msg_err e = msg_parse_reply(copy, n, &r, h, &detail);
+    if (e)
+        print_error("%.*s: %s (%s)\n", (int)n, buf, msg_err_name(e), detail);
+    assert_int_equal(e, MSG_OK);
+    free(copy);
+    return r;
+}
+
+static void assert_same_id(const struct msg_reply *r, const struct msg_id *id)
+{
+    assert_int_equal(r->id.len, id->len);
+    assert_memory_equal(r->id.text, id->text, id->len);
+}
+
+static void ack_error_pong_subscribed_challenge_round_trip(void **state)
+{
+    (void)state;
+    char buf[MSG_PAYLOAD_DEFAULT];
+    for (int i = 0; i < ROUNDS; i++) {
+        struct msg_id id;
+        random_id(&id);
+        uint32_t seq = (uint32_t)next_u64();
+        struct msg_reply r = reply_of(buf, msg_encode_ack(buf, sizeof buf, &id, i & 1, seq), NULL);
+        assert_int_equal(r.op, MSG_REPLY_ACK);
+        assert_same_id(&r, &id);
+        assert_int_equal(r.has_seq, i & 1);
+        if (i & 1)
+            assert_int_equal(r.seq, seq);
+
+        enum msg_err code = (enum msg_err)(1 + next_u64() % (MSG_ERR_COUNT - 1));
+        const char *detail = msg_err_description(code);
+        r = reply_of(buf, msg_encode_error(buf, sizeof buf, code, detail, &id), NULL);
+        assert_int_equal(r.op, MSG_REPLY_ERROR);
+        assert_int_equal(r.code, code);
+        assert_string_equal(r.detail, detail);
+        assert_same_id(&r, &id);
+
+        double t = uniform(0, 1e7);
+        r = reply_of(buf, msg_encode_pong(buf, sizeof buf, t, &id), NULL);
+        assert_int_equal(r.op, MSG_REPLY_PONG);
+        assert_true(fabs(r.t - t) <= 1e-9 * fmax(1, t / 1e6));
+        assert_same_id(&r, &id);
+
+        double hz = uniform(0.1, 1000);
+        r = reply_of(buf, msg_encode_subscribed(buf, sizeof buf, 10.0, hz, 3, &id), NULL);
+        assert_int_equal(r.op, MSG_REPLY_SUBSCRIBED);
+        assert_true(r.expires == 10.0);
+        assert_true(r.hz == hz);
+        assert_int_equal(r.every, 3);
+
+        static const char cookie[] = "0123456789abcdef0123456789abcdef";
+        r = reply_of(buf, msg_encode_challenge(buf, sizeof buf, cookie, 32, &id), NULL);
+        assert_int_equal(r.op, MSG_REPLY_CHALLENGE);
+        assert_string_equal(r.cookie, cookie);
+        assert_same_id(&r, &id);
+    }
+    /* an error without detail or id */
+    struct msg_reply r =
+        reply_of(buf, msg_encode_error(buf, sizeof buf, MSG_ERR_STALE, NULL, NULL), NULL);
+    assert_int_equal(r.code, MSG_ERR_STALE);
+    assert_string_equal(r.detail, "");
+    assert_int_equal(r.id.len, 0);
+}
+
+static void objects_round_trip_within_1e_8_rad(void **state)
+{
+    (void)state;
+    char buf[MSG_PAYLOAD_DEFAULT];
+    for (int i = 0; i < ROUNDS; i++) {
+        char name[MSG_NAME_MAX + 1];
+        struct msg_object_info o = {.name = name,
+                                    .name_len = random_name(name),
+                                    .q = random_unit(),
+                                    .target = random_unit(),
+                                    .age = uniform(0, 1e5),
+                                    .updates = next_u64() >> 12,
+                                    .mode = (enum msg_mode)(1 + next_u64() % 3)};
+        struct msg_id id;
+        random_id(&id);
+        size_t n = msg_encode_object(buf, sizeof buf, &o, &id);
+        assert_int_equal(msg_encode_object(buf, n - 1, &o, &id), 0);
+        struct msg_reply r = reply_of(buf, n, NULL);
+        assert_int_equal(r.op, MSG_REPLY_OBJECT);
+        assert_string_equal(r.name, name);
+        assert_true(quat_angle(r.q, o.q) <= ANGLE_EPS);
+        assert_true(quat_angle(r.target, o.target) <= ANGLE_EPS);
+        assert_true(fabs(r.age - o.age) <= 5e-7);
+        assert_true(r.updates == o.updates);
+        assert_int_equal(r.mode, o.mode);
+        assert_same_id(&r, &id);
+    }
+}
+
+struct names_seen {
+    char names[200][MSG_NAME_MAX + 1];
+    size_t n;
+};
+
+static void on_name(void *ctx, const char *name, size_t len)
+{
+    struct names_seen *s = ctx;
+    assert_true(s->n < 200 && len <= MSG_NAME_MAX);
+    memcpy(s->names[s->n], name, len);
+    s->names[s->n++][len] = '\0';
+}
+
+static void names_page_to_fit_and_round_trip(void **state)
+{
+    (void)state;
+    char all[200][MSG_NAME_MAX + 1];
+    for (int i = 0; i < 200; i++)
+        random_name(all[i]);
+    struct msg_id id = {"\"page\"", 6};
+    char buf[MSG_PAYLOAD_DEFAULT];
+    size_t next = 0, pages = 0;
+    while (next < 200) {
+        struct msg_names_writer w;
+        msg_names_begin(&w, buf, sizeof buf, &id);
+        size_t first = next;
+        while (next < 200 && msg_names_add(&w, all[next], strlen(all[next])))
+            next++;
+        assert_true(next > first); /* every page makes progress */
+        size_t n = msg_names_end(&w, next < 200);
+        assert_true(n > 0 && n <= sizeof buf);
+        struct names_seen seen = {.n = 0};
+        struct msg_reply_handlers h = {.ctx = &seen, .name = on_name};
+        struct msg_reply r = reply_of(buf, n, &h);
+        assert_int_equal(r.op, MSG_REPLY_NAMES);
+        assert_int_equal(r.n_names, next - first);
+        assert_int_equal(r.more, next < 200);
+        assert_same_id(&r, &id);
+        for (size_t k = 0; k < seen.n; k++)
+            assert_string_equal(seen.names[k], all[first + k]);
+        pages++;
+    }
+    assert_true(pages > 1);
+    /* an empty list, and a buffer too small for even that */
+    struct msg_names_writer w;
+    msg_names_begin(&w, buf, sizeof buf, NULL);
+    struct msg_reply r = reply_of(buf, msg_names_end(&w, false), NULL);
+    assert_int_equal(r.n_names, 0);
+    assert_false(r.more);
+    msg_names_begin(&w, buf, 10, NULL);
+    assert_false(msg_names_add(&w, "a", 1));
+    assert_int_equal(msg_names_end(&w, false), 0);
+}
+
+struct stats_seen {
+    int count;
+    double bad_json, uptime, datagrams;
+    bool saw_null;
+};
+
+static void on_stat(void *ctx, const char *key, double v)
+{
+    struct stats_seen *s = ctx;
+    s->count++;
+    if (strcmp(key, "rejected.bad_json") == 0)
+        s->bad_json = v;
+    else if (strcmp(key, "uptime") == 0)
+        s->uptime = v;
+    else if (strcmp(key, "datagrams_in") == 0)
+        s->datagrams = v;
+    else if (strcmp(key, "nan") == 0)
+        s->saw_null = isnan(v);
+}
+
+static void stats_round_trip_with_nested_counters(void **state)
+{
+    (void)state;
+    const struct msg_stat st[] = {
+        {"datagrams_in", MSG_STAT_U64, {.u = 123456789}},
+        {"rejected", MSG_STAT_BEGIN, {0}},
+        {"bad_json", MSG_STAT_U64, {.u = 3}},
+        {"stale", MSG_STAT_U64, {.u = 0}},
+        {NULL, MSG_STAT_END, {0}},
+        {"uptime", MSG_STAT_F64, {.d = 12.75}},
+        {"nan", MSG_STAT_F64, {.d = NAN}},
+    };
+    char buf[MSG_PAYLOAD_DEFAULT];
+    struct msg_id id = {"5", 1};
+    size_t n = msg_encode_stats(buf, sizeof buf, st, 7, &id);
+    assert_int_equal(msg_encode_stats(buf, n - 1, st, 7, &id), 0);
+    struct stats_seen seen = {0};
+    struct msg_reply_handlers h = {.ctx = &seen, .stat = on_stat};
+    struct msg_reply r = reply_of(buf, n, &h);
+    assert_int_equal(r.op, MSG_REPLY_STATS);
+    assert_same_id(&r, &id);
+    assert_int_equal(seen.count, 5);
+    assert_true(seen.bad_json == 3);
+    assert_true(seen.uptime == 12.75);
+    assert_true(seen.datagrams == 123456789);
+    assert_true(seen.saw_null);
+    /* unbalanced nesting is refused */
+    assert_int_equal(msg_encode_stats(buf, sizeof buf, st, 3, &id), 0);
+    assert_int_equal(msg_encode_stats(buf, sizeof buf, st + 4, 1, &id), 0);
+}
+
+static void every_encoder_reports_exactly_when_it_does_not_fit(void **state)
+{
+    (void)state;
+    char buf[MSG_PAYLOAD_DEFAULT];
+    struct msg_id id = {"\"abc\"", 5};
+    for (size_t cap = 0; cap < 120; cap++) {
+        size_t n = msg_encode_ack(buf, cap, &id, true, 77);
+        assert_true(n == 0 || n <= cap);
+        n = msg_encode_error(buf, cap, MSG_ERR_BAD_JSON, "not valid JSON", &id);
+        assert_true(n == 0 || n <= cap);
+        n = msg_encode_pong(buf, cap, 1.5, &id);
+        assert_true(n == 0 || n <= cap);
+        n = msg_encode_challenge(buf, cap, "abcd", 4, &id);
+        assert_true(n == 0 || n <= cap);
+    }
+    size_t full = msg_encode_error(buf, sizeof buf, MSG_ERR_BAD_JSON, "x", &id);
+    assert_int_equal(msg_encode_error(buf, full - 1, MSG_ERR_BAD_JSON, "x", &id), 0);
+    assert_int_equal(msg_encode_error(buf, full, MSG_ERR_BAD_JSON, "x", &id), full);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(updates_round_trip_with_orientation_within_1e_8_rad),
+        cmocka_unit_test(queries_round_trip),
+        cmocka_unit_test(ack_error_pong_subscribed_challenge_round_trip),
+        cmocka_unit_test(objects_round_trip_within_1e_8_rad),
+        cmocka_unit_test(names_page_to_fit_and_round_trip),
+        cmocka_unit_test(stats_round_trip_with_nested_counters),
+        cmocka_unit_test(every_encoder_reports_exactly_when_it_does_not_fit),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
