@@ -338,6 +338,23 @@ static void yaw_pitch_roll_matches_known_values(void **state)
     assert_vec_near(e, ((vec3){PI, 0, 0}), 1e-15);
 }
 
+static void outer_angles_of_minus_pi_are_reported_as_pi(void **state)
+{
+    (void)state;
+    /* a turn about -X seen as zxz: the outer angles land exactly on the +-pi boundary; the range
+     * is (-pi, pi], whatever the sign of the zero components */
+    quat qs[] = {{0.8, -0.6, 0.0, 0.0}, {0.8, -0.6, -0.0, -0.0}, {-0.8, 0.6, 0.0, -0.0}};
+    for (size_t i = 0; i < sizeof qs / sizeof qs[0]; i++) {
+        vec3 e;
+        quat back;
+        assert_true(quat_to_euler("zxz", qs[i], &e, NULL));
+        assert_true(e.x == PI && e.z == PI);
+        assert_near(e.y, 2.0 * atan2(0.6, 0.8), 1e-15);
+        assert_true(quat_from_euler("zxz", e, &back));
+        assert_near(quat_angle(back, qs[i]), 0.0, 1e-15);
+    }
+}
+
 static void degenerate_euler_inputs_give_false_and_documented_outputs(void **state)
 {
     (void)state;
@@ -371,6 +388,7 @@ int main(void)
         cmocka_unit_test(exactly_at_gimbal_lock_the_third_angle_is_zero_and_the_rotation_kept),
         cmocka_unit_test(within_1e_9_of_gimbal_lock_the_angles_still_give_the_rotation),
         cmocka_unit_test(yaw_pitch_roll_matches_known_values),
+        cmocka_unit_test(outer_angles_of_minus_pi_are_reported_as_pi),
         cmocka_unit_test(degenerate_euler_inputs_give_false_and_documented_outputs),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
