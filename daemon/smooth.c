@@ -1,8 +1,8 @@
 /* daemon/smooth.c: applying updates to objects and stepping moving objects (see smooth.h).
  *
- * Follow decays the angle to the target by exactly exp(-dt / tau) per step: quat_slerp moves at
- * constant angular speed, so a fraction f of the way leaves (1 - f) of the angle, and
- * f = -expm1(-dt / tau) keeps full precision for dt much smaller than tau. */
+ * Follow decays the angle to the target by exactly exp(-dt / tau) per step: moving a fraction f
+ * of the way along the geodesic (slerp, at constant angular speed) leaves (1 - f) of the angle,
+ * and f = -expm1(-dt / tau) keeps full precision for dt much smaller than tau. */
 #include "smooth.h"
 
 #include <math.h>
@@ -127,26 +127,54 @@ enum msg_err smooth_apply(const struct smooth_config *c, struct store *s, struct
     return MSG_OK;
 }
 
-/* Follow: one exponential step toward the target; false once settled on it. */
-static bool step_follow(const struct smooth_config *c, struct store *s, struct store_object *o,
-                        double dt, uint64_t tick)
+/* What one follow step may do, the same for every object of a tick: the fraction of the
+ * remaining angle to cover (0: dt unusable, change nothing) and the speed cap in radians for
+ * this step (0: off). Computed once per tick by smooth_tick, so expm1 is not paid per object. */
+struct follow_step {
+    double f;
+    double cap_rad;
+};
+
+static struct follow_step follow_step_for(const struct smooth_config *c, double dt)
 {
-    double angle = quat_angle(o->shown, o->target);
+    struct follow_step fs = {0, 0};
+    if (!(dt > 0) || !isfinite(dt))
+        return fs;
+    fs.f = c->tau_s > 0 ? -expm1(-dt / c->tau_s) : 1.0;
+    if (c->max_rad_per_s > 0)
+        fs.cap_rad = c->max_rad_per_s * dt;
+    return fs;
+}
+
+/* Follow: one exponential step toward the target; false once settled on it. The relative
+ * rotation r = shown^-1 target gives the angle (atan2, accurate at any size) and the axis, and
+ * shown * r^f moves exactly f of the way along the shorter arc: the same as
+ * quat_slerp(shown, target, f), with one atan2 and one sincos instead of acos and three sines. */
+static bool step_follow(const struct smooth_config *c, struct store *s, struct store_object *o,
+                        struct follow_step fs, uint64_t tick)
+{
+    quat r = quat_mul(quat_conj(o->shown), o->target);
+    if (r.w < 0)
+        r = quat_neg(r); /* the shorter arc */
+    double sv = sqrt(r.x * r.x + r.y * r.y + r.z * r.z);
+    double angle = 2.0 * atan2(sv, r.w);
 
     if (!(angle > c->settle_rad)) { /* NaN too: never leave an object stuck on garbage */
         show(s, o, o->target, tick, false);
         return false;
     }
-    if (!(dt > 0) || !isfinite(dt))
+    double f = fs.f;
+    if (!(f > 0))
         return true;
-    double f = c->tau_s > 0 ? -expm1(-dt / c->tau_s) : 1.0;
-    if (c->max_rad_per_s > 0 && f * angle > c->max_rad_per_s * dt)
-        f = c->max_rad_per_s * dt / angle;
+    if (fs.cap_rad > 0 && f * angle > fs.cap_rad)
+        f = fs.cap_rad / angle;
     if ((1.0 - f) * angle <= c->settle_rad) {
         show(s, o, o->target, tick, false);
         return false;
     }
-    show(s, o, quat_slerp(o->shown, o->target, f), tick, false);
+    double half = 0.5 * f * angle, k = sin(half) / sv;
+    quat q = quat_mul(o->shown, (quat){cos(half), r.x * k, r.y * k, r.z * k});
+    show(s, o, quat_scale(q, 1.0 / sqrt(quat_dot(q, q))), tick, false);
     return true;
 }
 
@@ -165,8 +193,8 @@ static bool step_interp(const struct smooth_config *c, struct store *s, struct s
     return interp_in_motion(o->ring, rt, c->max_extrapolate_s);
 }
 
-bool smooth_step(const struct smooth_config *c, struct store *s, struct store_object *o, double now,
-                 double dt, uint64_t tick)
+static bool step(const struct smooth_config *c, struct store *s, struct store_object *o, double now,
+                 struct follow_step fs, uint64_t tick)
 {
     bool moving;
 
@@ -176,22 +204,29 @@ bool smooth_step(const struct smooth_config *c, struct store *s, struct store_ob
         show(s, o, o->target, tick, false);
         moving = false;
     } else {
-        moving = step_follow(c, s, o, dt, tick);
+        moving = step_follow(c, s, o, fs, tick);
     }
     if (!moving)
         store_set_moving(s, o, false);
     return moving;
 }
 
+bool smooth_step(const struct smooth_config *c, struct store *s, struct store_object *o, double now,
+                 double dt, uint64_t tick)
+{
+    return step(c, s, o, now, follow_step_for(c, dt), tick);
+}
+
 uint32_t smooth_tick(const struct smooth_config *c, struct store *s, double now, double dt,
                      uint64_t tick)
 {
+    struct follow_step fs = follow_step_for(c, dt);
     uint32_t changed = 0;
     struct store_object *next;
 
     for (struct store_object *o = store_moving_first(s); o != NULL; o = next) {
         next = store_moving_next(o);
-        smooth_step(c, s, o, now, dt, tick);
+        step(c, s, o, now, fs, tick);
         changed += o->shown_tick == tick;
     }
     return changed;

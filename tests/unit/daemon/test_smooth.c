@@ -139,6 +139,23 @@ static void follow_shrinks_the_angle_by_exp_of_minus_dt_over_tau_each_step(void 
     }
 }
 
+static void a_follow_step_is_the_slerp_of_the_decay_fraction(void **state)
+{
+    struct fixture *f = *state;
+    struct rng g = {0x51e};
+    for (int k = 0; k < 1000; k++) {
+        struct store_object *o = object(f, "a");
+        quat from = rng_quat(&g), to = rng_quat(&g);
+        double dt = 0.001 + 0.1 * rng_unit(&g);
+        set(f, o, from, 0, 1);
+        set(f, o, to, 0, 1);
+        smooth_step(&f->c, &f->s, o, 0, dt, 2);
+        assert_rot_near(o->shown, quat_slerp(from, to, -expm1(-dt / f->c.tau_s)), 1e-12);
+        assert_true(fabs(quat_norm(o->shown) - 1) < 1e-15);
+        store_remove(&f->s, o);
+    }
+}
+
 static void follow_is_frame_rate_independent(void **state)
 {
     struct fixture *f = *state;
@@ -465,6 +482,7 @@ int main(void)
         T(a_new_object_starts_at_its_first_target),
         T(a_new_object_at_identity_is_still_announced),
         T(follow_shrinks_the_angle_by_exp_of_minus_dt_over_tau_each_step),
+        T(a_follow_step_is_the_slerp_of_the_decay_fraction),
         T(follow_is_frame_rate_independent),
         T(follow_never_overshoots_and_stays_on_the_shorter_arc),
         T(follow_settles_on_the_target_within_settle_rad),
