@@ -1,0 +1,104 @@
+"""orientd as a process: the listening line (IPv4 and IPv6), --help and --version, usage
+errors, a port in use, and SIGTERM/SIGINT stopping within one tick, cleanly (exit 0, and no
+leak or other report in the sanitizer build)."""
+import re
+import signal
+import socket
+import subprocess
+import time
+import unittest
+
+import harness
+from harness import Daemon
+
+FLAGS = ["--bind", "--port", "--tick-hz", "--mode", "--smoothing-ms", "--max-dps",
+         "--settle-rad", "--interp-delay-ms", "--max-extrapolate-ms", "--max-objects",
+         "--object-ttl", "--sub-timeout", "--max-subscribers", "--keyframe-ms", "--rate-limit",
+         "--log-level", "--help", "--version"]
+
+
+def run(*args):
+    return subprocess.run([harness.ORIENTD] + list(args), capture_output=True, text=True,
+                          timeout=10)
+
+
+class Process(unittest.TestCase):
+    def test_help_lists_every_flag_with_its_default(self):
+        r = run("--help")
+        self.assertEqual(r.returncode, 0)
+        for f in FLAGS:
+            self.assertIn(f, r.stdout)
+        for default in ("127.0.0.1", "47800", "(default 60)", "(default follow)",
+                        "(default 100)", "(default 65536)", "(default 1024)", "(default 1000)",
+                        "(default 10000)", "(default info)", "(default 1e-06)"):
+            self.assertIn(default, r.stdout)
+
+    def test_version_prints_the_version(self):
+        r = run("--version")
+        self.assertEqual(r.returncode, 0)
+        self.assertRegex(r.stdout, r"^orientd \d+\.\d+\.\d+\n$")
+
+    def test_a_bad_flag_or_value_is_one_line_and_exit_2(self):
+        for args in (["--bogus"], ["--tick-hz", "0"], ["--tick-hz", "1001"], ["--port", "x"],
+                     ["--mode", "fast"], ["--bind", "localhost"], ["--smoothing-ms"],
+                     ["--log-level", "loud"], ["extra"]):
+            r = run(*args)
+            self.assertEqual(r.returncode, 2, args)
+            self.assertEqual(len(r.stderr.strip().splitlines()), 1, (args, r.stderr))
+            self.assertEqual(r.stdout, "")
+
+    def test_the_first_line_names_the_bound_ipv4_address_and_real_port(self):
+        with Daemon() as d:
+            self.assertRegex(d.listening_line, r"^orientd listening on udp://127\.0\.0\.1:\d+$")
+            self.assertNotEqual(d.port, 0)
+            with d.client() as c:
+                self.assertEqual(c.request({"op": "ping", "id": 1})["op"], "pong")
+
+    def test_ipv6_binds_and_prints_brackets(self):
+        try:
+            socket.socket(socket.AF_INET6, socket.SOCK_DGRAM).bind(("::1", 0))
+        except OSError:
+            self.skipTest("no IPv6 loopback here")
+        with Daemon("--bind", "::1") as d:
+            self.assertRegex(d.listening_line, r"^orientd listening on udp://\[::1\]:\d+$")
+            with d.client() as c:
+                self.assertEqual(c.family, socket.AF_INET6)
+                self.assertEqual(c.request({"op": "ping", "id": 1})["op"], "pong")
+                self.assertEqual(c.subscribe()["op"], "subscribed")
+                self.assertTrue(c.frames(n=1)[0].full)
+
+    def test_a_port_in_use_is_a_runtime_error(self):
+        with Daemon() as d:
+            r = run("--port", str(d.port))
+            self.assertEqual(r.returncode, 1)
+            self.assertIn("address already in use", r.stderr.lower())
+
+    def test_the_socket_buffer_size_obtained_is_logged(self):
+        d = Daemon("--rcvbuf", "1048576")
+        err = d.stop()
+        self.assertRegex(err, r"socket buffers: receive \d+ bytes \(asked 1048576\)")
+
+    def stop_after_activity(self, sig):
+        with Daemon("--tick-hz", "1", "--mode", "interp") as d, d.client() as c:
+            for i in range(50):
+                c.send({"op": "set", "name": "o%d" % i, "q": [1, 0, 0, 0], "t": i * 0.01})
+            c.subscribe(["o*"])
+            c.request({"op": "delete", "name": "o1", "id": 1})
+            self.assertTrue(harness.wait_until(lambda: c.stats()["objects"] == 49))
+            t0 = time.monotonic()
+            err = d.stop(sig=sig)  # asserts exit 0 and no sanitizer report
+            took = time.monotonic() - t0
+        self.assertLess(took, 1.0, "did not stop within one tick (1 s at --tick-hz 1)")
+        return err
+
+    def test_sigterm_stops_within_one_tick_and_exits_0_cleanly(self):
+        err = self.stop_after_activity(signal.SIGTERM)
+        self.assertIn("SIGTERM", err)
+
+    def test_sigint_stops_too(self):
+        err = self.stop_after_activity(signal.SIGINT)
+        self.assertIn("SIGINT", err)
+
+
+if __name__ == "__main__":
+    unittest.main()

@@ -1,0 +1,137 @@
+"""Smoothing as subscribers see it: follow decays by exp(-dt/tau) per tick without overshoot
+and settles (then is no longer sent), snap and teleport are immediate, interp shows the
+slerped sample at now - delay using the sender's timestamps."""
+import math
+import time
+import unittest
+
+from harness import Daemon, axis_angle, qangle
+
+TAU = 0.05
+Q0 = axis_angle([0, 0, 1], 0.0)
+Q1 = axis_angle([1, 1, 0], 1.0)
+
+
+def state_series(frames, name, shown=None):
+    """(tick, t, shown-or-None-if-unchanged) per frame, tracking the last known orientation."""
+    out = []
+    for f in frames:
+        if name in f.objects:
+            shown = f.objects[name]
+        out.append((f.tick, f.t, shown, name in f.objects))
+    return out
+
+
+class Follow(unittest.TestCase):
+    def test_follow_decays_by_exp_minus_dt_over_tau_never_overshoots_and_settles(self):
+        with Daemon("--tick-hz", "100", "--smoothing-ms", str(TAU * 1000),
+                    "--keyframe-ms", "60000") as d, d.client() as c:
+            self.assertEqual(c.subscribe(["f/*"])["op"], "subscribed")
+            c.request({"op": "set", "name": "f/a", "q": Q0, "ack": True, "id": 1})
+            first = c.frames(until=lambda f: "f/a" in f.objects, duration=2)
+            # A new object starts at its first target: no swing from identity or elsewhere.
+            self.assertLess(qangle(first[-1].objects["f/a"], Q0), 1e-9)
+            c.request({"op": "set", "name": "f/a", "q": Q1, "ack": True, "id": 2})
+            frames = first[-1:] + c.frames(duration=1.2)
+            ticks = [f.tick for f in frames]
+            self.assertEqual(ticks, list(range(ticks[0], ticks[0] + len(ticks))),
+                             "frames lost on loopback")
+            series = state_series(frames, "f/a")
+            total = qangle(Q0, Q1)
+            ratios = 0
+            settled_at = None
+            for (k0, t0, s0, _), (k1, t1, s1, sent1) in zip(series, series[1:]):
+                a0, a1 = qangle(s0, Q1), qangle(s1, Q1)
+                # on the geodesic from Q0 to Q1: never past the target, never off the arc
+                self.assertAlmostEqual(qangle(Q0, s1) + a1, total, delta=1e-7)
+                self.assertLessEqual(a1, a0 + 1e-9, "angle to target grew")
+                if settled_at is None and a1 < 1e-9:
+                    settled_at = k1
+                    self.assertLess(a0 * math.exp(-(t1 - t0) / TAU), 1e-5,
+                                    "snapped to the target before reaching --settle-rad")
+                    continue
+                if settled_at is not None:
+                    self.assertFalse(sent1, "a settled object is still sent in deltas")
+                    continue
+                if a0 == total and a1 == total:
+                    continue  # the set had not arrived yet
+                if a1 > 1e-5:
+                    expected = math.exp(-(t1 - t0) / TAU)
+                    self.assertAlmostEqual(a1 / a0, expected, delta=1e-4,
+                                           msg="tick %d: dt %.6f" % (k1, t1 - t0))
+                    ratios += 1
+            self.assertGreater(ratios, 20)
+            self.assertIsNotNone(settled_at, "never settled")
+            self.assertLess(qangle(series[-1][2], Q1), 1e-9)
+            self.assertEqual(c.stats()["moving"], 0)
+
+    def test_snap_is_immediate(self):
+        with Daemon("--tick-hz", "100") as d, d.client() as c:
+            c.subscribe()
+            c.request({"op": "set", "name": "s", "q": Q0, "ack": True, "id": 1})
+            c.frames(until=lambda f: "s" in f.objects, duration=2)
+            c.request({"op": "set", "name": "s", "q": Q1, "mode": "snap", "ack": True, "id": 2})
+            f = c.frames(until=lambda f: "s" in f.objects, duration=2)[-1]
+            self.assertLess(qangle(f.objects["s"], Q1), 1e-9)
+
+    def test_teleport_jumps_in_follow_mode(self):
+        with Daemon("--tick-hz", "100", "--smoothing-ms", "1000") as d, d.client() as c:
+            c.subscribe()
+            c.request({"op": "set", "name": "tp", "q": Q0, "ack": True, "id": 1})
+            c.frames(until=lambda f: "tp" in f.objects, duration=2)
+            c.request({"op": "set", "name": "tp", "q": Q1, "teleport": True, "ack": True,
+                       "id": 2})
+            f = c.frames(until=lambda f: "tp" in f.objects, duration=2)[-1]
+            self.assertLess(qangle(f.objects["tp"], Q1), 1e-9)
+            g = c.handshake({"op": "get", "name": "tp", "id": 3})
+            self.assertLess(qangle(g["q"], Q1), 1e-9)
+
+
+class Interp(unittest.TestCase):
+    def test_interp_with_sender_timestamps_gives_the_slerped_orientation_at_now_minus_delay(self):
+        w = 2.0  # rad/s about z
+        delay = 0.1
+        with Daemon("--tick-hz", "200", "--mode", "interp", "--interp-delay-ms",
+                    str(delay * 1000), "--keyframe-ms", "60000") as d, d.client() as c:
+            c.subscribe(["i/*"])
+            c.frames(n=1)
+            base = time.monotonic()
+            # Bound the daemon's clock against the sender's (here time.monotonic() - base):
+            # offset = daemon - sender lies in [pong.t - received, pong.t - sent].
+            s1 = time.monotonic() - base
+            pong = c.request({"op": "ping", "id": "p"})["t"]
+            s2 = time.monotonic() - base
+            off_lo, off_hi = pong - s2, pong - s1 + 0.002  # + the least one-way latency
+            # The sender: a constant-rate spin, one sample every 50 ms stamped with its clock,
+            # sent in real time (the daemon maps each t to t + min(arrival - t)).
+            frames = []
+            ts = []
+            for k in range(8):
+                t = time.monotonic() - base
+                ts.append(t)
+                c.send({"op": "set", "name": "i/a", "t": t, "mode": "interp",
+                        "q": axis_angle([0, 0, 1], w * t)})
+                frames += c.frames(duration=max(0.0, base + t + 0.05 - time.monotonic()))
+            frames += c.frames(duration=0.2)
+            checked = held = 0
+            for f in frames:
+                if "i/a" not in f.objects:
+                    continue
+                got = qangle([1, 0, 0, 0], f.objects["i/a"])
+                if got > math.pi / 2:
+                    got = 2 * math.pi - got  # never: the spin stays under 1 rad
+                newest = max([t for t in ts if t + off_lo <= f.t] or [ts[0]])
+                lo = w * min(max(f.t - delay - off_hi, ts[0]), newest)
+                hi = w * min(max(f.t - delay - off_lo, ts[0]), ts[-1])
+                self.assertGreaterEqual(got, lo - 1e-6, "frame at %.4f" % f.t)
+                self.assertLessEqual(got, hi + 1e-6, "frame at %.4f" % f.t)
+                if w * ts[0] + 1e-6 < got < w * ts[-1] - 1e-6:
+                    checked += 1
+                if abs(got - w * ts[-1]) < 1e-9:
+                    held += 1
+            self.assertGreater(checked, 20, "too few frames between the samples")
+            self.assertGreater(held, 0, "never reached (and held) the newest sample")
+
+
+if __name__ == "__main__":
+    unittest.main()
