@@ -14,10 +14,11 @@
  * reached its peak size. Lookups hash names with SipHash-2-4 (libsodium crypto_shorthash) under
  * a random per-store key, so crafted names cannot force collisions.
  *
- * Memory: sizeof(struct store_object) (304 bytes on x86-64, name inline) plus one pointer in the
- * dense array and about 1.3 pointers of index per object. An object in interp mode also holds
- * one struct interp_ring, allocated on its first interp sample and kept while the object lives
- * (recycled with it). */
+ * Memory: sizeof(struct store_object) (304 bytes on x86-64, name inline) plus one to two
+ * pointers in the dense array and 1.3 to 2.7 pointers of index per object (both double): about
+ * 354 bytes of resident memory per object at 100,000 objects, measured. An object in interp mode
+ * also holds one struct interp_ring (328 bytes), allocated on its first interp sample and kept
+ * while the object's memory lives (recycled with it): about 690 bytes for such an object. */
 #ifndef ORIENTD_STORE_H
 #define ORIENTD_STORE_H
 
