@@ -7,5 +7,10 @@ orient_unit_test(NAME test_smooth SOURCES test_smooth.c LIBS orientd_state)
 orient_unit_test(NAME test_source SOURCES test_source.c LIBS orientd_state)
 orient_unit_test(NAME test_cookie SOURCES test_cookie.c LIBS orientd_state)
 
+# Out-of-memory paths of the store and the source table: allocations from our static code are
+# routed through the test's fault injector (the C library and cmocka are not affected).
+orient_unit_test(NAME test_store_oom SOURCES test_store_oom.c LIBS orientd_state)
+target_link_options(test_store_oom PRIVATE -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc)
+
 # The server's unit tests, if its owner adds them, live in their own file beside these.
 include(${CMAKE_CURRENT_LIST_DIR}/server_tests.cmake OPTIONAL)
