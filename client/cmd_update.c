@@ -124,6 +124,16 @@ static void spin_fill(struct spin *s, double t)
 
 static void spin_tick(uv_timer_t *t);
 
+static void spin_log(const struct spin *s)
+{
+    if (!s->a->verbose)
+        return;
+    fprintf(stderr, "orientctl: spin %s seq %u t %.6f q ", s->req.name, (unsigned)s->req.seq,
+            s->req.t);
+    out_quat(stderr, s->req.q, 0);
+    fputc('\n', stderr);
+}
+
 static void spin_schedule(struct spin *s)
 {
     double hz = s->a->hz > 0 ? s->a->hz : CLI_SPIN_DEFAULT_HZ;
@@ -147,12 +157,7 @@ static void spin_send(struct spin *s)
         spin_stop(s, CLI_ENOREPLY);
         return;
     }
-    if (s->a->verbose) {
-        fprintf(stderr, "orientctl: spin %s seq %u t %.6f q ", s->req.name, (unsigned)s->req.seq,
-                t);
-        out_quat(stderr, s->req.q, 0);
-        fputc('\n', stderr);
-    }
+    spin_log(s);
     s->sent++;
     spin_schedule(s);
 }
@@ -210,6 +215,7 @@ static int spin_start(struct spin *s)
     s->start_ns = uv_hrtime();
     spin_fill(s, 0.0);
     s->req.ack = true;
+    spin_log(s);
     int rc = conn_start(c, &s->req, spin_on_first_ack, s);
     if (rc != 0) {
         s->c->last_error = rc;

@@ -20,7 +20,7 @@ struct watch {
     struct session *s;
     uint64_t frames; /* frames (distinct ticks) started */
     uint64_t tick;   /* the current frame's tick */
-    int name_width;  /* grows to the longest name seen, so columns stay aligned */
+    int name_width;  /* grows to the longest name seen so far, so columns stay aligned */
     const struct msg_reply *hdr;
 };
 
@@ -35,8 +35,6 @@ static void watch_on_object(void *ctx, const char *name, size_t len, quat q)
         v[4] = e.x * k, v[5] = e.y * k, v[6] = e.z * k;
         n = 7;
     }
-    if ((int)len > w->name_width)
-        w->name_width = (int)len;
     printf("%-8llu %-*.*s", (unsigned long long)w->hdr->tick, w->name_width, (int)len, name);
     out_nums(stdout, v, n, OUT_NUM_WIDTH);
     fputc('\n', stdout);
@@ -49,6 +47,19 @@ static void watch_on_removed(void *ctx, const char *name, size_t len)
            name);
 }
 
+static void watch_measure_object(void *ctx, const char *name, size_t len, quat q)
+{
+    struct watch *w = ctx;
+    (void)name, (void)q;
+    if ((int)len > w->name_width)
+        w->name_width = (int)len;
+}
+
+static void watch_measure_removed(void *ctx, const char *name, size_t len)
+{
+    watch_measure_object(ctx, name, len, quat_identity());
+}
+
 static void watch_print(struct watch *w, const char *buf, size_t len, const struct msg_reply *hdr)
 {
     if (w->a->json) {
@@ -56,11 +67,15 @@ static void watch_print(struct watch *w, const char *buf, size_t len, const stru
         return;
     }
     struct msg_reply rep;
+    struct msg_reply_handlers measure = {
+        .ctx = w, .object = watch_measure_object, .removed = watch_measure_removed};
     struct msg_reply_handlers h = {
         .ctx = w, .object = watch_on_object, .removed = watch_on_removed};
     const char *detail = NULL;
     w->hdr = hdr;
-    if (msg_parse_reply(buf, len, &rep, &h, &detail) != MSG_OK)
+    /* A first pass sizes the name column, so the lines of one datagram align. */
+    if (msg_parse_reply(buf, len, &rep, &measure, &detail) != MSG_OK ||
+        msg_parse_reply(buf, len, &rep, &h, &detail) != MSG_OK)
         fprintf(stderr, "orientctl: watch: malformed frame: %s\n", detail ? detail : "");
 }
 

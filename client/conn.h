@@ -27,6 +27,10 @@
 /* Challenges answered per request before giving up: one is normal, a second means the cookie
  * window turned over in between; more would be a loop. */
 #define CONN_MAX_CHALLENGES 2
+/* A request that may be answered with a challenge is padded (an ignored "pad" field) to at
+ * least this many bytes while no cookie is known: the daemon may send an unvalidated address
+ * 3 times what it received, and a challenge with a 64-digit cookie and an id is ~111 bytes. */
+#define CONN_PAD_MIN 48
 /* Receive buffer asked of the kernel, so a burst of multi-part frames is not dropped. */
 #define CONN_RCVBUF_BYTES (4 * 1024 * 1024)
 

@@ -13,13 +13,22 @@ size_t out_num(char buf[OUT_NUM_MAX], double v)
         return (size_t)snprintf(buf, OUT_NUM_MAX, "nan");
     if (isinf(v))
         return (size_t)snprintf(buf, OUT_NUM_MAX, v < 0 ? "-inf" : "inf");
-    /* 17 significant digits always round-trip; fewer often do and read better. */
-    int n = 0;
-    for (int prec = 1; prec <= 17; prec++) {
-        n = snprintf(buf, OUT_NUM_MAX, "%.*g", prec, v);
-        if (strtod(buf, NULL) == v)
+    /* The fewest significant digits that read back as v (17 always do)... */
+    int digits = 17;
+    for (int p = 1; p < 17; p++) {
+        snprintf(buf, OUT_NUM_MAX, "%.*e", p - 1, v);
+        if (strtod(buf, NULL) == v) {
+            digits = p;
             break;
+        }
     }
+    /* ...written without an exponent where %g allows (90, not 9e+01). */
+    int exp10 = v == 0 ? 0 : (int)floor(log10(fabs(v)));
+    if (exp10 >= 0 && exp10 < 17 && digits <= exp10)
+        digits = exp10 + 1;
+    int n = snprintf(buf, OUT_NUM_MAX, "%.*g", digits, v);
+    if (strtod(buf, NULL) != v) /* log10 rounding at a power of ten: be safe */
+        n = snprintf(buf, OUT_NUM_MAX, "%.17g", v);
     return (size_t)n;
 }
 

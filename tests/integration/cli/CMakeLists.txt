@@ -1,1 +1,17 @@
-# tests/integration/cli: tests (filled in by their issue)
+# tests/integration/cli: orientctl. A cmocka unit test of its argument parsing, and Python 3
+# (standard library only) tests that drive the build's orientctl against the build's orientd on
+# a free loopback port; both paths come from generator expressions, so the sanitizer
+# configuration tests the sanitizer binaries.
+orient_unit_test(NAME test_cli_args SOURCES test_cli_args.c LIBS orientctl_lib)
+
+set(ORIENT_CLI_TESTS
+  usage     # help, --version, usage errors (exit 2) that send nothing
+  commands  # set rotate get list delete stats ping send; exits 1 and 3; handshake; IPv6
+  watch)    # watch, spin, monitor; Ctrl-C; NDJSON
+foreach(t ${ORIENT_CLI_TESTS})
+  add_test(NAME cli_${t}
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_${t}.py)
+  set_tests_properties(cli_${t} PROPERTIES
+    TIMEOUT 120
+    ENVIRONMENT "ORIENTD=$<TARGET_FILE:orientd>;ORIENTCTL=$<TARGET_FILE:orientctl>;PYTHONDONTWRITEBYTECODE=1")
+endforeach()

@@ -1,0 +1,167 @@
+"""tests/integration/cli/clitest.py: what the orientctl tests share: running orientctl (the
+build's binary from $ORIENTCTL) in the foreground or background, ports where nothing answers,
+and parsing orientctl's documented human output. The daemon side is tests/integration's
+harness (imported, never edited). Python 3 standard library only; every wait has a deadline.
+"""
+import os
+import select
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))  # tests/integration: harness.py
+
+import harness  # noqa: E402  (after the path is set)
+
+ORIENTCTL = os.environ.get("ORIENTCTL") or os.path.join(harness.REPO, "build", "client",
+                                                        "orientctl")
+SANITIZER_MARKS = ("ERROR: AddressSanitizer", "ERROR: LeakSanitizer", "runtime error:",
+                   "SUMMARY: UndefinedBehaviorSanitizer")
+
+
+class Result:
+    """One finished orientctl run: rc, out, err (text), elapsed seconds."""
+
+    def __init__(self, rc, out, err, elapsed):
+        self.rc, self.out, self.err, self.elapsed = rc, out, err, elapsed
+
+    def lines(self):
+        return [l for l in self.out.split("\n") if l]
+
+    def __repr__(self):
+        return "Result(rc=%r, out=%r, err=%r)" % (self.rc, self.out[-2000:], self.err[-2000:])
+
+
+def _env(extra):
+    e = dict(os.environ)
+    e.pop("ORIENT_HOST", None)
+    e.pop("ORIENT_PORT", None)
+    e.setdefault("ASAN_OPTIONS", "detect_leaks=1:abort_on_error=0")
+    e.setdefault("UBSAN_OPTIONS", "print_stacktrace=1")
+    if extra:
+        e.update(extra)
+    return e
+
+
+def check_clean(test, err):
+    """Fails test if err holds a sanitizer report."""
+    for m in SANITIZER_MARKS:
+        test.assertNotIn(m, err, "sanitizer report from orientctl:\n" + err[-4000:])
+
+
+def run(*args, env=None, timeout=20.0):
+    """Runs orientctl with args to completion; returns a Result."""
+    t0 = time.monotonic()
+    p = subprocess.run([ORIENTCTL] + [str(a) for a in args], stdin=subprocess.DEVNULL,
+                       capture_output=True, env=_env(env), timeout=timeout)
+    return Result(p.returncode, p.stdout.decode(errors="replace"),
+                  p.stderr.decode(errors="replace"), time.monotonic() - t0)
+
+
+class Background:
+    """orientctl running in the background (watch, monitor, spin): read its lines with a
+    deadline, signal it, collect the rest."""
+
+    def __init__(self, *args, env=None):
+        self.proc = subprocess.Popen([ORIENTCTL] + [str(a) for a in args],
+                                     stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                     stderr=subprocess.PIPE, env=_env(env))
+        self._buf = b""
+        self.lines = []
+
+    def read_lines(self, n, timeout=5.0):
+        """Waits until n lines in all have been read (or timeout); returns every line so far."""
+        deadline = time.monotonic() + timeout
+        fd = self.proc.stdout.fileno()
+        while len(self.lines) < n:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                break
+            r, _, _ = select.select([fd], [], [], left)
+            if not r:
+                break
+            chunk = os.read(fd, 65536)
+            if not chunk:
+                break
+            self._buf += chunk
+            *done, self._buf = self._buf.split(b"\n")
+            self.lines += [l.decode(errors="replace") for l in done]
+        return self.lines
+
+    def signal(self, sig=signal.SIGINT):
+        self.proc.send_signal(sig)
+
+    def finish(self, timeout=10.0):
+        """Waits for exit; returns a Result with every line (read ones included)."""
+        t0 = time.monotonic()
+        try:
+            out, err = self.proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            out, err = self.proc.communicate()
+            raise AssertionError("orientctl did not exit within %.1f s; stderr: %s"
+                                 % (timeout, err.decode(errors="replace")))
+        rest = (self._buf + out).decode(errors="replace")
+        text = "\n".join(self.lines + [rest]) if self.lines else rest
+        return Result(self.proc.returncode, text, err.decode(errors="replace"),
+                      time.monotonic() - t0)
+
+    def kill(self):
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.communicate()
+
+
+class Silent:
+    """A UDP socket that receives and never answers: orientctl must time out (exit 3) against
+    it, and it tells whether anything was sent at all."""
+
+    def __init__(self, family=socket.AF_INET):
+        self.sock = socket.socket(family, socket.SOCK_DGRAM)
+        self.sock.bind(("::1" if family == socket.AF_INET6 else "127.0.0.1", 0))
+        self.port = self.sock.getsockname()[1]
+
+    def received(self):
+        """The datagrams that arrived so far (without waiting)."""
+        got = []
+        while select.select([self.sock], [], [], 0)[0]:
+            got.append(self.sock.recv(65536))
+        return got
+
+    def close(self):
+        self.sock.close()
+
+
+def free_port():
+    """A UDP port where nothing listens (bound, read, released): sends there are refused."""
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+def parse_keys(text):
+    """orientctl get's output: {key: [values...]} from 'key value...' lines."""
+    out = {}
+    for line in text.split("\n"):
+        if line.strip():
+            k, *v = line.split()
+            out[k] = v
+    return out
+
+
+def floats(vals):
+    return [float(v) for v in vals]
+
+
+def euler_to_quat(seq, angles):
+    """scipy's convention: upper-case intrinsic, lower-case extrinsic (w-first quaternion)."""
+    axes = {"x": [1, 0, 0], "y": [0, 1, 0], "z": [0, 0, 1]}
+    qs = [harness.axis_angle(axes[c.lower()], a) for c, a in zip(seq, angles)]
+    if seq.isupper():  # intrinsic: q0 q1 q2
+        return harness.qmul(harness.qmul(qs[0], qs[1]), qs[2])
+    return harness.qmul(harness.qmul(qs[2], qs[1]), qs[0])  # extrinsic: q2 q1 q0

@@ -1,0 +1,264 @@
+/* tests/integration/cli/test_cli_args.c: unit tests (cmocka) of orientctl's argument parsing:
+ * strict numbers, the ORIENTATION forms and their quaternions, Euler sequences, and cli_parse's
+ * handling of negative values, option placement, the environment and usage errors. */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "args.h"
+#include "cli.h"
+
+#define PI 3.14159265358979323846
+
+static double angle_between(quat a, quat b)
+{
+    quat na, nb;
+    quat_normalize(a, &na);
+    quat_normalize(b, &nb);
+    return quat_angle(na, nb);
+}
+
+static void numbers_are_plain_finite_decimals(void **state)
+{
+    (void)state;
+    static const char *good[] = {"0", "-0.5", "+2", "1e-3", "1E+2", ".5", "3.", "-0"};
+    static const double want[] = {0, -0.5, 2, 1e-3, 100, 0.5, 3, -0.0};
+    static const char *bad[] = {"",      "abc",    "1.5x", "inf", "-inf", "nan", "NaN", "0x10",
+                                "1e999", "-1e999", " 1",   "1 ",  "e",    ".",   "--1", "1,5"};
+    double v;
+    for (size_t i = 0; i < sizeof good / sizeof good[0]; i++) {
+        assert_true(args_parse_double(good[i], &v));
+        assert_true(v == want[i]);
+    }
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++)
+        assert_false(args_parse_double(bad[i], &v));
+    assert_false(args_parse_double(NULL, &v));
+}
+
+static void integers_are_checked_against_their_range(void **state)
+{
+    (void)state;
+    uint64_t v;
+    assert_true(args_parse_u64("4294967295", 0, UINT32_MAX, &v));
+    assert_int_equal(v, 4294967295u);
+    assert_false(args_parse_u64("4294967296", 0, UINT32_MAX, &v));
+    assert_true(args_parse_u64("0", 0, 10, &v));
+    assert_false(args_parse_u64("0", 1, 10, &v));
+    assert_false(args_parse_u64("-1", 0, 10, &v));
+    assert_false(args_parse_u64("+1", 0, 10, &v));
+    assert_false(args_parse_u64("1.0", 0, 10, &v));
+    assert_false(args_parse_u64("", 0, 10, &v));
+    assert_false(args_parse_u64("99999999999999999999999", 0, UINT64_MAX, &v));
+}
+
+static quat orient(enum args_orient_form form, const char *const *vals, const char *order, bool deg)
+{
+    struct args_orient o = {.deg = deg};
+    char err[ARGS_ERR_MAX];
+    memcpy(o.order, "ZYX", 4);
+    if (order)
+        assert_true(args_euler_order("--order", order, o.order, err, sizeof err));
+    assert_true(args_orient_numbers(&o, form, vals, err, sizeof err));
+    quat q;
+    assert_true(args_orient_to_quat(&o, &q, err, sizeof err));
+    return q;
+}
+
+static void every_orientation_form_gives_its_quaternion(void **state)
+{
+    (void)state;
+    const char *qv[] = {"2", "0", "0", "2"};
+    quat q = orient(ARGS_ORIENT_QUAT, qv, NULL, false);
+    assert_true(q.w == 2 && q.z == 2); /* as typed: the daemon normalizes */
+
+    const char *aa[] = {"0", "0", "3", "90"};
+    q = orient(ARGS_ORIENT_AXIS_ANGLE, aa, NULL, true);
+    assert_true(angle_between(q, quat_from_axis_angle((vec3){0, 0, 1}, PI / 2)) < 1e-12);
+
+    const char *rv[] = {"0", "0.3", "0.4"};
+    q = orient(ARGS_ORIENT_ROTVEC, rv, NULL, false);
+    assert_true(angle_between(q, quat_from_axis_angle((vec3){0, 0.6, 0.8}, 0.5)) < 1e-12);
+
+    const char *eu[] = {"90", "0", "0"};
+    q = orient(ARGS_ORIENT_EULER, eu, NULL, true); /* ZYX: yaw 90 about z */
+    assert_true(angle_between(q, quat_from_axis_angle((vec3){0, 0, 1}, PI / 2)) < 1e-12);
+
+    const char *ex[] = {"0.1", "0.2", "0.3"};
+    quat want;
+    assert_true(quat_from_euler("xyz", (vec3){0.1, 0.2, 0.3}, &want));
+    q = orient(ARGS_ORIENT_EULER, ex, "xyz", false);
+    assert_true(angle_between(q, want) < 1e-15);
+}
+
+static void a_zero_axis_with_an_angle_is_refused_and_a_bad_number_named(void **state)
+{
+    (void)state;
+    struct args_orient o = {0};
+    char err[ARGS_ERR_MAX];
+    quat q;
+    const char *zero[] = {"0", "0", "0", "1"};
+    assert_true(args_orient_numbers(&o, ARGS_ORIENT_AXIS_ANGLE, zero, err, sizeof err));
+    assert_false(args_orient_to_quat(&o, &q, err, sizeof err));
+    assert_non_null(strstr(err, "length zero"));
+
+    const char *bad[] = {"1", "two", "3"};
+    assert_false(args_orient_numbers(&o, ARGS_ORIENT_ROTVEC, bad, err, sizeof err));
+    assert_non_null(strstr(err, "--rotvec: \"two\""));
+
+    struct args_orient none = {0};
+    assert_false(args_orient_to_quat(&none, &q, err, sizeof err));
+}
+
+static void exactly_the_24_euler_sequences_are_accepted(void **state)
+{
+    (void)state;
+    const char *axes = "XYZ";
+    char order[4], err[ARGS_ERR_MAX], seq[4] = {0};
+    int accepted = 0;
+    for (int lower = 0; lower < 2; lower++) {
+        for (int i = 0; i < 27; i++) {
+            for (int k = 0; k < 3; k++) {
+                char c = axes[(i / (k == 0 ? 1 : k == 1 ? 3 : 9)) % 3];
+                seq[k] = lower ? (char)(c + ('a' - 'A')) : c;
+            }
+            bool ok = args_euler_order("--order", seq, order, err, sizeof err);
+            assert_int_equal(ok, seq[0] != seq[1] && seq[1] != seq[2]);
+            accepted += ok;
+        }
+    }
+    assert_int_equal(accepted, 24);
+    assert_false(args_euler_order("--order", "XyZ", order, err, sizeof err));
+    assert_false(args_euler_order("--order", "ZYXZ", order, err, sizeof err));
+    assert_false(args_euler_order("--order", "", order, err, sizeof err));
+}
+
+/* ---- cli_parse ----------------------------------------------------------------------------- */
+
+struct parsed {
+    int rc;
+    struct cli_args a;
+    char out[8192], err[1024];
+};
+
+static void parse(struct parsed *p, const char *env_host, const char *env_port, ...)
+{
+    char *argv[64] = {"orientctl"};
+    int argc = 1;
+    va_list ap;
+    va_start(ap, env_port);
+    for (const char *s; (s = va_arg(ap, const char *)) != NULL;)
+        argv[argc++] = (char *)s;
+    va_end(ap);
+    FILE *out = fmemopen(p->out, sizeof p->out, "w");
+    FILE *err = fmemopen(p->err, sizeof p->err, "w");
+    assert_non_null(out);
+    assert_non_null(err);
+    p->rc = cli_parse(argc, argv, env_host, env_port, &p->a, out, err);
+    fclose(out);
+    fclose(err);
+}
+
+static void negative_numbers_are_values_and_global_options_go_anywhere(void **state)
+{
+    (void)state;
+    struct parsed p;
+    parse(&p, NULL, NULL, "set", "arm", "--quat", "-1", "-0.5", "-0", "-2e-3", "--json", "-p",
+          "9000", "--seq", "7", "--mode", "interp", NULL);
+    assert_int_equal(p.rc, CLI_OK);
+    assert_string_equal(p.a.cmd->name, "set");
+    assert_string_equal(p.a.pos[0], "arm");
+    assert_true(p.a.orient.v[0] == -1 && p.a.orient.v[1] == -0.5 && p.a.orient.v[3] == -2e-3);
+    assert_true(p.a.json);
+    assert_int_equal(p.a.port, 9000);
+    assert_true(p.a.has_seq && p.a.seq == 7);
+    assert_int_equal(p.a.mode, MSG_MODE_INTERP);
+}
+
+static void the_environment_gives_defaults_that_options_override(void **state)
+{
+    (void)state;
+    struct parsed p;
+    parse(&p, NULL, NULL, "ping", NULL);
+    assert_int_equal(p.rc, CLI_OK);
+    assert_string_equal(p.a.host, "127.0.0.1");
+    assert_int_equal(p.a.port, 47800);
+    assert_int_equal(p.a.timeout_ms, 1000);
+    parse(&p, "::1", "5000", "ping", NULL);
+    assert_string_equal(p.a.host, "::1");
+    assert_int_equal(p.a.port, 5000);
+    parse(&p, "::1", "5000", "--host=example.org", "--port=6000", "--timeout", "20", "ping", NULL);
+    assert_string_equal(p.a.host, "example.org");
+    assert_int_equal(p.a.port, 6000);
+    assert_int_equal(p.a.timeout_ms, 20);
+    parse(&p, NULL, "seventy", "ping", NULL);
+    assert_int_equal(p.rc, CLI_EUSAGE);
+    assert_non_null(strstr(p.err, "ORIENT_PORT"));
+}
+
+static void help_and_version_print_and_run_nothing(void **state)
+{
+    (void)state;
+    struct parsed p;
+    parse(&p, NULL, NULL, "watch", "--help", NULL);
+    assert_int_equal(p.rc, CLI_OK);
+    assert_null(p.a.cmd);
+    assert_non_null(strstr(p.out, "usage: orientctl [OPTIONS] watch"));
+    parse(&p, NULL, NULL, "--version", NULL);
+    assert_int_equal(p.rc, CLI_OK);
+    assert_null(p.a.cmd);
+    assert_non_null(strstr(p.out, "orientctl " ORIENT_VERSION));
+}
+
+static void usage_errors_are_one_line_pointing_to_help(void **state)
+{
+    (void)state;
+    struct parsed p;
+    parse(&p, NULL, NULL, "get", "a", "--euler", "QQQ", NULL);
+    assert_int_equal(p.rc, CLI_EUSAGE);
+    assert_non_null(strstr(p.err, "\"QQQ\" is not an Euler sequence"));
+    assert_non_null(strstr(p.err, "'orientctl get --help'"));
+    assert_int_equal(strchr(p.err, '\n') - p.err + 1, (long)strlen(p.err));
+    parse(&p, NULL, NULL, "rotate", "a", "--rotvec", "1", "2", NULL);
+    assert_int_equal(p.rc, CLI_EUSAGE);
+    assert_non_null(strstr(p.err, "--rotvec needs 3 values"));
+    parse(&p, NULL, NULL, "watch", "--euler", "ZYX", "--deg", "--hz", "1001", NULL);
+    assert_int_equal(p.rc, CLI_EUSAGE);
+    assert_non_null(strstr(p.err, "--hz"));
+}
+
+static void watch_takes_globs_and_the_euler_order_to_show(void **state)
+{
+    (void)state;
+    struct parsed p;
+    parse(&p, NULL, NULL, "watch", "arm/*", "player-?", "--euler", "zyx", "--deg", "--count", "5",
+          "--duration", "1.5", "--hz", "30", NULL);
+    assert_int_equal(p.rc, CLI_OK);
+    assert_int_equal(p.a.npos, 2);
+    assert_string_equal(p.a.show_euler, "zyx");
+    assert_true(p.a.deg);
+    assert_int_equal(p.a.count, 5);
+    assert_true(p.a.duration == 1.5 && p.a.hz == 30);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(numbers_are_plain_finite_decimals),
+        cmocka_unit_test(integers_are_checked_against_their_range),
+        cmocka_unit_test(every_orientation_form_gives_its_quaternion),
+        cmocka_unit_test(a_zero_axis_with_an_angle_is_refused_and_a_bad_number_named),
+        cmocka_unit_test(exactly_the_24_euler_sequences_are_accepted),
+        cmocka_unit_test(negative_numbers_are_values_and_global_options_go_anywhere),
+        cmocka_unit_test(the_environment_gives_defaults_that_options_override),
+        cmocka_unit_test(help_and_version_print_and_run_nothing),
+        cmocka_unit_test(usage_errors_are_one_line_pointing_to_help),
+        cmocka_unit_test(watch_takes_globs_and_the_euler_order_to_show),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

@@ -1,0 +1,133 @@
+"""orientctl's command line without a daemon: the general and per-command help, --version,
+and usage errors (exit 2, one line naming the problem and pointing to --help), each caught
+before anything is sent (a silent socket stands where the daemon would be and must receive
+nothing)."""
+import unittest
+
+import clitest
+from clitest import Silent, run
+
+COMMANDS = ["set", "rotate", "get", "list", "delete", "stats", "ping", "watch", "monitor",
+            "spin", "send"]
+
+
+class Help(unittest.TestCase):
+    def test_general_help_lists_every_command_and_the_exit_statuses(self):
+        r = run("--help")
+        self.assertEqual(r.rc, 0, r)
+        self.assertTrue(r.out.startswith("usage: orientctl "), r)
+        for c in COMMANDS:
+            self.assertRegex(r.out, r"\n  %s +\S" % c)
+        for opt in ("--host", "--port", "--timeout", "--json", "-v", "--version",
+                    "ORIENT_HOST", "ORIENT_PORT"):
+            self.assertIn(opt, r.out)
+        self.assertIn("3 no answer within the timeout", r.out)
+        self.assertEqual(r.err, "")
+
+    def test_every_command_has_its_own_help_in_three_spellings(self):
+        for c in COMMANDS:
+            for args in ([c, "--help"], [c, "-h"], ["help", c]):
+                r = run(*args)
+                self.assertEqual(r.rc, 0, (args, r))
+                self.assertTrue(r.out.startswith("usage: orientctl [OPTIONS] %s" % c), (args, r))
+                self.assertEqual(r.err, "", args)
+
+    def test_help_documents_the_output_formats(self):
+        self.assertIn("TICK NAME W X Y Z", run("watch", "--help").out)
+        self.assertIn("NDJSON", run("watch", "--help").out)
+        self.assertIn("q.euler", run("get", "--help").out)
+        self.assertIn("rtt_ms=", run("ping", "--help").out)
+        self.assertIn("UPD/S FRM/S LOST AGE", run("monitor", "--help").out)
+
+    def test_version_prints_the_version(self):
+        r = run("--version")
+        self.assertEqual(r.rc, 0)
+        self.assertRegex(r.out, r"^orientctl \d+\.\d+\.\d+\n$")
+
+
+class UsageErrors(unittest.TestCase):
+    """Each bad command line exits 2 with one stderr line and sends nothing."""
+
+    CASES = [
+        ([], "no command given"),
+        (["frobnicate"], "unknown command"),
+        (["ping", "--frob"], "--frob is not an option of ping"),
+        (["--quat", "1", "0", "0", "0", "set", "a"], "--quat must follow a command"),
+        (["set", "a"], "needs an orientation"),
+        (["set"], "missing argument"),
+        (["set", "a", "b", "--quat", "1", "0", "0", "0"], "too many arguments"),
+        (["set", "a", "--quat", "1", "0", "0"], "--quat needs 4 values"),
+        (["set", "a", "--quat", "1", "0", "0", "zero"], '"zero" is not a finite'),
+        (["set", "a", "--quat", "1", "0", "0", "1e999"], '"1e999" is not a finite'),
+        (["set", "a", "--quat", "nan", "0", "0", "0"], '"nan" is not a finite'),
+        (["set", "a", "--quat", "0x1p3", "0", "0", "0"], '"0x1p3" is not a finite'),
+        (["set", "a", "--axis-angle", "0", "0", "1"], "--axis-angle needs 4 values"),
+        (["set", "a", "--axis-angle", "0", "0", "0", "1"], "the axis has length zero"),
+        (["set", "a", "--rotvec", "1", "2"], "--rotvec needs 3 values"),
+        (["set", "a", "--euler", "1", "2", "3", "--order", "XYQ"], '"XYQ" is not an Euler'),
+        (["set", "a", "--euler", "1", "2", "3", "--order", "XyZ"], '"XyZ" is not an Euler'),
+        (["set", "a", "--euler", "1", "2", "3", "--order", "XXY"], '"XXY" is not an Euler'),
+        (["set", "a", "--quat", "1", "0", "0", "0", "--order", "XYZ"], "--order goes with"),
+        (["set", "a", "--quat", "1", "0", "0", "0", "--rotvec", "0", "0", "1"], "only one of"),
+        (["set", "a", "--quat", "1", "0", "0", "0", "--mode", "fast"], '"fast" is not one of'),
+        (["set", "a", "--quat", "1", "0", "0", "0", "--seq", "-1"], "--seq"),
+        (["set", "a", "--quat", "1", "0", "0", "0", "--seq", "4294967296"], "--seq"),
+        (["set", "a", "--quat", "1", "0", "0", "0", "--local"], "--local is not an option"),
+        (["set", "n" * 65, "--quat", "1", "0", "0", "0"], "longer than 64"),
+        (["get", "a", "--euler", "ABC"], '"ABC" is not an Euler'),
+        (["get", "a", "b"], "too many arguments"),
+        (["get"], "missing argument"),
+        (["delete"], "missing argument"),
+        (["list", "a*", "b*"], "too many arguments"),
+        (["stats", "x"], "too many arguments"),
+        (["ping", "--count", "0"], "--count"),
+        (["ping", "--count", "1.5"], "--count"),
+        (["watch", "--hz", "0"], "--hz"),
+        (["watch", "--hz", "abc"], "--hz"),
+        (["watch", "--duration", "-1"], "--duration"),
+        (["watch", "--euler", "zyz1"], "is not an Euler"),
+        (["spin", "s", "--dps", "10"], "--axis"),
+        (["spin", "s", "--axis", "0", "0", "0", "--dps", "10"], "--axis"),
+        (["spin", "s", "--axis", "0", "0", "1"], "--dps"),
+        (["spin", "s", "--axis", "0", "0", "1", "--dps", "x"], "--dps"),
+        (["send"], "missing argument"),
+        (["ping", "--timeout", "0"], "--timeout"),
+        (["ping", "--port", "65536"], "--port"),
+        (["ping", "--port", "http"], "--port"),
+        (["ping", "--host", ""], "--host: empty"),
+    ]
+
+    def test_bad_command_lines_exit_2_with_one_line_and_send_nothing(self):
+        s = Silent()
+        try:
+            for args, why in self.CASES:
+                r = run("-p", s.port, *args)
+                self.assertEqual(r.rc, 2, (args, r))
+                self.assertEqual(r.out, "", args)
+                self.assertEqual(r.err.count("\n"), 1, (args, r.err))
+                self.assertTrue(r.err.startswith("orientctl: "), (args, r.err))
+                self.assertIn(why, r.err, args)
+                self.assertIn("--help", r.err, args)
+                clitest.check_clean(self, r.err)
+            self.assertEqual(s.received(), [], "a usage error sent something")
+        finally:
+            s.close()
+
+    def test_a_bad_orient_port_environment_variable_is_a_usage_error(self):
+        r = run("ping", env={"ORIENT_PORT": "99999"})
+        self.assertEqual(r.rc, 2, r)
+        self.assertIn("ORIENT_PORT", r.err)
+
+    def test_negative_numbers_are_values_not_options(self):
+        s = Silent()
+        try:
+            r = run("-p", s.port, "--timeout", "50", "set", "a", "--quat", "-1", "-0.5", "-0",
+                    "-1e-3")
+            self.assertEqual(r.rc, 3, r)  # parsed, sent, unanswered
+            self.assertEqual(len(s.received()), 1)
+        finally:
+            s.close()
+
+
+if __name__ == "__main__":
+    unittest.main()

@@ -1,0 +1,215 @@
+"""orientctl's streaming commands against a real orientd: watch (human and NDJSON, globs,
+--count, --duration, removed names, Ctrl-C unsubscribing), spin as a source that watch sees
+turning at its rate, and monitor's per-second table and JSON lines."""
+import json
+import math
+import re
+import signal
+import unittest
+
+import clitest
+from clitest import Background, run
+from harness import Daemon, axis_angle, qangle, qnorm, wait_until
+
+LINE = re.compile(r"^(\d+) +(\S+) +(-?[0-9.e+-]+) +(-?[0-9.e+-]+) +(-?[0-9.e+-]+) "
+                  r"+(-?[0-9.e+-]+)((?: +-?[0-9.e+-]+){3})?$")
+
+
+def parse_watch(lines):
+    """[(tick, name, [w,x,y,z], [euler...] or None)] from watch's human lines."""
+    out = []
+    for l in lines:
+        m = LINE.match(l)
+        assert m, "not a watch line: %r" % l
+        eul = [float(v) for v in m.group(7).split()] if m.group(7) else None
+        out.append((int(m.group(1)), m.group(2), [float(m.group(i)) for i in range(3, 7)], eul))
+    return out
+
+
+class Watch(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.d = Daemon("--mode", "snap", "--tick-hz", "100")
+        cls.c = cls.d.client()
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.c.close()
+        cls.d.stop()
+
+    def ctl(self, *args):
+        r = run("-p", self.d.port, *args)
+        clitest.check_clean(self, r.err)
+        return r
+
+    def bg(self, *args):
+        return Background("-p", self.d.port, *args)
+
+    def set(self, name, q):
+        ack = self.c.request({"op": "set", "name": name, "q": q, "ack": True, "id": name[:30]})
+        self.assertEqual(ack["op"], "ack", ack)
+
+    def subscribers(self):
+        return self.c.stats()["subscribers"]
+
+    def test_watch_prints_aligned_lines_of_the_first_full_frame_for_its_globs(self):
+        self.set("wa/one", [1, 0, 0, 0])
+        self.set("wa/a-much-longer-name-than-sixteen", [0, 1, 0, 0])
+        self.set("wb/other", [0, 0, 1, 0])
+        r = self.ctl("watch", "wa/*", "--count", "1")
+        self.assertEqual(r.rc, 0, r)
+        rows = parse_watch(r.lines())
+        self.assertEqual(sorted(n for _, n, _, _ in rows),
+                         ["wa/a-much-longer-name-than-sixteen", "wa/one"])
+        self.assertEqual(len({t for t, _, _, _ in rows}), 1)
+        # the numbers start in the same column on every line
+        starts = {len(re.match(r"^\d+ +\S+ +", l).group(0)) for l in r.lines()}
+        self.assertEqual(len(starts), 1, r.out)
+
+    def test_watch_json_prints_each_frame_datagram_as_ndjson(self):
+        self.set("wj/a", [1, 0, 0, 0])
+        r = self.ctl("--json", "watch", "wj/*", "--count", "4")
+        self.assertEqual(r.rc, 0, r)
+        frames = [json.loads(l) for l in r.lines()]
+        self.assertTrue(all(f["op"] == "state" for f in frames))
+        ticks = [f["tick"] for f in frames]
+        self.assertEqual(len(set(ticks)), 4)
+        self.assertEqual(ticks, sorted(ticks))
+        self.assertTrue(frames[0]["full"])
+        self.assertEqual([o["name"] for o in frames[0]["objects"]], ["wj/a"])
+
+    def test_watch_ends_after_duration_and_unsubscribes(self):
+        r = self.ctl("watch", "nothing/*", "--duration", "0.3")
+        self.assertEqual(r.rc, 0, r)
+        self.assertGreaterEqual(r.elapsed, 0.3)
+        self.assertLess(r.elapsed, 3.0)
+        self.assertTrue(wait_until(lambda: self.subscribers() == 0, 3.0))
+
+    def test_ctrl_c_ends_watch_cleanly_and_unsubscribes(self):
+        self.set("wc/a", [1, 0, 0, 0])
+        w = self.bg("-v", "watch", "wc/*")
+        try:
+            self.assertTrue(w.read_lines(1, 5.0), "watch printed nothing")
+            self.assertEqual(self.subscribers(), 1)
+            w.signal(signal.SIGINT)
+            r = w.finish()
+        finally:
+            w.kill()
+        self.assertEqual(r.rc, 0, r)
+        clitest.check_clean(self, r.err)
+        self.assertIn("unsubscribed", r.err)
+        self.assertEqual(self.subscribers(), 0)
+
+    def test_watch_shows_a_removed_name(self):
+        self.set("wr/a", [1, 0, 0, 0])
+        w = self.bg("watch", "wr/*")
+        try:
+            self.assertTrue(w.read_lines(1, 5.0))
+            self.c.request({"op": "delete", "name": "wr/a", "id": "del"})
+            lines = wait_until(lambda: [l for l in w.read_lines(len(w.lines) + 1, 0.2)
+                                        if l.endswith(" removed")], 5.0)
+            w.signal(signal.SIGTERM)
+            r = w.finish()
+        finally:
+            w.kill()
+        self.assertTrue(lines, w.lines)
+        self.assertRegex(lines[0], r"^\d+ +wr/a +removed$")
+        self.assertEqual(r.rc, 0, r)
+
+    def test_watch_receives_a_spins_frames_turning_at_its_rate(self):
+        spin = self.bg("spin", "sp/a", "--axis", "0", "0", "1", "--dps", "90", "--hz", "50",
+                       "--duration", "20")
+        try:
+            self.assertTrue(wait_until(lambda: "sp/a" in self.ctl("list", "sp/*").out, 5.0))
+            r = self.ctl("watch", "sp/*", "--count", "30", "--euler", "ZYX", "--deg")
+            spin.signal(signal.SIGINT)
+            sr = spin.finish()
+        finally:
+            spin.kill()
+        self.assertEqual(r.rc, 0, r)
+        self.assertEqual(sr.rc, 0, sr)
+        clitest.check_clean(self, sr.err)
+        rows = parse_watch(r.lines())
+        # snap mode, 50 updates/s, 100 ticks/s: the object is in about every other frame
+        self.assertGreaterEqual(len(rows), 10)
+        ticks = [t for t, _, _, _ in rows]
+        self.assertEqual(ticks, sorted(set(ticks)))
+        for _, name, q, eul in rows:
+            self.assertEqual(name, "sp/a")
+            self.assertAlmostEqual(qnorm(q), 1.0, places=8)
+            self.assertLess(abs(q[1]) + abs(q[2]), 1e-9)  # about z only
+            self.assertLess(qangle(q, axis_angle([0, 0, 1], math.radians(eul[0]))), 1e-8)
+        # 90 deg/s at 100 ticks/s: the yaw advances ~0.9 degree per tick
+        (t0, _, _, e0), (t1, _, _, e1) = rows[0], rows[-1]
+        dps = ((e1[0] - e0[0]) % 360) / ((t1 - t0) / 100.0)
+        self.assertLess(abs(dps - 90), 25, (dps, rows[0], rows[-1]))
+
+    def test_spin_sends_seq_and_t_and_ends_after_its_duration(self):
+        r = self.ctl("-v", "spin", "sd/a", "--axis", "1", "0", "0", "--dps", "45", "--hz", "40",
+                     "--duration", "0.5")
+        self.assertEqual(r.rc, 0, r)
+        sent = re.findall(r"spin sd/a seq (\d+) t ([0-9.]+)", r.err)
+        self.assertGreaterEqual(len(sent), 15)
+        self.assertEqual([int(s) for s, _ in sent], list(range(1, len(sent) + 1)))
+        times = [float(t) for _, t in sent]
+        self.assertEqual(times, sorted(times))
+        self.assertLess(times[-1], 0.5)
+        g = self.c.handshake({"op": "get", "name": "sd/a", "id": "g"})
+        self.assertEqual(g["updates"], len(sent))
+        angle = math.radians(45 * times[-1])
+        self.assertLess(qangle(g["target"], axis_angle([1, 0, 0], angle)), 1e-6)
+
+    def test_the_subscribe_handshake_is_transparent(self):
+        r = self.ctl("-v", "-v", "watch", "--count", "1")
+        self.assertEqual(r.rc, 0, r)
+        self.assertIn('< {"op":"challenge"', r.err)
+        self.assertRegex(r.err, r'> \{"op":"subscribe".*"cookie":')
+        self.assertIn('< {"op":"subscribed"', r.err)
+
+
+class Monitor(unittest.TestCase):
+    def test_monitor_json_gives_a_line_per_second_with_rates_and_daemon_counters(self):
+        with Daemon("--tick-hz", "50") as d:
+            spin = Background("-p", d.port, "spin", "mo/a", "--axis", "0", "1", "0", "--dps",
+                              "30", "--hz", "25", "--duration", "20")
+            try:
+                m = run("-p", d.port, "--json", "monitor", "mo/*", "--duration", "2.6")
+                spin.signal(signal.SIGINT)
+                self.assertEqual(spin.finish().rc, 0)
+            finally:
+                spin.kill()
+            self.assertEqual(m.rc, 0, m)
+            clitest.check_clean(self, m.err)
+            lines = [json.loads(l) for l in m.lines()]
+            self.assertEqual(len(lines), 2, m.out)
+            last = lines[-1]
+            self.assertAlmostEqual(last["frames_per_s"], 50, delta=10)
+            self.assertEqual(last["lost"], 0)
+            (row,) = last["objects"]
+            self.assertEqual(row["name"], "mo/a")
+            self.assertGreater(row["updates_per_s"], 10)
+            self.assertAlmostEqual(row["frames_per_s"], 50, delta=10)
+            self.assertLess(row["age"], 0.5)
+            self.assertAlmostEqual(qnorm(row["q"]), 1.0, places=8)
+            self.assertEqual(last["stats"]["objects"], 1)
+            self.assertEqual(last["stats"]["subscribers"], 1)
+
+    def test_monitor_prints_a_table_with_a_summary_row(self):
+        with Daemon() as d:
+            run("-p", d.port, "set", "mt/a", "--quat", "1", "0", "0", "0")
+            m = run("-p", d.port, "monitor", "--duration", "2.3")
+            self.assertEqual(m.rc, 0, m)
+            clitest.check_clean(self, m.err)
+            blocks = [b.split("\n") for b in m.out.strip().split("\n\n")]
+            self.assertEqual(len(blocks), 2, m.out)
+            head, row, summary = blocks[-1]
+            self.assertEqual(head.split()[:5], ["NAME", "UPD/S", "FRM/S", "LOST", "AGE"])
+            self.assertEqual(row.split()[0], "mt/a")
+            self.assertEqual(len(row.split()), 9)
+            self.assertTrue(summary.startswith("(all) "))
+            self.assertIn("daemon: objects=1 ", summary)
+            self.assertIn("subscribers=1", summary)
+
+
+if __name__ == "__main__":
+    unittest.main()
