@@ -32,9 +32,10 @@ static size_t budget(const struct handle_ctx *c)
     return HANDLE_AMPLIFICATION * c->len;
 }
 
+/* A reply the socket will not take now is dropped; out_reply has counted it. */
 static void send_reply(struct handle_ctx *c, size_t n)
 {
-    out_reply(&c->s->udp, &c->s->stats, c->from, c->s->reply, n);
+    (void)out_reply(&c->s->udp, &c->s->stats, c->from, c->s->reply, n);
 }
 
 static void count_reject(struct handle_ctx *c, enum msg_err code)
@@ -151,9 +152,11 @@ static void handle_update(struct handle_ctx *c)
         sample_t = source_to_daemon_time(c->src, r->t, c->now);
     }
     struct smooth_update u;
-    smooth_update_from_request(r, sample_t, &u);
-    e = smooth_apply(&s->smooth, &s->store, o, &u, c->now, s->tick + 1);
-    if (e != MSG_OK) {
+    e = smooth_update_from_request(r, sample_t, &u) ? MSG_OK : MSG_ERR_INTERNAL;
+    if (e == MSG_OK) {
+        e = smooth_apply(&s->smooth, &s->store, o, &u, c->now, s->tick + 1);
+    }
+    if (e != MSG_OK) { /* a new object must not stay behind at identity */
         if (created) {
             store_remove(&s->store, o);
         }

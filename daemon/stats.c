@@ -65,6 +65,9 @@ uint64_t stats_hist_quantile(const struct stats_hist *h, double p)
     for (unsigned b = 0; b < STATS_HIST_BUCKETS; b++) {
         seen += h->buckets[b];
         if (seen >= rank) {
+            if (b == STATS_HIST_BUCKETS - 1) {
+                return h->max; /* the overflow bucket has no upper edge */
+            }
             uint64_t up = bucket_upper(b);
             return up < h->max ? up : h->max;
         }

@@ -183,6 +183,9 @@ static int glob_cmp(const void *a, const void *b)
 /* The canonical form of a filter: globs sorted, duplicates dropped. Returns the count. */
 static size_t normalize(const struct msg_glob *in, size_t n, struct msg_glob out[MSG_FILTER_MAX])
 {
+    if (n == 0 || in == NULL) {
+        return 0; /* no filter: everything */
+    }
     if (n > MSG_FILTER_MAX) {
         n = MSG_FILTER_MAX;
     }

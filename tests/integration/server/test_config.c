@@ -1,0 +1,210 @@
+/* tests/integration/server/test_config.c: orientd's flag parsing: defaults, every flag, the
+ * limits of each range and one past them, usage errors as one line. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "config.h"
+
+/* Parses a NULL-terminated list of arguments; *err_lines gets the lines written to err. */
+static enum config_result parse(struct config *cfg, int *err_lines, const char *first, ...)
+{
+    char *argv[64];
+    int argc = 0;
+    argv[argc++] = (char *)"orientd";
+    va_list ap;
+    va_start(ap, first);
+    for (const char *a = first; a != NULL && argc < 63; a = va_arg(ap, const char *)) {
+        argv[argc++] = (char *)a;
+    }
+    va_end(ap);
+    argv[argc] = NULL;
+    FILE *out = tmpfile(), *err = tmpfile();
+    enum config_result r = config_parse(cfg, argc, argv, out, err);
+    rewind(err);
+    int lines = 0, ch;
+    while ((ch = fgetc(err)) != EOF) {
+        lines += ch == '\n';
+    }
+    if (err_lines) {
+        *err_lines = lines;
+    }
+    fclose(out);
+    fclose(err);
+    return r;
+}
+
+static void defaults_are_those_of_the_issue(void **state)
+{
+    (void)state;
+    struct config c;
+    assert_int_equal(parse(&c, NULL, NULL), CONFIG_RUN);
+    assert_string_equal(c.bind, "127.0.0.1");
+    assert_int_equal(c.port, 47800);
+    assert_int_equal(c.tick_hz, 60);
+    assert_int_equal(c.mode, MSG_MODE_FOLLOW);
+    assert_true(c.smoothing_ms == 100 && c.max_dps == 0 && c.settle_rad == 1e-6);
+    assert_true(c.interp_delay_ms == 100 && c.max_extrapolate_ms == 0);
+    assert_int_equal(c.max_objects, 65536);
+    assert_true(c.object_ttl_s == 0 && c.sub_timeout_s == 10 && c.keyframe_ms == 1000);
+    assert_int_equal(c.max_subscribers, 1024);
+    assert_true(c.rate_limit == 10000);
+    assert_int_equal(c.max_request, 4096);
+    assert_int_equal(c.payload_size, 1200);
+    assert_int_equal(c.log_level, LOG_INFO);
+}
+
+static void every_flag_sets_its_field(void **state)
+{
+    (void)state;
+    struct config c;
+    assert_int_equal(parse(&c, NULL, "--bind", "::1", "-p", "0", "--tick-hz", "1000", "--mode",
+                           "interp", "--smoothing-ms", "50", "--max-dps", "90", "--settle-rad",
+                           "0.001", "--interp-delay-ms", "20", "--max-extrapolate-ms", "30",
+                           "--max-objects", "3", "--object-ttl", "2.5", "--sub-timeout", "4",
+                           "--max-subscribers", "5", "--keyframe-ms", "0", "--rate-limit", "0",
+                           "--max-sources", "99", "--max-request", "8192", "--payload-size", "512",
+                           "--rcvbuf", "0", "--log-level", "debug", NULL),
+                     CONFIG_RUN);
+    assert_string_equal(c.bind, "::1");
+    assert_int_equal(c.port, 0);
+    assert_int_equal(c.tick_hz, 1000);
+    assert_int_equal(c.mode, MSG_MODE_INTERP);
+    assert_true(c.smoothing_ms == 50 && c.max_dps == 90 && c.settle_rad == 0.001);
+    assert_true(c.interp_delay_ms == 20 && c.max_extrapolate_ms == 30);
+    assert_int_equal(c.max_objects, 3);
+    assert_true(c.object_ttl_s == 2.5 && c.sub_timeout_s == 4 && c.keyframe_ms == 0);
+    assert_int_equal(c.max_subscribers, 5);
+    assert_true(c.rate_limit == 0);
+    assert_int_equal(c.max_sources, 99);
+    assert_int_equal(c.max_request, 8192);
+    assert_int_equal(c.payload_size, 512);
+    assert_int_equal(c.rcvbuf, 0);
+    assert_int_equal(c.log_level, LOG_DEBUG);
+}
+
+static void ranges_accept_their_limits_and_refuse_one_past(void **state)
+{
+    (void)state;
+    struct config c;
+    int lines;
+    static const char *const ok[][2] = {
+        {"--tick-hz", "1"},        {"--tick-hz", "1000"},       {"--port", "65535"},
+        {"--payload-size", "512"}, {"--payload-size", "65507"}, {"--max-objects", "1"},
+    };
+    static const char *const bad[][2] = {
+        {"--tick-hz", "0"},
+        {"--tick-hz", "1001"},
+        {"--tick-hz", "1.5"},
+        {"--port", "65536"},
+        {"--port", "-1"},
+        {"--payload-size", "511"},
+        {"--payload-size", "65508"},
+        {"--max-objects", "0"},
+        {"--smoothing-ms", "0"},
+        {"--smoothing-ms", "nan"},
+        {"--smoothing-ms", "1e999"},
+        {"--sub-timeout", "abc"},
+        {"--mode", "fast"},
+        {"--log-level", "loud"},
+        {"--bind", "localhost"},
+        {"--bind", "1.2.3"},
+    };
+    for (size_t i = 0; i < sizeof ok / sizeof ok[0]; i++) {
+        assert_int_equal(parse(&c, &lines, ok[i][0], ok[i][1], NULL), CONFIG_RUN);
+        assert_int_equal(lines, 0);
+    }
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        assert_int_equal(parse(&c, &lines, bad[i][0], bad[i][1], NULL), CONFIG_USAGE);
+        assert_int_equal(lines, 1);
+    }
+}
+
+static void usage_errors_are_one_line(void **state)
+{
+    (void)state;
+    struct config c;
+    int lines;
+    assert_int_equal(parse(&c, &lines, "--bogus", NULL), CONFIG_USAGE);
+    assert_int_equal(lines, 1);
+    assert_int_equal(parse(&c, &lines, "--port", NULL), CONFIG_USAGE);
+    assert_int_equal(lines, 1);
+    assert_int_equal(parse(&c, &lines, "-x", NULL), CONFIG_USAGE);
+    assert_int_equal(lines, 1);
+    assert_int_equal(parse(&c, &lines, "stray", NULL), CONFIG_USAGE);
+    assert_int_equal(lines, 1);
+}
+
+static void help_and_version_exit_and_parsing_again_starts_from_defaults(void **state)
+{
+    (void)state;
+    struct config c;
+    assert_int_equal(parse(&c, NULL, "--help", NULL), CONFIG_EXIT);
+    assert_int_equal(parse(&c, NULL, "-V", NULL), CONFIG_EXIT);
+    assert_int_equal(parse(&c, NULL, "--tick-hz", "7", NULL), CONFIG_RUN);
+    assert_int_equal(c.tick_hz, 7);
+    assert_int_equal(parse(&c, NULL, NULL), CONFIG_RUN);
+    assert_int_equal(c.tick_hz, 60);
+}
+
+static void help_names_every_flag_with_a_default(void **state)
+{
+    (void)state;
+    char buf[8192];
+    FILE *f = tmpfile();
+    config_usage(f);
+    rewind(f);
+    size_t n = fread(buf, 1, sizeof buf - 1, f);
+    buf[n] = '\0';
+    fclose(f);
+    static const char *const flags[] = {"--bind",
+                                        "--port",
+                                        "--tick-hz",
+                                        "--mode",
+                                        "--smoothing-ms",
+                                        "--max-dps",
+                                        "--settle-rad",
+                                        "--interp-delay-ms",
+                                        "--max-extrapolate-ms",
+                                        "--max-objects",
+                                        "--object-ttl",
+                                        "--sub-timeout",
+                                        "--max-subscribers",
+                                        "--keyframe-ms",
+                                        "--rate-limit",
+                                        "--max-sources",
+                                        "--max-request",
+                                        "--payload-size",
+                                        "--rcvbuf",
+                                        "--log-level",
+                                        "--help",
+                                        "--version"};
+    for (size_t i = 0; i < sizeof flags / sizeof flags[0]; i++) {
+        char *line = strstr(buf, flags[i]);
+        assert_non_null(line);
+        char *end = strchr(line, '\n');
+        bool meta = strcmp(flags[i], "--help") == 0 || strcmp(flags[i], "--version") == 0;
+        *end = '\0';
+        if (!meta) {
+            assert_non_null(strstr(line, "(default "));
+        }
+        *end = '\n';
+    }
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(defaults_are_those_of_the_issue),
+        cmocka_unit_test(every_flag_sets_its_field),
+        cmocka_unit_test(ranges_accept_their_limits_and_refuse_one_past),
+        cmocka_unit_test(usage_errors_are_one_line),
+        cmocka_unit_test(help_and_version_exit_and_parsing_again_starts_from_defaults),
+        cmocka_unit_test(help_names_every_flag_with_a_default),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

@@ -1,0 +1,162 @@
+/* tests/integration/server/test_stats.c: the tick histogram's quantiles and bounds, the
+ * removed-names ring, and the stats reply carrying every counter. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "removed.h"
+#include "stats.h"
+
+static void an_empty_histogram_reads_zero(void **state)
+{
+    (void)state;
+    struct stats_hist h;
+    memset(&h, 0, sizeof h);
+    assert_int_equal(stats_hist_quantile(&h, 0.5), 0);
+    assert_int_equal(stats_hist_quantile(&h, 0.99), 0);
+}
+
+static void small_values_are_exact(void **state)
+{
+    (void)state;
+    struct stats_hist h;
+    memset(&h, 0, sizeof h);
+    for (uint64_t v = 1; v <= 50; v++) {
+        stats_hist_record(&h, v);
+    }
+    assert_int_equal(stats_hist_quantile(&h, 0.5), 25);
+    assert_int_equal(stats_hist_quantile(&h, 0.99), 50);
+    assert_int_equal(stats_hist_quantile(&h, 1.0), 50);
+    assert_int_equal(h.max, 50);
+}
+
+static void large_values_are_within_one_sixteenth_and_never_above_the_max(void **state)
+{
+    (void)state;
+    srand(7);
+    for (int trial = 0; trial < 200; trial++) {
+        struct stats_hist h;
+        memset(&h, 0, sizeof h);
+        uint64_t v = 64 + (uint64_t)rand() % 50000000u;
+        stats_hist_record(&h, v);
+        uint64_t q = stats_hist_quantile(&h, 0.5);
+        assert_true(q <= v);
+        assert_true((double)(v - q) <= (double)v / 16.0);
+    }
+    struct stats_hist h;
+    memset(&h, 0, sizeof h);
+    stats_hist_record(&h, UINT64_MAX / 2); /* beyond the last bucket */
+    assert_int_equal(stats_hist_quantile(&h, 0.5), UINT64_MAX / 2);
+}
+
+static void p99_picks_the_tail(void **state)
+{
+    (void)state;
+    struct stats_hist h;
+    memset(&h, 0, sizeof h);
+    for (int i = 0; i < 990; i++) {
+        stats_hist_record(&h, 10);
+    }
+    for (int i = 0; i < 10; i++) {
+        stats_hist_record(&h, 5000);
+    }
+    assert_int_equal(stats_hist_quantile(&h, 0.5), 10);
+    assert_int_equal(stats_hist_quantile(&h, 0.99), 10);
+    assert_true(stats_hist_quantile(&h, 0.995) >= 5000 - 5000 / 16);
+    assert_int_equal(h.max, 5000);
+}
+
+struct seen {
+    int keys;
+    double ticks, p99, bad_json, set, objects;
+};
+
+static void on_stat(void *ctx, const char *key, double value)
+{
+    struct seen *s = ctx;
+    s->keys++;
+    if (strcmp(key, "ticks") == 0) {
+        s->ticks = value;
+    } else if (strcmp(key, "tick_us.p99") == 0) {
+        s->p99 = value;
+    } else if (strcmp(key, "rejected.bad_json") == 0) {
+        s->bad_json = value;
+    } else if (strcmp(key, "updates.set") == 0) {
+        s->set = value;
+    } else if (strcmp(key, "objects") == 0) {
+        s->objects = value;
+    }
+}
+
+static void the_stats_reply_carries_counters_gauges_and_percentiles(void **state)
+{
+    (void)state;
+    struct stats st;
+    stats_init(&st);
+    st.ticks = 42;
+    st.rejected[MSG_ERR_BAD_JSON] = 3;
+    st.updates_set = 9;
+    stats_hist_record(&st.tick_us, 17);
+    struct stats_gauges g = {.objects = 5, .uptime_s = 1.5};
+    char buf[8192];
+    size_t n = stats_encode(&st, &g, buf, sizeof buf, NULL);
+    assert_true(n > 0);
+    struct msg_reply r;
+    struct seen seen = {0};
+    struct msg_reply_handlers h = {.ctx = &seen, .stat = on_stat};
+    assert_int_equal(msg_parse_reply(buf, n, &r, &h, NULL), MSG_OK);
+    assert_int_equal(r.op, MSG_REPLY_STATS);
+    assert_true(seen.ticks == 42 && seen.p99 == 17 && seen.bad_json == 3 && seen.set == 9 &&
+                seen.objects == 5);
+    assert_true(seen.keys > 40);
+    assert_int_equal(stats_encode(&st, &g, buf, 100, NULL), 0); /* too small: 0 */
+}
+
+static void the_removed_ring_keeps_order_across_growth_and_trims(void **state)
+{
+    (void)state;
+    struct removed_log r;
+    removed_init(&r);
+    char name[16];
+    uint64_t next = 0;
+    for (uint64_t tick = 1; tick <= 50; tick++) {
+        for (int k = 0; k < 7; k++) {
+            int len = snprintf(name, sizeof name, "n%llu", (unsigned long long)next++);
+            assert_true(removed_add(&r, tick, name, (size_t)len));
+        }
+        if (tick % 10 == 0) {
+            removed_trim(&r, tick - 3);
+        }
+    }
+    assert_int_equal(removed_count(&r), 3 * 7); /* ticks 48..50 after trimming up to 47 */
+    const struct removed_entry *first = removed_at(&r, 0);
+    assert_int_equal(first->tick, 48);
+    assert_string_equal(first->name, "n329");
+    for (size_t i = 1; i < removed_count(&r); i++) {
+        assert_true(removed_at(&r, i)->tick >= removed_at(&r, i - 1)->tick);
+    }
+    assert_null(removed_at(&r, removed_count(&r)));
+    assert_false(removed_add(&r, 60, "", 0));
+    removed_trim(&r, 1000);
+    assert_int_equal(removed_count(&r), 0);
+    removed_close(&r);
+    removed_close(NULL);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(an_empty_histogram_reads_zero),
+        cmocka_unit_test(small_values_are_exact),
+        cmocka_unit_test(large_values_are_within_one_sixteenth_and_never_above_the_max),
+        cmocka_unit_test(p99_picks_the_tail),
+        cmocka_unit_test(the_stats_reply_carries_counters_gauges_and_percentiles),
+        cmocka_unit_test(the_removed_ring_keeps_order_across_growth_and_trims),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
