@@ -139,12 +139,14 @@ static const struct cli_command commands[] = {
      "Subscribes to the objects matching the GLOBs (default all), renews before the\n"
      "subscription expires, and prints every object of every frame, one aligned line each:\n"
      "  TICK NAME W X Y Z [A B C]   (A B C: Euler angles when --euler ORDER is given)\n"
-     "and '-' TICK NAME for a removed name. --json: each frame datagram as received, one per\n"
-     "line (NDJSON). Ends, unsubscribing, on Ctrl-C, after N frames or S seconds.\n"
+     "and 'TICK NAME removed' for a deleted or expired name. A frame in several datagrams\n"
+     "shares its TICK. --json: each frame datagram as received, one per line (NDJSON).\n"
+     "Ends, unsubscribing, on Ctrl-C, after N frames (whole frames) or S seconds.\n"
      "  --hz N                   frames per second (default: the daemon's tick rate)\n"
      "  -c, --count N            stop after N frames\n"
      "  -d, --duration S         stop after S seconds\n"
-     "  --euler ORDER, --deg     add Euler angles (radians, or degrees)\n",
+     "  --euler ORDER, --deg     add Euler angles (radians, or degrees; human form only)\n"
+     "The name column is at least 16 wide and grows to the longest name seen so far.\n",
      BIT(OPT_HZ) | BIT(OPT_COUNT) | BIT(OPT_DURATION) | BIT(OPT_SHOW_EULER) | BIT(OPT_DEG),
      cmd_watch},
     {"monitor", 0, CLI_MAX_GLOBS, "monitor [GLOB...] [--hz N] [--duration S]",
@@ -152,11 +154,19 @@ static const struct cli_command commands[] = {
      "Subscribes and, once a second, shows one row per object:\n"
      "  NAME UPD/S FRM/S LOST AGE W X Y Z\n"
      "UPD/S: frames per second that changed its orientation; FRM/S: frames per second that\n"
-     "carried it; LOST: frames it missed that should have reached this subscriber (gaps in\n"
-     "the tick numbers while it was moving, and keyframes without it); AGE: seconds since its\n"
-     "orientation last changed; then the orientation. A summary row follows with the\n"
-     "subscription's frames/s and losses and the daemon's own counters from stats.\n"
-     "--json: one JSON object per second instead. Ends on Ctrl-C or after S seconds.\n"
+     "carried it; LOST: frames missed since the start while it was moving (gaps in the tick\n"
+     "numbers, counting only the ticks on this subscriber's schedule: one frame every\n"
+     "tick_hz / hz ticks); AGE: seconds since its orientation last changed; then W X Y Z.\n"
+     "The summary row '(all)' gives the totals (LOST: every frame missed) and the daemon's\n"
+     "counters from stats (objects, moving, subscribers, ticks, overruns, send_drops,\n"
+     "uptime). On a terminal the screen is redrawn; otherwise tables are separated by a\n"
+     "blank line. --json: one object per second instead:\n"
+     "  "
+     "{\"t\":..,\"frames_per_s\":..,\"frames\":..,\"tick\":LAST,\"lost\":..,\"objects\":[{\"name\":"
+     "..,\n"
+     "   \"updates_per_s\":..,\"frames_per_s\":..,\"lost\":..,\"age\":..,\"q\":[w,x,y,z]}],\n"
+     "   \"stats\":{<the daemon's counters, nested keys joined with '.'>}}\n"
+     "Ends, unsubscribing, on Ctrl-C or after S seconds.\n"
      "  --hz N                   frames per second to subscribe at\n"
      "  -d, --duration S         stop after S seconds\n",
      BIT(OPT_HZ) | BIT(OPT_DURATION), cmd_monitor},
@@ -209,6 +219,9 @@ static void print_general_help(FILE *f)
     for (size_t i = 0; i < N_ELEMS(commands); i++)
         fprintf(f, "  %-8s %s\n", commands[i].name, commands[i].summary);
     fprintf(f, "\n"
+               "Human output is whitespace-separated and documented in each command's --help;\n"
+               "numbers have the fewest digits that read back as the same double.\n"
+               "\n"
                "Exit status: 0 success; 1 the daemon answered with an error (code and detail on\n"
                "stderr); 2 usage error; 3 no answer within the timeout.\n");
 }
@@ -254,7 +267,10 @@ int cli_usage_error(const struct cli_args *args, const char *fmt, ...)
     va_start(ap, fmt);
     vfprintf(stderr, fmt, ap);
     va_end(ap);
-    fprintf(stderr, " (see 'orientctl %s --help')\n", args->cmd ? args->cmd->name : "");
+    if (args->cmd)
+        fprintf(stderr, " (see 'orientctl %s --help')\n", args->cmd->name);
+    else
+        fputs(" (see 'orientctl --help')\n", stderr);
     return CLI_EUSAGE;
 }
 

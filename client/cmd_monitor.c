@@ -224,6 +224,7 @@ static void print_json(struct monitor *m, size_t n, double secs, uint64_t now)
     cJSON_AddNumberToObject(o, "t", (double)(now - m->start_ns) / 1e9);
     cJSON_AddNumberToObject(o, "frames_per_s", rate(m->frames_sec, secs));
     cJSON_AddNumberToObject(o, "frames", (double)m->frames_total);
+    cJSON_AddNumberToObject(o, "tick", (double)m->tick);
     cJSON_AddNumberToObject(o, "lost", (double)m->lost_total);
     for (size_t i = 0; i < n; i++)
         cJSON_AddItemToArray(objs, json_row(m->sorted[i], secs, now));

@@ -3,12 +3,14 @@ build's binary from $ORIENTCTL) in the foreground or background, ports where not
 and parsing orientctl's documented human output. The daemon side is tests/integration's
 harness (imported, never edited). Python 3 standard library only; every wait has a deadline.
 """
+import json
 import os
 import select
 import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -133,6 +135,55 @@ class Silent:
 
     def close(self):
         self.sock.close()
+
+
+class Relay:
+    """A UDP relay between one client and orientd that drops the state frames whose tick
+    drop(tick) selects: frames lost on the way, as a subscriber would see them. Everything
+    else passes both ways. Runs in a thread until close(); .dropped lists the dropped ticks,
+    .forwarded the forwarded ones."""
+
+    def __init__(self, daemon_addr, drop):
+        self.down = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)  # the client's side
+        self.down.bind(("127.0.0.1", 0))
+        self.port = self.down.getsockname()[1]
+        self.up = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)  # the daemon's side
+        self.up.connect(tuple(daemon_addr))
+        self.drop, self.dropped, self.forwarded = drop, [], []
+        self.client = None
+        self._stop = False
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self):
+        while not self._stop:
+            r, _, _ = select.select([self.down, self.up], [], [], 0.05)
+            if self.down in r:
+                data, self.client = self.down.recvfrom(65536)
+                self.up.send(data)
+            if self.up in r:
+                data = self.up.recv(65536)
+                if self.client is not None and not self._drops(data):
+                    self.down.sendto(data, self.client)
+
+    def _drops(self, data):
+        try:
+            m = json.loads(data)
+        except ValueError:
+            return False
+        if m.get("op") != "state":
+            return False
+        if self.drop(m["tick"]):
+            self.dropped.append(m["tick"])
+            return True
+        self.forwarded.append(m["tick"])
+        return False
+
+    def close(self):
+        self._stop = True
+        self._thread.join(5)
+        self.down.close()
+        self.up.close()
 
 
 def free_port():

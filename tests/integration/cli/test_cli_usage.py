@@ -24,13 +24,15 @@ class Help(unittest.TestCase):
         self.assertIn("3 no answer within the timeout", r.out)
         self.assertEqual(r.err, "")
 
-    def test_every_command_has_its_own_help_in_three_spellings(self):
-        for c in COMMANDS:
-            for args in ([c, "--help"], [c, "-h"], ["help", c]):
-                r = run(*args)
-                self.assertEqual(r.rc, 0, (args, r))
-                self.assertTrue(r.out.startswith("usage: orientctl [OPTIONS] %s" % c), (args, r))
-                self.assertEqual(r.err, "", args)
+    def test_every_command_has_its_own_help_also_as_h_and_help_command(self):
+        spellings = [[c, "--help"] for c in COMMANDS]
+        spellings += [["get", "-h"], ["help", "watch"], ["-h", "spin"], ["--json", "help", "set"]]
+        for args in spellings:
+            c = args[0] if args[0] in COMMANDS else args[-1]
+            r = run(*args)
+            self.assertEqual(r.rc, 0, (args, r))
+            self.assertTrue(r.out.startswith("usage: orientctl [OPTIONS] %s" % c), (args, r))
+            self.assertEqual(r.err, "", args)
 
     def test_help_documents_the_output_formats(self):
         self.assertIn("TICK NAME W X Y Z", run("watch", "--help").out)

@@ -159,12 +159,34 @@ class Watch(unittest.TestCase):
         angle = math.radians(45 * times[-1])
         self.assertLess(qangle(g["target"], axis_angle([1, 0, 0], angle)), 1e-6)
 
+    def test_watch_hz_gets_one_frame_every_tick_hz_over_hz_ticks(self):
+        r = self.ctl("--json", "watch", "--hz", "20", "--count", "5")
+        self.assertEqual(r.rc, 0, r)
+        ticks = [json.loads(l)["tick"] for l in r.lines()]
+        self.assertEqual(len(ticks), 5)
+        self.assertEqual({b - a for a, b in zip(ticks, ticks[1:])}, {5})  # 100 Hz / 20 Hz
+
     def test_the_subscribe_handshake_is_transparent(self):
         r = self.ctl("-v", "-v", "watch", "--count", "1")
         self.assertEqual(r.rc, 0, r)
         self.assertIn('< {"op":"challenge"', r.err)
         self.assertRegex(r.err, r'> \{"op":"subscribe".*"cookie":')
         self.assertIn('< {"op":"subscribed"', r.err)
+
+
+class Renewal(unittest.TestCase):
+    def test_watch_renews_its_subscription_before_it_expires(self):
+        with Daemon("--sub-timeout", "1", "--tick-hz", "50") as d:
+            r = run("-p", d.port, "-v", "--json", "watch", "--duration", "2.6")
+            self.assertEqual(r.rc, 0, r)
+            clitest.check_clean(self, r.err)
+            self.assertGreaterEqual(r.err.count("subscription renewed"), 2, r.err)
+            ticks = [json.loads(l)["tick"] for l in r.lines()]
+            # frames all along: about 2.6 s x 50 Hz, with no hole where it would have expired
+            self.assertGreater(len(ticks), 100)
+            self.assertEqual(ticks, list(range(ticks[0], ticks[0] + len(ticks))))
+            with d.client() as c:
+                self.assertEqual(c.stats()["sub_expired"], 0)
 
 
 class Monitor(unittest.TestCase):
@@ -193,6 +215,28 @@ class Monitor(unittest.TestCase):
             self.assertAlmostEqual(qnorm(row["q"]), 1.0, places=8)
             self.assertEqual(last["stats"]["objects"], 1)
             self.assertEqual(last["stats"]["subscribers"], 1)
+
+    def test_monitor_counts_the_frames_lost_on_the_way(self):
+        with Daemon("--tick-hz", "50") as d:
+            relay = clitest.Relay(d.addr, lambda tick: tick % 7 == 3)
+            spin = Background("-p", d.port, "spin", "ml/a", "--axis", "1", "0", "0", "--dps",
+                              "40", "--hz", "25", "--duration", "20")
+            try:
+                self.assertTrue(wait_until(lambda: "ml/a" in run("-p", d.port, "list").out))
+                m = run("-p", relay.port, "--json", "monitor", "--duration", "2.6")
+                spin.signal(signal.SIGINT)
+                self.assertEqual(spin.finish().rc, 0)
+            finally:
+                spin.kill()
+                relay.close()
+            self.assertEqual(m.rc, 0, m)
+            last = json.loads(m.lines()[-1])
+            first = relay.forwarded[0]
+            expected = len([t for t in relay.dropped if first < t <= last["tick"]])
+            self.assertGreater(expected, 5)
+            self.assertEqual(last["lost"], expected)
+            (row,) = last["objects"]  # moving (follow) all along: in every frame it missed
+            self.assertEqual(row["lost"], expected)
 
     def test_monitor_prints_a_table_with_a_summary_row(self):
         with Daemon() as d:
