@@ -174,7 +174,8 @@ static const struct cli_command commands[] = {
      "send a steadily rotating orientation",
      "Sends NAME a rotation about the axis at RATE degrees per second, --hz times a second,\n"
      "with seq and t (seconds since the start), until Ctrl-C or S seconds. The first update\n"
-     "asks for an ack, so a missing daemon is noticed; the rest are fire-and-forget.\n"
+     "asks for an ack, so a missing daemon is noticed (exit 3); the rest are fire-and-forget.\n"
+     "An error the daemon sends back (bad name, rate_limited) ends it with exit 1.\n"
      "-v prints each update sent.\n"
      "  --axis X Y Z             rotation axis (required)\n"
      "  --dps RATE               degrees per second (required)\n"

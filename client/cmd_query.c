@@ -265,10 +265,12 @@ static void stats_on_stat(void *ctx, const char *key, double value)
 static void print_stat_value(double v)
 {
     char num[OUT_NUM_MAX];
-    if (v == floor(v) && fabs(v) < 9007199254740992.0) /* an exact integer: no exponent */
+    if (v == floor(v) && fabs(v) < 9007199254740992.0) { /* an exact integer: no exponent */
         printf("%.0f\n", v);
-    else
-        printf("%s\n", (out_num(num, v), num));
+        return;
+    }
+    out_num(num, v);
+    printf("%s\n", num);
 }
 
 int cmd_stats(const struct cli_args *args)

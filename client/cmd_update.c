@@ -152,6 +152,14 @@ static void spin_send(struct spin *s)
     }
     spin_fill(s, t);
     int rc = conn_send_only(s->c, &s->req);
+    if (rc == UV_EAGAIN) { /* the socket buffer is full: skip this one, like a lost datagram */
+        if (s->a->verbose)
+            fprintf(stderr, "orientctl: spin: socket buffer full, update %u skipped\n",
+                    (unsigned)s->req.seq);
+        s->sent++;
+        spin_schedule(s);
+        return;
+    }
     if (rc != 0) {
         fprintf(stderr, "orientctl: spin: send failed: %s\n", uv_strerror(rc));
         spin_stop(s, CLI_ENOREPLY);

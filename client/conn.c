@@ -52,9 +52,9 @@ static bool may_be_challenged(enum msg_op op)
 static size_t pad_request(char *buf, size_t n, size_t cap)
 {
     static const char field[] = ",\"pad\":\"";
-    size_t fixed = n - 1 + (sizeof field - 1) + 2; /* without '}', plus the field, '"}' */
     if (n < 2 || n >= CONN_PAD_MIN || buf[n - 1] != '}' || CONN_PAD_MIN + 2 > cap)
         return n;
+    size_t fixed = n - 1 + (sizeof field - 1) + 2; /* without '}', plus the field, '"}' */
     size_t fill = fixed < CONN_PAD_MIN ? CONN_PAD_MIN - fixed : 0;
     char *p = buf + n - 1;
     memcpy(p, field, sizeof field - 1);
