@@ -146,18 +146,82 @@ static struct follow_step follow_step_for(const struct smooth_config *c, double 
     return fs;
 }
 
+/* Follow's trigonometry. Most follow steps are at small angles (the angle decays exponentially,
+ * and an object driven steadily lags its target by a few degrees), where Taylor series are exact
+ * to rounding and several times cheaper than atan2 and sincos. Below this bound on the argument
+ * (the tangent of the half angle for atan, the half angle for sin and cos) the first omitted
+ * term is under 2^-60 of the result. */
+#define SMOOTH_SERIES_MAX 0.125
+
+/* atan(x) for |x| <= SMOOTH_SERIES_MAX: x (1 - x^2/3 + x^4/5 - ... + x^20/21), by Horner,
+ * written out (a loop is not unrolled at -O2 and costs twice the arithmetic). */
+static double atan_small(double x)
+{
+    double u = x * x;
+    double p = 1.0 / 17 - u * (1.0 / 19 - u * (1.0 / 21));
+    p = 1.0 / 9 - u * (1.0 / 11 - u * (1.0 / 13 - u * (1.0 / 15 - u * p)));
+    p = 1.0 - u * (1.0 / 3 - u * (1.0 / 5 - u * (1.0 / 7 - u * p)));
+    return x * p;
+}
+
+/* sin(h) and cos(h) for |h| <= SMOOTH_SERIES_MAX, through the h^15 and h^14 terms:
+ * sin h = h (1 - u/3! + u^2/5! - ...), cos h = 1 - u/2! + u^2/4! - ..., u = h^2. */
+static void sincos_small(double h, double *sn, double *cs)
+{
+    double u = h * h;
+    double ps =
+        1.0 / 5040 -
+        u * (1.0 / 362880 - u * (1.0 / 39916800 - u * (1.0 / 6227020800.0 - u / 1307674368000.0)));
+    double pc = 1.0 / 720 -
+                u * (1.0 / 40320 - u * (1.0 / 3628800 - u * (1.0 / 479001600 - u / 87178291200.0)));
+    *sn = h * (1.0 - u * (1.0 / 6 - u * (1.0 / 120 - u * ps)));
+    *cs = 1.0 - u * (1.0 / 2 - u * (1.0 / 24 - u * pc));
+}
+
+/* atan2(y, x) for y >= 0, x >= 0 (a half angle in [0, pi/2]); NaN for NaN input. */
+static double half_angle(double y, double x)
+{
+    return y <= SMOOTH_SERIES_MAX * x ? atan_small(y / x) : atan2(y, x);
+}
+
+static void half_sincos(double h, double *sn, double *cs)
+{
+    if (h <= SMOOTH_SERIES_MAX) {
+        sincos_small(h, sn, cs);
+    } else {
+        *sn = sin(h);
+        *cs = cos(h);
+    }
+}
+
+/* Hamilton products for the follow step, written out here because quat.h's functions live in
+ * another translation unit: called per moving object per tick, passing quaternions by value
+ * through calls cost more than the arithmetic (measured: about half of a step). */
+static inline quat mul(quat a, quat b)
+{
+    return (quat){a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z,
+                  a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
+                  a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x,
+                  a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w};
+}
+
+/* conj(a) * b: the rotation from a to b in a's frame. */
+static inline quat conj_mul(quat a, quat b)
+{
+    return mul((quat){a.w, -a.x, -a.y, -a.z}, b);
+}
+
 /* Follow: one exponential step toward the target; false once settled on it. The relative
- * rotation r = shown^-1 target gives the angle (atan2, accurate at any size) and the axis, and
- * shown * r^f moves exactly f of the way along the shorter arc: the same as
- * quat_slerp(shown, target, f), with one atan2 and one sincos instead of acos and three sines. */
+ * rotation r = shown^-1 target gives the angle (accurate at any size: atan2, no acos) and the
+ * axis, and shown * r^f moves exactly f of the way along the shorter arc: the same as
+ * quat_slerp(shown, target, f), with one atan and one sincos instead of acos and three sines. */
 static bool step_follow(const struct smooth_config *c, struct store *s, struct store_object *o,
                         struct follow_step fs, uint64_t tick)
 {
-    quat r = quat_mul(quat_conj(o->shown), o->target);
-    if (r.w < 0)
-        r = quat_neg(r); /* the shorter arc */
-    double sv = sqrt(r.x * r.x + r.y * r.y + r.z * r.z);
-    double angle = 2.0 * atan2(sv, r.w);
+    quat r = conj_mul(o->shown, o->target);
+    double sign = r.w < 0 ? -1.0 : 1.0; /* the shorter arc: r or -r, whichever has w >= 0 */
+    double w = sign * r.w, sv = sqrt(r.x * r.x + r.y * r.y + r.z * r.z);
+    double angle = 2.0 * half_angle(sv, w);
 
     if (!(angle > c->settle_rad)) { /* NaN too: never leave an object stuck on garbage */
         show(s, o, o->target, tick, false);
@@ -172,9 +236,12 @@ static bool step_follow(const struct smooth_config *c, struct store *s, struct s
         show(s, o, o->target, tick, false);
         return false;
     }
-    double half = 0.5 * f * angle, k = sin(half) / sv;
-    quat q = quat_mul(o->shown, (quat){cos(half), r.x * k, r.y * k, r.z * k});
-    show(s, o, quat_scale(q, 1.0 / sqrt(quat_dot(q, q))), tick, false);
+    double sn, cs;
+    half_sincos(0.5 * f * angle, &sn, &cs);
+    double k = sign * sn / sv;
+    quat q = mul(o->shown, (quat){cs, r.x * k, r.y * k, r.z * k});
+    double n = 1.0 / sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
+    show(s, o, (quat){q.w * n, q.x * n, q.y * n, q.z * n}, tick, false);
     return true;
 }
 

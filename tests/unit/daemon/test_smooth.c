@@ -156,6 +156,33 @@ static void a_follow_step_is_the_slerp_of_the_decay_fraction(void **state)
     }
 }
 
+/* Small and large angles take different trigonometry (series below a half angle of 0.125, libm
+ * above): both must land exactly on the geodesic, at f of the angle. */
+static void follow_steps_are_exact_at_every_angle_size(void **state)
+{
+    struct fixture *f = *state;
+    struct rng g = {0xa9e};
+    for (int k = 0; k < 4000; k++) {
+        struct store_object *o = object(f, "a");
+        quat from = rng_quat(&g);
+        vec3 axis = {rng_unit(&g) - 0.5, rng_unit(&g) - 0.5, rng_unit(&g) - 0.5};
+        double angle = k < 200 ? 0.248 + 0.004 * rng_unit(&g)          /* around the switch */
+                               : pow(10.0, -5.0 + 5.5 * rng_unit(&g)); /* 1e-5 .. 3.16 */
+        if (angle > 3.1)
+            angle = 3.1;
+        double dt = 0.0005 + 0.05 * rng_unit(&g), frac = -expm1(-dt / f->c.tau_s);
+        quat to = quat_mul(from, quat_from_axis_angle(axis, angle));
+        set(f, o, from, 0, 1);
+        set(f, o, to, 0, 1);
+        smooth_step(&f->c, &f->s, o, 0, dt, 2);
+        quat want = quat_mul(from, quat_from_axis_angle(axis, frac * angle));
+        assert_rot_near(o->shown, want, 2e-15);
+        double left = quat_angle(o->shown, to);
+        assert_true(fabs(left - (1 - frac) * angle) <= 1e-15 + 1e-13 * angle);
+        store_remove(&f->s, o);
+    }
+}
+
 static void follow_is_frame_rate_independent(void **state)
 {
     struct fixture *f = *state;
@@ -483,6 +510,7 @@ int main(void)
         T(a_new_object_at_identity_is_still_announced),
         T(follow_shrinks_the_angle_by_exp_of_minus_dt_over_tau_each_step),
         T(a_follow_step_is_the_slerp_of_the_decay_fraction),
+        T(follow_steps_are_exact_at_every_angle_size),
         T(follow_is_frame_rate_independent),
         T(follow_never_overshoots_and_stays_on_the_shorter_arc),
         T(follow_settles_on_the_target_within_settle_rad),
