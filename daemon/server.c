@@ -90,8 +90,9 @@ static int bind_socket(struct server *s)
     }
     s->udp.data = s;
     s->open_handles++;
-    /* IPV6ONLY: "::" serves IPv6 only, as the address says; bind 0.0.0.0 for IPv4. */
-    rc = uv_udp_bind(&s->udp, &a.sa, a.sa.sa_family == AF_INET6 ? UV_UDP_IPV6ONLY : 0);
+    /* No IPV6ONLY: "::" serves IPv4 too (as mapped ::ffff:a.b.c.d addresses), the usual
+     * meaning of "all addresses" (net.ipv6.bindv6only permitting). */
+    rc = uv_udp_bind(&s->udp, &a.sa, 0);
     if (rc != 0) {
         log_write(&s->log, LOG_ERROR, "bind udp://%s:%u: %s", s->cfg.bind, (unsigned)s->cfg.port,
                   uv_strerror(rc));

@@ -67,6 +67,18 @@ class Process(unittest.TestCase):
                 self.assertEqual(c.subscribe()["op"], "subscribed")
                 self.assertTrue(c.frames(n=1)[0].full)
 
+    def test_binding_the_ipv6_any_address_serves_ipv4_too(self):
+        try:
+            socket.socket(socket.AF_INET6, socket.SOCK_DGRAM).bind(("::1", 0))
+        except OSError:
+            self.skipTest("no IPv6 loopback here")
+        with Daemon("--bind", "::") as d:
+            self.assertRegex(d.listening_line, r"^orientd listening on udp://\[::\]:\d+$")
+            for host in ("127.0.0.1", "::1"):
+                with harness.Client((host, d.port)) as c:
+                    self.assertEqual(c.request({"op": "ping", "id": 1})["op"], "pong", host)
+                    self.assertEqual(c.subscribe()["op"], "subscribed", host)
+
     def test_a_port_in_use_is_a_runtime_error(self):
         with Daemon() as d:
             r = run("--port", str(d.port))
