@@ -3,6 +3,7 @@
 # a free loopback port; both paths come from generator expressions, so the sanitizer
 # configuration tests the sanitizer binaries.
 orient_unit_test(NAME test_cli_args SOURCES test_cli_args.c LIBS orientctl_lib)
+orient_unit_test(NAME test_cli_output SOURCES test_cli_output.c LIBS orientctl_lib)
 
 set(ORIENT_CLI_TESTS
   usage     # help, --version, usage errors (exit 2) that send nothing

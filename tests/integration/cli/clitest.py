@@ -139,17 +139,19 @@ class Silent:
 
 class Relay:
     """A UDP relay between one client and orientd that drops the state frames whose tick
-    drop(tick) selects: frames lost on the way, as a subscriber would see them. Everything
-    else passes both ways. Runs in a thread until close(); .dropped lists the dropped ticks,
-    .forwarded the forwarded ones."""
+    drop(tick) selects: frames lost on the way, as a subscriber would see them. Requests pass
+    through upstream(bytes) -> bytes when given (to tamper with them). Everything else passes
+    both ways. Runs in a thread until close(); .dropped lists the dropped ticks, .forwarded
+    the forwarded ones."""
 
-    def __init__(self, daemon_addr, drop):
+    def __init__(self, daemon_addr, drop=lambda tick: False, upstream=None):
         self.down = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)  # the client's side
         self.down.bind(("127.0.0.1", 0))
         self.port = self.down.getsockname()[1]
         self.up = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)  # the daemon's side
         self.up.connect(tuple(daemon_addr))
         self.drop, self.dropped, self.forwarded = drop, [], []
+        self.upstream = upstream or (lambda data: data)
         self.client = None
         self._stop = False
         self._thread = threading.Thread(target=self._run, daemon=True)
@@ -160,7 +162,7 @@ class Relay:
             r, _, _ = select.select([self.down, self.up], [], [], 0.05)
             if self.down in r:
                 data, self.client = self.down.recvfrom(65536)
-                self.up.send(data)
+                self.up.send(self.upstream(data))
             if self.up in r:
                 data = self.up.recv(65536)
                 if self.client is not None and not self._drops(data):

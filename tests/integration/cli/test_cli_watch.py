@@ -189,6 +189,32 @@ class Renewal(unittest.TestCase):
                 self.assertEqual(c.stats()["sub_expired"], 0)
 
 
+    def test_a_refused_cookie_is_replaced_by_a_fresh_handshake_transparently(self):
+        seen = []
+
+        def spoil_the_first_renewal(data):  # as if the cookie had expired on the way
+            if b'"op":"subscribe"' in data and b'"cookie":"' in data:
+                seen.append(data)
+                if len(seen) == 2:
+                    return re.sub(rb'"cookie":"[0-9a-f]', b'"cookie":"g', data)
+            return data
+
+        with Daemon("--sub-timeout", "1", "--tick-hz", "50") as d:
+            relay = clitest.Relay(d.addr, upstream=spoil_the_first_renewal)
+            try:
+                r = run("-p", relay.port, "-v", "-v", "--json", "watch", "--duration", "2.2")
+            finally:
+                relay.close()
+        self.assertEqual(r.rc, 0, r)
+        self.assertIn('"code":"bad_cookie"', r.err)
+        after = r.err.split('"code":"bad_cookie"', 1)[1]
+        self.assertIn('< {"op":"challenge"', after)
+        self.assertIn("subscription renewed", after)
+        ticks = [json.loads(l)["tick"] for l in r.lines()]
+        self.assertEqual(ticks, list(range(ticks[0], ticks[0] + len(ticks))))
+        self.assertGreater(len(ticks), 80)
+
+
 class Monitor(unittest.TestCase):
     def test_monitor_json_gives_a_line_per_second_with_rates_and_daemon_counters(self):
         with Daemon("--tick-hz", "50") as d:
