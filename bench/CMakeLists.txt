@@ -1,12 +1,19 @@
-# bench/: the load generator (orient-load) and the codec micro-benchmark, driven by bench/run
-# (`make bench`). Nothing here runs under ctest except one smoke test of about a second.
+# bench/: the load generator (orient-load), the codec micro-benchmark (orient-codec-bench) and
+# bench/run, which `make bench` calls to measure orientd against the machine's own limits.
+# Nothing here runs under ctest except one smoke test of a few seconds.
 add_executable(orient-load
   load_main.c load_net.c load_send.c load_sink.c load_rx.c load_sub.c load_blast.c
   load_latency.c)
 target_link_libraries(orient-load PRIVATE ${MATH_LIBRARY} orient_options)
 
+add_executable(orient-codec-bench codec_bench.c)
+target_link_libraries(orient-codec-bench PRIVATE orient_proto PkgConfig::CJSON orient_options)
+
 if(BUILD_TESTING)
-  # Proves the tools work against each other (sender -> bare sink, bare loop -> listener) and
-  # that bench/run can drive them; a second at most of traffic, on loopback only.
+  # Every tool for a fraction of a second against a real orientd and against each other (sender
+  # -> bare sink, bare sendmmsg loop -> listener): proves bench/run and its tools work.
   find_package(Python3 REQUIRED COMPONENTS Interpreter)
+  add_test(NAME bench_smoke_runs_every_tool_against_orientd
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/run ${CMAKE_BINARY_DIR} --smoke)
+  set_tests_properties(bench_smoke_runs_every_tool_against_orientd PROPERTIES TIMEOUT 60)
 endif()

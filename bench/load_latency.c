@@ -151,8 +151,11 @@ static void lat_subscribe(lat_conn *c, const lat_opts *o, uint64_t now)
     if (slash != NULL) {
         slash[1] = '\0';
     }
-    int n = snprintf(text, sizeof text, "{\"op\":\"subscribe\",\"filter\":[\"%s*\"]%s%s%s}", prefix,
-                     c->cookie[0] ? ",\"cookie\":\"" : "", c->cookie, c->cookie[0] ? "\"" : "");
+    /* Padded, so that the challenge fits the 3x amplification limit for unproven addresses. */
+    int n = snprintf(text, sizeof text,
+                     "{\"op\":\"subscribe\",\"filter\":[\"%s*\"]%s%s%s,\"pad\":\"%s\"}", prefix,
+                     c->cookie[0] ? ",\"cookie\":\"" : "", c->cookie, c->cookie[0] ? "\"" : "",
+                     "................................................................");
     lat_send(c->rx, &c->daemon, text, (size_t)n);
     c->renewed = now;
 }

@@ -16,6 +16,9 @@
 /* recvmmsg batches read from one ready socket before moving on, so no socket starves others. */
 #define RX_BATCHES_PER_SOCKET 4
 
+/* Padding of a first subscribe (an unknown field, which the daemon ignores). */
+#define RX_PAD "................................................................"
+
 /* Receive buffers, shared by the whole process: a set is used by one thread. */
 typedef struct {
     unsigned char buf[LOAD_BATCH][LOAD_DGRAM_MAX + 1];
@@ -127,7 +130,10 @@ void rx_subscribe(rx_set *set, size_t i, uint64_t now)
         len = snprintf(text, sizeof text, "{\"op\":\"subscribe\"%s%s,\"cookie\":\"%s\"}", sep,
                        set->sub_fields, s->cookie);
     } else {
-        len = snprintf(text, sizeof text, "{\"op\":\"subscribe\"%s%s}", sep, set->sub_fields);
+        /* The first subscribe is padded: the daemon answers an unproven address with at most 3x
+         * the request's bytes (PROTOCOL.md), and the challenge with its cookie is ~100 bytes. */
+        len = snprintf(text, sizeof text, "{\"op\":\"subscribe\"%s%s,\"pad\":\"%s\"}", sep,
+                       set->sub_fields, RX_PAD);
     }
     if (len > 0 && (size_t)len < sizeof text) {
         rx_send(set, s, text, len);
