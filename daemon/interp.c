@@ -11,6 +11,14 @@
 void interp_reset(struct interp_ring *r)
 {
     r->n = 0;
+    r->floor = -INFINITY;
+}
+
+void interp_restart(struct interp_ring *r, double t, quat q)
+{
+    interp_reset(r);
+    if (interp_add(r, t, q) == INTERP_ADDED)
+        r->floor = t;
 }
 
 enum interp_add_result interp_add(struct interp_ring *r, double t, quat q)
@@ -19,6 +27,8 @@ enum interp_add_result interp_add(struct interp_ring *r, double t, quat q)
 
     if (!isfinite(t))
         return INTERP_BAD;
+    if (t < r->floor)
+        return INTERP_TOO_OLD;
     while (i > 0 && r->s[i - 1].t > t)
         i--;
     if (i > 0 && r->s[i - 1].t == t)

@@ -9,10 +9,11 @@
  * Rules: a sample is inserted where its time belongs, so late (reordered) ones land in order; a
  * sample whose time equals one already held is dropped (duplicate); when the ring is full the
  * oldest sample gives way, and a sample older than every held one is then dropped (outside the
- * window). Sampling at render time r: before the oldest sample, the oldest; between two, the
- * slerp of the two bracketing samples; exactly on one, that one; past the newest, the newest
- * (hold), or with max_extrapolate_s > 0 the newest carried on along the angular velocity of the
- * last two samples for at most max_extrapolate_s seconds, then held there. */
+ * window), as is one older than a teleport (interp_restart). Sampling at render time r: before the
+ * oldest sample, the oldest; between two, the slerp of the two bracketing samples; exactly on one,
+ * that one; past the newest, the newest (hold), or with max_extrapolate_s > 0 the newest carried on
+ * along the angular velocity of the last two samples for at most max_extrapolate_s seconds, then
+ * held there. */
 #ifndef ORIENTD_INTERP_H
 #define ORIENTD_INTERP_H
 
@@ -24,7 +25,7 @@
 /* Samples per ring. The render time lags the newest sample by the interp delay, so a ring must
  * span delay x sender rate + 1 samples: 8 covers 100 ms at up to 70 Hz. A faster sender only
  * shortens the effective delay (render time falls before the oldest: the oldest is shown). The
- * ring is 8 * 40 + 8 = 328 bytes, allocated only for objects that use interp. */
+ * ring is 8 * 40 + 16 = 336 bytes, allocated only for objects that use interp. */
 #define INTERP_CAP 8
 
 struct interp_sample {
@@ -35,6 +36,7 @@ struct interp_sample {
 /* Samples s[0..n-1], strictly increasing in t. The caller owns the memory (store_ring). */
 struct interp_ring {
     struct interp_sample s[INTERP_CAP];
+    double floor; /* samples older than this are dropped; -inf unless set by interp_restart */
     uint32_t n;
 };
 
@@ -42,12 +44,17 @@ struct interp_ring {
 enum interp_add_result {
     INTERP_ADDED = 0,     /* inserted in time order (the oldest may have given way) */
     INTERP_DUPLICATE = 1, /* a sample with exactly this t is held: dropped */
-    INTERP_TOO_OLD = 2,   /* the ring is full and t is older than every sample: dropped */
+    INTERP_TOO_OLD = 2,   /* older than every sample of a full ring, or than the floor: dropped */
     INTERP_BAD = 3        /* t is not finite: dropped */
 };
 
-/* Empties the ring. */
+/* Empties the ring (and clears its floor). */
 void interp_reset(struct interp_ring *r);
+
+/* Empties the ring and holds (t, q) as its only sample, and from now on drops samples older than
+ * t (INTERP_TOO_OLD), so a teleport is not undone by a reordered datagram sent before it. A
+ * non-finite t gives an empty ring without a floor. */
+void interp_restart(struct interp_ring *r, double t, quat q);
 
 /* Adds sample (t, q) by the rules above; q must be unit (the codec normalizes). */
 enum interp_add_result interp_add(struct interp_ring *r, double t, quat q);

@@ -77,23 +77,29 @@ static quat compose(quat target, const struct smooth_update *u)
     return out;
 }
 
-/* Interp: puts the new sample in o's ring; the target becomes the newest sample. A ring that
- * starts in an object already shown elsewhere (a switch from follow or snap) is seeded with
- * shown at the current render time, so the switch blends instead of jumping. */
+/* Interp: puts the new sample in o's ring; the target becomes the newest sample. A teleport
+ * restarts the ring from its sample (older ones, reordered, are dropped from then on); a new
+ * object starts with an empty ring; a ring that starts in an object already shown elsewhere
+ * (a switch from follow or snap) is seeded with shown at the current render time, so the switch
+ * blends instead of jumping. */
 static enum msg_err add_sample(const struct smooth_config *c, struct store *s,
                                struct store_object *o, const struct smooth_update *u, quat q,
-                               double now, bool restart)
+                               double now, bool first)
 {
     struct interp_ring *ring = store_ring(s, o);
     if (ring == NULL)
         return MSG_ERR_INTERNAL;
     double rt = now - c->interp_delay_s;
-    if (restart || o->mode != MSG_MODE_INTERP) {
-        interp_reset(ring);
-        if (!restart && rt < u->sample_t)
-            interp_add(ring, rt, o->shown);
+    if (u->teleport) {
+        interp_restart(ring, u->sample_t, q);
+    } else {
+        if (first || o->mode != MSG_MODE_INTERP) {
+            interp_reset(ring);
+            if (!first && rt < u->sample_t)
+                interp_add(ring, rt, o->shown);
+        }
+        interp_add(ring, u->sample_t, q);
     }
-    interp_add(ring, u->sample_t, q);
     uint32_t n = interp_count(ring);
     o->target = n > 0 ? ring->s[n - 1].q : q; /* empty only if sample_t was not finite */
     return MSG_OK;
@@ -107,7 +113,7 @@ enum msg_err smooth_apply(const struct smooth_config *c, struct store *s, struct
     quat target = compose(o->target, u);
 
     if (mode == MSG_MODE_INTERP) {
-        enum msg_err err = add_sample(c, s, o, u, target, now, first || u->teleport);
+        enum msg_err err = add_sample(c, s, o, u, target, now, first);
         if (err != MSG_OK)
             return err;
     } else {

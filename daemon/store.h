@@ -17,8 +17,8 @@
  * Memory: sizeof(struct store_object) (304 bytes on x86-64, name inline) plus one to two
  * pointers in the dense array and 1.3 to 2.7 pointers of index per object (both double): about
  * 354 bytes of resident memory per object at 100,000 objects, measured. An object in interp mode
- * also holds one struct interp_ring (328 bytes), allocated on its first interp sample and kept
- * while the object's memory lives (recycled with it): about 690 bytes for such an object. */
+ * also holds one struct interp_ring (336 bytes), allocated on its first interp sample and kept
+ * while the object's memory lives (recycled with it): about 700 bytes for such an object. */
 #ifndef ORIENTD_STORE_H
 #define ORIENTD_STORE_H
 

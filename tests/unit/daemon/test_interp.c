@@ -118,6 +118,34 @@ static void a_non_finite_time_is_refused(void **state)
     assert_int_equal(interp_count(&r), 0);
 }
 
+static void a_restart_keeps_one_sample_and_drops_older_ones_from_then_on(void **state)
+{
+    (void)state;
+    struct interp_ring r;
+    const double t[] = {1, 2, 3};
+    fill(&r, t, 3);
+    interp_restart(&r, 5, quat_z(5));
+    assert_int_equal(interp_count(&r), 1);
+    assert_true(interp_newest_t(&r) == 5);
+    assert_int_equal(interp_add(&r, 4.9, quat_z(4.9)), INTERP_TOO_OLD); /* from before it */
+    assert_int_equal(interp_add(&r, 5, quat_z(0)), INTERP_DUPLICATE);
+    assert_int_equal(interp_add(&r, 5.1, quat_z(5.1)), INTERP_ADDED);
+    assert_int_equal(interp_count(&r), 2);
+    interp_reset(&r); /* a reset clears the floor */
+    assert_int_equal(interp_add(&r, 1, quat_z(1)), INTERP_ADDED);
+}
+
+static void a_restart_at_a_non_finite_time_leaves_an_empty_ring_without_floor(void **state)
+{
+    (void)state;
+    struct interp_ring r;
+    const double t[] = {1, 2};
+    fill(&r, t, 2);
+    interp_restart(&r, NAN, quat_identity());
+    assert_int_equal(interp_count(&r), 0);
+    assert_int_equal(interp_add(&r, -100, quat_identity()), INTERP_ADDED);
+}
+
 static void before_the_oldest_sample_the_oldest_is_shown(void **state)
 {
     (void)state;
@@ -288,6 +316,8 @@ int main(void)
         cmocka_unit_test(a_full_ring_drops_a_sample_older_than_all_it_holds),
         cmocka_unit_test(a_full_ring_takes_a_late_sample_inside_its_window),
         cmocka_unit_test(a_non_finite_time_is_refused),
+        cmocka_unit_test(a_restart_keeps_one_sample_and_drops_older_ones_from_then_on),
+        cmocka_unit_test(a_restart_at_a_non_finite_time_leaves_an_empty_ring_without_floor),
         cmocka_unit_test(before_the_oldest_sample_the_oldest_is_shown),
         cmocka_unit_test(exactly_on_a_sample_that_sample_is_shown),
         cmocka_unit_test(between_two_samples_the_bracketing_pair_is_slerped),

@@ -471,6 +471,20 @@ static void teleport_in_interp_restarts_the_ring(void **state)
     assert_false(o->is_moving);
 }
 
+static void a_teleport_in_interp_is_not_undone_by_a_reordered_older_sample(void **state)
+{
+    struct fixture *f = *state;
+    struct store_object *o = object(f, "a");
+    apply(f, o, SMOOTH_SET, quat_z(0), MSG_MODE_INTERP, false, 1.0, 1);
+    apply(f, o, SMOOTH_SET, quat_z(3), MSG_MODE_DEFAULT, true, 2.0, 2); /* respawn at t = 2 */
+    struct smooth_update late = {.op = SMOOTH_SET, .q = quat_z(0.5), .sample_t = 1.9};
+    assert_int_equal(smooth_apply(&f->c, &f->s, o, &late, 2.01, 2), MSG_OK);
+    assert_int_equal(interp_count(o->ring), 1);
+    smooth_step(&f->c, &f->s, o, 2.02, 0.01, 3); /* render time 1.92: before the teleport */
+    assert_rot_near(o->shown, quat_z(3), 1e-15);
+    assert_rot_near(o->target, quat_z(3), 1e-15);
+}
+
 static void a_tick_steps_only_the_moving_objects(void **state)
 {
     struct fixture *f = *state;
@@ -531,6 +545,7 @@ int main(void)
         T(interp_extrapolates_up_to_its_cap_then_settles),
         T(switching_to_interp_blends_from_the_shown_orientation),
         T(teleport_in_interp_restarts_the_ring),
+        T(a_teleport_in_interp_is_not_undone_by_a_reordered_older_sample),
         T(a_tick_steps_only_the_moving_objects),
 #undef T
     };
