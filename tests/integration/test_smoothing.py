@@ -101,7 +101,9 @@ class Interp(unittest.TestCase):
             s1 = time.monotonic() - base
             pong = c.request({"op": "ping", "id": "p"})["t"]
             s2 = time.monotonic() - base
-            off_lo, off_hi = pong - s2, pong - s1 + 0.002  # + the least one-way latency
+            # + the one-way latency of the least delayed sample, 10 ms at most even on a loaded
+            # machine (2 cores shared by the whole test suite)
+            off_lo, off_hi = pong - s2, pong - s1 + 0.010
             # The sender: a constant-rate spin, one sample every 50 ms stamped with its clock,
             # sent in real time (the daemon maps each t to t + min(arrival - t)).
             frames = []

@@ -76,23 +76,25 @@ class Streams(unittest.TestCase):
             self.assertEqual([b - a for a, b in zip(ticks, ticks[1:])], [4] * 5)
 
     def test_a_subscription_expires_unless_renewed(self):
-        with Daemon("--tick-hz", "100", "--sub-timeout", "0.4") as d, d.client() as c, \
+        timeout = 0.4
+        with Daemon("--tick-hz", "100", "--sub-timeout", str(timeout)) as d, d.client() as c, \
                 d.client() as renewing:
+            t0 = c.request({"op": "ping", "id": 0})["t"]  # daemon clock before subscribing
             c.subscribe()
             renewing.subscribe()
-            start = time.monotonic()
-            last = {}
-            # renew one every 0.15 s for 1 s; the other expires after 0.4 s
-            while time.monotonic() - start < 1.0:
+            t1 = renewing.request({"op": "ping", "id": 1})["t"]  # ... and after
+            # renew one every ~0.1 s for 1 s of daemon time; the other lapses after 0.4 s
+            last = None
+            while last is None or last < t1 + 1.0:
                 renewing.subscribe()
-                for cl in (c, renewing):
-                    fs = cl.frames(duration=0.05, timeout=0.05)
-                    if fs:
-                        last[cl] = time.monotonic() - start
-                renewing.frames(duration=0.1)
-                last[renewing] = time.monotonic() - start
-            self.assertLess(last[c], 0.6, "expired subscription still gets frames")
-            self.assertGreater(last[renewing], 0.9)
+                fs = renewing.frames(duration=0.1)
+                self.assertTrue(fs, "the renewed subscription stopped")
+                last = fs[-1].t
+            got = c.frames(timeout=0.0)
+            self.assertTrue(got)
+            # frames up to the expiry, computed on the daemon's clock, then none
+            self.assertLess(got[-1].t, t1 + timeout + 0.02)
+            self.assertGreater(got[-1].t, t0 + timeout - 0.05)
             st = renewing.stats()
             self.assertEqual((st["subscribers"], st["sub_expired"]), (1, 1))
 
