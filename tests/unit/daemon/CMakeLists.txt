@@ -11,6 +11,3 @@ orient_unit_test(NAME test_cookie SOURCES test_cookie.c LIBS orientd_state)
 # routed through the test's fault injector (the C library and cmocka are not affected).
 orient_unit_test(NAME test_store_oom SOURCES test_store_oom.c LIBS orientd_state)
 target_link_options(test_store_oom PRIVATE -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc)
-
-# The server's unit tests, if its owner adds them, live in their own file beside these.
-include(${CMAKE_CURRENT_LIST_DIR}/server_tests.cmake OPTIONAL)
