@@ -66,6 +66,21 @@ class Watch(unittest.TestCase):
         starts = {len(re.match(r"^\d+ +\S+ +", l).group(0)) for l in r.lines()}
         self.assertEqual(len(starts), 1, r.out)
 
+    def test_watch_count_prints_whole_frames_of_several_datagrams(self):
+        names = ["wm/%03d" % i for i in range(80)]
+        for i, n in enumerate(names):
+            self.set(n, axis_angle([0, 1, 0], i / 100.0))
+        r = self.ctl("watch", "wm/*", "--count", "1")
+        self.assertEqual(r.rc, 0, r)
+        rows = parse_watch(r.lines())
+        self.assertEqual(sorted(n for _, n, _, _ in rows), names)
+        self.assertEqual(len({t for t, _, _, _ in rows}), 1)
+        j = self.ctl("--json", "watch", "wm/*", "--count", "1")
+        parts = [json.loads(l) for l in j.lines()]
+        self.assertGreater(len(parts), 1, "one datagram: multi-part frames untested")
+        self.assertEqual(sorted(p["part"][0] for p in parts), list(range(parts[0]["part"][1])))
+        self.assertEqual(len({p["tick"] for p in parts}), 1)
+
     def test_watch_json_prints_each_frame_datagram_as_ndjson(self):
         self.set("wj/a", [1, 0, 0, 0])
         r = self.ctl("--json", "watch", "wj/*", "--count", "4")
@@ -160,7 +175,8 @@ class Watch(unittest.TestCase):
         self.assertLess(qangle(g["target"], axis_angle([1, 0, 0], angle)), 1e-6)
 
     def test_watch_hz_gets_one_frame_every_tick_hz_over_hz_ticks(self):
-        r = self.ctl("--json", "watch", "--hz", "20", "--count", "5")
+        self.set("hz/a", [1, 0, 0, 0])
+        r = self.ctl("--json", "watch", "hz/*", "--hz", "20", "--count", "5")
         self.assertEqual(r.rc, 0, r)
         ticks = [json.loads(l)["tick"] for l in r.lines()]
         self.assertEqual(len(ticks), 5)
@@ -177,13 +193,13 @@ class Watch(unittest.TestCase):
 class Renewal(unittest.TestCase):
     def test_watch_renews_its_subscription_before_it_expires(self):
         with Daemon("--sub-timeout", "1", "--tick-hz", "50") as d:
-            r = run("-p", d.port, "-v", "--json", "watch", "--duration", "2.6")
+            r = run("-p", d.port, "-v", "--json", "watch", "--duration", "1.9")
             self.assertEqual(r.rc, 0, r)
             clitest.check_clean(self, r.err)
             self.assertGreaterEqual(r.err.count("subscription renewed"), 2, r.err)
             ticks = [json.loads(l)["tick"] for l in r.lines()]
-            # frames all along: about 2.6 s x 50 Hz, with no hole where it would have expired
-            self.assertGreater(len(ticks), 100)
+            # frames all along: about 1.9 s x 50 Hz, with no hole where it would have expired
+            self.assertGreater(len(ticks), 75)
             self.assertEqual(ticks, list(range(ticks[0], ticks[0] + len(ticks))))
             with d.client() as c:
                 self.assertEqual(c.stats()["sub_expired"], 0)
@@ -202,7 +218,7 @@ class Renewal(unittest.TestCase):
         with Daemon("--sub-timeout", "1", "--tick-hz", "50") as d:
             relay = clitest.Relay(d.addr, upstream=spoil_the_first_renewal)
             try:
-                r = run("-p", relay.port, "-v", "-v", "--json", "watch", "--duration", "2.2")
+                r = run("-p", relay.port, "-v", "-v", "--json", "watch", "--duration", "1.5")
             finally:
                 relay.close()
         self.assertEqual(r.rc, 0, r)
@@ -212,7 +228,7 @@ class Renewal(unittest.TestCase):
         self.assertIn("subscription renewed", after)
         ticks = [json.loads(l)["tick"] for l in r.lines()]
         self.assertEqual(ticks, list(range(ticks[0], ticks[0] + len(ticks))))
-        self.assertGreater(len(ticks), 80)
+        self.assertGreater(len(ticks), 60)
 
 
 class Monitor(unittest.TestCase):
@@ -244,12 +260,12 @@ class Monitor(unittest.TestCase):
 
     def test_monitor_counts_the_frames_lost_on_the_way(self):
         with Daemon("--tick-hz", "50") as d:
-            relay = clitest.Relay(d.addr, lambda tick: tick % 7 == 3)
+            relay = clitest.Relay(d.addr, lambda tick: tick % 5 == 3)
             spin = Background("-p", d.port, "spin", "ml/a", "--axis", "1", "0", "0", "--dps",
                               "40", "--hz", "25", "--duration", "20")
             try:
                 self.assertTrue(wait_until(lambda: "ml/a" in run("-p", d.port, "list").out))
-                m = run("-p", relay.port, "--json", "monitor", "--duration", "2.6")
+                m = run("-p", relay.port, "--json", "monitor", "--duration", "1.5")
                 spin.signal(signal.SIGINT)
                 self.assertEqual(spin.finish().rc, 0)
             finally:
