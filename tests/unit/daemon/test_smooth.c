@@ -514,6 +514,64 @@ static void a_tick_steps_only_the_moving_objects(void **state)
     assert_int_equal(newest, 10); /* the settling snaps were the last changes */
 }
 
+/* A seeded random mix of sets, rotates, mode switches, teleports and ticks over a few objects.
+ * After every tick: an object off the MOVING list shows exactly its target (no extrapolation
+ * configured), every orientation is unit, and the CHANGED list is ordered by tick. */
+static void random_updates_and_ticks_keep_every_invariant(void **state)
+{
+    struct fixture *f = *state;
+    struct rng g = {0xd1ce};
+    const enum msg_mode modes[] = {MSG_MODE_DEFAULT, MSG_MODE_SNAP, MSG_MODE_FOLLOW,
+                                   MSG_MODE_INTERP};
+    char name[8];
+    double now = 0;
+    uint64_t tick = 1;
+    for (int step = 0; step < 20000; step++) {
+        if (step % 2000 == 1999) { /* a quiet spell: everything settles on its target */
+            for (int i = 0; i < 300; i++)
+                smooth_tick(&f->c, &f->s, now += 0.02, 0.02, ++tick);
+            assert_int_equal(store_moving_count(&f->s), 0);
+        }
+        if (rng_below(&g, 4) == 0) {
+            double dt = 0.001 + 0.03 * rng_unit(&g);
+            now += dt;
+            smooth_tick(&f->c, &f->s, now, dt, ++tick);
+            uint32_t moving = 0;
+            for (uint32_t i = 0; i < store_count(&f->s); i++) {
+                const struct store_object *o = store_at(&f->s, i);
+                moving += o->is_moving;
+                if (!o->is_moving)
+                    assert_true(same_components(o->shown, o->target));
+                assert_true(fabs(quat_norm(o->shown) - 1) < 1e-12);
+                assert_true(fabs(quat_norm(o->target) - 1) < 1e-12);
+                assert_true(o->shown_tick <= tick + 1);
+            }
+            assert_int_equal(moving, store_moving_count(&f->s));
+            uint64_t last = UINT64_MAX;
+            for (const struct store_object *o = store_changed_newest(&f->s); o;
+                 o = store_changed_older(o)) {
+                assert_true(o->shown_tick <= last);
+                last = o->shown_tick;
+            }
+            continue;
+        }
+        snprintf(name, sizeof name, "o%u", rng_below(&g, 8));
+        struct store_object *o = object(f, name);
+        if (rng_below(&g, 50) == 0) {
+            store_remove(&f->s, o);
+            continue;
+        }
+        struct smooth_update u = {
+            .op = (enum smooth_op)rng_below(&g, 3),
+            .q = rng_quat(&g),
+            .mode = modes[rng_below(&g, 4)],
+            .teleport = rng_below(&g, 10) == 0,
+            .sample_t = now - 0.2 * rng_unit(&g), /* late and reordered samples too */
+        };
+        assert_int_equal(smooth_apply(&f->c, &f->s, o, &u, now, tick + 1), MSG_OK);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -547,6 +605,7 @@ int main(void)
         T(teleport_in_interp_restarts_the_ring),
         T(a_teleport_in_interp_is_not_undone_by_a_reordered_older_sample),
         T(a_tick_steps_only_the_moving_objects),
+        T(random_updates_and_ticks_keep_every_invariant),
 #undef T
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
