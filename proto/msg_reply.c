@@ -42,6 +42,29 @@ static enum msg_err num(struct rparse *p, const cJSON *obj, const char *key, dou
     return MSG_OK;
 }
 
+/* An integer field: finite, whole, in 0..max (a double-to-integer conversion of anything else
+ * is undefined behaviour, which the reply fuzzer found with "part":[1e990,1]). */
+static enum msg_err uint_of(struct rparse *p, const cJSON *v, uint64_t max, uint64_t *out)
+{
+    if (!cJSON_IsNumber(v))
+        return rfail(p, MSG_ERR_BAD_TYPE, "an integer field has another type");
+    double d = v->valuedouble;
+    /* (double)UINT64_MAX rounds up to 2^64, which is itself out of range */
+    if (!(d >= 0 && d <= (double)max && d == floor(d)))
+        return rfail(p, MSG_ERR_BAD_VALUE, "an integer field is out of range");
+    *out = d >= 18446744073709551615.0 ? UINT64_MAX : (uint64_t)d;
+    return MSG_OK;
+}
+
+static enum msg_err uint_member(struct rparse *p, const cJSON *obj, const char *key, uint64_t max,
+                                uint64_t *out, bool required)
+{
+    const cJSON *v = member(obj, key);
+    if (v == NULL)
+        return required ? rfail(p, MSG_ERR_MISSING_FIELD, "a required field is absent") : MSG_OK;
+    return uint_of(p, v, max, out);
+}
+
 static enum msg_err quat4(struct rparse *p, const cJSON *v, quat *q)
 {
     double c[4];
@@ -159,13 +182,15 @@ static enum msg_err reply_id(struct rparse *p, const cJSON *v, struct msg_id *id
 static enum msg_err reply_fields(struct rparse *p, const cJSON *root, struct msg_reply *out)
 {
     enum msg_err e = MSG_OK;
-    double d = 0;
+    uint64_t u = 0;
     const cJSON *v;
     switch (out->op) {
     case MSG_REPLY_ACK:
-        if ((v = member(root, "seq")) && cJSON_IsNumber(v)) {
+        if ((v = member(root, "seq")) != NULL) {
+            if ((e = uint_of(p, v, UINT32_MAX, &u)))
+                return e;
             out->has_seq = true;
-            out->seq = (uint32_t)v->valuedouble;
+            out->seq = (uint32_t)u;
         }
         break;
     case MSG_REPLY_ERROR:
@@ -180,9 +205,9 @@ static enum msg_err reply_fields(struct rparse *p, const cJSON *root, struct msg
         if ((e = str(p, root, "name", out->name, sizeof out->name, &out->name_len)) ||
             (e = quat4(p, member(root, "q"), &out->q)) ||
             (e = quat4(p, member(root, "target"), &out->target)) ||
-            (e = num(p, root, "age", &out->age, false)) || (e = num(p, root, "updates", &d, false)))
+            (e = num(p, root, "age", &out->age, false)) ||
+            (e = uint_member(p, root, "updates", UINT64_MAX, &out->updates, false)))
             return e;
-        out->updates = d > 0 ? (uint64_t)d : 0;
         if ((v = member(root, "mode")) && cJSON_IsString(v)) {
             for (enum msg_mode m = MSG_MODE_SNAP; m <= MSG_MODE_INTERP; m++) {
                 if (strcmp(v->valuestring, msg_mode_name(m)) == 0)
@@ -205,9 +230,10 @@ static enum msg_err reply_fields(struct rparse *p, const cJSON *root, struct msg
         break;
     case MSG_REPLY_SUBSCRIBED:
         if ((e = num(p, root, "expires", &out->expires, true)) ||
-            (e = num(p, root, "hz", &out->hz, false)) || (e = num(p, root, "every", &d, false)))
+            (e = num(p, root, "hz", &out->hz, false)) ||
+            (e = uint_member(p, root, "every", UINT32_MAX, &u, false)))
             return e;
-        out->every = d > 0 && d < 4294967296.0 ? (uint32_t)d : 0;
+        out->every = (uint32_t)u;
         break;
     case MSG_REPLY_CHALLENGE:
         e = str(p, root, "cookie", out->cookie, sizeof out->cookie, &out->cookie_len);
@@ -215,16 +241,21 @@ static enum msg_err reply_fields(struct rparse *p, const cJSON *root, struct msg
             e = rfail(p, MSG_ERR_MISSING_FIELD, "challenge needs cookie");
         break;
     case MSG_REPLY_STATE: {
-        if ((e = num(p, root, "tick", &d, true)) || (e = num(p, root, "t", &out->t, true)))
+        uint64_t i = 0, n = 0;
+        if ((e = uint_member(p, root, "tick", UINT64_MAX, &out->tick, true)) ||
+            (e = num(p, root, "t", &out->t, true)))
             return e;
-        out->tick = d > 0 ? (uint64_t)d : 0;
         out->full = cJSON_IsTrue(member(root, "full"));
         const cJSON *part = member(root, "part");
-        if (!cJSON_IsArray(part) || cJSON_GetArraySize(part) != 2 || !cJSON_IsNumber(part->child) ||
-            !cJSON_IsNumber(part->child->next))
+        if (!cJSON_IsArray(part) || cJSON_GetArraySize(part) != 2)
             return rfail(p, MSG_ERR_BAD_TYPE, "part must be [i, n]");
-        out->part = (uint32_t)part->child->valuedouble;
-        out->parts = (uint32_t)part->child->next->valuedouble;
+        if ((e = uint_of(p, part->child, MSG_PARTS_MAX, &i)) ||
+            (e = uint_of(p, part->child->next, MSG_PARTS_MAX, &n)))
+            return e;
+        if (i >= n)
+            return rfail(p, MSG_ERR_BAD_VALUE, "part must be [i, n] with i < n");
+        out->part = (uint32_t)i;
+        out->parts = (uint32_t)n;
         if ((e = state_objects(p, member(root, "objects"), out)))
             return e;
         e = name_array(p, member(root, "removed"), &out->n_removed, p->h ? p->h->removed : NULL);

@@ -92,9 +92,37 @@ size_t numfmt_fixed(char *dst, double v, unsigned decimals)
     return len + width;
 }
 
+/* Five digits of x < 100000, zero-padded: 32-bit arithmetic, two pairs and one digit. */
+static void numfmt_five(char *p, uint32_t x)
+{
+    uint32_t hi = x / 1000, lo = x % 1000;
+    memcpy(p, numfmt_pairs + 2 * hi, 2);
+    memcpy(p + 2, numfmt_pairs + 2 * (lo / 10), 2);
+    p[4] = (char)('0' + lo % 10);
+}
+
 size_t numfmt_unit(char *dst, double v)
 {
-    return numfmt_fixed(dst, v, NUMFMT_UNIT_DECIMALS);
+    /* the frame path: |v| < 10 (always, for unit components) gets a straight-line writer */
+    double a = fabs(v) * 1e10;
+    if (!(a < 1e11))
+        return numfmt_fixed(dst, v, NUMFMT_UNIT_DECIMALS);
+    uint64_t n = (uint64_t)(a + 0.5);
+    char *p = dst;
+    if (v < 0 && n != 0)
+        *p++ = '-';
+    uint32_t ip = (uint32_t)(n / 10000000000ull);
+    uint64_t fp = n - (uint64_t)ip * 10000000000ull;
+    *p++ = (char)('0' + ip);
+    if (fp == 0)
+        return (size_t)(p - dst);
+    *p++ = '.';
+    numfmt_five(p, (uint32_t)(fp / 100000));
+    numfmt_five(p + 5, (uint32_t)(fp % 100000));
+    char *end = p + 10;
+    while (end[-1] == '0')
+        end--;
+    return (size_t)(end - dst);
 }
 
 size_t numfmt_double(char *dst, double v)

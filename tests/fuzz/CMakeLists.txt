@@ -1,1 +1,31 @@
-# tests/fuzz: tests (filled in by their issue)
+# tests/fuzz: the parser's fuzz targets. Every build replays the seed corpus through them as
+# ordinary ctest tests (replay_main.c stands in for libFuzzer); with -DORIENT_FUZZ=ON and clang
+# the same targets are also built as libFuzzer binaries (see tests/fuzz/README.md).
+set(FUZZ_CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus)
+
+foreach(target fuzz_msg_request fuzz_msg_reply)
+  add_executable(${target}_replay ${target}.c replay_main.c)
+  target_link_libraries(${target}_replay PRIVATE orient_proto orient_options)
+  add_test(NAME ${target}_corpus_replay COMMAND ${target}_replay ${FUZZ_CORPUS})
+  set_tests_properties(${target}_corpus_replay PROPERTIES TIMEOUT 120)
+endforeach()
+
+if(ORIENT_FUZZ)
+  if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "ORIENT_FUZZ needs clang: CC=clang cmake -DORIENT_FUZZ=ON ...")
+  endif()
+  # The codec's sources again, instrumented for coverage, so libFuzzer sees inside the parser.
+  get_target_property(proto_sources orient_proto SOURCES)
+  list(TRANSFORM proto_sources PREPEND ${PROJECT_SOURCE_DIR}/proto/)
+  foreach(target fuzz_msg_request fuzz_msg_reply)
+    add_executable(${target} ${target}.c ${proto_sources})
+    target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/proto)
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined
+                           -fno-sanitize-recover=all -fno-omit-frame-pointer -g -O1)
+    target_link_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_link_libraries(${target} PRIVATE PkgConfig::CJSON ${MATH_LIBRARY} orient_options)
+    # libFuzzer's own replay of the corpus (-runs=0 runs each input once)
+    add_test(NAME ${target}_libfuzzer_corpus COMMAND ${target} -runs=0 ${FUZZ_CORPUS})
+    set_tests_properties(${target}_libfuzzer_corpus PROPERTIES TIMEOUT 120)
+  endforeach()
+endif()

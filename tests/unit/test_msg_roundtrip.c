@@ -407,6 +407,36 @@ static void every_encoder_reports_exactly_when_it_does_not_fit(void **state)
     assert_int_equal(msg_encode_error(buf, full, MSG_ERR_BAD_JSON, "x", &id), full);
 }
 
+/* Found by the reply fuzzer: out-of-range numbers where a reply has integers were converted
+ * to integers (undefined behaviour); they are bad_value now. */
+static void out_of_range_integers_in_a_reply_are_bad_value(void **state)
+{
+    (void)state;
+    static const char *const bad[] = {
+        "{\"op\":\"state\",\"tick\":5,\"t\":1.5,\"part\":[1e990,1]}",
+        "{\"op\":\"state\",\"tick\":5,\"t\":1.5,\"part\":[0,-1]}",
+        "{\"op\":\"state\",\"tick\":5,\"t\":1.5,\"part\":[1,1]}",
+        "{\"op\":\"state\",\"tick\":1e300,\"t\":1.5,\"part\":[0,1]}",
+        "{\"op\":\"state\",\"tick\":-1,\"t\":1.5,\"part\":[0,1]}",
+        "{\"op\":\"ack\",\"seq\":4294967296}",
+        "{\"op\":\"ack\",\"seq\":0.5}",
+        "{\"op\":\"subscribed\",\"expires\":10,\"every\":1e20}",
+        "{\"op\":\"object\",\"name\":\"a\",\"q\":[1,0,0,0],\"target\":[1,0,0,0],"
+        "\"updates\":1e30}",
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        struct msg_reply r;
+        const char *detail;
+        assert_int_equal(msg_parse_reply(bad[i], strlen(bad[i]), &r, NULL, &detail),
+                         MSG_ERR_BAD_VALUE);
+    }
+    struct msg_reply r;
+    const char *detail;
+    static const char edge[] = "{\"op\":\"ack\",\"seq\":4294967295}";
+    assert_int_equal(msg_parse_reply(edge, sizeof edge - 1, &r, NULL, &detail), MSG_OK);
+    assert_int_equal(r.seq, 4294967295u);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -417,6 +447,7 @@ int main(void)
         cmocka_unit_test(names_page_to_fit_and_round_trip),
         cmocka_unit_test(stats_round_trip_with_nested_counters),
         cmocka_unit_test(every_encoder_reports_exactly_when_it_does_not_fit),
+        cmocka_unit_test(out_of_range_integers_in_a_reply_are_bad_value),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
