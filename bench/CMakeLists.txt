@@ -17,3 +17,7 @@ if(BUILD_TESTING)
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/run ${CMAKE_BINARY_DIR} --smoke)
   set_tests_properties(bench_smoke_runs_every_tool_against_orientd PROPERTIES TIMEOUT 60)
 endif()
+
+# orientd's own tick_run, driven directly with one subscriber (links the daemon's library).
+add_executable(orient-tick-bench tick_bench.c)
+target_link_libraries(orient-tick-bench PRIVATE orientd_server ${MATH_LIBRARY} orient_options)

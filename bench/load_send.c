@@ -34,6 +34,7 @@ typedef struct {
     double malformed_pct;
     const char *prefix;
     const char *extra; /* appended inside every valid datagram, e.g. ,"mode":"snap" */
+    int digits;        /* significant digits of every number (17: exact doubles) */
     uint64_t seed;
 } send_opts;
 
@@ -73,24 +74,20 @@ static void send_usage(FILE *out)
             "  --prefix P         name prefix (default obj/)\n"
             "  --extra JSON       text added to every valid request, e.g. ',\"mode\":\"snap\"'\n"
             "  --seed N           generator seed (default 1)\n"
+            "  --digits D         significant digits per number, 1..17 (default 17)\n"
             "Prints: sent=N malformed=M seconds=T rate=R\n");
 }
 
 static int send_parse(int argc, char **argv, send_opts *o)
 {
-    static const struct option longs[] = {{"to", required_argument, 0, 't'},
-                                          {"names", required_argument, 0, 'n'},
-                                          {"op", required_argument, 0, 'o'},
-                                          {"count", required_argument, 0, 'c'},
-                                          {"seconds", required_argument, 0, 's'},
-                                          {"rate", required_argument, 0, 'r'},
-                                          {"sockets", required_argument, 0, 'k'},
-                                          {"malformed-pct", required_argument, 0, 'm'},
-                                          {"prefix", required_argument, 0, 'p'},
-                                          {"extra", required_argument, 0, 'e'},
-                                          {"seed", required_argument, 0, 'S'},
-                                          {"help", no_argument, 0, 'h'},
-                                          {0, 0, 0, 0}};
+    static const struct option longs[] = {
+        {"to", required_argument, 0, 't'},      {"names", required_argument, 0, 'n'},
+        {"op", required_argument, 0, 'o'},      {"count", required_argument, 0, 'c'},
+        {"seconds", required_argument, 0, 's'}, {"rate", required_argument, 0, 'r'},
+        {"sockets", required_argument, 0, 'k'}, {"malformed-pct", required_argument, 0, 'm'},
+        {"prefix", required_argument, 0, 'p'},  {"extra", required_argument, 0, 'e'},
+        {"seed", required_argument, 0, 'S'},    {"digits", required_argument, 0, 'd'},
+        {"help", no_argument, 0, 'h'},          {0, 0, 0, 0}};
     *o = (send_opts){.names = 100,
                      .op = SEND_SET,
                      .count = 1000000,
@@ -98,7 +95,8 @@ static int send_parse(int argc, char **argv, send_opts *o)
                      .sockets = 4,
                      .prefix = "obj/",
                      .extra = "",
-                     .seed = 1};
+                     .seed = 1,
+                     .digits = 17};
     int c;
     while ((c = getopt_long(argc, argv, "", longs, NULL)) != -1) {
         switch (c) {
@@ -144,6 +142,9 @@ static int send_parse(int argc, char **argv, send_opts *o)
         case 'S':
             o->seed = (uint64_t)load_arg_long("--seed", optarg, 1, 1L << 62);
             break;
+        case 'd':
+            o->digits = (int)load_arg_long("--digits", optarg, 1, 17);
+            break;
         case 'h':
             send_usage(stdout);
             exit(0);
@@ -180,9 +181,10 @@ static int send_format(const send_opts *o, load_rng *rng, size_t i, char *buf, s
     if (op == SEND_SET) {
         double q[4];
         send_random_quat(rng, q);
+        int d = o->digits;
         return snprintf(buf, cap,
-                        "{\"op\":\"set\",\"name\":\"%s%06ld\",\"q\":[%.17g,%.17g,%.17g,%.17g]%s}",
-                        o->prefix, name, q[0], q[1], q[2], q[3], o->extra);
+                        "{\"op\":\"set\",\"name\":\"%s%06ld\",\"q\":[%.*g,%.*g,%.*g,%.*g]%s}",
+                        o->prefix, name, d, q[0], d, q[1], d, q[2], d, q[3], o->extra);
     }
     double axis[4];
     send_random_quat(rng, axis); /* its vector part is a random direction, not yet unit */
@@ -191,10 +193,12 @@ static int send_format(const send_opts *o, load_rng *rng, size_t i, char *buf, s
         axis[1] = len = 1.0;
     }
     double angle = (load_rng_unit(rng) - 0.5) * 0.2;
+    int d = o->digits;
     return snprintf(buf, cap,
-                    "{\"op\":\"rotate\",\"name\":\"%s%06ld\",\"axis\":[%.17g,%.17g,%.17g],"
-                    "\"angle\":%.17g%s}",
-                    o->prefix, name, axis[1] / len, axis[2] / len, axis[3] / len, angle, o->extra);
+                    "{\"op\":\"rotate\",\"name\":\"%s%06ld\",\"axis\":[%.*g,%.*g,%.*g],"
+                    "\"angle\":%.*g%s}",
+                    o->prefix, name, d, axis[1] / len, d, axis[2] / len, d, axis[3] / len, d, angle,
+                    o->extra);
 }
 
 static void send_pool_free(send_pool *p)
