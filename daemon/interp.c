@@ -1,8 +1,8 @@
 /* daemon/interp.c: the interp ring (see interp.h for the rules).
  *
  * The ring is a sorted array rather than a circular buffer: with INTERP_CAP samples an insert
- * or an eviction moves at most 7 samples (under 300 bytes), and sampling needs no index
- * arithmetic. Late samples usually belong near the newest end, so searches start there. */
+ * or an eviction moves at most 9 samples (360 bytes), and sampling needs no index arithmetic.
+ * Late samples usually belong near the newest end, so searches start there. */
 #include "interp.h"
 
 #include <math.h>
@@ -21,7 +21,28 @@ void interp_restart(struct interp_ring *r, double t, quat q)
         r->floor = t;
 }
 
-enum interp_add_result interp_add(struct interp_ring *r, double t, quat q)
+/* Which of the INTERP_CAP + 1 samples v[] (the full ring with the new one at index added) gives
+ * way. The oldest, once the next one is at or before the render time rt: rendering at rt and
+ * later never needs it again. Otherwise the ring is too short for the delay (a fast sender), so
+ * it thins out: the sample between the closest pair of neighbours goes, never the oldest (it
+ * brackets rt), the newest or the one just added. */
+static uint32_t victim(const struct interp_sample *v, uint32_t added, double rt)
+{
+    if (v[1].t <= rt)
+        return 0;
+    uint32_t best = 0;
+    double best_gap = INFINITY;
+    for (uint32_t k = 1; k < INTERP_CAP; k++) {
+        double gap = v[k + 1].t - v[k - 1].t;
+        if (k != added && gap < best_gap) {
+            best = k;
+            best_gap = gap;
+        }
+    }
+    return best;
+}
+
+enum interp_add_result interp_add_rendering(struct interp_ring *r, double t, quat q, double rt)
 {
     uint32_t i = r->n;
 
@@ -33,19 +54,27 @@ enum interp_add_result interp_add(struct interp_ring *r, double t, quat q)
         i--;
     if (i > 0 && r->s[i - 1].t == t)
         return INTERP_DUPLICATE;
-    if (r->n == INTERP_CAP) {
-        if (i == 0)
-            return INTERP_TOO_OLD;
-        /* Drop the oldest: everything before the insert point moves down one. */
-        memmove(&r->s[0], &r->s[1], (size_t)(i - 1) * sizeof r->s[0]);
-        i--;
-    } else {
+    if (r->n < INTERP_CAP) {
         memmove(&r->s[i + 1], &r->s[i], (size_t)(r->n - i) * sizeof r->s[0]);
+        r->s[i] = (struct interp_sample){t, q};
         r->n++;
+        return INTERP_ADDED;
     }
-    r->s[i].t = t;
-    r->s[i].q = q;
+    if (i == 0)
+        return INTERP_TOO_OLD; /* older than every sample of a full ring */
+    struct interp_sample v[INTERP_CAP + 1];
+    memcpy(v, r->s, i * sizeof v[0]);
+    v[i] = (struct interp_sample){t, q};
+    memcpy(&v[i + 1], &r->s[i], (INTERP_CAP - i) * sizeof v[0]);
+    uint32_t drop = victim(v, i, rt);
+    memcpy(r->s, v, drop * sizeof v[0]);
+    memcpy(&r->s[drop], &v[drop + 1], (INTERP_CAP - drop) * sizeof v[0]);
     return INTERP_ADDED;
+}
+
+enum interp_add_result interp_add(struct interp_ring *r, double t, quat q)
+{
+    return interp_add_rendering(r, t, q, INFINITY);
 }
 
 static bool extrapolates(const struct interp_ring *r, double max_extrapolate_s)

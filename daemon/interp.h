@@ -8,12 +8,13 @@
  *
  * Rules: a sample is inserted where its time belongs, so late (reordered) ones land in order; a
  * sample whose time equals one already held is dropped (duplicate); when the ring is full the
- * oldest sample gives way, and a sample older than every held one is then dropped (outside the
- * window), as is one older than a teleport (interp_restart). Sampling at render time r: before the
- * oldest sample, the oldest; between two, the slerp of the two bracketing samples; exactly on one,
- * that one; past the newest, the newest (hold), or with max_extrapolate_s > 0 the newest carried on
- * along the angular velocity of the last two samples for at most max_extrapolate_s seconds, then
- * held there. */
+ * oldest sample gives way (or, while rendering still needs it, a sample in the densest part of
+ * the ring: interp_add_rendering), and a sample older than every held one is then dropped
+ * (outside the window), as is one older than a teleport (interp_restart). Sampling at render time
+ * r: before the oldest sample, the oldest; between two, the slerp of the two bracketing samples;
+ * exactly on one, that one; past the newest, the newest (hold), or with max_extrapolate_s > 0 the
+ * newest carried on along the angular velocity of the last two samples for at most
+ * max_extrapolate_s seconds, then held there. */
 #ifndef ORIENTD_INTERP_H
 #define ORIENTD_INTERP_H
 
@@ -22,10 +23,11 @@
 
 #include "quat.h"
 
-/* Samples per ring. The render time lags the newest sample by the interp delay, so a ring must
- * span delay x sender rate + 1 samples: 8 covers 100 ms at up to 70 Hz. A faster sender only
- * shortens the effective delay (render time falls before the oldest: the oldest is shown). The
- * ring is 8 * 40 + 16 = 336 bytes, allocated only for objects that use interp. */
+/* Samples per ring. The render time lags the newest sample by the interp delay, so the ring must
+ * reach back delay x sender rate samples: 8 hold every sample of 100 ms at up to 70 Hz; a faster
+ * sender's samples are thinned (interp_add_rendering) so that the ring still spans the delay,
+ * interpolating over gaps of about delay / 7. The ring is 8 * 40 + 16 = 336 bytes, allocated
+ * only for objects that use interp. */
 #define INTERP_CAP 8
 
 struct interp_sample {
@@ -56,8 +58,16 @@ void interp_reset(struct interp_ring *r);
  * non-finite t gives an empty ring without a floor. */
 void interp_restart(struct interp_ring *r, double t, quat q);
 
-/* Adds sample (t, q) by the rules above; q must be unit (the codec normalizes). */
+/* Adds sample (t, q) by the rules above; q must be unit (the codec normalizes). A full ring
+ * gives up its oldest sample. */
 enum interp_add_result interp_add(struct interp_ring *r, double t, quat q);
+
+/* As interp_add, for a ring rendered at rt and later: a full ring gives up its oldest sample
+ * only once the next one is at or before rt (rendering never needs it again); before that (a
+ * sender faster than INTERP_CAP samples per delay) it drops the sample between the closest pair
+ * of neighbours, so the ring keeps spanning back to rt and the render time stays bracketed.
+ * smooth_apply uses this with rt = now - interp_delay_s. */
+enum interp_add_result interp_add_rendering(struct interp_ring *r, double t, quat q, double rt);
 
 /* The orientation at render time rt into *out by the rules above; false (and *out untouched) if
  * the ring is empty. max_extrapolate_s <= 0 (or not finite) holds the newest sample. */

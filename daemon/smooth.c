@@ -98,7 +98,7 @@ static enum msg_err add_sample(const struct smooth_config *c, struct store *s,
             if (!first && rt < u->sample_t)
                 interp_add(ring, rt, o->shown);
         }
-        interp_add(ring, u->sample_t, q);
+        interp_add_rendering(ring, u->sample_t, q, rt);
     }
     uint32_t n = interp_count(ring);
     o->target = n > 0 ? ring->s[n - 1].q : q; /* empty only if sample_t was not finite */

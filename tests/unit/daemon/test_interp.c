@@ -107,6 +107,48 @@ static void a_full_ring_takes_a_late_sample_inside_its_window(void **state)
     assert_sorted(&r);
 }
 
+static void a_full_ring_keeps_its_oldest_sample_while_the_render_time_needs_it(void **state)
+{
+    (void)state;
+    struct interp_ring r;
+    interp_reset(&r);
+    const double t[INTERP_CAP] = {0, 0.001, 0.002, 0.010, 0.011, 0.020, 0.030, 0.040};
+    for (int i = 0; i < INTERP_CAP; i++)
+        interp_add_rendering(&r, t[i], quat_z(t[i]), -1.0);
+    assert_int_equal(interp_add_rendering(&r, 0.050, quat_z(0.05), -1.0), INTERP_ADDED);
+    assert_int_equal(interp_count(&r), INTERP_CAP);
+    assert_true(r.s[0].t == 0);     /* still brackets the render time */
+    assert_true(r.s[1].t == 0.002); /* 0.001 sat in the closest pair: it went */
+    assert_true(interp_newest_t(&r) == 0.050);
+    assert_sorted(&r);
+    /* Once the render time passes the second sample, the oldest gives way instead. */
+    assert_int_equal(interp_add_rendering(&r, 0.060, quat_z(0.06), 0.005), INTERP_ADDED);
+    assert_true(r.s[0].t == 0.002);
+    assert_true(r.s[1].t == 0.010);
+}
+
+static void a_fast_sender_is_thinned_so_the_ring_still_spans_the_delay(void **state)
+{
+    (void)state;
+    struct interp_ring r;
+    const double delay = 0.1;
+    interp_reset(&r);
+    for (int i = 0; i < 3000; i++) { /* 1 kHz for 3 s */
+        double t = i * 0.001, rt = t - delay;
+        assert_int_equal(interp_add_rendering(&r, t, quat_z(t), rt), INTERP_ADDED);
+        assert_sorted(&r);
+        if (t < delay + 0.01)
+            continue;
+        assert_true(r.s[0].t <= rt); /* the render time is bracketed ... */
+        assert_true(interp_newest_t(&r) == t);
+        for (uint32_t k = 1; k < r.n; k++)
+            assert_true(r.s[k].t - r.s[k - 1].t < 0.05); /* ... and the gaps stay small */
+        quat q;
+        assert_true(interp_sample(&r, rt, 0, &q));
+        assert_rot_near(q, quat_z(rt), 1e-12); /* coaxial constant speed: slerp is exact */
+    }
+}
+
 static void a_non_finite_time_is_refused(void **state)
 {
     (void)state;
@@ -315,6 +357,8 @@ int main(void)
         cmocka_unit_test(a_full_ring_gives_up_its_oldest_sample),
         cmocka_unit_test(a_full_ring_drops_a_sample_older_than_all_it_holds),
         cmocka_unit_test(a_full_ring_takes_a_late_sample_inside_its_window),
+        cmocka_unit_test(a_full_ring_keeps_its_oldest_sample_while_the_render_time_needs_it),
+        cmocka_unit_test(a_fast_sender_is_thinned_so_the_ring_still_spans_the_delay),
         cmocka_unit_test(a_non_finite_time_is_refused),
         cmocka_unit_test(a_restart_keeps_one_sample_and_drops_older_ones_from_then_on),
         cmocka_unit_test(a_restart_at_a_non_finite_time_leaves_an_empty_ring_without_floor),

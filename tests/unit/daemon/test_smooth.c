@@ -415,6 +415,27 @@ static void interp_shows_the_slerp_at_now_minus_the_delay(void **state)
     assert_false(o->is_moving);
 }
 
+static void interp_renders_a_fast_sender_at_the_configured_delay(void **state)
+{
+    struct fixture *f = *state;
+    struct store_object *o = object(f, "a");
+    struct smooth_update u = {.op = SMOOTH_SET, .mode = MSG_MODE_INTERP};
+    uint64_t tick = 1;
+    double next_tick = 1.0 / 60;
+    for (int i = 0; i < 2000; i++) { /* 1 kHz, 1 rad/s about z, ticks at 60 Hz */
+        double now = i * 0.001;
+        u.q = quat_z(now);
+        u.sample_t = now;
+        assert_int_equal(smooth_apply(&f->c, &f->s, o, &u, now, tick + 1), MSG_OK);
+        if (now >= next_tick) {
+            smooth_step(&f->c, &f->s, o, now, 1.0 / 60, ++tick);
+            next_tick += 1.0 / 60;
+            if (now > 0.2)
+                assert_rot_near(o->shown, quat_z(now - f->c.interp_delay_s), 1e-9);
+        }
+    }
+}
+
 static void interp_uses_the_samples_time_not_the_arrival_order(void **state)
 {
     struct fixture *f = *state;
@@ -599,6 +620,7 @@ int main(void)
         T(a_new_object_takes_the_configured_default_mode),
         T(a_step_in_snap_mode_settles_a_moving_object),
         T(interp_shows_the_slerp_at_now_minus_the_delay),
+        T(interp_renders_a_fast_sender_at_the_configured_delay),
         T(interp_uses_the_samples_time_not_the_arrival_order),
         T(interp_extrapolates_up_to_its_cap_then_settles),
         T(switching_to_interp_blends_from_the_shown_orientation),
