@@ -178,7 +178,8 @@ struct msg_glob {
 
 /* ---- Requests -------------------------------------------------------------------------- */
 
-/* A parsed request. Fields not used by op are zero. Every string is NUL-terminated. */
+/* A parsed request. Fields not used by op are zero, except filters[] past n_filters (not
+ * cleared, to keep the per-datagram cost down). Every string is NUL-terminated. */
 struct msg_request {
     enum msg_op op;
     struct msg_id id;

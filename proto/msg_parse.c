@@ -593,7 +593,10 @@ enum msg_err msg_parse_request(const char *buf, size_t len, size_t max_len, stru
 {
     struct parse p = {.detail = ""};
     enum msg_err e;
-    memset(out, 0, sizeof *out);
+    /* everything but the 2 KiB of globs, which n_filters guards: this runs per datagram */
+    memset(out, 0, offsetof(struct msg_request, filters));
+    memset((char *)out + offsetof(struct msg_request, has_after), 0,
+           sizeof *out - offsetof(struct msg_request, has_after));
 
     if (len > max_len) {
         e = fail(&p, MSG_ERR_TOO_LARGE, "the datagram exceeds the request size limit");
