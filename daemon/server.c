@@ -6,8 +6,12 @@
 #define _GNU_SOURCE /* SO_RCVBUFFORCE, SO_SNDBUFFORCE */
 #include "server.h"
 
+#include <errno.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/timerfd.h>
+#include <time.h>
+#include <unistd.h>
 
 #include "handle.h"
 #include "out.h"
@@ -214,6 +218,7 @@ int server_init(struct server *s, const struct config *cfg, FILE *log_out)
     memset(s, 0, sizeof *s);
     s->cfg = *cfg;
     s->fd = -1;
+    s->tick_fd = -1;
     log_init(&s->log, cfg->log_level, log_out);
     s->start_ns = uv_hrtime();
     s->period_ns = 1000000000u / cfg->tick_hz;
@@ -236,7 +241,19 @@ int server_init(struct server *s, const struct config *cfg, FILE *log_out)
         log_write(&s->log, LOG_ERROR, "send batch: out of memory");
         return -1;
     }
-    uv_timer_init(&s->loop, &s->timer);
+    /* The tick's clock: libuv's timers count whole milliseconds (a 60 Hz tick would jitter by up
+     * to 1 ms and a 1000 Hz one could not keep its rate); a timerfd armed at absolute
+     * CLOCK_MONOTONIC deadlines (the clock of uv_hrtime) fires within microseconds. */
+    s->tick_fd = timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC);
+    if (s->tick_fd < 0) {
+        log_write(&s->log, LOG_ERROR, "tick timer: %s", uv_strerror(uv_translate_sys_error(errno)));
+        return -1;
+    }
+    rc = uv_poll_init(&s->loop, &s->timer, s->tick_fd);
+    if (rc != 0) {
+        log_write(&s->log, LOG_ERROR, "tick timer: %s", uv_strerror(rc));
+        return -1;
+    }
     s->timer.data = s;
     s->open_handles++;
     uv_signal_t *sigs[2] = {&s->sigint, &s->sigterm};
@@ -323,6 +340,10 @@ void server_close(struct server *s)
         store_close(&s->store);
     }
     s->subs_ready = s->cookie_ready = s->sources_ready = s->store_ready = false;
+    if (s->tick_fd >= 0) {
+        close(s->tick_fd); /* after its poll handle closed (uv_run above) */
+        s->tick_fd = -1;
+    }
     removed_close(&s->removed);
     out_batch_free(s->batch);
     free(s->rbuf);

@@ -1,10 +1,11 @@
 /* daemon/server.h: the one struct that owns a running orientd, and its lifecycle.
  *
  * struct server owns the libuv loop (its own, uv_loop_init, never the default loop), the UDP
- * socket, the tick timer, the SIGINT/SIGTERM handles, the configuration, the logger, the
- * counters, the object store, the source table, the cookie key, the subscribers, the removed
- * names and every buffer of the hot paths. Callbacks reach it through handle->data; there is no
- * global state. Handlers (handle.h) and the tick (tick.h) take it as their first argument.
+ * socket, the tick timer (a timerfd watched by a uv_poll), the SIGINT/SIGTERM handles, the
+ * configuration, the logger, the counters, the object store, the source table, the cookie key, the
+ * subscribers, the removed names and every buffer of the hot paths. Callbacks reach it through
+ * handle->data; there is no global state. Handlers (handle.h) and the tick (tick.h) take it as
+ * their first argument.
  *
  * Lifecycle: server_init (binds; nothing printed), server_run (prints the listening line, runs
  * until a signal or server_stop), server_close (frees everything; also after a failed init). */
@@ -41,7 +42,8 @@ struct out_batch;
 struct server {
     uv_loop_t loop;
     uv_udp_t udp;
-    uv_timer_t timer;
+    uv_poll_t timer; /* readable when tick_fd (a timerfd) expires */
+    int tick_fd;     /* CLOCK_MONOTONIC timerfd armed at each absolute deadline: ns precision */
     uv_signal_t sigint, sigterm;
     unsigned open_handles; /* initialized and not yet closed: the close callbacks count down */
     bool loop_ready, stopping;

@@ -1,30 +1,48 @@
 /* daemon/tick.c: the tick schedule, per-tick upkeep and frame fan-out (see tick.h).
  *
- * The timer is one-shot and re-armed every tick for the time left until the next deadline, so
- * the rate follows uv_hrtime rather than libuv's millisecond timer rounding (a repeating 16 ms
- * timer would tick at 62.5 Hz instead of 60). */
+ * The timer is a timerfd armed at each tick's absolute deadline on CLOCK_MONOTONIC (uv_hrtime's
+ * clock), so the rate is exact (a repeating 16 ms libuv timer would tick at 62.5 Hz instead of
+ * 60) and a tick starts within microseconds of its deadline, not up to a millisecond late. */
 #include "tick.h"
 
+#include <errno.h>
+#include <stdint.h>
 #include <stdlib.h>
+#include <sys/timerfd.h>
+#include <time.h>
+#include <unistd.h>
 
 #include "out.h"
 #include "server.h"
 
-/* libuv timers count whole milliseconds of a cached loop time: a tick may fire up to this much
- * after its deadline without being late. */
-#define TICK_TIMER_SLACK_NS 1000000u
-
-static void on_timer(uv_timer_t *t)
+static void on_timer(uv_poll_t *p, int status, int events)
 {
-    tick_run(t->data);
+    (void)events;
+    struct server *s = p->data;
+    if (status < 0) { /* the descriptor broke: polling again would spin */
+        log_write(&s->log, LOG_ERROR, "tick timer: %s", uv_strerror(status));
+        server_stop(s);
+        return;
+    }
+    /* Empty the timerfd (it stays readable until read); nothing to read is a spurious wakeup. */
+    uint64_t expirations;
+    if (read(s->tick_fd, &expirations, sizeof expirations) != sizeof expirations) {
+        return;
+    }
+    tick_run(s);
 }
 
-/* Arms the timer for the next deadline (ms, rounded up so a tick is never early by design). */
-static void arm(struct server *s, uint64_t now_ns)
+/* Arms the timerfd for the absolute deadline s->deadline_ns (fires at once if it has passed). */
+static int arm(struct server *s)
 {
-    uint64_t wait_ns = s->deadline_ns > now_ns ? s->deadline_ns - now_ns : 0;
-    uv_update_time(&s->loop);
-    uv_timer_start(&s->timer, on_timer, (wait_ns + 999999) / 1000000, 0);
+    struct itimerspec its = {
+        .it_interval = {0, 0},
+        .it_value = {(time_t)(s->deadline_ns / 1000000000u), (long)(s->deadline_ns % 1000000000u)},
+    };
+    if (timerfd_settime(s->tick_fd, TFD_TIMER_ABSTIME, &its, NULL) != 0) {
+        return uv_translate_sys_error(errno);
+    }
+    return 0;
 }
 
 int tick_start(struct server *s)
@@ -32,8 +50,8 @@ int tick_start(struct server *s)
     uint64_t now = uv_hrtime();
     s->last_tick_ns = now;
     s->deadline_ns = now + s->period_ns;
-    uv_update_time(&s->loop);
-    return uv_timer_start(&s->timer, on_timer, (s->period_ns + 999999) / 1000000, 0);
+    int rc = arm(s);
+    return rc != 0 ? rc : uv_poll_start(&s->timer, UV_READABLE, on_timer);
 }
 
 /* ---- Upkeep --------------------------------------------------------------------------- */
@@ -183,8 +201,9 @@ void tick_run(struct server *s)
         return;
     }
     uint64_t t0 = uv_hrtime();
-    /* Late: a whole tick slot missed, beyond the timer's 1 ms granularity. */
-    bool late = t0 > s->deadline_ns + s->period_ns + TICK_TIMER_SLACK_NS;
+    /* Late: more than half a period behind its deadline. Keeping the schedule would make the
+     * next tick follow this one closely (a catch-up); the schedule restarts from now instead. */
+    bool late = t0 > s->deadline_ns + s->period_ns / 2;
     double dt = (double)(t0 - s->last_tick_ns) / 1e9;
     s->last_tick_ns = t0;
     s->tick++;
@@ -210,5 +229,11 @@ void tick_run(struct server *s)
     } else {
         s->deadline_ns += s->period_ns;
     }
-    arm(s, t1);
+    int rc = arm(s);
+    if (rc != 0) {
+        /* Cannot happen with a valid descriptor and time; without a tick the daemon is useless,
+         * so say why and stop rather than serve a frozen state. */
+        log_write(&s->log, LOG_ERROR, "tick timer: %s", uv_strerror(rc));
+        server_stop(s);
+    }
 }

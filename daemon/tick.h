@@ -1,10 +1,11 @@
 /* daemon/tick.h: the fixed-rate tick and the broadcast of state frames. Owns the tick schedule
- * (deadlines on uv_hrtime, overruns), the per-tick work (smoothing of moving objects, TTL
- * expiry, subscription expiry) and the encoding and fan-out of one frame per subscriber group.
+ * (absolute deadlines on uv_hrtime's clock, a timerfd, overruns), the per-tick work (smoothing of
+ * moving objects, TTL expiry, subscription expiry) and the encoding and fan-out of one frame per
+ * subscriber group.
  *
- * Each tick advances moving objects by the real elapsed time. A tick that starts a whole period
- * late, or runs longer than a period, counts as an overrun; the schedule then restarts from now
- * (never a burst of catch-up ticks). A group frames every `every` ticks: full on its first
+ * Each tick advances moving objects by the real elapsed time. A tick that starts more than half
+ * a period late, or runs longer than a period, counts as an overrun; the schedule then restarts
+ * from now (never a burst of catch-up ticks). A group frames every `every` ticks: full on its first
  * frame, after a member joined and every --keyframe-ms; otherwise a delta of the objects whose
  * shown orientation changed since its previous frame (the store's CHANGED list) and the names
  * removed since then. The frame is encoded once into the server's arena and sent to every

@@ -1,5 +1,6 @@
 """Subscriptions: the cookie handshake, bad cookies, filters, hz, expiry, renewal,
 unsubscribe, frame sizes, keyframes repairing a lost delta, and 100 subscribers at once."""
+import signal
 import time
 import unittest
 
@@ -164,6 +165,27 @@ class Streams(unittest.TestCase):
             r = c.subscribe()
             self.assertEqual((r["op"], r["code"]), ("error", "too_many_subscribers"))
             self.assertEqual(a.subscribe()["op"], "subscribed", "renewal at the limit")
+
+
+class Ticks(unittest.TestCase):
+    def test_a_stalled_tick_counts_an_overrun_and_is_not_caught_up_with_a_burst(self):
+        hz = 100
+        with Daemon("--tick-hz", str(hz)) as d, d.client() as c:
+            c.subscribe()
+            before = c.frames(n=5)
+            overruns = c.stats()["overruns"]
+            d.proc.send_signal(signal.SIGSTOP)  # the loop misses about 10 ticks
+            time.sleep(0.1)
+            d.proc.send_signal(signal.SIGCONT)
+            after = c.frames(n=20)
+            ts = [f.t for f in before + after]
+            gaps = [b - a for a, b in zip(ts, ts[1:])]
+            self.assertGreater(max(gaps), 0.08, "the stall is not visible")
+            # after the stall the ticks keep their period: no two in quick succession
+            self.assertGreater(min(gaps), 0.5 / hz, gaps)
+            ticks = [f.tick for f in before + after]
+            self.assertEqual(ticks, list(range(ticks[0], ticks[0] + len(ticks))))
+            self.assertGreater(c.stats()["overruns"], overruns)
 
 
 class FanOut(unittest.TestCase):
