@@ -267,6 +267,8 @@ static void reset_window(struct monitor *m, uint64_t now)
 static void on_refresh(uv_timer_t *t)
 {
     struct monitor *m = t->data;
+    if (m->s->done) /* the session has ended: its last table is out */
+        return;
     uint64_t now = uv_hrtime();
     double secs = (double)(now - m->window_ns) / 1e9;
     size_t n = visible_rows(m);

@@ -413,6 +413,12 @@ enum conn_result conn_call_raw(struct conn *c, const char *buf, size_t len, char
     return wait_call(c, &k, conn_start_raw(c, buf, len, on_call_reply, &k));
 }
 
+void conn_cancel(struct conn *c)
+{
+    uv_timer_stop(&c->timer);
+    c->pend.active = false;
+}
+
 double conn_elapsed(const struct conn *c)
 {
     return (double)(uv_hrtime() - c->pend.sent_ns) / 1e9;

@@ -124,6 +124,10 @@ enum conn_result conn_call(struct conn *c, const struct msg_request *req, char *
 enum conn_result conn_call_raw(struct conn *c, const char *buf, size_t len, char *reply, size_t cap,
                                size_t *reply_len, struct msg_reply *rep);
 
+/* Forgets the pending request, if any: its callback will not be called, a late reply goes to
+ * the datagram handler. For a command that ends while a request is in flight. */
+void conn_cancel(struct conn *c);
+
 /* Seconds between the last send of the pending (or just answered) request and now. */
 double conn_elapsed(const struct conn *c);
 

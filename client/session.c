@@ -186,6 +186,7 @@ static void init_handles(struct session *s)
 
 static void close_handles(struct session *s)
 {
+    conn_cancel(s->c); /* a reply now must not reach a closed session */
     uv_close((uv_handle_t *)&s->renew, NULL);
     uv_close((uv_handle_t *)&s->duration, NULL);
     uv_close((uv_handle_t *)&s->sigint, NULL);
@@ -219,9 +220,9 @@ int session_run(struct session *s, struct conn *c, const struct cli_args *a,
             fprintf(stderr, "orientctl: subscribed for %g s at %g Hz (every %u ticks)\n",
                     rep.expires, rep.hz, (unsigned)rep.every);
         granted(s, &rep);
-        if (s->stopping) { /* a signal came during the subscribe */
+        if (s->stopping) { /* a signal or the last frame came with the subscribed reply */
             uv_timer_stop(&s->renew);
-            start_unsubscribe(s);
+            session_request_finished(s);
         } else if (a->duration > 0)
             uv_timer_start(&s->duration, on_duration, (uint64_t)(a->duration * 1e3 + 0.5), 0);
         while (!s->done)

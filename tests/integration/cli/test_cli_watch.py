@@ -190,6 +190,21 @@ class Watch(unittest.TestCase):
         self.assertIn('< {"op":"subscribed"', r.err)
 
 
+class Race(unittest.TestCase):
+    def test_a_frame_read_with_the_subscribed_reply_still_ends_watch_cleanly(self):
+        # At 1000 ticks/s the first frame often arrives in the same socket read as the
+        # subscribed reply, so --count 1 stops while the subscribe call is still returning.
+        with Daemon("--tick-hz", "1000") as d:
+            run("-p", d.port, "set", "race/a", "--quat", "1", "0", "0", "0")
+            for i in range(15):
+                r = run("-p", d.port, "watch", "--count", "1")
+                self.assertEqual(r.rc, 0, (i, r))
+                clitest.check_clean(self, r.err)
+                self.assertEqual(len(r.lines()), 1, r)
+            with d.client() as c:
+                self.assertTrue(wait_until(lambda: c.stats()["subscribers"] == 0, 3.0))
+
+
 class Renewal(unittest.TestCase):
     def test_watch_renews_its_subscription_before_it_expires(self):
         with Daemon("--sub-timeout", "1", "--tick-hz", "50") as d:
