@@ -276,7 +276,10 @@ static void on_refresh(uv_timer_t *t)
         print_json(m, n, secs, now);
     else
         print_human(m, n, secs, now);
-    fflush(stdout);
+    if (fflush(stdout) != 0 || ferror(stdout)) { /* the reader is gone: end cleanly */
+        session_stop(m->s, CLI_OK);
+        return;
+    }
     reset_window(m, now);
     if (m->oom) {
         fprintf(stderr, "orientctl: monitor: out of memory\n");

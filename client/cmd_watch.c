@@ -93,7 +93,10 @@ static void watch_on_frame(struct session *s, const char *buf, size_t len,
         w->tick = hdr->tick;
     }
     watch_print(w, buf, len, hdr);
-    fflush(stdout);
+    if (fflush(stdout) != 0 || ferror(stdout)) { /* the reader is gone: end cleanly */
+        session_stop(s, CLI_OK);
+        return;
+    }
     if (limit && w->frames == limit && hdr->part + 1 >= hdr->parts)
         session_stop(s, CLI_OK);
 }

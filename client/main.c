@@ -1,10 +1,14 @@
 /* orientctl entry point: parse the command line, run the command, exit with its status. */
+#include <signal.h>
 #include <stdlib.h>
 
 #include "cli.h"
 
 int main(int argc, char **argv)
 {
+    /* A reader that goes away (orientctl watch | head -3) shows up as a write error, which
+     * watch and monitor answer by unsubscribing, instead of a SIGPIPE that kills at once. */
+    signal(SIGPIPE, SIG_IGN);
     struct cli_args args;
     int rc =
         cli_parse(argc, argv, getenv("ORIENT_HOST"), getenv("ORIENT_PORT"), &args, stdout, stderr);

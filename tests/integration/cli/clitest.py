@@ -114,7 +114,10 @@ class Background:
     def kill(self):
         if self.proc.poll() is None:
             self.proc.kill()
-            self.proc.communicate()
+            self.proc.wait()
+        for f in (self.proc.stdout, self.proc.stderr):
+            if not f.closed:
+                f.close()
 
 
 class Silent:

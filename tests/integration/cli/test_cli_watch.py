@@ -115,6 +115,20 @@ class Watch(unittest.TestCase):
         self.assertIn("unsubscribed", r.err)
         self.assertEqual(self.subscribers(), 0)
 
+    def test_watch_ends_cleanly_when_its_reader_goes_away(self):
+        self.set("wp/a", [1, 0, 0, 0])
+        w = self.bg("watch", "wp/*")
+        try:
+            self.assertTrue(w.read_lines(1, 5.0))
+            w.proc.stdout.close()  # like `orientctl watch | head -1` once head has its line
+            rc = w.proc.wait(5.0)
+            err = w.proc.stderr.read().decode(errors="replace")
+        finally:
+            w.kill()
+        self.assertEqual(rc, 0, err)
+        clitest.check_clean(self, err)
+        self.assertTrue(wait_until(lambda: self.subscribers() == 0, 3.0))
+
     def test_watch_shows_a_removed_name(self):
         self.set("wr/a", [1, 0, 0, 0])
         w = self.bg("watch", "wr/*")
