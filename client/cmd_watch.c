@@ -35,7 +35,8 @@ static void watch_on_object(void *ctx, const char *name, size_t len, quat q)
         v[4] = e.x * k, v[5] = e.y * k, v[6] = e.z * k;
         n = 7;
     }
-    printf("%-8llu %-*.*s", (unsigned long long)w->hdr->tick, w->name_width, (int)len, name);
+    /* A space after the name; out_nums gives non-negative numbers another, so signs align. */
+    printf("%-8llu %-*.*s ", (unsigned long long)w->hdr->tick, w->name_width, (int)len, name);
     out_nums(stdout, v, n, OUT_NUM_WIDTH);
     fputc('\n', stdout);
 }

@@ -54,7 +54,7 @@ class Watch(unittest.TestCase):
 
     def test_watch_prints_aligned_lines_of_the_first_full_frame_for_its_globs(self):
         self.set("wa/one", [1, 0, 0, 0])
-        self.set("wa/a-much-longer-name-than-sixteen", [0, 1, 0, 0])
+        self.set("wa/a-much-longer-name-than-sixteen", [-0.6, 0, 0.8, 0])
         self.set("wb/other", [0, 0, 1, 0])
         r = self.ctl("watch", "wa/*", "--count", "1")
         self.assertEqual(r.rc, 0, r)
@@ -62,9 +62,10 @@ class Watch(unittest.TestCase):
         self.assertEqual(sorted(n for _, n, _, _ in rows),
                          ["wa/a-much-longer-name-than-sixteen", "wa/one"])
         self.assertEqual(len({t for t, _, _, _ in rows}), 1)
-        # the numbers start in the same column on every line
-        starts = {len(re.match(r"^\d+ +\S+ +", l).group(0)) for l in r.lines()}
+        # the numbers start in the same column on every line, a minus sign one to the left
+        starts = {len(re.match(r"^\d+ +\S+ +-?", l).group(0)) for l in r.lines()}
         self.assertEqual(len(starts), 1, r.out)
+        self.assertIn("wa/a-much-longer-name-than-sixteen -0.6", r.out)
 
     def test_watch_count_prints_whole_frames_of_several_datagrams(self):
         names = ["wm/%03d" % i for i in range(80)]
