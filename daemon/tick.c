@@ -119,8 +119,9 @@ static bool fill_frame(struct server *s, const struct sub_group *g, struct msg_f
             }
         }
     }
-    /* Removed since the previous frame, newest last; a name re-created since is live again. */
-    size_t nr = removed_count(&s->removed);
+    /* Removed since the previous frame, newest last; a name re-created since is live again. A
+     * group's first frame has no previous one: its members have nothing to remove. */
+    size_t nr = g->last_frame_tick == 0 ? 0 : removed_count(&s->removed);
     for (size_t i = nr; i-- > 0;) {
         const struct removed_entry *e = removed_at(&s->removed, i);
         if (e->tick <= g->last_frame_tick) {
