@@ -356,17 +356,17 @@ static int apply_global(struct parse *p, enum cli_opt_id id, const char *v)
     return usage(p, "internal: unhandled option");
 }
 
-static int apply_orient(struct parse *p, enum args_orient_form form, char **vals)
+static int apply_orient(struct parse *p, enum args_orient_form form, const char *const *vals)
 {
     char err[ARGS_ERR_MAX];
     if (p->orient_forms++ > 0)
         return usage(p, "give only one of --quat, --axis-angle, --rotvec, --euler");
-    if (!args_orient_numbers(&p->a->orient, form, (const char *const *)vals, err, sizeof err))
+    if (!args_orient_numbers(&p->a->orient, form, vals, err, sizeof err))
         return usage(p, "%s", err);
     return CLI_OK;
 }
 
-static int apply_command_opt(struct parse *p, enum cli_opt_id id, char **vals)
+static int apply_command_opt(struct parse *p, enum cli_opt_id id, const char *const *vals)
 {
     struct cli_args *a = p->a;
     char err[ARGS_ERR_MAX];
@@ -457,12 +457,12 @@ static int parse_option(struct parse *p, int argc, char **argv, int *i)
         return usage(p, "unknown option %s", name);
     }
 
-    char *vals[4];
+    const char *vals[4] = {"", "", "", ""}; /* the table gives each option its nargs values */
     int have = 0;
     if (eq) {
         if (o->nargs != 1)
             return usage(p, "%s does not take \"=value\"", name);
-        vals[have++] = (char *)eq + 1;
+        vals[have++] = eq + 1;
     }
     while (have < o->nargs) {
         if (*i + 1 >= argc)

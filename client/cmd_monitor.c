@@ -40,10 +40,10 @@ struct monitor {
     uint64_t frames_sec, frames_total, lost_total;
     bool have_tick;
     uint64_t tick;
-    struct monitor_stat stats[MONITOR_STATS_MAX];
-    size_t n_stats, n_stats_new;
+    struct monitor_stat stats[MONITOR_STATS_MAX]; /* the last complete stats reply */
+    struct monitor_stat fresh[MONITOR_STATS_MAX]; /* the one being parsed */
+    size_t n_stats, n_fresh;
     bool tty;
-    struct monitor_stat *collect; /* while parsing a stats reply */
     struct objtab_entry **sorted;
     size_t sorted_cap;
     bool oom;
@@ -119,9 +119,9 @@ static void monitor_on_frame(struct session *s, const char *buf, size_t len,
 static void monitor_on_stat(void *ctx, const char *key, double value)
 {
     struct monitor *m = ctx;
-    if (m->n_stats_new == MONITOR_STATS_MAX)
+    if (m->n_fresh == MONITOR_STATS_MAX)
         return;
-    struct monitor_stat *st = &m->collect[m->n_stats_new++];
+    struct monitor_stat *st = &m->fresh[m->n_fresh++];
     snprintf(st->key, sizeof st->key, "%s", key);
     st->value = value;
 }
@@ -132,14 +132,12 @@ static void on_stats(struct conn *c, enum conn_result r, const char *buf, size_t
     struct monitor *m = ctx;
     (void)c;
     if (r == CONN_REPLY && rep->op == MSG_REPLY_STATS) {
-        struct monitor_stat fresh[MONITOR_STATS_MAX];
         struct msg_reply parsed;
         struct msg_reply_handlers h = {.ctx = m, .stat = monitor_on_stat};
-        m->collect = fresh;
-        m->n_stats_new = 0;
+        m->n_fresh = 0;
         if (msg_parse_reply(buf, len, &parsed, &h, NULL) == MSG_OK) {
-            memcpy(m->stats, fresh, m->n_stats_new * sizeof fresh[0]);
-            m->n_stats = m->n_stats_new;
+            memcpy(m->stats, m->fresh, m->n_fresh * sizeof m->fresh[0]);
+            m->n_stats = m->n_fresh;
         }
     }
     session_request_finished(m->s);

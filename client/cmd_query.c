@@ -140,7 +140,6 @@ int cmd_get(const struct cli_args *args)
 /* ---- list ------------------------------------------------------------------------------ */
 
 struct list_ctx {
-    const struct cli_args *a;
     cJSON *names; /* --json: every name; NULL otherwise */
     char last[MSG_NAME_MAX + 1];
     size_t count; /* names in the current page */
@@ -197,7 +196,7 @@ int cmd_list(const struct cli_args *args)
         req.filters[0].len = (uint8_t)n;
         req.n_filters = 1;
     }
-    struct list_ctx l = {.a = args};
+    struct list_ctx l = {0};
     if (args->json && !(l.names = cJSON_CreateArray())) {
         fprintf(stderr, "orientctl: out of memory\n");
         return CLI_ENOREPLY;

@@ -17,7 +17,6 @@
 
 struct watch {
     const struct cli_args *a;
-    struct session *s;
     uint64_t frames; /* frames (distinct ticks) started */
     uint64_t tick;   /* the current frame's tick */
     int name_width;  /* grows to the longest name seen so far, so columns stay aligned */
@@ -106,7 +105,7 @@ int cmd_watch(const struct cli_args *args)
 {
     struct conn c;
     struct session s;
-    struct watch w = {.a = args, .s = &s, .name_width = WATCH_NAME_WIDTH};
+    struct watch w = {.a = args, .name_width = WATCH_NAME_WIDTH};
     if (conn_open(&c, args->host, args->port, args->timeout_ms, args->verbose) != 0) {
         conn_close(&c);
         return CLI_ENOREPLY;
