@@ -51,6 +51,8 @@ struct monitor {
 
 /* ---- Frames ---------------------------------------------------------------------------- */
 
+static void ask_stats(struct monitor *m);
+
 static void charge_gap(struct monitor *m, uint64_t missed)
 {
     m->lost_total += missed;
@@ -106,6 +108,8 @@ static void monitor_on_frame(struct session *s, const char *buf, size_t len,
 {
     struct monitor *m = ctx;
     (void)s;
+    if (!m->have_tick) /* the first frame: counters for the first table too */
+        ask_stats(m);
     if (!m->have_tick || hdr->tick != m->tick)
         new_frame(m, hdr->tick);
     struct msg_reply rep;

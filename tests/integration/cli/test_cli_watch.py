@@ -318,6 +318,7 @@ class Monitor(unittest.TestCase):
             clitest.check_clean(self, m.err)
             blocks = [b.split("\n") for b in m.out.strip().split("\n\n")]
             self.assertEqual(len(blocks), 2, m.out)
+            self.assertIn("daemon: objects=1 ", blocks[0][-1])  # counters from the first table
             head, row, summary = blocks[-1]
             self.assertEqual(head.split()[:5], ["NAME", "UPD/S", "FRM/S", "LOST", "AGE"])
             self.assertEqual(row.split()[0], "mt/a")
