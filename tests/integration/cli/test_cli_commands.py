@@ -139,6 +139,14 @@ class Commands(unittest.TestCase):
             self.assertLess(qangle(self.target(name), want), EPS, name)
         self.assertGreater(qangle(qmul(delta, q0), qmul(q0, delta)), 0.1)
 
+    def test_rotate_with_v_confirms_and_with_json_prints_the_ack(self):
+        r = self.ok("-v", "rotate", "rot/v", "--euler", "0", "0", "10", "--deg", "--local")
+        self.assertEqual(r.out, "")
+        self.assertIn("rotate rot/v", r.err)
+        self.assertIn("(local)", r.err)
+        ack = json.loads(self.ok("--json", "rotate", "rot/v", "--rotvec", "0", "0", "0.1").out)
+        self.assertEqual(ack["op"], "ack")
+
     def test_rotate_of_an_unknown_name_starts_from_identity(self):
         self.ok("rotate", "rot/new", "--rotvec", "0.2", "0", "0")
         self.assertLess(qangle(self.target("rot/new"), axis_angle([1, 0, 0], 0.2)), EPS)
@@ -210,10 +218,12 @@ class Commands(unittest.TestCase):
         self.assertLess(j[0]["rtt_ms"], 1000)
         self.assertLessEqual(j[0]["t"], j[1]["t"])
 
-    def test_send_prints_the_raw_reply(self):
-        r = self.ok("send", '{"op":"ping","id":"raw-1"}')
-        p = json.loads(r.out)
-        self.assertEqual((p["op"], p["id"]), ("pong", "raw-1"))
+    def test_send_prints_the_raw_reply_in_both_forms(self):
+        for extra in ([], ["--json"]):
+            r = self.ok(*extra, "send", '{"op":"ping","id":"raw-1"}')
+            self.assertEqual(len(r.lines()), 1)
+            p = json.loads(r.out)
+            self.assertEqual((p["op"], p["id"]), ("pong", "raw-1"))
 
     def test_send_of_a_bad_request_prints_the_error_and_exits_1(self):
         r = self.ctl("send", '{"op":"frobnicate","id":2,"pad":"%s"}' % ("x" * 60))
