@@ -9,6 +9,7 @@
 #include <arpa/inet.h>
 #include <errno.h>
 #include <getopt.h>
+#include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -23,6 +24,7 @@ typedef struct {
     const char *frame_file;
     double hz;
     double seconds;
+    bool restart; /* after a late tick wait a whole period (orientd's rule), else go on at once */
 } blast_opts;
 
 typedef struct {
@@ -35,8 +37,12 @@ typedef struct {
 
 static void blast_usage(FILE *out)
 {
-    fprintf(out, "usage: orient-load blast --ports-file F --frame FILE [--hz 60] [--seconds 2]\n"
-                 "Prints: sent=N drops=D ticks=T overruns=O seconds=S\n");
+    fprintf(out,
+            "usage: orient-load blast --ports-file F --frame FILE [--hz 60] [--seconds 2]\n"
+            "                         [--overrun restart|continue]\n"
+            "  --overrun   after a tick longer than the period: restart the schedule a whole\n"
+            "              period later, as orientd does (default), or start the next at once\n"
+            "Prints: sent=N drops=D ticks=T overruns=O seconds=S\n");
 }
 
 static int blast_parse(int argc, char **argv, blast_opts *o)
@@ -45,9 +51,10 @@ static int blast_parse(int argc, char **argv, blast_opts *o)
                                           {"frame", required_argument, 0, 'f'},
                                           {"hz", required_argument, 0, 'z'},
                                           {"seconds", required_argument, 0, 's'},
+                                          {"overrun", required_argument, 0, 'o'},
                                           {"help", no_argument, 0, 'h'},
                                           {0, 0, 0, 0}};
-    *o = (blast_opts){.hz = 60, .seconds = 2};
+    *o = (blast_opts){.hz = 60, .seconds = 2, .restart = true};
     int c;
     while ((c = getopt_long(argc, argv, "", longs, NULL)) != -1) {
         switch (c) {
@@ -62,6 +69,13 @@ static int blast_parse(int argc, char **argv, blast_opts *o)
             break;
         case 's':
             o->seconds = load_arg_double("--seconds", optarg, 0.01, 3600);
+            break;
+        case 'o':
+            if (strcmp(optarg, "restart") != 0 && strcmp(optarg, "continue") != 0) {
+                blast_usage(stderr);
+                return -1;
+            }
+            o->restart = strcmp(optarg, "restart") == 0;
             break;
         case 'h':
             blast_usage(stdout);
@@ -193,8 +207,14 @@ static int blast_run(const blast_opts *o, const blast_plan *p)
         next += period;
         now = load_now_ns();
         if (now > next) {
-            overruns++; /* late: start the next tick now, never a burst of catch-up ticks */
-            next = now;
+            /* Late: never a burst of catch-up ticks. orientd's rule (restart) waits a whole
+             * period from now; continue starts the next tick at once. */
+            overruns++;
+            next = o->restart ? now + period : now;
+            if (o->restart) {
+                load_sleep_until(next);
+                now = load_now_ns();
+            }
         } else {
             load_sleep_until(next);
             now = load_now_ns();
