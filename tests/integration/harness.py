@@ -23,7 +23,8 @@ Client(addr, family=None, bind_port=0)
     .recv(timeout=1.0) -> (dict or None if not JSON, raw bytes) or None on timeout.
     .recv_json(timeout=1.0) -> dict or None on timeout (non-JSON datagrams are skipped).
     .request(msg, timeout=1.0) -> the first reply that is not a state frame (dict), or None.
-        If msg has an "id", waits for the reply with that id.
+        If msg has an "id", waits for the reply with that id. State frames that arrive
+        meanwhile are kept, in order, for recv()/frames() (other replies are dropped).
     .handshake(msg, timeout=1.0) -> reply: sends msg (padded so the challenge may be sent), and
         if the answer is a challenge, sends it again with the cookie. Returns the final reply.
     .cookie() -> a fresh cookie for this socket's address (from the challenge that a padded
@@ -43,6 +44,7 @@ load_malformed(path=None) -> [(code, description, datagram bytes)] from tests/fu
 Quaternion helpers (w-first lists): qmul, qconj, qnorm, qnormalize, qangle, qslerp,
     axis_angle(axis, angle) -> q
 """
+import collections
 import json
 import math
 import os
@@ -248,6 +250,8 @@ class Client:
         self.sent_datagrams = self.recv_datagrams = 0
         self._assembler = FrameAssembler()
         self._next_id = 1
+        # state frames that arrived while request() waited for its reply, oldest first
+        self._stash = collections.deque(maxlen=100000)
 
     def close(self):
         self.sock.close()
@@ -267,6 +271,11 @@ class Client:
         return len(data)
 
     def recv(self, timeout=1.0):
+        if self._stash:
+            return self._stash.popleft()
+        return self._recv_sock(timeout)
+
+    def _recv_sock(self, timeout):
         r, _, _ = select.select([self.sock], [], [], max(0.0, timeout))
         if not r:
             return None
@@ -300,10 +309,15 @@ class Client:
         want = msg.get("id") if isinstance(msg, dict) else None
         deadline = time.monotonic() + timeout
         while True:
-            r = self.recv_json(deadline - time.monotonic())
-            if r is None:
+            got = self._recv_sock(deadline - time.monotonic())
+            if got is None:
                 return None
+            r = got[0]
+            if r is None:
+                continue
             if r.get("op") == "state":
+                # kept for recv()/frames(): a request in the middle of a stream loses no frame
+                self._stash.append(got)
                 continue
             if want is not None and r.get("id") != want:
                 continue

@@ -65,6 +65,28 @@ class Follow(unittest.TestCase):
             self.assertLess(qangle(series[-1][2], Q1), 1e-9)
             self.assertEqual(c.stats()["moving"], 0)
 
+    def test_max_dps_caps_the_angular_speed(self):
+        rate = 2.0  # rad/s
+        with Daemon("--tick-hz", "100", "--smoothing-ms", "1", "--max-dps",
+                    str(math.degrees(rate)), "--keyframe-ms", "60000") as d, d.client() as c:
+            c.subscribe(["m"])
+            c.request({"op": "set", "name": "m", "q": Q0, "ack": True, "id": 1})
+            first = c.frames(until=lambda f: "m" in f.objects, duration=2)
+            c.request({"op": "set", "name": "m", "q": Q1, "ack": True, "id": 2})
+            frames = first[-1:] + c.frames(until=lambda f: qangle(f.objects.get("m", Q0), Q1)
+                                           < 1e-9, duration=2)
+            series = state_series(frames, "m")
+            capped = 0
+            for (_, t0, s0, _), (_, t1, s1, _) in zip(series, series[1:]):
+                step = qangle(s0, s1)
+                # frames carry t to the microsecond: dt is known within 2 us
+                self.assertLessEqual(step, rate * (t1 - t0 + 2e-6))
+                if qangle(s1, Q1) > 1e-6 and step > 0:
+                    self.assertAlmostEqual(step, rate * (t1 - t0), delta=rate * 2e-6)
+                    capped += 1
+            self.assertGreater(capped, 30)  # 1 rad at 2 rad/s: about 50 ticks
+            self.assertLess(qangle(series[-1][2], Q1), 1e-9)
+
     def test_snap_is_immediate(self):
         with Daemon("--tick-hz", "100") as d, d.client() as c:
             c.subscribe()
