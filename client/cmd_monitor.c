@@ -5,7 +5,13 @@
  * Losses are gaps in the tick numbers: frames come every `every` ticks (the subscribed reply
  * says), so a jump of k * every ticks means k - 1 frames did not arrive. They are charged to
  * the objects the frame before the gap carried (the ones that were moving, hence would have
- * been in the missing frames too). */
+ * been in the missing frames too).
+ *
+ * Ages: a frame says nothing of when an object was last updated, so the age of an object is
+ * the time since its orientation last changed in the frames received; for one not seen
+ * changing yet (a settled object in the first full frame) it is the daemon's age from a get,
+ * asked for at most MONITOR_PROBES_PER_S objects a second, one request at a time after the
+ * stats, so renewals are never starved. Until then the age is unknown ("-", null). */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -19,6 +25,8 @@
 #define MONITOR_REFRESH_MS   1000
 #define MONITOR_STATS_MAX    128
 #define MONITOR_STAT_KEY_MAX 64
+/* gets for the age of objects not seen changing, per refresh: ~0.2 ms each on loopback */
+#define MONITOR_PROBES_PER_S 32
 
 /* The daemon counters of the summary row, when its stats reply has them. */
 static const char *const summary_keys[] = {
@@ -46,12 +54,15 @@ struct monitor {
     bool tty;
     struct objtab_entry **sorted;
     size_t sorted_cap;
+    size_t probe_cursor;  /* next slot to look at for an unknown age */
+    unsigned probes_left; /* this second's budget of age gets */
     bool oom;
 };
 
 /* ---- Frames ---------------------------------------------------------------------------- */
 
 static void ask_stats(struct monitor *m);
+static void ask_age(struct monitor *m);
 
 static void charge_gap(struct monitor *m, uint64_t missed)
 {
@@ -88,6 +99,7 @@ static void monitor_on_object(void *ctx, const char *name, size_t len, quat q)
     if (created || memcmp(&e->q, &q, sizeof q) != 0) {
         e->changes_sec++;
         e->changed_ns = uv_hrtime();
+        e->age_known = !created; /* first sight: when it last changed is not known yet */
         e->q = q;
     }
     e->last_tick = m->tick;
@@ -118,7 +130,7 @@ static void monitor_on_frame(struct session *s, const char *buf, size_t len,
     (void)msg_parse_reply(buf, len, &rep, &h, NULL); /* conn already parsed it once */
 }
 
-/* ---- The daemon's counters --------------------------------------------------------------- */
+/* ---- The daemon's counters, then the ages ---------------------------------------------- */
 
 static void monitor_on_stat(void *ctx, const char *key, double value)
 {
@@ -145,6 +157,7 @@ static void on_stats(struct conn *c, enum conn_result r, const char *buf, size_t
         }
     }
     session_request_finished(m->s);
+    ask_age(m);
 }
 
 static void ask_stats(struct monitor *m)
@@ -164,6 +177,51 @@ static const struct monitor_stat *find_stat(const struct monitor *m, const char 
     return NULL;
 }
 
+/* ---- Ages of objects not seen changing ---------------------------------------------------- */
+
+static void on_age(struct conn *c, enum conn_result r, const char *buf, size_t len,
+                   const struct msg_reply *rep, void *ctx)
+{
+    struct monitor *m = ctx;
+    (void)c, (void)buf, (void)len;
+    if (r == CONN_REPLY && rep->op == MSG_REPLY_OBJECT) {
+        struct objtab_entry *e = objtab_find(&m->tab, rep->name, rep->name_len);
+        uint64_t now = uv_hrtime(), age_ns = (uint64_t)(rep->age * 1e9);
+        if (e && !e->age_known) {
+            e->changed_ns = now > age_ns ? now - age_ns : 0;
+            e->age_known = true;
+        }
+    }
+    session_request_finished(m->s);
+    ask_age(m);
+}
+
+/* The next entry whose age is unknown and not yet asked for, from the cursor on; NULL at the
+ * end of the table (the cursor starts over on the next refresh). */
+static struct objtab_entry *next_unknown_age(struct monitor *m)
+{
+    for (; m->probe_cursor < m->tab.cap; m->probe_cursor++) {
+        struct objtab_entry *e = &m->tab.slots[m->probe_cursor];
+        if (e->name_len && !e->age_known && !e->age_asked && !e->removed)
+            return e;
+    }
+    return NULL;
+}
+
+static void ask_age(struct monitor *m)
+{
+    if (m->probes_left == 0 || m->s->stopping || m->c->pend.active)
+        return;
+    struct objtab_entry *e = next_unknown_age(m);
+    if (!e)
+        return;
+    struct msg_request req = {.op = MSG_OP_GET, .name_len = e->name_len};
+    memcpy(req.name, e->name, e->name_len + 1);
+    e->age_asked = true;
+    m->probes_left--;
+    (void)conn_start(m->c, &req, on_age, m);
+}
+
 /* ---- Output ---------------------------------------------------------------------------- */
 
 static double rate(uint64_t n, double secs)
@@ -181,9 +239,11 @@ static void print_human(struct monitor *m, size_t n, double secs, uint64_t now)
     for (size_t i = 0; i < n; i++) {
         struct objtab_entry *e = m->sorted[i];
         changes += e->changes_sec;
-        printf("%-24s %7.1f %7.1f %6llu %9.3f ", e->name, rate(e->changes_sec, secs),
-               rate(e->frames_sec, secs), (unsigned long long)e->lost,
-               (double)(now - e->changed_ns) / 1e9);
+        char age[16] = "-";
+        if (e->age_known)
+            snprintf(age, sizeof age, "%.3f", (double)(now - e->changed_ns) / 1e9);
+        printf("%-24s %7.1f %7.1f %6llu %9s ", e->name, rate(e->changes_sec, secs),
+               rate(e->frames_sec, secs), (unsigned long long)e->lost, age);
         out_quat(stdout, e->q, OUT_NUM_WIDTH);
         fputc('\n', stdout);
     }
@@ -208,7 +268,10 @@ static cJSON *json_row(const struct objtab_entry *e, double secs, uint64_t now)
     cJSON_AddNumberToObject(o, "updates_per_s", rate(e->changes_sec, secs));
     cJSON_AddNumberToObject(o, "frames_per_s", rate(e->frames_sec, secs));
     cJSON_AddNumberToObject(o, "lost", (double)e->lost);
-    cJSON_AddNumberToObject(o, "age", (double)(now - e->changed_ns) / 1e9);
+    if (e->age_known)
+        cJSON_AddNumberToObject(o, "age", (double)(now - e->changed_ns) / 1e9);
+    else
+        cJSON_AddNullToObject(o, "age");
     cJSON_AddItemToObject(o, "q", out_json_quat(e->q));
     return o;
 }
@@ -283,6 +346,8 @@ static void on_refresh(uv_timer_t *t)
         return;
     }
     reset_window(m, now);
+    m->probes_left = MONITOR_PROBES_PER_S;
+    m->probe_cursor = 0;
     if (m->oom) {
         fprintf(stderr, "orientctl: monitor: out of memory\n");
         session_stop(m->s, CLI_ENOREPLY);
@@ -304,6 +369,7 @@ int cmd_monitor(const struct cli_args *args)
     m->s = &s;
     m->c = &c;
     m->tty = isatty(STDOUT_FILENO) && !args->json;
+    m->probes_left = MONITOR_PROBES_PER_S;
     objtab_init(&m->tab);
     int rc = CLI_ENOREPLY;
     if (conn_open(&c, args->host, args->port, args->timeout_ms, args->verbose) == 0) {

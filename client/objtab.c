@@ -33,6 +33,14 @@ static struct objtab_entry *probe(struct objtab_entry *slots, size_t cap, const 
     }
 }
 
+struct objtab_entry *objtab_find(const struct objtab *t, const char *name, size_t len)
+{
+    if (t->cap == 0 || len == 0 || len > MSG_NAME_MAX)
+        return NULL;
+    struct objtab_entry *e = probe(t->slots, t->cap, name, len);
+    return e->name_len ? e : NULL;
+}
+
 static bool grow(struct objtab *t)
 {
     size_t cap = t->cap ? t->cap * 2 : OBJTAB_MIN_CAP;

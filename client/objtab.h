@@ -16,7 +16,9 @@ struct objtab_entry {
     char name[MSG_NAME_MAX + 1]; /* NUL-terminated */
     uint8_t name_len;            /* 0 marks a free slot */
     quat q;                      /* the last orientation received */
-    uint64_t changed_ns;         /* uv_hrtime when q last changed */
+    uint64_t changed_ns;         /* uv_hrtime when q last changed (or was last updated) */
+    bool age_known;              /* changed_ns is known: a change seen, or the daemon's age */
+    bool age_asked;              /* a get for its age was sent */
     uint64_t frames_sec;         /* frames that carried it */
     uint64_t changes_sec;        /* frames that changed q */
     uint64_t lost;               /* frames it missed since the start */
@@ -36,6 +38,9 @@ void objtab_init(struct objtab *t);
 /* The entry for name (len bytes, a valid name), created zeroed when absent (*created set).
  * NULL when out of memory. */
 struct objtab_entry *objtab_get(struct objtab *t, const char *name, size_t len, bool *created);
+
+/* The entry for name, or NULL if there is none. */
+struct objtab_entry *objtab_find(const struct objtab *t, const char *name, size_t len);
 
 /* Fills out (room for t->count pointers) with every entry, sorted by name; returns the count. */
 size_t objtab_sorted(const struct objtab *t, struct objtab_entry **out);

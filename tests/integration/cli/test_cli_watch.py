@@ -310,6 +310,20 @@ class Monitor(unittest.TestCase):
             (row,) = last["objects"]  # moving (follow) all along: in every frame it missed
             self.assertEqual(row["lost"], expected)
 
+    def test_monitor_gives_a_settled_object_the_daemons_age(self):
+        with Daemon() as d, d.client() as c:
+            c.request({"op": "set", "name": "ma/a", "q": [0, 0, 0, 1], "ack": True, "id": 1})
+            age = lambda: c.handshake({"op": "get", "name": "ma/a", "id": "g"})["age"]
+            self.assertTrue(wait_until(lambda: age() > 0.5, 5.0, interval=0.05))
+            before = age()
+            m = run("-p", d.port, "--json", "monitor", "--duration", "1.3")
+            self.assertEqual(m.rc, 0, m)
+            (row,) = json.loads(m.lines()[-1])["objects"]
+            self.assertIsNotNone(row["age"])
+            # its age when monitor started plus the second until the line, not since first sight
+            self.assertGreater(row["age"], before + 0.9)
+            self.assertLess(row["age"], before + 5.0)
+
     def test_monitor_prints_a_table_with_a_summary_row(self):
         with Daemon() as d:
             run("-p", d.port, "set", "mt/a", "--quat", "1", "0", "0", "0")
