@@ -49,13 +49,15 @@
 #define MSG_PARTS_MAX 65535
 /* A subscribe's hz: positive, at most this; the daemon also caps it at its tick rate. */
 #define MSG_HZ_MAX 1000.0
-/* A quaternion (or axis) whose norm is below this is zero: zero_quaternion. */
+/* A quaternion whose norm is below this is zero_quaternion; an axis this short with a non-zero
+ * angle is bad_orientation (its direction would be noise). */
 #define MSG_ZERO_NORM 1e-9
 
 /* ---- Error codes ----------------------------------------------------------------------- */
 
-/* X(ENUM, "wire name", "when it is sent"): the one table of error codes. The codec produces the
- * first group; the daemon produces stale .. internal from its own state. */
+/* X(ENUM, "wire name", "when it is sent"): the one table of error codes (docs/PROTOCOL.md lists
+ * them all; test_msg_doc checks it). msg_parse_request produces every code up to too_large, and
+ * bad_cookie for a malformed cookie; the daemon produces the others from its own state. */
 #define MSG_ERRORS(X)                                                                              \
     X(BAD_JSON, "bad_json", "the datagram is not one valid JSON value, or has trailing bytes")     \
     X(NOT_OBJECT, "not_object", "the JSON value is not an object")                                 \
