@@ -224,9 +224,11 @@ void tick_run(struct server *s)
     uint64_t t1 = uv_hrtime();
     stats_hist_record(&s->stats.tick_us, (t1 - t0) / 1000);
     if (late || t1 - t0 > s->period_ns) {
-        /* Never catch up with a burst: the schedule restarts from now. */
+        /* Never catch up with a burst: the schedule restarts from this tick's start, so the next
+         * tick comes one period after it (at once if this one ran longer: the rate then follows
+         * the work, one tick at a time, rather than idling a whole period after each). */
         s->stats.overruns++;
-        s->deadline_ns = t1 + s->period_ns;
+        s->deadline_ns = t0 + s->period_ns;
     } else {
         s->deadline_ns += s->period_ns;
     }
