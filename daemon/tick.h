@@ -5,10 +5,10 @@
  *
  * Each tick advances moving objects by the real elapsed time. A tick that starts more than half
  * a period late, or runs longer than a period, counts as an overrun; the schedule then restarts
- * from now (never a burst of catch-up ticks). A group frames every `every` ticks: full on its first
- * frame, after a member joined and every --keyframe-ms; otherwise a delta of the objects whose
- * shown orientation changed since its previous frame (the store's CHANGED list) and the names
- * removed since then. The frame is encoded once into the server's arena and sent to every
+ * from that tick's start (never a burst of catch-up ticks). A group frames every `every` ticks:
+ * full on its first frame, after a member joined and every --keyframe-ms; otherwise a delta of the
+ * objects whose shown orientation changed since its previous frame (the store's CHANGED list) and
+ * the names removed since then. The frame is encoded once into the server's arena and sent to every
  * member with sendmmsg, never blocking. */
 #ifndef ORIENTD_TICK_H
 #define ORIENTD_TICK_H
