@@ -37,7 +37,8 @@ class Result:
         return "Result(rc=%r, out=%r, err=%r)" % (self.rc, self.out[-2000:], self.err[-2000:])
 
 
-def _env(extra):
+def child_env(extra):
+    """The environment orientctl runs in: no ORIENT_HOST/PORT leaking in, leak checks on."""
     e = dict(os.environ)
     e.pop("ORIENT_HOST", None)
     e.pop("ORIENT_PORT", None)
@@ -58,7 +59,7 @@ def run(*args, env=None, timeout=20.0):
     """Runs orientctl with args to completion; returns a Result."""
     t0 = time.monotonic()
     p = subprocess.run([ORIENTCTL] + [str(a) for a in args], stdin=subprocess.DEVNULL,
-                       capture_output=True, env=_env(env), timeout=timeout)
+                       capture_output=True, env=child_env(env), timeout=timeout)
     return Result(p.returncode, p.stdout.decode(errors="replace"),
                   p.stderr.decode(errors="replace"), time.monotonic() - t0)
 
@@ -70,7 +71,7 @@ class Background:
     def __init__(self, *args, env=None):
         self.proc = subprocess.Popen([ORIENTCTL] + [str(a) for a in args],
                                      stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                     stderr=subprocess.PIPE, env=_env(env))
+                                     stderr=subprocess.PIPE, env=child_env(env))
         self._buf = b""
         self.lines = []
 

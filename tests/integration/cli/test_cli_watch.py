@@ -3,8 +3,13 @@
 turning at its rate, and monitor's per-second table and JSON lines."""
 import json
 import math
+import os
+import pty
 import re
+import select
 import signal
+import subprocess
+import time
 import unittest
 
 import clitest
@@ -323,6 +328,36 @@ class Monitor(unittest.TestCase):
             # its age when monitor started plus the second until the line, not since first sight
             self.assertGreater(row["age"], before + 0.9)
             self.assertLess(row["age"], before + 5.0)
+
+    def test_monitor_redraws_the_screen_on_a_terminal(self):
+        with Daemon() as d:
+            run("-p", d.port, "set", "mtty/a", "--quat", "1", "0", "0", "0")
+            master, slave = pty.openpty()
+            p = subprocess.Popen([clitest.ORIENTCTL, "-p", str(d.port), "monitor", "--duration",
+                                  "1.2"], stdin=subprocess.DEVNULL, stdout=slave,
+                                 stderr=subprocess.PIPE, env=clitest.child_env(None))
+            os.close(slave)
+            out, deadline = b"", time.monotonic() + 10
+            try:
+                while time.monotonic() < deadline:
+                    if select.select([master], [], [], deadline - time.monotonic())[0]:
+                        try:
+                            chunk = os.read(master, 4096)
+                        except OSError:  # the terminal closed: monitor exited
+                            break
+                        if not chunk:
+                            break
+                        out += chunk
+                rc = p.wait(5)
+            finally:
+                os.close(master)
+                if p.poll() is None:
+                    p.kill()
+                p.wait()
+                p.stderr.close()
+            self.assertEqual(rc, 0)
+            self.assertTrue(out.startswith(b"\x1b[H\x1b[J"), out[:80])
+            self.assertIn(b"mtty/a", out)
 
     def test_monitor_prints_a_table_with_a_summary_row(self):
         with Daemon() as d:
