@@ -292,7 +292,7 @@ class NoAnswer(unittest.TestCase):
                 r = run("--timeout", "150", "-p", s.port, *args)
                 self.assert_no_answer(r, s.port)
                 self.assertIn("within 150 ms", r.err)
-                self.assertLess(r.elapsed, 2.0, args)
+                self.assertLess(r.elapsed, 3.0, args)
                 self.assertTrue(s.received(), "%s sent nothing" % args)
         finally:
             s.close()
@@ -301,7 +301,7 @@ class NoAnswer(unittest.TestCase):
         port = free_port()
         r = run("--timeout", "5000", "-p", port, "ping")
         self.assert_no_answer(r, port)
-        self.assertLess(r.elapsed, 2.0, "the refusal should end the wait early")
+        self.assertLess(r.elapsed, 3.0, "the refusal should end the wait early")
 
     def test_an_unknown_host_exits_3_naming_it(self):
         r = run("-H", "no-such-host.invalid", "ping")

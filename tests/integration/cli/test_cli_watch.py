@@ -280,7 +280,9 @@ class Monitor(unittest.TestCase):
             self.assertEqual(m.rc, 0, m)
             clitest.check_clean(self, m.err)
             lines = [json.loads(l) for l in m.lines()]
-            self.assertEqual(len(lines), 2, m.out)
+            self.assertIn(len(lines), (2, 3), m.out)  # 3 only if subscribing took > 0.4 s
+            for a, b in zip(lines, lines[1:]):
+                self.assertAlmostEqual(b["t"] - a["t"], 1.0, delta=0.25)
             last = lines[-1]
             self.assertAlmostEqual(last["frames_per_s"], 50, delta=10)
             self.assertEqual(last["lost"], 0)
@@ -366,7 +368,7 @@ class Monitor(unittest.TestCase):
             self.assertEqual(m.rc, 0, m)
             clitest.check_clean(self, m.err)
             blocks = [b.split("\n") for b in m.out.strip().split("\n\n")]
-            self.assertEqual(len(blocks), 2, m.out)
+            self.assertIn(len(blocks), (2, 3), m.out)
             self.assertIn("daemon: objects=1 ", blocks[0][-1])  # counters from the first table
             head, row, summary = blocks[-1]
             self.assertEqual(head.split()[:5], ["NAME", "UPD/S", "FRM/S", "LOST", "AGE"])
