@@ -92,13 +92,18 @@ size_t numfmt_fixed(char *dst, double v, unsigned decimals)
     return len + width;
 }
 
-/* Five digits of x < 100000, zero-padded: 32-bit arithmetic, two pairs and one digit. */
-static void numfmt_five(char *p, uint32_t x)
+/* Five digits of x < 100000, zero-padded, without division: y = x * ceil(2^32 / 10^4) holds
+ * the first digit in its high 32 bits and the rest as a binary fraction in the low 32; each
+ * multiplication of the fraction by 100 brings the next two digits up (the method of
+ * jeaiii/itoa). Exact for every x < 100000 (test_numfmt checks all of them). */
+static inline void numfmt_five(char *p, uint32_t x)
 {
-    uint32_t hi = x / 1000, lo = x % 1000;
-    memcpy(p, numfmt_pairs + 2 * hi, 2);
-    memcpy(p + 2, numfmt_pairs + 2 * (lo / 10), 2);
-    p[4] = (char)('0' + lo % 10);
+    uint64_t y = (uint64_t)x * 429497u;
+    p[0] = (char)('0' + (y >> 32));
+    y = (uint64_t)(uint32_t)y * 100u;
+    memcpy(p + 1, numfmt_pairs + 2 * (y >> 32), 2);
+    y = (uint64_t)(uint32_t)y * 100u;
+    memcpy(p + 3, numfmt_pairs + 2 * (y >> 32), 2);
 }
 
 size_t numfmt_unit(char *dst, double v)

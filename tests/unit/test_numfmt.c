@@ -98,6 +98,23 @@ static void unit_edge_cases_are_exact(void **state)
     check_unit(nextafter(-1.0, 0.0));
 }
 
+/* Every five-digit group, in the high and in the low half of the ten decimals. */
+static void every_digit_group_is_written_exactly(void **state)
+{
+    (void)state;
+    char got[NUMFMT_MAX + 1], want[32];
+    for (int k = 1; k < 100000; k++) {
+        snprintf(want, sizeof want, "0.%05d", k);
+        for (size_t n = strlen(want); want[n - 1] == '0'; n--)
+            want[n - 1] = '\0';
+        assert_string_equal(fmt_unit(got, k * 1e-5), want);
+        snprintf(want, sizeof want, "-0.00000%05d", k);
+        for (size_t n = strlen(want); want[n - 1] == '0'; n--)
+            want[n - 1] = '\0';
+        assert_string_equal(fmt_unit(got, -k * 1e-10), want);
+    }
+}
+
 static void integers_match_snprintf(void **state)
 {
     (void)state;
@@ -193,6 +210,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(unit_components_read_back_within_half_a_last_decimal),
         cmocka_unit_test(unit_edge_cases_are_exact),
+        cmocka_unit_test(every_digit_group_is_written_exactly),
         cmocka_unit_test(integers_match_snprintf),
         cmocka_unit_test(fixed_point_rounds_to_its_decimals),
         cmocka_unit_test(values_beyond_fixed_point_fall_back_to_round_trip_digits),
