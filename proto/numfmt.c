@@ -108,9 +108,10 @@ static inline void numfmt_five(char *p, uint32_t x)
 
 size_t numfmt_unit(char *dst, double v)
 {
-    /* the frame path: |v| < 10 (always, for unit components) gets a straight-line writer */
+    /* the frame path: |v| < 9 (always, for unit components) gets a straight-line writer with a
+     * one-digit integer part; 9.99999999999 would round up to two digits */
     double a = fabs(v) * 1e10;
-    if (!(a < 1e11))
+    if (!(a < 9e10))
         return numfmt_fixed(dst, v, NUMFMT_UNIT_DECIMALS);
     uint64_t n = (uint64_t)(a + 0.5);
     char *p = dst;

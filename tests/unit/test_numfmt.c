@@ -93,6 +93,13 @@ static void unit_edge_cases_are_exact(void **state)
     assert_string_equal(fmt_unit(b, 0.70710678118654757), "0.7071067812");
     assert_string_equal(fmt_unit(b, 5e-324), "0");
     check_unit(1.0000000001);
+    /* around the end of the one-digit fast path: a carry into a second integer digit */
+    assert_string_equal(fmt_unit(b, 9.99999999999), "10");
+    assert_string_equal(fmt_unit(b, -9.99999999996), "-10");
+    assert_string_equal(fmt_unit(b, 8.99999999999), "9");
+    check_unit(8.99999999996);
+    check_unit(9.0);
+    check_unit(-123.456);
     check_unit(-0.0);
     check_unit(nextafter(1.0, 0.0));
     check_unit(nextafter(-1.0, 0.0));
