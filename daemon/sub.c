@@ -258,8 +258,7 @@ static struct sub_group *group_get(struct sub_table *t, const struct msg_glob *g
             g->match_all = true;
         }
     }
-    g->hash = h;
-    g->need_full = true;
+    g->hash = h; /* last_frame_tick 0: its first frame is full for everyone */
     g->hash_next = t->gbuckets[h & (t->ngbuckets - 1)];
     t->gbuckets[h & (t->ngbuckets - 1)] = g;
     g->next = t->groups;
@@ -301,7 +300,8 @@ static void group_join(struct sub_group *g, struct subscriber *s)
     }
     g->members = s;
     g->n_members++;
-    g->need_full = true; /* the first frame after subscribing is full */
+    s->need_full = true; /* the first frame after subscribing is full */
+    g->n_new++;
 }
 
 static void group_leave(struct sub_table *t, struct subscriber *s)
@@ -316,6 +316,10 @@ static void group_leave(struct sub_table *t, struct subscriber *s)
         s->group_next->group_prev = s->group_prev;
     }
     s->group = NULL;
+    if (s->need_full) {
+        s->need_full = false;
+        g->n_new--;
+    }
     if (--g->n_members == 0) {
         group_free(t, g);
     }

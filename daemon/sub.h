@@ -6,6 +6,8 @@
  * duplicates do not matter) and the same interval `every` (a frame every `every` ticks). The
  * tick encodes one frame per group and sends that buffer to each member, so encoding cost grows
  * with groups, not subscribers. Groups are created and freed with their first and last member.
+ * A member that joins an existing group is marked need_full: the tick sends it its own full frame
+ * once, while the others keep getting deltas.
  *
  * Expiry: every subscription lasts the same timeout, so the order of (re)subscription is the
  * order of expiry; a renewal moves the subscriber to the newest end and sub_expire takes from
@@ -48,7 +50,7 @@ struct sub_group {
     uint64_t next_frame_tick; /* send a frame when tick >= this; 0 = next tick */
     uint64_t last_frame_tick; /* tick of the previous frame; 0 = none yet */
     double next_keyframe_t;   /* daemon clock of the next full frame */
-    bool need_full;           /* a member joined since the last frame */
+    uint32_t n_new;           /* members with need_full set */
     struct sub_group *hash_next;
     struct sub_group *prev, *next; /* every live group */
 };
@@ -57,6 +59,7 @@ struct subscriber {
     struct sub_addr addr;
     uint64_t hash;
     double expires; /* daemon clock, seconds */
+    bool need_full; /* joined its group since the group's last frame: its next frame is full */
     struct sub_group *group;
     struct subscriber *group_prev, *group_next;
     struct subscriber *hash_next;

@@ -159,15 +159,49 @@ static size_t encode_frame(struct server *s, const struct sub_group *g, bool ful
     }
 }
 
-static void send_frame(struct server *s, const struct sub_group *g, size_t nparts)
+/* Which members of a group a frame goes to. */
+enum recipients { TO_ALL, TO_OLD, TO_NEW };
+
+/* Sends the frame in the arena to g's members (all, only those without need_full, or only those
+ * with it, whose need_full it then clears) and flushes the batch: the arena is rewritten by the
+ * next encode, so no datagram may stay queued past this call. */
+static void send_frame(struct server *s, struct sub_group *g, size_t nparts, enum recipients who)
 {
-    for (const struct subscriber *m = g->members; m != NULL; m = m->group_next) {
+    uint64_t members = 0;
+    for (struct subscriber *m = g->members; m != NULL; m = m->group_next) {
+        if ((who == TO_OLD && m->need_full) || (who == TO_NEW && !m->need_full)) {
+            continue;
+        }
         for (size_t i = 0; i < nparts; i++) {
             out_batch_add(s->batch, &m->addr.u.sa, m->addr.len, s->arena + i * s->cfg.payload_size,
                           s->part_len[i]);
         }
+        m->need_full = false;
+        members++;
     }
-    s->stats.frame_datagrams += (uint64_t)nparts * g->n_members;
+    out_batch_flush(s->batch);
+    s->stats.frames++;
+    s->stats.frame_datagrams += (uint64_t)nparts * members;
+}
+
+/* The group's frame of this tick: one encoding for every member, plus one full frame for the
+ * members that joined since the previous frame when this one is a delta. */
+static void frame_group(struct server *s, struct sub_group *g, double now)
+{
+    bool full = g->last_frame_tick == 0 || now >= g->next_keyframe_t;
+    size_t nparts = encode_frame(s, g, full, now);
+    if (full || g->n_new == 0) {
+        send_frame(s, g, nparts, TO_ALL);
+    } else {
+        send_frame(s, g, nparts, TO_OLD);
+        send_frame(s, g, encode_frame(s, g, true, now), TO_NEW);
+    }
+    g->n_new = 0;
+    g->last_frame_tick = s->tick;
+    g->next_frame_tick = s->tick + g->every;
+    if (full) {
+        g->next_keyframe_t = now + s->cfg.keyframe_ms / 1000.0;
+    }
 }
 
 static void broadcast(struct server *s, double now)
@@ -175,22 +209,12 @@ static void broadcast(struct server *s, double now)
     uint64_t oldest = s->tick; /* the oldest previous frame of any group after this tick */
     for (struct sub_group *g = s->subs.groups; g != NULL; g = g->next) {
         if (s->tick >= g->next_frame_tick) {
-            bool full = g->need_full || g->last_frame_tick == 0 || now >= g->next_keyframe_t;
-            size_t nparts = encode_frame(s, g, full, now);
-            send_frame(s, g, nparts);
-            s->stats.frames++;
-            g->last_frame_tick = s->tick;
-            g->next_frame_tick = s->tick + g->every;
-            if (full) {
-                g->next_keyframe_t = now + s->cfg.keyframe_ms / 1000.0;
-                g->need_full = false;
-            }
+            frame_group(s, g, now);
         }
         if (g->last_frame_tick < oldest) {
             oldest = g->last_frame_tick;
         }
     }
-    out_batch_flush(s->batch);
     removed_trim(&s->removed, oldest);
 }
 

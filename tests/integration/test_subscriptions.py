@@ -69,6 +69,42 @@ class Streams(unittest.TestCase):
             self.assertIn("arm/a", frames[-1].removed)
             self.assertFalse(any("leg/a" in f.removed for f in frames))
 
+    def test_groups_framing_in_the_same_tick_each_get_their_own_frame(self):
+        with Daemon("--tick-hz", "100", "--mode", "snap") as d, d.client() as a, \
+                d.client() as b:
+            for n in ("a/1", "b/1", "b/2"):
+                a.request({"op": "set", "name": n, "q": [1, 0, 0, 0], "ack": True, "id": n})
+            a.subscribe(["a/*"])
+            b.subscribe(["b/*"])
+            for k in range(5):
+                spin(a, "a/1", k)
+                spin(a, "b/1", k)
+                fa = a.frames(n=3)
+                fb = b.frames(n=3)
+                for f in fa:
+                    self.assertTrue(set(f.objects) <= {"a/1"}, f.objects)
+                for f in fb:
+                    self.assertTrue(set(f.objects) <= {"b/1", "b/2"}, f.objects)
+            self.assertEqual(sorted(fb[0].objects if fb[0].full else ["b/1", "b/2"]),
+                             ["b/1", "b/2"])
+            self.assertEqual(a.stats()["groups"], 2)
+
+    def test_a_new_member_gets_a_full_frame_while_the_others_keep_deltas(self):
+        with Daemon("--tick-hz", "100", "--mode", "snap", "--keyframe-ms", "60000") as d, \
+                d.client() as old, d.client() as new:
+            old.request({"op": "set", "name": "g/a", "q": [1, 0, 0, 0], "ack": True, "id": 1})
+            old.subscribe(["g/*"])
+            self.assertTrue(old.frames(n=1)[0].full)
+            old.frames(n=3)
+            new.subscribe(["g/*"])
+            first = new.frames(n=1)[0]
+            self.assertTrue(first.full)
+            self.assertEqual(list(first.objects), ["g/a"])
+            later = old.frames(duration=0.2)
+            self.assertTrue(later)
+            self.assertFalse(any(f.full for f in later), "a join forced keyframes on everyone")
+            self.assertEqual(old.stats()["groups"], 1)
+
     def test_hz_sends_a_frame_every_ceil_tick_hz_over_hz_ticks(self):
         with Daemon("--tick-hz", "100") as d, d.client() as c:
             r = c.subscribe(hz=30)
@@ -215,7 +251,8 @@ class FanOut(unittest.TestCase):
                     ticks = [f.tick for f in frames if first <= f.tick <= last]
                     self.assertEqual(ticks, list(range(first, last + 1)))
                     for f in frames:
-                        if f.tick in ref:
+                        # after everyone's own first (full) frame, one shared buffer per tick
+                        if f.tick in ref and f.tick > first:
                             self.assertEqual(f.datagrams, ref[f.tick])
                 self.assertEqual(sender.stats()["send_drops"], 0)
             finally:

@@ -94,18 +94,22 @@ static void a_renewal_keeps_the_group_and_a_changed_filter_moves_it(void **state
     bool created;
     struct subscriber *a = subscribe(&t, v4(1), "x*", NULL, 1, 0, NULL);
     struct sub_group *g = a->group;
-    g->need_full = false; /* as after the tick's first frame */
+    assert_true(a->need_full);
+    assert_int_equal(g->n_new, 1);
+    a->need_full = false; /* as after the tick's first frame */
+    g->n_new = 0;
     assert_ptr_equal(subscribe(&t, v4(1), "x*", NULL, 1, 5, &created), a);
     assert_false(created);
     assert_ptr_equal(a->group, g);
-    assert_false(g->need_full);
+    assert_false(a->need_full); /* a renewal is not a join */
     assert_true(a->expires == 15.0);
     subscribe(&t, v4(1), "y*", NULL, 1, 6, &created);
     assert_false(created);
     assert_int_equal(sub_count(&t), 1);
     assert_int_equal(sub_group_count(&t), 1); /* the old group went with its last member */
     assert_string_equal(a->group->filters[0].text, "y*");
-    assert_true(a->group->need_full);
+    assert_true(a->need_full);
+    assert_int_equal(a->group->n_new, 1);
     sub_table_close(&t);
 }
 
