@@ -6,10 +6,11 @@
  * Each tick advances moving objects by the real elapsed time. A tick that starts more than half
  * a period late, or runs longer than a period, counts as an overrun; the schedule then restarts
  * from that tick's start (never a burst of catch-up ticks). A group frames every `every` ticks:
- * full on its first frame, after a member joined and every --keyframe-ms; otherwise a delta of the
- * objects whose shown orientation changed since its previous frame (the store's CHANGED list) and
- * the names removed since then. The frame is encoded once into the server's arena and sent to every
- * member with sendmmsg, never blocking. */
+ * full on its first frame and every --keyframe-ms; otherwise a delta of the objects whose shown
+ * orientation changed since its previous frame (the store's CHANGED list) and the names removed
+ * since then. The frame is encoded once into the server's arena and sent to every member with
+ * sendmmsg, never blocking; a member that joined since the previous frame gets a full frame of its
+ * own instead of that delta (one more encoding, once per join). */
 #ifndef ORIENTD_TICK_H
 #define ORIENTD_TICK_H
 
