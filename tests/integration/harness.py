@@ -16,12 +16,14 @@ Daemon(*args, ready_timeout=10, env=None, family=None)
     .stop(timeout=10, sig=SIGTERM) -> stderr text; raises AssertionError unless the exit status
         is 0 and stderr holds no sanitizer report (ASan, LSan, UBSan).
     .stderr_text() -> stderr so far (complete after stop).
+    .alive() -> True while the process runs.
     Context manager: `with Daemon() as d:` stops (and checks) on exit.
 Client(addr, family=None, bind_port=0)
     A UDP socket. Counters: sent_bytes, recv_bytes, sent_datagrams, recv_datagrams.
     .send(msg) -> bytes sent; msg is a dict (JSON-encoded compactly), str or bytes.
     .recv(timeout=1.0) -> (dict or None if not JSON, raw bytes) or None on timeout.
     .recv_json(timeout=1.0) -> dict or None on timeout (non-JSON datagrams are skipped).
+    .drain(timeout=0.0) -> how many queued datagrams it discarded.
     .request(msg, timeout=1.0) -> the first reply that is not a state frame (dict), or None.
         If msg has an "id", waits for the reply with that id. State frames that arrive
         meanwhile are kept, in order, for recv()/frames() (other replies are dropped).
