@@ -15,8 +15,3 @@ foreach(t ${ORIENT_IT_TESTS})
     ENVIRONMENT "ORIENTD=$<TARGET_FILE:orientd>;PYTHONDONTWRITEBYTECODE=1")
 endforeach()
 
-# White-box cmocka tests of the server modules (config, subscribers, stats, removed names).
-# They live here because tests/unit/daemon holds the state modules' tests.
-orient_unit_test(NAME test_server_config SOURCES server/test_config.c LIBS orientd_server)
-orient_unit_test(NAME test_server_sub SOURCES server/test_sub.c LIBS orientd_server)
-orient_unit_test(NAME test_server_stats SOURCES server/test_stats.c LIBS orientd_server)

@@ -1,5 +1,5 @@
-# tests/unit/daemon: cmocka tests of the daemon's state modules, one executable per module
-# (daemon/state.cmake's orientd_state). Each is a ctest test named after its module.
+# tests/unit/daemon: cmocka tests of the daemon's modules, one executable per module, each a
+# ctest test named after its module.
 orient_unit_test(NAME test_serial SOURCES test_serial.c LIBS orientd_state)
 orient_unit_test(NAME test_store SOURCES test_store.c LIBS orientd_state)
 orient_unit_test(NAME test_interp SOURCES test_interp.c LIBS orientd_state)
@@ -11,3 +11,8 @@ orient_unit_test(NAME test_cookie SOURCES test_cookie.c LIBS orientd_state)
 # routed through the test's fault injector (the C library and cmocka are not affected).
 orient_unit_test(NAME test_store_oom SOURCES test_store_oom.c LIBS orientd_state)
 target_link_options(test_store_oom PRIVATE -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc)
+
+# The server side (orientd_server): flags, subscriber groups and expiry, stats and the histogram.
+orient_unit_test(NAME test_config SOURCES test_config.c LIBS orientd_server)
+orient_unit_test(NAME test_sub SOURCES test_sub.c LIBS orientd_server)
+orient_unit_test(NAME test_stats SOURCES test_stats.c LIBS orientd_server)

@@ -1,4 +1,4 @@
-/* tests/integration/server/test_config.c: orientd's flag parsing: defaults, every flag, the
+/* tests/unit/daemon/test_config.c: orientd's flag parsing: defaults, every flag, the
  * limits of each range and one past them, usage errors as one line. */
 #include <setjmp.h>
 #include <stdarg.h>

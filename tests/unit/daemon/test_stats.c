@@ -1,4 +1,4 @@
-/* tests/integration/server/test_stats.c: the tick histogram's quantiles and bounds, the
+/* tests/unit/daemon/test_stats.c: the tick histogram's quantiles and bounds, the
  * removed-names ring, and the stats reply carrying every counter. */
 #include <setjmp.h>
 #include <stdarg.h>

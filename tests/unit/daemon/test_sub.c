@@ -1,4 +1,4 @@
-/* tests/integration/server/test_sub.c: subscribers and groups: indexes, group sharing by
+/* tests/unit/daemon/test_sub.c: subscribers and groups: indexes, group sharing by
  * filter set and interval, renewal, the subscriber limit exact and +1, expiry order, glob
  * matching, the frame interval, growth and recycling. */
 #include <setjmp.h>
