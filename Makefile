@@ -38,6 +38,16 @@ bench: deps
 	cmake --build build-bench -j$(JOBS)
 	bench/run build-bench
 
+# The parser's libFuzzer target, for FUZZ_SECONDS (default 600); see tests/fuzz/README.md.
+FUZZ_SECONDS ?= 600
+fuzz:
+	@scripts/install-deps.sh clang libclang-rt-14-dev
+	CC=clang cmake -S . -B build-fuzz -DORIENT_FUZZ=ON
+	cmake --build build-fuzz -j$(JOBS) --target fuzz_msg_request fuzz_msg_reply
+	mkdir -p build-fuzz/corpus
+	nice build-fuzz/tests/fuzz/fuzz_msg_request -max_total_time=$(FUZZ_SECONDS) -jobs=1 \
+	  -dict=tests/fuzz/msg.dict -max_len=4200 build-fuzz/corpus tests/fuzz/corpus
+
 format:
 	clang-format -i $$(git ls-files '*.c' '*.h')
 

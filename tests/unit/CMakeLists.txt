@@ -1,5 +1,12 @@
 # Unit tests of proto/: one executable per topic.
-include(${CMAKE_CURRENT_SOURCE_DIR}/quat.cmake)
+# proto/quat.c: the quaternion core.
+orient_unit_test(NAME test_quat SOURCES test_quat.c)
+orient_unit_test(NAME test_quat_euler SOURCES test_quat_euler.c)
+orient_unit_test(NAME test_quat_slerp SOURCES test_quat_slerp.c)
+# Known values from scipy (tests/data/gen_quat_reference.py), read at run time: no scipy needed.
+orient_unit_test(NAME test_quat_reference SOURCES test_quat_reference.c)
+target_compile_definitions(test_quat_reference PRIVATE
+  ORIENT_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
 
 # proto/msg*.c and proto/numfmt.c: the wire codec.
 orient_unit_test(NAME test_msg_malformed SOURCES test_msg_malformed.c)
