@@ -667,9 +667,15 @@ quat quat_from_to(vec3 from, vec3 to)
     vec3 c = vec3_cross(f, vec3_add(f, t));
     double sin_t = vec3_norm(c);
     double cos_t = vec3_dot(f, t);
-    if (sin_t > 0.0) {
+    /* The axis by normalizing, never by dividing by sin_t: that is subnormal when from and to are
+     * within ~1e-308 of (anti)parallel and its reciprocal overflows. A subnormal c also has few
+     * digits in its direction; a half turn about an axis tilted by e from the plane normal to f
+     * misses -f by 2e, so the axis is projected back onto that plane. */
+    vec3 axis;
+    if (vec3_normalize(c, &axis) &&
+        vec3_normalize(vec3_sub(axis, vec3_scale(f, vec3_dot(axis, f))), &axis)) {
         double half = 0.5 * atan2(sin_t, cos_t);
-        return quat_from_parts(cos(half), vec3_scale(c, sin(half) / sin_t));
+        return quat_from_parts(cos(half), vec3_scale(axis, sin(half)));
     }
     if (cos_t > 0.0) {
         return quat_identity(); /* parallel */

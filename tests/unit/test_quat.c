@@ -679,6 +679,15 @@ static void from_to_handles_parallel_and_antiparallel_directions(void **state)
         vec3_normalize(t, &tn);
         assert_vec_near(quat_rotate(quat_from_to(f, t), f), tn, 4e-15);
     }
+    /* antiparallel but for a subnormal component: sin(angle) = 1e-310, whose reciprocal
+     * overflows, must not be divided by; the result is a half turn about f x t = +Z */
+    quat q = quat_from_to((vec3){1, 0, 0}, (vec3){-1, 1e-310, 0});
+    assert_true(quat_is_finite(q));
+    assert_near(quat_norm(q), 1.0, 1e-16);
+    assert_quat_near(q, ((quat){0, 0, 0, 1}), 1e-16);
+    q = quat_from_to((vec3){0, 0, 1}, (vec3){4.9e-324, 0, -1}); /* look_rotation's fall-back */
+    assert_true(quat_is_finite(q));
+    assert_quat_near(q, ((quat){0, 0, 1, 0}), 1e-16);
 }
 
 static void from_to_of_degenerate_directions_is_the_identity(void **state)
@@ -692,6 +701,64 @@ static void from_to_of_degenerate_directions_is_the_identity(void **state)
     /* tiny but non-zero vectors are still directions */
     quat q = quat_from_to((vec3){1e-300, 0, 0}, (vec3){0, 1e-300, 0});
     assert_vec_near(quat_rotate(q, (vec3){1, 0, 0}), ((vec3){0, 1, 0}), 1e-15);
+}
+
+/* A component of random sign and magnitude 10^k, k uniform in [-320, 308] (subnormal to near
+ * DBL_MAX), or exactly 0 one time in eight. */
+static double rnd_extreme(uint64_t *s)
+{
+    if (rnd_unit(s) < 0.125) {
+        return 0.0;
+    }
+    double m = pow(10.0, rnd_range(s, -320.0, 308.0));
+    return rnd_unit(s) < 0.5 ? -m : m;
+}
+
+static vec3 rnd_extreme_vec(uint64_t *s)
+{
+    return (vec3){rnd_extreme(s), rnd_extreme(s), rnd_extreme(s)};
+}
+
+/* to is one of: unrelated; -from or +from (with its magnitude changed) off by a subnormal to
+ * 1e-300 in one component, the cases where sin(angle) is too small to divide by. */
+static vec3 rnd_extreme_partner(uint64_t *s, vec3 from, int kind)
+{
+    vec3 fn;
+    if (kind == 0 || !vec3_normalize(from, &fn)) {
+        return rnd_extreme_vec(s);
+    }
+    vec3 t = vec3_scale(fn, kind == 1 ? -1.0 : 1.0);
+    double tiny = pow(10.0, rnd_range(s, -323.0, -300.0));
+    double *c[] = {&t.x, &t.y, &t.z};
+    *c[(int)(3.0 * rnd_unit(s))] += rnd_unit(s) < 0.5 ? -tiny : tiny;
+    return vec3_scale(t, pow(10.0, rnd_range(s, -300.0, 300.0)));
+}
+
+static void from_to_and_look_rotation_stay_unit_at_extreme_magnitudes(void **state)
+{
+    (void)state;
+    uint64_t s = 22;
+    for (int n = 0; n < 3 * N_RANDOM; n++) {
+        vec3 f = rnd_extreme_vec(&s);
+        vec3 t = rnd_extreme_partner(&s, f, n % 3), fn, tn;
+        quat q = quat_from_to(f, t);
+        assert_true(quat_is_finite(q));
+        assert_near(quat_norm(q), 1.0, 4e-16);
+        if (vec3_normalize(f, &fn) && vec3_normalize(t, &tn)) {
+            assert_vec_near(quat_rotate(q, fn), tn, 4e-15);
+        }
+        /* forward f with up t (nearly parallel in two cases of three), and with an unrelated up */
+        vec3 ups[] = {t, rnd_extreme_vec(&s)};
+        for (size_t i = 0; i < sizeof ups / sizeof ups[0]; i++) {
+            quat l = quat_look_rotation(f, ups[i]);
+            assert_true(quat_is_finite(l));
+            assert_near(quat_norm(l), 1.0, 4e-16);
+            assert_true(l.w >= 0.0);
+            if (vec3_normalize(f, &fn)) {
+                assert_vec_near(quat_rotate(l, (vec3){0, 0, 1}), fn, 1e-14);
+            }
+        }
+    }
 }
 
 static void look_rotation_points_z_forward_and_y_up(void **state)
@@ -729,7 +796,8 @@ static void look_rotation_falls_back_when_up_is_parallel_or_missing(void **state
         for (size_t i = 0; i < sizeof ups / sizeof ups[0]; i++) {
             quat q = quat_look_rotation(f, ups[i]);
             assert_quat_near(q, expect, 1e-15);
-            assert_vec_near(quat_rotate(q, (vec3){0, 0, 1}), f, 1e-15);
+            /* as from_to's own tests: 1.55e-15 is the worst over 10^6 random directions */
+            assert_vec_near(quat_rotate(q, (vec3){0, 0, 1}), f, 4e-15);
         }
         /* up 1e-9 rad off forward is not parallel: local +Y follows it, orthonormal frame */
         vec3 p = vec3_cross(f, rnd_dir(&s)), pn;
@@ -836,6 +904,7 @@ int main(void)
         cmocka_unit_test(from_to_takes_the_shortest_rotation_between_directions),
         cmocka_unit_test(from_to_handles_parallel_and_antiparallel_directions),
         cmocka_unit_test(from_to_of_degenerate_directions_is_the_identity),
+        cmocka_unit_test(from_to_and_look_rotation_stay_unit_at_extreme_magnitudes),
         cmocka_unit_test(look_rotation_points_z_forward_and_y_up),
         cmocka_unit_test(look_rotation_falls_back_when_up_is_parallel_or_missing),
         cmocka_unit_test(integrate_takes_an_exact_step_in_the_world_frame),
