@@ -246,6 +246,7 @@ struct parse {
     bool help, version;
     int orient_forms; /* ORIENTATION options given */
     bool order_given;
+    bool port_given; /* -p/--port: $ORIENT_PORT is then not used, so not checked either */
 };
 
 static int usage(struct parse *p, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
@@ -334,6 +335,7 @@ static int apply_global(struct parse *p, enum cli_opt_id id, const char *v)
         if (!args_parse_u64(v, 1, 65535, &n))
             return usage(p, "--port: \"%.48s\" is not a port number (1..65535)", v);
         a->port = (uint16_t)n;
+        p->port_given = true;
         return CLI_OK;
     case OPT_TIMEOUT:
         if (!args_parse_u64(v, 1, 3600000, &n))
@@ -489,16 +491,16 @@ static void set_defaults(struct cli_args *a)
     memcpy(a->orient.order, "ZYX", 4);
 }
 
-static int apply_env(struct parse *p, const char *env_host, const char *env_port)
+/* $ORIENT_PORT, once the command line is read and a command will run without -p: a bad value
+ * is an error only where it would be used (not for --help, --version or with -p). */
+static int apply_env_port(struct parse *p, const char *env_port)
 {
     uint64_t n;
-    if (env_host && *env_host)
-        p->a->host = env_host;
-    if (env_port && *env_port) {
-        if (!args_parse_u64(env_port, 1, 65535, &n))
-            return usage(p, "ORIENT_PORT=\"%.48s\" is not a port number (1..65535)", env_port);
-        p->a->port = (uint16_t)n;
-    }
+    if (p->port_given || !env_port || !*env_port)
+        return CLI_OK;
+    if (!args_parse_u64(env_port, 1, 65535, &n))
+        return usage(p, "ORIENT_PORT=\"%.48s\" is not a port number (1..65535)", env_port);
+    p->a->port = (uint16_t)n;
     return CLI_OK;
 }
 
@@ -530,7 +532,9 @@ int cli_parse(int argc, char **argv, const char *env_host, const char *env_port,
 {
     struct parse p = {.a = out, .err = err_stream};
     set_defaults(out);
-    int rc = apply_env(&p, env_host, env_port);
+    if (env_host && *env_host) /* a default that -H replaces; resolving it checks it */
+        out->host = env_host;
+    int rc = CLI_OK;
     bool opts_done = false;
     for (int i = 1; rc == CLI_OK && i < argc; i++) {
         const char *arg = argv[i];
@@ -572,7 +576,8 @@ int cli_parse(int argc, char **argv, const char *env_host, const char *env_port,
     }
     if (!out->cmd)
         return usage(&p, "no command given");
-    return check_complete(&p);
+    rc = check_complete(&p);
+    return rc == CLI_OK ? apply_env_port(&p, env_port) : rc;
 }
 
 int cli_run(const struct cli_args *args)

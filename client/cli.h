@@ -81,7 +81,8 @@ struct cli_command {
 /* Parses argv (argc entries, argv[0] the program). Returns CLI_OK with *out filled and a
  * command to run; or, having printed help or the version to `out_stream`, CLI_OK with
  * out->cmd == NULL; or CLI_EUSAGE, having printed one line naming the problem to err_stream.
- * env_host and env_port are $ORIENT_HOST and $ORIENT_PORT (NULL when unset). */
+ * env_host and env_port are $ORIENT_HOST and $ORIENT_PORT (NULL when unset), defaults that -H
+ * and -p replace; a bad env_port is a usage error only when it is used (a command runs, no -p). */
 int cli_parse(int argc, char **argv, const char *env_host, const char *env_port,
               struct cli_args *out, FILE *out_stream, FILE *err_stream);
 

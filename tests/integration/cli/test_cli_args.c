@@ -199,6 +199,39 @@ static void the_environment_gives_defaults_that_options_override(void **state)
     parse(&p, NULL, "seventy", "ping", NULL);
     assert_int_equal(p.rc, CLI_EUSAGE);
     assert_non_null(strstr(p.err, "ORIENT_PORT"));
+    assert_int_equal(strchr(p.err, '\n') - p.err + 1, (long)strlen(p.err));
+}
+
+/* $ORIENT_PORT is read only when it gives the port: after the whole command line, so neither
+ * -p nor --help, --version or another usage error is hidden behind a bad value in it. */
+static void a_bad_orient_port_matters_only_when_it_is_used(void **state)
+{
+    (void)state;
+    struct parsed p;
+    parse(&p, NULL, "abc", "-p", "47999", "ping", NULL);
+    assert_int_equal(p.rc, CLI_OK);
+    assert_int_equal(p.a.port, 47999);
+    parse(&p, NULL, "abc", "ping", "--port=6000", NULL);
+    assert_int_equal(p.rc, CLI_OK);
+    assert_int_equal(p.a.port, 6000);
+    parse(&p, NULL, "abc", "--help", NULL);
+    assert_int_equal(p.rc, CLI_OK);
+    assert_null(p.a.cmd);
+    assert_non_null(strstr(p.out, "usage: orientctl"));
+    parse(&p, NULL, "abc", "help", "list", NULL);
+    assert_int_equal(p.rc, CLI_OK);
+    assert_non_null(strstr(p.out, "usage: orientctl [OPTIONS] list"));
+    parse(&p, NULL, "abc", "--version", NULL);
+    assert_int_equal(p.rc, CLI_OK);
+    assert_non_null(strstr(p.out, "orientctl " ORIENT_VERSION));
+    parse(&p, NULL, "abc", "get", NULL); /* the command line's own error is the one reported */
+    assert_int_equal(p.rc, CLI_EUSAGE);
+    assert_non_null(strstr(p.err, "missing argument"));
+    assert_null(strstr(p.err, "ORIENT_PORT"));
+    parse(&p, NULL, "0", "get", "a", NULL); /* used: still a usage error naming it */
+    assert_int_equal(p.rc, CLI_EUSAGE);
+    assert_non_null(strstr(p.err, "ORIENT_PORT=\"0\""));
+    assert_non_null(strstr(p.err, "'orientctl get --help'"));
 }
 
 static void help_and_version_print_and_run_nothing(void **state)
@@ -256,6 +289,7 @@ int main(void)
         cmocka_unit_test(exactly_the_24_euler_sequences_are_accepted),
         cmocka_unit_test(negative_numbers_are_values_and_global_options_go_anywhere),
         cmocka_unit_test(the_environment_gives_defaults_that_options_override),
+        cmocka_unit_test(a_bad_orient_port_matters_only_when_it_is_used),
         cmocka_unit_test(help_and_version_print_and_run_nothing),
         cmocka_unit_test(usage_errors_are_one_line_pointing_to_help),
         cmocka_unit_test(watch_takes_globs_and_the_euler_order_to_show),

@@ -119,6 +119,23 @@ class UsageErrors(unittest.TestCase):
         r = run("ping", env={"ORIENT_PORT": "99999"})
         self.assertEqual(r.rc, 2, r)
         self.assertIn("ORIENT_PORT", r.err)
+        self.assertEqual(r.err.count("\n"), 1, r.err)
+        self.assertIn("--help", r.err)
+
+    def test_a_bad_orient_port_is_ignored_when_the_command_line_does_not_use_it(self):
+        for args in (["--help"], ["ping", "--help"], ["help", "ping"], ["--version"]):
+            r = run(*args, env={"ORIENT_PORT": "abc"})
+            self.assertEqual(r.rc, 0, (args, r))
+            self.assertNotEqual(r.out, "", args)
+            self.assertEqual(r.err, "", args)
+        s = Silent()
+        try:  # -p overrides it: parsed, sent to -p's port, unanswered
+            r = run("-p", s.port, "--timeout", "50", "ping", env={"ORIENT_PORT": "abc"})
+            self.assertEqual(r.rc, 3, r)
+            self.assertEqual(len(s.received()), 1)
+            clitest.check_clean(self, r.err)
+        finally:
+            s.close()
 
     def test_negative_numbers_are_values_not_options(self):
         s = Silent()
