@@ -269,13 +269,14 @@ static double quat_axis_angle_of(quat q, vec3 *axis)
         q = quat_neg(q);
     }
     vec3 v = quat_vec(q);
-    double s = vec3_norm(v);
-    if (!(s > 0.0)) {
+    double angle = 2.0 * atan2(vec3_norm(v), q.w);
+    /* The axis by normalizing, never as v * (1/|v|): near angle 0 |v| can be subnormal and its
+     * reciprocal overflows. An angle that underflowed to 0 gets the documented axis +X. */
+    if (!(angle > 0.0) || !vec3_normalize(v, axis)) {
         *axis = (vec3){1.0, 0.0, 0.0};
         return 0.0;
     }
-    *axis = vec3_scale(v, 1.0 / s);
-    return 2.0 * atan2(s, q.w);
+    return angle;
 }
 
 void quat_to_axis_angle(quat q, vec3 *axis, double *angle)

@@ -125,8 +125,8 @@ vec3 quat_mat3_mul_vec(mat3 m, vec3 v);
 quat quat_from_axis_angle(vec3 axis, double angle);
 
 /* Unit axis and angle in [0, pi] of q's rotation (canonical: w >= 0), angle = 2 atan2(|v|, |w|);
- * q need not be unit. Angle 0 (also zero or non-finite q) gives axis +X, angle 0; either pointer
- * may be NULL. */
+ * q need not be unit, v may be subnormal. Angle 0 (also one that underflows, and zero or
+ * non-finite q) gives axis +X, angle 0; either pointer may be NULL. */
 void quat_to_axis_angle(quat q, vec3 *axis, double *angle);
 
 /* Exponential map: rotation by |r| radians about r/|r| (scipy from_rotvec). Zero r gives the

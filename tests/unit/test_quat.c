@@ -500,6 +500,51 @@ static void axis_angle_is_accurate_near_zero_and_near_pi(void **state)
     assert_vec_near(a, ((vec3){1, 0, 0}), 0.0);
 }
 
+/* |v| of a vector with subnormal components, computed exactly scaled into the normal range
+ * (ldexp by a power of two is exact there), independently of vec3_norm. */
+static double subnormal_norm(vec3 v, vec3 *dir)
+{
+    vec3 u = {ldexp(v.x, 1000), ldexp(v.y, 1000), ldexp(v.z, 1000)};
+    double n = sqrt(u.x * u.x + u.y * u.y + u.z * u.z);
+    *dir = (vec3){u.x / n, u.y / n, u.z / n};
+    return ldexp(n, -1000);
+}
+
+static void axis_angle_and_rotvec_of_subnormal_vector_parts_are_finite(void **state)
+{
+    (void)state;
+    /* near angle 0 the vector part can be subnormal: 1/|v| overflows, yet the axis is v/|v| */
+    vec3 vs[] = {{1e-310, 0, 0},      {0, -4.9e-324, 0},
+                 {3e-320, 4e-320, 0}, {1e-310, -1e-310, 1e-310},
+                 {0, 0, 2.2e-308},    {-1e-315, 5e-324, 0}};
+    double ws[] = {1.0, -1.0, 0.5, 1e-140}; /* angles stay above the smallest subnormal */
+    for (size_t i = 0; i < sizeof vs / sizeof vs[0]; i++) {
+        for (size_t j = 0; j < sizeof ws / sizeof ws[0]; j++) {
+            quat q = {ws[j], vs[i].x, vs[i].y, vs[i].z};
+            vec3 dir, a = {7, 7, 7};
+            double t = 7;
+            /* the w >= 0 form: -q for w < 0, so the axis flips with it */
+            double sign = ws[j] < 0 ? -1.0 : 1.0;
+            double angle = 2.0 * subnormal_norm(vs[i], &dir) / fabs(ws[j]);
+            quat_to_axis_angle(q, &a, &t);
+            assert_true(isfinite(a.x) && isfinite(a.y) && isfinite(a.z));
+            assert_near(vec3_norm(a), 1.0, 4e-16);
+            assert_vec_near(a, vec3_scale(dir, sign), 1e-15);
+            assert_near(t, angle, 1e-15 * angle);
+            vec3 r = quat_to_rotvec(q);
+            assert_true(isfinite(r.x) && isfinite(r.y) && isfinite(r.z));
+            assert_vec_near(r, vec3_scale(dir, sign * angle), 1e-15 * angle + 1e-323);
+        }
+    }
+    /* when the angle itself underflows to 0, the documented axis for angle 0: +X */
+    vec3 a;
+    double t = 7;
+    quat_to_axis_angle((quat){1e300, 0, 4.9e-324, 0}, &a, &t);
+    assert_near(t, 0.0, 0.0);
+    assert_vec_near(a, ((vec3){1, 0, 0}), 0.0);
+    assert_vec_near(quat_to_rotvec((quat){1e300, 0, 4.9e-324, 0}), ((vec3){0, 0, 0}), 0.0);
+}
+
 static void axis_angle_degenerate_inputs_give_identity_and_plus_x(void **state)
 {
     (void)state;
@@ -895,6 +940,7 @@ int main(void)
         cmocka_unit_test(from_mat3_of_non_finite_input_is_the_identity),
         cmocka_unit_test(axis_angle_round_trip_is_canonical_in_zero_to_pi),
         cmocka_unit_test(axis_angle_is_accurate_near_zero_and_near_pi),
+        cmocka_unit_test(axis_angle_and_rotvec_of_subnormal_vector_parts_are_finite),
         cmocka_unit_test(axis_angle_degenerate_inputs_give_identity_and_plus_x),
         cmocka_unit_test(rotvec_round_trip_keeps_the_norm_in_zero_to_pi),
         cmocka_unit_test(rotvec_series_branch_meets_the_direct_formula),
