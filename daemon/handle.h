@@ -19,6 +19,14 @@ struct server;
 /* The amplification factor of RFC 9000 section 8. */
 #define HANDLE_AMPLIFICATION 3
 
+/* Store entries one list request examines at most. A filter may select few objects, so without a
+ * bound one datagram (from any address: the amplification rule is applied to the answer, after
+ * the work) would cost a scan of up to --max-objects entries, each through up to 16 fnmatch
+ * calls. 1024 keeps a request to tens of microseconds, and still fills a page (at most ~100
+ * names fit 1200 bytes) whenever one object in ten matches. When the bound stops a scan, the
+ * reply says "more":true and carries "next", the cursor to continue from (docs/PROTOCOL.md). */
+#define HANDLE_LIST_SCAN_MAX 1024
+
 /* Handles one datagram of len bytes from `from` at the current daemon time. */
 void handle_datagram(struct server *s, const struct sockaddr *from, const char *buf, size_t len);
 

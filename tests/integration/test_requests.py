@@ -160,6 +160,69 @@ class Limits(unittest.TestCase):
             self.assertEqual(c.stats()["updates"]["expired"], 1)
 
 
+LIST_SCAN_MAX = 1024  # daemon/handle.h HANDLE_LIST_SCAN_MAX
+
+
+def create_objects(c, names, batch=200):
+    """Sets every name (snap), each batch closed by an acked set so the socket never overflows."""
+    for i in range(0, len(names), batch):
+        chunk = names[i:i + batch]
+        for n in chunk[:-1]:
+            c.send({"op": "set", "name": n, "q": [1, 0, 0, 0]})
+        r = c.request({"op": "set", "name": chunk[-1], "q": [1, 0, 0, 0], "ack": True,
+                       "id": "b%d" % i}, timeout=5)
+        assert r is not None and r["op"] == "ack", r
+
+
+class ListScanBound(unittest.TestCase):
+    def test_a_list_over_more_objects_than_the_scan_bound_pages_every_match_exactly_once(self):
+        n = 2600  # dense order is creation order: no deletes here
+        names = ["scan/%04d" % i for i in range(n)]
+        # 0007 and 0100 in the first window, then two windows without a match, then 2500..2590
+        filt = ["scan/0007", "scan/0100", "scan/25?0"]
+        want = ["scan/0007", "scan/0100"] + ["scan/25%d0" % k for k in range(10)]
+        with Daemon("--mode", "snap") as d, d.client() as c:
+            create_objects(c, names)
+            self.assertTrue(harness.wait_until(lambda: c.stats()["objects"] == n))
+            got, replies, after = [], [], None
+            while len(replies) < 20:
+                m = {"op": "list", "filter": filt, "id": "s%d" % len(replies)}
+                if after:
+                    m["after"] = after
+                r = c.handshake(m)
+                self.assertEqual(r["op"], "names", r)
+                replies.append(r)
+                got += r["names"]
+                if not r["more"]:
+                    self.assertNotIn("next", r)
+                    break
+                # every name sent, and the cursor, lie at or before the bound from the start
+                start = names.index(after) + 1 if after else 0
+                self.assertIn(r["next"], names)
+                self.assertLessEqual(names.index(r["next"]), start + LIST_SCAN_MAX - 1, r)
+                for name in r["names"]:
+                    self.assertLessEqual(names.index(name), names.index(r["next"]), r)
+                after = r["next"]
+            self.assertFalse(replies[-1]["more"], replies)
+            self.assertEqual(got, want)  # each once, in dense order
+            self.assertEqual(replies[0]["names"], ["scan/0007", "scan/0100"])
+            self.assertEqual(replies[0]["next"], names[LIST_SCAN_MAX - 1])
+            self.assertIn({"op": "names", "names": [], "more": True, "id": "s1",
+                           "next": names[2 * LIST_SCAN_MAX - 1]}, replies)
+
+    def test_a_full_page_carries_next_equal_to_where_the_page_stopped(self):
+        names = ["full/%03d" % i for i in range(300)]
+        with Daemon("--mode", "snap") as d, d.client() as c:
+            create_objects(c, names)
+            self.assertTrue(harness.wait_until(lambda: c.stats()["objects"] == len(names)))
+            r = c.handshake({"op": "list", "filter": "full/*", "id": 1})
+            self.assertTrue(r["more"])
+            self.assertEqual(r["next"], r["names"][-1])  # every entry matches: the last name
+            # a client that pages with the last name instead of next (older orientctl) is served
+            r2 = c.handshake({"op": "list", "filter": "full/*", "after": r["names"][-1], "id": 2})
+            self.assertEqual(r2["names"][0], names[len(r["names"])])
+
+
 if __name__ == "__main__":
     random.seed(4)
     unittest.main()
