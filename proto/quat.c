@@ -603,18 +603,40 @@ quat quat_lerp(quat a, quat b, double t)
     return quat_add(quat_scale(a, 1.0 - t), quat_scale(b, t));
 }
 
-quat quat_nlerp(quat a, quat b, double t)
+/* Interpolation refuses what quat_normalize refuses: a zero or non-finite endpoint is not an
+ * orientation, and blending it with a good one would silently return the good one. */
+static bool interp_usable(quat a, quat b, double t)
+{
+    /* Fast path for the (unit) input of the daemon's tick: |q|^2 in [1/4, 4] is finite and has a
+     * component of at least 1/4; NaN fails the comparison and takes the full check. */
+    double na = quat_dot(a, a), nb = quat_dot(b, b);
+    bool a_ok = (na >= 0.25 && na <= 4.0) || quat_usable(a);
+    bool b_ok = (nb >= 0.25 && nb <= 4.0) || quat_usable(b);
+    return a_ok && b_ok && t - t == 0.0; /* t - t is NaN for Inf and NaN t */
+}
+
+/* nlerp of checked input; slerp's tiny-angle fall-back, which has checked it already. */
+static quat nlerp_checked(quat a, quat b, double t)
 {
     if (quat_dot(a, b) < 0.0) {
         b = quat_neg(b);
     }
     quat out;
-    quat_normalize(quat_lerp(a, b, t), &out); /* identity when the blend is zero */
+    /* For unit a, b on one hemisphere |blend| >= 1/sqrt(2): only a huge t (overflow) fails. */
+    quat_normalize(quat_lerp(a, b, t), &out);
     return out;
+}
+
+quat quat_nlerp(quat a, quat b, double t)
+{
+    return interp_usable(a, b, t) ? nlerp_checked(a, b, t) : quat_identity();
 }
 
 quat quat_slerp(quat a, quat b, double t)
 {
+    if (!interp_usable(a, b, t)) {
+        return quat_identity();
+    }
     double d = quat_dot(a, b);
     if (d < 0.0) { /* the two-arcs problem: b and -b are one rotation, take the nearer */
         b = quat_neg(b);
@@ -630,8 +652,8 @@ quat quat_slerp(quat a, quat b, double t)
         d = 1.0; /* rounding can push d past 1, outside acos's domain (d >= 0 here) */
     }
     double theta = acos(d);
-    if (!(theta >= QUAT_SLERP_MIN_ANGLE)) { /* also NaN input: nlerp returns the identity */
-        return quat_nlerp(a, b, t);
+    if (!(theta >= QUAT_SLERP_MIN_ANGLE)) {
+        return nlerp_checked(a, b, t);
     }
     double s = sin(theta);
     quat r = quat_add(quat_scale(a, sin((1.0 - t) * theta) / s), quat_scale(b, sin(t * theta) / s));

@@ -186,13 +186,14 @@ bool quat_to_euler(const char *seq, quat q, vec3 *angles, bool *gimbal_lock);
 quat quat_lerp(quat a, quat b, double t);
 
 /* Normalized lerp along the shorter arc (b negated when dot(a, b) < 0); unit result, not constant
- * speed. Assumes unit a, b; a zero result (zero input) gives the identity. */
+ * speed. Assumes unit a, b. Zero (as for quat_normalize) or non-finite a or b, or non-finite t:
+ * the identity, whatever the other argument. */
 quat quat_nlerp(quat a, quat b, double t);
 
 /* Spherical linear interpolation along the shorter arc at constant angular speed, t in [0, 1]
  * (outside: extrapolation). Exactly a at t = 0 and b (negated if dot(a, b) < 0) at t = 1;
- * renormalized; nlerp below QUAT_SLERP_MIN_ANGLE. Assumes unit a, b; zero or non-finite input (or
- * t) gives the identity except at exactly t = 0 and t = 1. */
+ * renormalized; nlerp below QUAT_SLERP_MIN_ANGLE. Assumes unit a, b. Zero (as for quat_normalize)
+ * or non-finite a or b, or non-finite t: the identity, at every t including 0 and 1. */
 quat quat_slerp(quat a, quat b, double t);
 
 /* Rotation angle between two orientations, in [0, pi] (q and -q alike), accurate at small and large

@@ -87,12 +87,6 @@ static vec3 rnd_dir(uint64_t *s)
 
 #define assert_identity(q) assert_quat_exact((q), quat_identity())
 
-#define assert_quat_exact(a, b)                                                                    \
-    do {                                                                                           \
-        quat qa_ = (a), qb_ = (b);                                                                 \
-        assert_true(qa_.w == qb_.w && qa_.x == qb_.x && qa_.y == qb_.y && qa_.z == qb_.z);         \
-    } while (0)
-
 static void lerp_is_the_plain_formula(void **state)
 {
     (void)state;
@@ -122,9 +116,6 @@ static void nlerp_is_unit_and_takes_the_shorter_arc(void **state)
         assert_near(quat_angle(quat_nlerp(a, b, 0.0), a), 0.0, 1e-15);
         assert_near(quat_angle(quat_nlerp(a, b, 1.0), b), 0.0, 1e-15);
     }
-    /* a zero blend (only from zero input) gives the identity */
-    assert_quat_exact(quat_nlerp((quat){0, 0, 0, 0}, (quat){0, 0, 0, 0}, 0.5), quat_identity());
-    assert_quat_exact(quat_nlerp((quat){NAN, 0, 0, 0}, quat_identity(), 0.5), quat_identity());
 }
 
 static void slerp_is_exact_at_both_ends(void **state)
@@ -242,16 +233,33 @@ static void slerp_of_antipodal_inputs_stays_put(void **state)
     assert_near(quat_angle(a, r), PI / 2, 1e-15);
 }
 
-static void slerp_of_degenerate_input_is_the_identity(void **state)
+static void slerp_and_nlerp_of_degenerate_input_give_the_identity(void **state)
 {
     (void)state;
-    quat bad[] = {{NAN, 0, 0, 0}, {0, INFINITY, 0, 0}, {0, 0, 0, 0}};
+    /* the partner is not the identity, so a result that merely follows it is caught */
+    quat good = quat_from_axis_angle((vec3){1, 2, 3}, 0.7);
+    quat other = quat_from_axis_angle((vec3){-2, 0, 1}, 2.5);
+    quat bad[] = {{0, 0, 0, 0},        {1e-160, 0, -1e-170, 0} /* below QUAT_NORM_MIN */,
+                  {4.9e-324, 0, 0, 0}, {NAN, 0, 0, 0},
+                  {0, INFINITY, 0, 0}, {0.5, 0.5, -INFINITY, NAN}};
+    double ts[] = {0.0, 0.25, 0.5, 0.75, 1.0, -0.5, 1.5}; /* both ends included */
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
-        assert_quat_exact(quat_slerp(bad[i], quat_identity(), 0.5), quat_identity());
-        assert_quat_exact(quat_slerp(quat_identity(), bad[i], 0.5), quat_identity());
+        for (size_t j = 0; j < sizeof ts / sizeof ts[0]; j++) {
+            assert_identity(quat_slerp(bad[i], good, ts[j]));
+            assert_identity(quat_slerp(good, bad[i], ts[j]));
+            assert_identity(quat_slerp(bad[i], bad[i], ts[j]));
+            assert_identity(quat_nlerp(bad[i], good, ts[j]));
+            assert_identity(quat_nlerp(good, bad[i], ts[j]));
+            assert_identity(quat_nlerp(bad[i], bad[i], ts[j]));
+        }
     }
-    quat q = quat_from_axis_angle((vec3){1, 0, 0}, 1.0);
-    assert_quat_exact(quat_slerp(q, q, NAN), quat_identity());
+    double bad_t[] = {NAN, INFINITY, -INFINITY};
+    for (size_t j = 0; j < sizeof bad_t / sizeof bad_t[0]; j++) {
+        assert_identity(quat_slerp(good, other, bad_t[j]));
+        assert_identity(quat_slerp(good, good, bad_t[j])); /* the nlerp branch too */
+        assert_identity(quat_nlerp(good, other, bad_t[j]));
+        assert_identity(quat_nlerp(good, good, bad_t[j]));
+    }
 }
 
 static void angle_is_accurate_from_zero_to_pi(void **state)
@@ -316,7 +324,7 @@ int main(void)
         cmocka_unit_test(slerp_matches_the_exponential_form),
         cmocka_unit_test(slerp_of_tiny_angles_stays_accurate),
         cmocka_unit_test(slerp_of_antipodal_inputs_stays_put),
-        cmocka_unit_test(slerp_of_degenerate_input_is_the_identity),
+        cmocka_unit_test(slerp_and_nlerp_of_degenerate_input_give_the_identity),
         cmocka_unit_test(angle_is_accurate_from_zero_to_pi),
         cmocka_unit_test(angle_of_degenerate_input_is_nan_and_never_equal),
         cmocka_unit_test(equal_rot_compares_rotations_within_a_tolerance),
