@@ -664,7 +664,9 @@ quat quat_slerp(quat a, quat b, double t)
 
 double quat_angle(quat a, quat b)
 {
-    if (!quat_usable(a) || !quat_usable(b)) {
+    /* Normalized first: atan2 does not care about scale, but the product of two non-unit inputs
+     * overflows (two 1e200s) or underflows into subnormals (two 1e-150s). */
+    if (!quat_normalize(a, &a) || !quat_normalize(b, &b)) {
         return (double)NAN;
     }
     quat r = quat_mul(quat_conj(a), b);

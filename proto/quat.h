@@ -197,11 +197,12 @@ quat quat_nlerp(quat a, quat b, double t);
 quat quat_slerp(quat a, quat b, double t);
 
 /* Rotation angle between two orientations, in [0, pi] (q and -q alike), accurate at small and large
- * angles (atan2, no acos); need not be unit. Zero or non-finite input in either gives NaN. */
+ * angles (atan2, no acos); need not be unit: both are normalized first, so any magnitude from
+ * QUAT_NORM_MIN to DBL_MAX works. Zero (as for quat_normalize) or non-finite a or b gives NaN. */
 double quat_angle(quat a, quat b);
 
-/* True when a and b are the same rotation to within eps_rad radians (q and -q alike); false if
- * either is zero or non-finite. */
+/* True when a and b are the same rotation to within eps_rad radians (q and -q alike), any
+ * magnitude as for quat_angle; false if either is zero or non-finite, or eps_rad is NaN. */
 bool quat_equal_rot(quat a, quat b, double eps_rad);
 
 /* ---- Construction from directions, integration ---- */

@@ -285,6 +285,33 @@ static void angle_is_accurate_from_zero_to_pi(void **state)
     assert_near(quat_angle(quat_identity(), z), 0.5 * PI, 1e-15);
 }
 
+static void angle_and_equal_rot_take_any_magnitude(void **state)
+{
+    (void)state;
+    /* the product of two 1e200 quaternions overflows; their normalized forms are 2 pi / 3 apart */
+    quat a = {1e200, 1e200, 0, 0}, b = {1e200, 0, 1e200, 0};
+    assert_near(quat_angle(a, b), 2.0 * PI / 3.0, 1e-15);
+    assert_true(quat_equal_rot(a, quat_scale(a, 1e-300), 1e-15));
+    assert_false(quat_equal_rot(a, b, 2.0));
+    uint64_t s = 210;
+    for (int n = 0; n < N_RANDOM; n++) {
+        quat p = rnd_quat(&s), q = rnd_quat(&s);
+        if (n % 2 == 0) { /* also near each other, where the angle is most sensitive */
+            q = quat_mul(p, quat_from_rotvec(rnd_vec(&s, 1e-6)));
+        }
+        double ab = quat_angle(p, q);
+        /* from just above QUAT_NORM_MIN (the largest component of a unit quaternion is >= 1/2) to
+         * near DBL_MAX, independently for each */
+        double kp = pow(10.0, rnd_range(&s, -149.5, 307.5));
+        double kq = pow(10.0, rnd_range(&s, -149.5, 307.5));
+        quat sp = quat_scale(p, kp), sq = quat_scale(q, kq);
+        assert_near(quat_angle(sp, sq), ab, 1e-15);
+        assert_near(quat_angle(sq, sp), ab, 1e-15);
+        assert_true(quat_equal_rot(sp, quat_neg(sq), ab + 1e-15));
+        assert_false(quat_equal_rot(sp, sq, ab - 1e-15 - 1e-9 * ab));
+    }
+}
+
 static void angle_of_degenerate_input_is_nan_and_never_equal(void **state)
 {
     (void)state;
@@ -326,6 +353,7 @@ int main(void)
         cmocka_unit_test(slerp_of_antipodal_inputs_stays_put),
         cmocka_unit_test(slerp_and_nlerp_of_degenerate_input_give_the_identity),
         cmocka_unit_test(angle_is_accurate_from_zero_to_pi),
+        cmocka_unit_test(angle_and_equal_rot_take_any_magnitude),
         cmocka_unit_test(angle_of_degenerate_input_is_nan_and_never_equal),
         cmocka_unit_test(equal_rot_compares_rotations_within_a_tolerance),
     };
