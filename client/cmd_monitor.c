@@ -11,7 +11,8 @@
  * the time since its orientation last changed in the frames received; for one not seen
  * changing yet (a settled object in the first full frame) it is the daemon's age from a get,
  * asked for at most MONITOR_PROBES_PER_S objects a second, one request at a time after the
- * stats, so renewals are never starved. Until then the age is unknown ("-", null). */
+ * stats, so renewals are never starved. Until then, and for good if the daemon's age is out
+ * of range (negative, over MONITOR_AGE_MAX_S, infinite), the age is unknown ("-", null). */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -27,6 +28,10 @@
 #define MONITOR_STAT_KEY_MAX 64
 /* gets for the age of objects not seen changing, per refresh: ~0.2 ms each on loopback */
 #define MONITOR_PROBES_PER_S 32
+/* The oldest age taken from a get (s): ~31 years. A negative, larger or infinite one (the reply
+ * parser accepts any JSON number) stays unknown instead of reaching a conversion to integer
+ * nanoseconds, which would be undefined behaviour. */
+#define MONITOR_AGE_MAX_S 1e9
 
 /* The daemon counters of the summary row, when its stats reply has them. */
 static const char *const summary_keys[] = {
@@ -186,8 +191,8 @@ static void on_age(struct conn *c, enum conn_result r, const char *buf, size_t l
     (void)c, (void)buf, (void)len;
     if (r == CONN_REPLY && rep->op == MSG_REPLY_OBJECT) {
         struct objtab_entry *e = objtab_find(&m->tab, rep->name, rep->name_len);
-        uint64_t now = uv_hrtime(), age_ns = (uint64_t)(rep->age * 1e9);
-        if (e && !e->age_known) {
+        if (e && !e->age_known && rep->age >= 0 && rep->age <= MONITOR_AGE_MAX_S) {
+            uint64_t now = uv_hrtime(), age_ns = (uint64_t)(rep->age * 1e9);
             e->changed_ns = now > age_ns ? now - age_ns : 0;
             e->age_known = true;
         }

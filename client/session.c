@@ -84,11 +84,15 @@ static void on_duration(uv_timer_t *t)
 
 static void on_renew_timer(uv_timer_t *t);
 
+/* after_s comes from the daemon's reply: clamped before the conversion to integer ms, which
+ * is undefined behaviour out of range (and gave a renewal storm for 1e300 and 1e999). */
 static void schedule_renewal(struct session *s, double after_s)
 {
     double ms = after_s * 1e3;
-    if (ms < 1)
+    if (!(ms >= 1)) /* NaN too */
         ms = 1;
+    if (ms > SESSION_RENEW_MAX_S * 1e3)
+        ms = SESSION_RENEW_MAX_S * 1e3;
     uv_timer_start(&s->renew, on_renew_timer, (uint64_t)ms, 0);
 }
 

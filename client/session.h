@@ -20,6 +20,9 @@
 #define SESSION_RENEW_FRACTION 0.4
 /* ...and retry a renewal this often while another request is in flight (ms). */
 #define SESSION_RETRY_MS 50
+/* The longest wait before a renewal (s): orientd's largest --sub-timeout. A longer expiry from
+ * the network, up to infinity (1e999 parses as that), is renewed as if it were this long. */
+#define SESSION_RENEW_MAX_S 86400.0
 
 struct session;
 

@@ -8,7 +8,8 @@ orient_unit_test(NAME test_cli_output SOURCES test_cli_output.c LIBS orientctl_l
 set(ORIENT_CLI_TESTS
   usage     # help, --version, usage errors (exit 2) that send nothing
   commands  # set rotate get list delete stats ping send; exits 1 and 3; handshake; IPv6
-  watch)    # watch, spin, monitor; Ctrl-C; NDJSON
+  watch     # watch, spin, monitor; Ctrl-C; NDJSON
+  fake)     # against a scripted fake daemon: out-of-range numbers, list paging races
 foreach(t ${ORIENT_CLI_TESTS})
   add_test(NAME cli_${t}
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_${t}.py)

@@ -192,6 +192,54 @@ class Relay:
         self.up.close()
 
 
+class FakeDaemon:
+    """A scripted stand-in for orientd on a loopback port, for replies a real one never sends
+    (numbers out of range, a list cursor that vanishes). answer(request) gives the datagrams to
+    send back: str or bytes, as is, so that JSON which Python cannot write (1e999) can be sent;
+    "{id}" in a str is replaced by the request's id. It does no cookie handshake. Runs in a
+    thread until close(); .requests lists every request received (parsed), in order."""
+
+    def __init__(self, answer):
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.port = self.sock.getsockname()[1]
+        self.answer, self.requests, self.errors = answer, [], []
+        self._stop = False
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self):
+        while not self._stop:
+            if not select.select([self.sock], [], [], 0.05)[0]:
+                continue
+            data, addr = self.sock.recvfrom(65536)
+            try:
+                req = json.loads(data)
+                self.requests.append(req)
+                for reply in self.answer(req):
+                    if isinstance(reply, str):
+                        reply = reply.replace("{id}", json.dumps(req.get("id"))).encode()
+                    self.sock.sendto(reply, addr)
+            except Exception as e:  # noqa: BLE001  (reported by ops(), never lost in the thread)
+                self.errors.append(repr(e))
+
+    def ops(self, op):
+        """The requests received with this op."""
+        return [r for r in self.requests if r.get("op") == op]
+
+    def close(self):
+        self._stop = True
+        self._thread.join(5)
+        self.sock.close()
+        assert not self.errors, self.errors
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
 def free_port():
     """A UDP port where nothing listens (bound, read, released): sends there are refused."""
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
