@@ -351,12 +351,13 @@ quat quat_log(quat q)
     if (n == 0.0) {
         return (quat){-(double)INFINITY, 0.0, 0.0, 0.0};
     }
-    vec3 v = quat_vec(q);
-    double s = vec3_norm(v);
-    if (s == 0.0) {
+    vec3 v = quat_vec(q), axis;
+    if (!vec3_normalize(v, &axis)) {
         return (quat){log(n), q.w < 0.0 ? QUAT_PI : 0.0, 0.0, 0.0};
     }
-    return quat_from_parts(log(n), vec3_scale(v, atan2(s, q.w) / s));
+    /* The angle times the unit axis, never v * (angle/|v|): for a subnormal |v| and w <= 0 the
+     * angle is not small and the quotient overflows. */
+    return quat_from_parts(log(n), vec3_scale(axis, atan2(vec3_norm(v), q.w)));
 }
 
 /* ---- Matrices ---- */

@@ -143,8 +143,8 @@ vec3 quat_to_rotvec(quat q);
 quat quat_exp(quat q);
 
 /* General quaternion logarithm: (ln|q|, atan2(|v|, w) v/|v|), the principal value (vector part of
- * length in [0, pi]). Zero vector part: (ln w, 0,0,0) if w > 0, (ln|w|, pi, 0, 0) (axis +X) if
- * w < 0; the zero quaternion gives (-Inf, 0, 0, 0); non-finite input: all NaN. */
+ * length in [0, pi]); v may be subnormal. Zero vector part: (ln w, 0,0,0) if w > 0, (ln|w|, pi, 0,
+ * 0) (axis +X) if w < 0; the zero quaternion gives (-Inf, 0, 0, 0); non-finite input: all NaN. */
 quat quat_log(quat q);
 
 /* ---- Matrices ---- */

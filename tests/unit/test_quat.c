@@ -669,6 +669,16 @@ static void exp_and_log_handle_zero_vector_parts_and_bad_input(void **state)
     quat t = quat_log((quat){1e-300, 1e-300, 0, 0});
     assert_near(t.w, log(sqrt(2.0) * 1e-300), 1e-12);
     assert_near(t.x, PI / 4, 1e-15);
+    /* a subnormal vector part with w <= 0: the angle is not small, so angle/|v| would overflow */
+    quat sub[] = {{-1, 1e-310, 0, 0}, {0, 1e-310, 0, 0}, {-2, 0, -4.9e-324, 0}};
+    quat sub_log[] = {{0, PI, 0, 0}, {log(1e-310), PI / 2, 0, 0}, {log(2), 0, -PI, 0}};
+    for (size_t i = 0; i < sizeof sub / sizeof sub[0]; i++) {
+        quat g = quat_log(sub[i]);
+        assert_true(quat_is_finite(g));
+        assert_quat_near(g, sub_log[i], 1e-15 * fabs(sub_log[i].w) + 4e-16);
+        /* relative, plus a few ulps of the subnormal |q| = 1e-310 */
+        assert_quat_near(quat_exp(g), sub[i], 1e-15 * quat_norm(sub[i]) + 2e-323);
+    }
     quat bad[] = {{NAN, 0, 0, 0}, {0, INFINITY, 0, 0}, {-INFINITY, NAN, 0, 0}, {INFINITY, 0, 0, 0}};
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         quat e = quat_exp(bad[i]), g = quat_log(bad[i]);
