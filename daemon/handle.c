@@ -126,6 +126,16 @@ static bool globs_match(const struct msg_glob *g, size_t n, const char *name)
     return false;
 }
 
+/* An update that is not applied because it is out of date: counted as a stale rejection, and
+ * answered only to a sender that asked for replies. */
+static void reject_stale(struct handle_ctx *c, const char *detail)
+{
+    count_reject(c, MSG_ERR_STALE);
+    if (c->req.ack) {
+        send_error(c, MSG_ERR_STALE, detail);
+    }
+}
+
 /* set and rotate: create or find, stale check, map the sender's time, apply, ack if asked. */
 static void handle_update(struct handle_ctx *c)
 {
@@ -140,10 +150,7 @@ static void handle_update(struct handle_ctx *c)
     }
     if (r->has_seq && !store_seq_accept(o, c->src->key, r->seq)) {
         s->stats.stale++;
-        count_reject(c, MSG_ERR_STALE);
-        if (r->ack) { /* only a sender that asked for replies gets one */
-            send_error(c, MSG_ERR_STALE, "seq is not newer than the last applied one");
-        }
+        reject_stale(c, "seq is not newer than the last applied one");
         return;
     }
     double sample_t = c->now;
@@ -156,11 +163,16 @@ static void handle_update(struct handle_ctx *c)
     if (e == MSG_OK) {
         e = smooth_apply(&s->smooth, &s->store, o, &u, c->now, s->tick + 1);
     }
-    if (e != MSG_OK) { /* a new object must not stay behind at identity */
+    if (e != MSG_OK) { /* o is unchanged; a new object must not stay behind at identity */
         if (created) {
             store_remove(&s->store, o);
         }
-        reply_error(c, e, "out of memory");
+        if (e == MSG_ERR_STALE) {
+            s->stats.interp_dropped++;
+            reject_stale(c, "interp: a sample at this t is held, or it is older than the window");
+        } else {
+            reply_error(c, e, "out of memory");
+        }
         return;
     }
     if (r->op == MSG_OP_SET) {

@@ -81,7 +81,10 @@ static quat compose(quat target, const struct smooth_update *u)
  * restarts the ring from its sample (older ones, reordered, are dropped from then on); a new
  * object starts with an empty ring; a ring that starts in an object already shown elsewhere
  * (a switch from follow or snap) is seeded with shown at the current render time, so the switch
- * blends instead of jumping. */
+ * blends instead of jumping. A sample the ring drops (duplicate time, too old, not finite) is
+ * MSG_ERR_STALE with o unchanged: the ring is untouched (interp_add_rendering changes nothing
+ * when it drops), and a fresh ring only matters once o->mode becomes interp, which the caller
+ * then does not do. */
 static enum msg_err add_sample(const struct smooth_config *c, struct store *s,
                                struct store_object *o, const struct smooth_update *u, quat q,
                                double now, bool first)
@@ -95,10 +98,11 @@ static enum msg_err add_sample(const struct smooth_config *c, struct store *s,
     } else {
         if (first || o->mode != MSG_MODE_INTERP) {
             interp_reset(ring);
-            if (!first && rt < u->sample_t)
-                interp_add(ring, rt, o->shown);
+            if (!first && rt < u->sample_t) /* into an empty ring: only a NaN rt is dropped */
+                (void)interp_add(ring, rt, o->shown);
         }
-        interp_add_rendering(ring, u->sample_t, q, rt);
+        if (interp_add_rendering(ring, u->sample_t, q, rt) != INTERP_ADDED)
+            return MSG_ERR_STALE;
     }
     uint32_t n = interp_count(ring);
     o->target = n > 0 ? ring->s[n - 1].q : q; /* empty only if sample_t was not finite */

@@ -34,7 +34,8 @@ struct stats {
     uint64_t requests[MSG_OP_COUNT]; /* valid requests by op (index MSG_OP_*) */
     uint64_t updates_set, updates_rotate, deletes, expired;
     uint64_t rejected[MSG_ERR_COUNT]; /* rejections by code (index MSG_ERR_*) */
-    uint64_t stale;                   /* updates dropped as stale (also in rejected) */
+    uint64_t stale;                   /* updates dropped as stale by seq (also in rejected) */
+    uint64_t interp_dropped;          /* interp samples dropped by time (also rejected stale) */
     uint64_t rate_limited;            /* datagrams dropped by the token bucket */
     uint64_t send_drops;              /* datagrams the socket would not take without blocking */
     uint64_t challenges;              /* challenges sent */

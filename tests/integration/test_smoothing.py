@@ -156,6 +156,30 @@ class Interp(unittest.TestCase):
             self.assertGreater(checked, 20, "too few frames between the samples")
             self.assertGreater(held, 0, "never reached (and held) the newest sample")
 
+    def test_a_dropped_interp_sample_is_counted_answered_stale_and_not_applied(self):
+        with Daemon("--mode", "interp") as d, d.client() as c:
+            q0, qa, q1 = (axis_angle([0, 0, 1], a) for a in (0.25, 0.5, 1.0))
+            # t = 10 fixes the source's offset (arrival - 10); a t before it maps to exactly
+            # t + offset, below the arrival time (a later t could be clamped to its arrival)
+            r = c.request({"op": "set", "name": "dup", "t": 10.0, "q": q0, "ack": True, "id": 1})
+            self.assertEqual(r, {"op": "ack", "id": 1})
+            r = c.request({"op": "set", "name": "dup", "t": 9.5, "q": qa, "ack": True, "id": 9})
+            self.assertEqual(r, {"op": "ack", "id": 9})
+            before = c.stats()
+            # the same sender time again: the ring holds a sample at that time and drops it
+            r = c.request({"op": "set", "name": "dup", "t": 9.5, "q": q1, "ack": True, "id": 2})
+            self.assertEqual((r["op"], r.get("code"), r["id"]), ("error", "stale", 2), r)
+            c.send({"op": "set", "name": "dup", "t": 9.5, "q": q1})  # without ack: no reply
+            after = c.stats()
+            self.assertEqual(after["interp_dropped"] - before["interp_dropped"], 2)
+            self.assertEqual(after["rejected"]["stale"] - before["rejected"]["stale"], 2)
+            self.assertEqual(after["stale"], before["stale"])  # seq staleness is its own count
+            self.assertEqual(after["updates"]["set"], before["updates"]["set"])
+            g = c.handshake({"op": "get", "name": "dup", "id": 3})
+            self.assertEqual(g["updates"], 2)
+            self.assertLess(qangle(g["target"], q0), 1e-9)  # the newest sample, t = 10
+            self.assertIsNone(c.recv(timeout=0.1), "the un-acked drop got a reply")
+
 
 if __name__ == "__main__":
     unittest.main()

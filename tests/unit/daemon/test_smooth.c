@@ -499,11 +499,85 @@ static void a_teleport_in_interp_is_not_undone_by_a_reordered_older_sample(void 
     apply(f, o, SMOOTH_SET, quat_z(0), MSG_MODE_INTERP, false, 1.0, 1);
     apply(f, o, SMOOTH_SET, quat_z(3), MSG_MODE_DEFAULT, true, 2.0, 2); /* respawn at t = 2 */
     struct smooth_update late = {.op = SMOOTH_SET, .q = quat_z(0.5), .sample_t = 1.9};
-    assert_int_equal(smooth_apply(&f->c, &f->s, o, &late, 2.01, 2), MSG_OK);
+    assert_int_equal(smooth_apply(&f->c, &f->s, o, &late, 2.01, 2), MSG_ERR_STALE);
     assert_int_equal(interp_count(o->ring), 1);
     smooth_step(&f->c, &f->s, o, 2.02, 0.01, 3); /* render time 1.92: before the teleport */
     assert_rot_near(o->shown, quat_z(3), 1e-15);
     assert_rot_near(o->target, quat_z(3), 1e-15);
+}
+
+/* What a dropped sample must leave alone: everything an update would touch. */
+struct snapshot {
+    quat target, shown;
+    double updated;
+    uint64_t updates;
+    uint32_t samples;
+    enum msg_mode mode;
+    bool moving;
+    uint64_t shown_tick;
+};
+
+static struct snapshot snapshot_of(const struct store_object *o)
+{
+    struct snapshot n = {.target = o->target,
+                         .shown = o->shown,
+                         .updated = o->updated,
+                         .updates = o->updates,
+                         .samples = o->ring ? interp_count(o->ring) : 0,
+                         .mode = o->mode,
+                         .moving = o->is_moving,
+                         .shown_tick = o->shown_tick};
+    return n;
+}
+
+static void assert_same_snapshot(struct snapshot a, struct snapshot b)
+{
+    assert_true(same_components(a.target, b.target));
+    assert_true(same_components(a.shown, b.shown));
+    assert_true(a.updated == b.updated);
+    assert_int_equal(a.updates, b.updates);
+    assert_int_equal(a.samples, b.samples);
+    assert_int_equal(a.mode, b.mode);
+    assert_int_equal(a.moving, b.moving);
+    assert_int_equal(a.shown_tick, b.shown_tick);
+}
+
+static void a_duplicate_time_interp_sample_is_stale_and_does_not_touch_the_object(void **state)
+{
+    struct fixture *f = *state;
+    struct store_object *a = object(f, "a"), *b = object(f, "b");
+    apply(f, a, SMOOTH_SET, quat_z(0), MSG_MODE_INTERP, false, 1.0, 1);
+    apply(f, a, SMOOTH_SET, quat_z(1), MSG_MODE_DEFAULT, false, 1.5, 2);
+    set(f, b, quat_z(2), 2.0, 3);
+    assert_ptr_equal(store_oldest(&f->s), a);
+    struct snapshot before = snapshot_of(a);
+    struct smooth_update dup = {.op = SMOOTH_SET, .q = quat_z(-1), .sample_t = 1.5};
+    assert_int_equal(smooth_apply(&f->c, &f->s, a, &dup, 3.0, 4), MSG_ERR_STALE);
+    assert_same_snapshot(snapshot_of(a), before);
+    assert_ptr_equal(store_oldest(&f->s), a); /* not moved to the LRU's newest end: no TTL reset */
+    /* a rotate at a held time composes nothing either */
+    struct smooth_update rot = {.op = SMOOTH_ROTATE_WORLD, .q = quat_z(0.5), .sample_t = 1.0};
+    assert_int_equal(smooth_apply(&f->c, &f->s, a, &rot, 3.0, 4), MSG_ERR_STALE);
+    assert_same_snapshot(snapshot_of(a), before);
+}
+
+static void
+a_sample_older_than_a_full_interp_ring_is_stale_and_does_not_touch_the_object(void **state)
+{
+    struct fixture *f = *state;
+    struct store_object *o = object(f, "a");
+    struct smooth_update u = {.op = SMOOTH_SET, .mode = MSG_MODE_INTERP};
+    for (int i = 0; i < INTERP_CAP; i++) { /* render time 0.9: every sample is still needed */
+        u.q = quat_z(i);
+        u.sample_t = 1.0 + 0.01 * i;
+        assert_int_equal(smooth_apply(&f->c, &f->s, o, &u, 1.0, 1), MSG_OK);
+    }
+    assert_int_equal(interp_count(o->ring), INTERP_CAP);
+    struct snapshot before = snapshot_of(o);
+    u.q = quat_z(9);
+    u.sample_t = 0.95;
+    assert_int_equal(smooth_apply(&f->c, &f->s, o, &u, 1.05, 2), MSG_ERR_STALE);
+    assert_same_snapshot(snapshot_of(o), before);
 }
 
 static void a_tick_steps_only_the_moving_objects(void **state)
@@ -589,7 +663,14 @@ static void random_updates_and_ticks_keep_every_invariant(void **state)
             .teleport = rng_below(&g, 10) == 0,
             .sample_t = now - 0.2 * rng_unit(&g), /* late and reordered samples too */
         };
-        assert_int_equal(smooth_apply(&f->c, &f->s, o, &u, now, tick + 1), MSG_OK);
+        struct snapshot before = snapshot_of(o);
+        enum msg_err e = smooth_apply(&f->c, &f->s, o, &u, now, tick + 1);
+        if (e == MSG_ERR_STALE) { /* a reordered interp sample the ring dropped */
+            assert_int_equal(o->mode, MSG_MODE_INTERP);
+            assert_same_snapshot(snapshot_of(o), before);
+        } else {
+            assert_int_equal(e, MSG_OK);
+        }
     }
 }
 
@@ -626,6 +707,8 @@ int main(void)
         T(switching_to_interp_blends_from_the_shown_orientation),
         T(teleport_in_interp_restarts_the_ring),
         T(a_teleport_in_interp_is_not_undone_by_a_reordered_older_sample),
+        T(a_duplicate_time_interp_sample_is_stale_and_does_not_touch_the_object),
+        T(a_sample_older_than_a_full_interp_ring_is_stale_and_does_not_touch_the_object),
         T(a_tick_steps_only_the_moving_objects),
         T(random_updates_and_ticks_keep_every_invariant),
 #undef T
