@@ -254,8 +254,9 @@ size_t msg_encode_object(char *buf, size_t cap, const struct msg_object_info *ob
                          const struct msg_id *id);
 
 /* The list reply, built incrementally so the daemon can walk its store in any order:
- * begin, add names until one does not fit, then end with more = true (the client asks again
- * with "after" = the last name sent) or more = false. */
+ * begin, add names until one does not fit, then end with more = false, or with more = true and
+ * the cursor "next" (msg_names_end_next): the client asks again with "after" = next. The writer
+ * always keeps room for the longest "next", so ending never fails once begun. */
 struct msg_names_writer {
     char *buf;
     size_t cap, len;
@@ -271,6 +272,9 @@ bool msg_names_add(struct msg_names_writer *w, const char *name, size_t len);
 /* Closes with ],"more":B,"id":..}. Returns the total bytes, or 0 if even an empty reply did not
  * fit cap. */
 size_t msg_names_end(struct msg_names_writer *w, bool more);
+/* Closes with ],"more":true,"next":"NAME","id":..}: next (a valid name, copied unescaped) is
+ * where the following page starts, passed back as "after". Same returns as msg_names_end. */
+size_t msg_names_end_next(struct msg_names_writer *w, const char *next, size_t next_len);
 
 /* One entry of the stats reply: a counter, a gauge, or the start/end of a nested object (e.g.
  * "rejected":{"bad_json":3}). key is JSON-escaped; BEGIN/END must nest properly. */
@@ -357,9 +361,11 @@ struct msg_reply {
     uint32_t every;                      /* subscribed */
     char cookie[MSG_COOKIE_HEX_MAX + 1]; /* challenge */
     size_t cookie_len;
-    bool more;      /* names */
-    size_t n_names; /* names */
-    uint64_t tick;  /* state */
+    bool more;                   /* names */
+    size_t n_names;              /* names */
+    char next[MSG_NAME_MAX + 1]; /* names: the cursor to send as "after"; empty if absent */
+    size_t next_len;
+    uint64_t tick; /* state */
     bool full;
     uint32_t part, parts;
     size_t n_objects, n_removed;

@@ -78,10 +78,10 @@ size_t msg_encode_object(char *buf, size_t cap, const struct msg_object_info *ob
 
 /* ---- names ------------------------------------------------------------------------------ */
 
-/* Bytes msg_names_end needs: ],"more":false,"id":<id>} */
+/* Bytes the longest ending needs: ],"more":false,"next":"<name>","id":<id>} */
 static size_t names_tail(const struct msg_names_writer *w)
 {
-    size_t n = sizeof "],\"more\":false}" - 1;
+    size_t n = sizeof "],\"more\":false,\"next\":\"\"}" - 1 + MSG_NAME_MAX;
     if (w->id != NULL && w->id->len > 0)
         n += sizeof ",\"id\":" - 1 + w->id->len;
     return n;
@@ -116,17 +116,33 @@ bool msg_names_add(struct msg_names_writer *w, const char *name, size_t len)
     return true;
 }
 
-size_t msg_names_end(struct msg_names_writer *w, bool more)
+/* Both endings: the cursor is written only when next is given (it implies more). */
+static size_t names_close(struct msg_names_writer *w, bool more, const char *next, size_t len)
 {
-    if (!w->ok)
+    if (!w->ok || (next != NULL && !msg_name_valid(next, len)))
         return 0;
     struct jw j;
     jw_init(&j, w->buf, w->cap);
     j.len = w->len;
     jw_lit(&j, more ? "],\"more\":true" : "],\"more\":false");
+    if (next != NULL) {
+        jw_lit(&j, ",\"next\":\"");
+        jw_raw(&j, next, len);
+        jw_raw(&j, "\"", 1);
+    }
     put_id(&j, w->id);
     jw_raw(&j, "}", 1);
     return jw_done(&j);
+}
+
+size_t msg_names_end(struct msg_names_writer *w, bool more)
+{
+    return names_close(w, more, NULL, 0);
+}
+
+size_t msg_names_end_next(struct msg_names_writer *w, const char *next, size_t next_len)
+{
+    return names_close(w, true, next, next_len);
 }
 
 /* ---- stats, pong, subscribed, challenge ------------------------------------------------- */

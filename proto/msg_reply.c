@@ -218,6 +218,13 @@ static enum msg_err reply_fields(struct rparse *p, const cJSON *root, struct msg
     case MSG_REPLY_NAMES:
         e = name_array(p, member(root, "names"), &out->n_names, p->h ? p->h->name : NULL);
         out->more = cJSON_IsTrue(member(root, "more"));
+        if (e == MSG_OK && (v = member(root, "next")) != NULL) {
+            size_t n = cJSON_IsString(v) ? strlen(v->valuestring) : 0;
+            if (!msg_name_valid(n > 0 ? v->valuestring : "", n))
+                return rfail(p, MSG_ERR_BAD_NAME, "next must be a valid name");
+            memcpy(out->next, v->valuestring, n + 1);
+            out->next_len = n;
+        }
         break;
     case MSG_REPLY_STATS:
         if (p->h && p->h->stat) {

@@ -336,6 +336,45 @@ static void names_page_to_fit_and_round_trip(void **state)
     assert_int_equal(msg_names_end(&w, false), 0);
 }
 
+/* The "next" cursor: written by msg_names_end_next, read back by msg_parse_reply; a page filled
+ * to the last byte still has room for the longest cursor; an invalid one is refused both ways. */
+static void names_carry_the_next_cursor(void **state)
+{
+    (void)state;
+    char longest[MSG_NAME_MAX + 1];
+    memset(longest, 'n', MSG_NAME_MAX);
+    longest[MSG_NAME_MAX] = '\0';
+    struct msg_id id = {"7", 1};
+    char buf[MSG_PAYLOAD_DEFAULT];
+    struct msg_names_writer w;
+    msg_names_begin(&w, buf, sizeof buf, &id);
+    size_t added = 0;
+    while (msg_names_add(&w, longest, MSG_NAME_MAX))
+        added++;
+    size_t n = msg_names_end_next(&w, longest, MSG_NAME_MAX);
+    assert_true(n > 0 && n <= sizeof buf);
+    struct msg_reply r = reply_of(buf, n, NULL);
+    assert_int_equal(r.n_names, added);
+    assert_true(r.more);
+    assert_int_equal(r.next_len, MSG_NAME_MAX);
+    assert_string_equal(r.next, longest);
+    assert_same_id(&r, &id);
+
+    msg_names_begin(&w, buf, sizeof buf, NULL);
+    r = reply_of(buf, msg_names_end(&w, true), NULL);
+    assert_true(r.more);
+    assert_int_equal(r.next_len, 0); /* no cursor: the client pages by the last name */
+
+    msg_names_begin(&w, buf, sizeof buf, NULL);
+    assert_int_equal(msg_names_end_next(&w, "bad name", 8), 0);
+    static const char bad[] = "{\"op\":\"names\",\"names\":[],\"more\":true,\"next\":\"a b\"}";
+    struct msg_reply out;
+    const char *detail = NULL;
+    assert_int_equal(msg_parse_reply(bad, sizeof bad - 1, &out, NULL, &detail), MSG_ERR_BAD_NAME);
+    static const char num[] = "{\"op\":\"names\",\"names\":[],\"more\":true,\"next\":5}";
+    assert_int_equal(msg_parse_reply(num, sizeof num - 1, &out, NULL, &detail), MSG_ERR_BAD_NAME);
+}
+
 struct stats_seen {
     int count;
     double bad_json, uptime, datagrams;
@@ -445,6 +484,7 @@ int main(void)
         cmocka_unit_test(ack_error_pong_subscribed_challenge_round_trip),
         cmocka_unit_test(objects_round_trip_within_1e_8_rad),
         cmocka_unit_test(names_page_to_fit_and_round_trip),
+        cmocka_unit_test(names_carry_the_next_cursor),
         cmocka_unit_test(stats_round_trip_with_nested_counters),
         cmocka_unit_test(every_encoder_reports_exactly_when_it_does_not_fit),
         cmocka_unit_test(out_of_range_integers_in_a_reply_are_bad_value),
