@@ -136,7 +136,8 @@ static void reject_stale(struct handle_ctx *c, const char *detail)
     }
 }
 
-/* set and rotate: create or find, stale check, map the sender's time, apply, ack if asked. */
+/* set and rotate: create or find, stale check, map the sender's time, apply, record the seq
+ * (once applied), ack if asked. */
 static void handle_update(struct handle_ctx *c)
 {
     struct server *s = c->s;
@@ -148,7 +149,7 @@ static void handle_update(struct handle_ctx *c)
         reply_error(c, e, e == MSG_ERR_TOO_MANY_OBJECTS ? "--max-objects reached" : NULL);
         return;
     }
-    if (r->has_seq && !store_seq_accept(o, c->src->key, r->seq)) {
+    if (r->has_seq && !store_seq_newer(o, c->src->key, r->seq)) {
         s->stats.stale++;
         reject_stale(c, "seq is not newer than the last applied one");
         return;
@@ -174,6 +175,9 @@ static void handle_update(struct handle_ctx *c)
             reply_error(c, e, "out of memory");
         }
         return;
+    }
+    if (r->has_seq) { /* only now: an update that failed above must not use up its seq */
+        store_seq_record(o, c->src->key, r->seq);
     }
     if (r->op == MSG_OP_SET) {
         s->stats.updates_set++;

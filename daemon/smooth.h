@@ -69,7 +69,8 @@ bool smooth_update_from_request(const struct msg_request *req, double sample_t,
 /* Applies u to o at now: sets the mode if given, composes the target, starts a new object at
  * its target, teleports, or adds an interp sample; puts o on the MOVING list if it must move;
  * records a change of shown for tick (the tick whose frame carries it: the next tick when
- * called between ticks); then store_touch(s, o, now). The seq check comes before (store.h).
+ * called between ticks); then store_touch(s, o, now). The seq check comes before and the seq
+ * is recorded after, only if this succeeds (store_seq_newer, store_seq_record).
  * MSG_OK; MSG_ERR_STALE if the interp ring drops the sample (its time is held already, it is
  * older than a full ring or a teleport, or it is not finite: interp.h); MSG_ERR_INTERNAL if the
  * first interp ring cannot be allocated. After an error o is unchanged (not touched either). */

@@ -247,21 +247,41 @@ void store_touch(struct store *s, struct store_object *o, double now)
     }
 }
 
-bool store_seq_accept(struct store_object *o, uint64_t source_key, uint32_t seq)
+/* The slot of source_key's record, or, when o has none, the least recent one (evicted by a
+ * record). */
+static uint32_t seq_slot(const struct store_object *o, uint64_t source_key)
 {
     uint32_t i = 0;
-
-    if (source_key == 0)
-        return true; /* no identity to remember it by */
     while (i < STORE_SEQ_SOURCES - 1 && o->seqs[i].source_key != source_key)
         i++;
-    if (o->seqs[i].source_key == source_key && !serial_newer(seq, o->seqs[i].seq))
-        return false;
+    return i;
+}
+
+bool store_seq_newer(const struct store_object *o, uint64_t source_key, uint32_t seq)
+{
+    if (source_key == 0)
+        return true; /* no identity to remember it by */
+    uint32_t i = seq_slot(o, source_key);
+    return o->seqs[i].source_key != source_key || serial_newer(seq, o->seqs[i].seq);
+}
+
+void store_seq_record(struct store_object *o, uint64_t source_key, uint32_t seq)
+{
+    if (source_key == 0)
+        return;
     /* Slot i is the match or, when there is none, the least recent (evicted); the more recent
-     * ones move down one so the accepted source becomes the most recent. */
+     * ones move down one so the recorded source becomes the most recent. */
+    uint32_t i = seq_slot(o, source_key);
     memmove(&o->seqs[1], &o->seqs[0], i * sizeof o->seqs[0]);
     o->seqs[0].source_key = source_key;
     o->seqs[0].seq = seq;
+}
+
+bool store_seq_accept(struct store_object *o, uint64_t source_key, uint32_t seq)
+{
+    if (!store_seq_newer(o, source_key, seq))
+        return false;
+    store_seq_record(o, source_key, seq);
     return true;
 }
 

@@ -128,11 +128,18 @@ void store_remove(struct store *s, struct store_object *o);
  * smooth_apply calls it; call it directly only for updates that bypass smooth_apply. */
 void store_touch(struct store *s, struct store_object *o, double now);
 
-/* The per-(object, source) stale check of the protocol. True (and seq recorded as the source's
- * last, the source becoming o's most recent) if seq is newer than the last accepted seq from
- * source_key by serial_newer, or if o has no record of that source. False (stale, nothing
- * changes) if equal, older, or exactly 2^31 apart. source_key must be non-zero (source.h's keys
- * are). A record evicted after STORE_SEQ_SOURCES other sources is forgotten. */
+/* The per-(object, source) stale check of the protocol, without recording anything: true if seq
+ * is newer than the last recorded seq from source_key by serial_newer, or if o has no record of
+ * that source (or source_key is 0); false (stale) if equal, older, or exactly 2^31 apart. */
+bool store_seq_newer(const struct store_object *o, uint64_t source_key, uint32_t seq);
+
+/* Records seq as source_key's last applied seq on o, the source becoming o's most recent; a
+ * record evicted after STORE_SEQ_SOURCES other sources is forgotten. Call it once the update is
+ * applied (after store_seq_newer and a successful smooth_apply), so that an update that fails
+ * does not use up its seq. source_key must be non-zero (source.h's keys are); 0 records nothing. */
+void store_seq_record(struct store_object *o, uint64_t source_key, uint32_t seq);
+
+/* store_seq_newer, then store_seq_record if it is newer: for an update that cannot fail. */
 bool store_seq_accept(struct store_object *o, uint64_t source_key, uint32_t seq);
 
 /* ---- Orders used by the tick --------------------------------------------------------- */

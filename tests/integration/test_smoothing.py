@@ -180,6 +180,23 @@ class Interp(unittest.TestCase):
             self.assertLess(qangle(g["target"], q0), 1e-9)  # the newest sample, t = 10
             self.assertIsNone(c.recv(timeout=0.1), "the un-acked drop got a reply")
 
+    def test_a_dropped_interp_sample_does_not_use_up_its_seq(self):
+        # handle.c records a seq only once its update is applied; a dropped sample (or one that
+        # fails for memory) leaves the seq free for the corrected update
+        with Daemon("--mode", "interp") as d, d.client() as c:
+            q0, q1 = axis_angle([0, 0, 1], 0.25), axis_angle([0, 0, 1], 1.0)
+            m = {"op": "set", "name": "sq", "q": q0, "ack": True}
+            self.assertEqual(c.request(dict(m, t=10.0, seq=1, id=1))["op"], "ack")
+            self.assertEqual(c.request(dict(m, t=9.5, seq=2, id=2))["op"], "ack")
+            r = c.request(dict(m, t=9.5, seq=3, id=3))  # a held time: dropped
+            self.assertEqual((r["op"], r.get("code")), ("error", "stale"), r)
+            r = c.request(dict(m, t=9.75, seq=3, q=q1, id=4))  # seq 3 is still unused
+            self.assertEqual(r, {"op": "ack", "id": 4, "seq": 3})
+            r = c.request(dict(m, t=9.8, seq=3, id=5))  # and now it is used
+            self.assertEqual((r["op"], r.get("code")), ("error", "stale"), r)
+            self.assertEqual(c.stats()["stale"], 1)
+            self.assertEqual(c.handshake({"op": "get", "name": "sq", "id": 6})["updates"], 3)
+
 
 if __name__ == "__main__":
     unittest.main()

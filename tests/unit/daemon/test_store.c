@@ -440,6 +440,31 @@ static void a_zero_source_key_is_always_accepted_and_never_recorded(void **state
     store_close(&s);
 }
 
+static void a_seq_check_alone_records_nothing(void **state)
+{
+    (void)state;
+    struct store s;
+    assert_int_equal(store_init(&s, 10), MSG_OK);
+    struct store_object *o = create(&s, "a", 0);
+    assert_true(store_seq_newer(o, 1, 5));
+    assert_true(store_seq_newer(o, 1, 5)); /* not used up: the update may still fail */
+    assert_int_equal(o->seqs[0].source_key, 0);
+    store_seq_record(o, 1, 5);
+    assert_false(store_seq_newer(o, 1, 5));
+    assert_false(store_seq_newer(o, 1, 4));
+    assert_true(store_seq_newer(o, 1, 6));
+    for (uint64_t k = 2; k <= STORE_SEQ_SOURCES; k++) /* sources 1..4 recorded, 4 newest */
+        store_seq_record(o, k, 100);
+    assert_false(store_seq_newer(o, 1, 5)); /* a check does not make source 1 the most recent */
+    store_seq_record(o, 99, 100);           /* so a fifth source evicts it */
+    assert_true(store_seq_newer(o, 1, 5));
+    assert_false(store_seq_newer(o, 2, 100));
+    store_seq_record(o, 0, 7); /* a zero key records nothing */
+    assert_true(store_seq_newer(o, 0, 7));
+    assert_int_not_equal(o->seqs[0].source_key, 0);
+    store_close(&s);
+}
+
 static void the_moving_list_holds_exactly_the_objects_set_moving(void **state)
 {
     (void)state;
@@ -593,6 +618,7 @@ int main(void)
         cmocka_unit_test(each_source_has_its_own_seq),
         cmocka_unit_test(a_fifth_source_evicts_the_least_recently_accepted_one),
         cmocka_unit_test(a_zero_source_key_is_always_accepted_and_never_recorded),
+        cmocka_unit_test(a_seq_check_alone_records_nothing),
         cmocka_unit_test(the_moving_list_holds_exactly_the_objects_set_moving),
         cmocka_unit_test(objects_may_leave_the_moving_list_while_it_is_walked),
         cmocka_unit_test(the_changed_list_walks_from_the_newest_change),

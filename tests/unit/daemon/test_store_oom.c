@@ -162,11 +162,48 @@ static void the_source_table_survives_every_failed_allocation(void **state)
     assert_true(n > 10);
 }
 
+/* The update path's order (daemon/handle.c handle_update): check the seq, apply, record the seq
+ * only once applied. An interp update whose ring cannot be allocated must leave its seq usable:
+ * the same update sent again (a retry after the internal error) is applied. */
+static void an_update_that_runs_out_of_memory_does_not_use_up_its_seq(void **state)
+{
+    (void)state;
+    struct store s;
+    struct smooth_config c;
+    struct store_object *o;
+    bool created;
+    smooth_config_default(&c);
+    assert_int_equal(store_init(&s, 10), MSG_OK);
+    assert_int_equal(store_get_or_create(&s, "a", 1, 0, &o, &created), MSG_OK);
+    struct smooth_update u = {.op = SMOOTH_SET, .q = quat_z(1), .sample_t = 1};
+    assert_true(store_seq_newer(o, 7, 1));
+    assert_int_equal(smooth_apply(&c, &s, o, &u, 1, 1), MSG_OK); /* follow: no ring */
+    store_seq_record(o, 7, 1);
+
+    u.mode = MSG_MODE_INTERP;
+    u.sample_t = 2;
+    assert_true(store_seq_newer(o, 7, 2));
+    failures = 0;
+    fail_countdown = 0; /* the ring's allocation fails */
+    enum msg_err e = smooth_apply(&c, &s, o, &u, 2, 2);
+    fail_countdown = -1;
+    assert_int_equal(failures, 1);
+    assert_int_equal(e, MSG_ERR_INTERNAL);
+    assert_int_equal(o->updates, 1);
+    assert_true(store_seq_newer(o, 7, 2)); /* the retry is not stale */
+    assert_int_equal(smooth_apply(&c, &s, o, &u, 2.1, 3), MSG_OK);
+    store_seq_record(o, 7, 2);
+    assert_false(store_seq_newer(o, 7, 2));
+    assert_int_equal(o->mode, MSG_MODE_INTERP);
+    store_close(&s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(store_survives_every_failed_allocation),
         cmocka_unit_test(the_source_table_survives_every_failed_allocation),
+        cmocka_unit_test(an_update_that_runs_out_of_memory_does_not_use_up_its_seq),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
