@@ -93,8 +93,10 @@ bool cookie_check(const struct cookie_key *key, const struct sockaddr *sa, const
         return false;
     make_hex(key, &a, w, cur);
     make_hex(key, &a, w - 1, prev);
-    /* Both comparisons always run: the time taken says nothing about which window matched. */
-    bool ok_cur = sodium_memcmp(got, cur, COOKIE_HEX_LEN) == 0;
-    bool ok_prev = w > 0 && sodium_memcmp(got, prev, COOKIE_HEX_LEN) == 0;
-    return ok_cur || ok_prev;
+    /* Both comparisons always run and their results are combined without short-circuits, so the
+     * time taken says nothing about which window matched. Window -1 (asked for in window 0) was
+     * never issued: its match is masked out rather than skipped. */
+    int ok_cur = sodium_memcmp(got, cur, COOKIE_HEX_LEN) == 0;
+    int ok_prev = sodium_memcmp(got, prev, COOKIE_HEX_LEN) == 0;
+    return (ok_cur | (ok_prev & (w > 0))) != 0;
 }

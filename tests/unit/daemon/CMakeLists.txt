@@ -6,6 +6,8 @@ orient_unit_test(NAME test_interp SOURCES test_interp.c LIBS orientd_state)
 orient_unit_test(NAME test_smooth SOURCES test_smooth.c LIBS orientd_state)
 orient_unit_test(NAME test_source SOURCES test_source.c LIBS orientd_state)
 orient_unit_test(NAME test_cookie SOURCES test_cookie.c LIBS orientd_state)
+# The cookie test counts cookie.c's calls to sodium_memcmp (both windows compared every time).
+target_link_options(test_cookie PRIVATE -Wl,--wrap=sodium_memcmp)
 
 # Out-of-memory paths of the store and the source table: allocations from our static code are
 # routed through the test's fault injector (the C library and cmocka are not affected).

@@ -32,6 +32,19 @@ static struct sockaddr_in6 v6(const char *ip, uint16_t port)
 
 #define SA(x) ((const struct sockaddr *)&(x))
 
+/* The executable links with -Wl,--wrap=sodium_memcmp (CMakeLists.txt), so the test can count the
+ * comparisons cookie_check makes; the count is the one mutable global, as a wrapper has no other
+ * way out. */
+int __real_sodium_memcmp(const void *a, const void *b, size_t len);
+int __wrap_sodium_memcmp(const void *a, const void *b, size_t len);
+static unsigned memcmp_calls;
+
+int __wrap_sodium_memcmp(const void *a, const void *b, size_t len)
+{
+    memcmp_calls++;
+    return __real_sodium_memcmp(a, b, len);
+}
+
 static int setup(void **state)
 {
     struct cookie_key *key = malloc(sizeof *key);
@@ -210,6 +223,34 @@ static void the_first_window_has_no_previous_one(void **state)
     assert_false(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 30.0));
 }
 
+/* The time a check takes must not tell which window matched, nor whether there was a previous
+ * one: both windows are compared on every well-formed cookie, in the first window as well. */
+static void every_check_compares_both_windows(void **state)
+{
+    const struct cookie_key *k = *state;
+    struct sockaddr_in a = v4("127.0.0.1", 5000);
+    char c0[COOKIE_HEX_LEN + 1], c1[COOKIE_HEX_LEN + 1];
+    cookie_make(k, SA(a), 1.0, c0);
+    cookie_make(k, SA(a), 16.0, c1);
+    const struct {
+        const char *cookie;
+        double now;
+        bool valid;
+    } cases[] = {
+        {c0, 2.0, true},   /* window 0, current */
+        {c1, 2.0, false},  /* window 0, a later window's cookie */
+        {c1, 17.0, true},  /* window 1, current */
+        {c0, 17.0, true},  /* window 1, previous */
+        {c0, 31.0, false}, /* window 2: expired */
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        memcmp_calls = 0;
+        assert_int_equal(cookie_check(k, SA(a), cases[i].cookie, COOKIE_HEX_LEN, cases[i].now),
+                         cases[i].valid);
+        assert_int_equal(memcmp_calls, 2);
+    }
+}
+
 static void close_wipes_the_key_and_accepts_null(void **state)
 {
     (void)state;
@@ -238,6 +279,7 @@ int main(void)
         T(random_guesses_are_refused),
         T(an_unsupported_address_or_time_gets_no_cookie),
         T(the_first_window_has_no_previous_one),
+        T(every_check_compares_both_windows),
 #undef T
         cmocka_unit_test(close_wipes_the_key_and_accepts_null),
     };
