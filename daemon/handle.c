@@ -209,34 +209,6 @@ static void handle_get(struct handle_ctx *c)
     answer(c, msg_encode_object(s->reply, s->reply_cap, &info, &c->req.id));
 }
 
-/* Room a names reply keeps for ,"next":"NAME" (MSG_NAME_MAX bytes of name, never escaped). */
-#define HANDLE_NEXT_RESERVE (sizeof ",\"next\":\"\"" - 1 + MSG_NAME_MAX)
-_Static_assert(MSG_PAYLOAD_MIN >= 4 * HANDLE_NEXT_RESERVE, "a names page keeps room for names");
-
-/* Closes a names reply, with "next":cursor when more (the name to pass as "after"). The codec's
- * msg_names_end has no cursor argument, so the member is spliced in before the closing brace, in
- * the HANDLE_NEXT_RESERVE bytes that msg_names_begin was told not to use. */
-static size_t names_end(struct msg_names_writer *w, bool more, const struct store_object *cursor,
-                        size_t cap)
-{
-    static const char key[] = ",\"next\":\"";
-    size_t n = msg_names_end(w, more);
-    if (n == 0 || !more || cursor == NULL) {
-        return n;
-    }
-    size_t need = n - 1 + sizeof key - 1 + cursor->name_len + 2;
-    if (need > cap) {
-        return 0; /* cannot happen: reserved */
-    }
-    char *p = w->buf + n - 1; /* over the closing '}' */
-    memcpy(p, key, sizeof key - 1);
-    p += sizeof key - 1;
-    memcpy(p, cursor->name, cursor->name_len);
-    p += cursor->name_len;
-    memcpy(p, "\"}", 2);
-    return need;
-}
-
 /* list: names in the store's dense order, from the one after "after", as many as fit one
  * payload, examining at most HANDLE_LIST_SCAN_MAX entries. When a page is full or the bound is
  * reached, the reply has more = true and next = the last entry examined whose successors are
@@ -259,7 +231,7 @@ static void handle_list(struct handle_ctx *c)
     }
     struct msg_names_writer w;
     size_t cap = s->cfg.payload_size < s->reply_cap ? s->cfg.payload_size : s->reply_cap;
-    msg_names_begin(&w, s->reply, cap - HANDLE_NEXT_RESERVE, &r->id);
+    msg_names_begin(&w, s->reply, cap, &r->id); /* it keeps room for any "next" */
     bool more = false;
     const struct store_object *cursor = NULL; /* the last entry this page accounts for */
     uint32_t count = store_count(&s->store);
@@ -277,7 +249,11 @@ static void handle_list(struct handle_ctx *c)
     if (end < count) {
         more = true; /* the bound stopped the scan at cursor, or the page filled before it */
     }
-    answer(c, names_end(&w, more, cursor, cap));
+    if (more && cursor != NULL) {
+        answer(c, msg_names_end_next(&w, cursor->name, cursor->name_len));
+    } else { /* (more without a cursor: not even the first name fit a payload of >= 512) */
+        answer(c, msg_names_end(&w, more));
+    }
 }
 
 static void handle_delete(struct handle_ctx *c)
