@@ -7,6 +7,7 @@ add_library(orientctl_lib STATIC
   output.c      # round-trip numbers, orientations, JSON lines
   session.c     # subscribe, renew, unsubscribe (watch, monitor)
   objtab.c      # monitor's per-object table
+  nameset.c     # list's set of names printed
   cmd_update.c  # set, rotate, spin
   cmd_query.c   # get, list, delete, stats, ping, send
   cmd_watch.c   # watch

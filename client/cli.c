@@ -117,7 +117,12 @@ static const struct cli_command commands[] = {
      BIT(OPT_SHOW_EULER) | BIT(OPT_DEG), cmd_get},
     {"list", 0, 1, "list [GLOB]", "list object names",
      "Prints every object name (matching the fnmatch GLOB, e.g. 'arm/*'), one per line,\n"
-     "following the daemon's pages. --json: {\"names\":[...]}.\n",
+     "in the daemon's order (not sorted). --json: {\"names\":[...]}.\n"
+     "Follows the daemon's pages until one says there are no more, empty pages included.\n"
+     "If the name a page ended at is deleted before the next page is asked for (the\n"
+     "daemon's unknown_name), list starts again from the first page, once, and prints\n"
+     "each name only once (-v says so); a second time is exit 1. Names created or deleted\n"
+     "while it pages may be missing or shown: a state frame is the consistent view.\n",
      0, cmd_list},
     {"delete", 1, 1, "delete NAME", "delete an object",
      "Deletes NAME and waits for the ack. Prints nothing on success (-v: a confirmation;\n"

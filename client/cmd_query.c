@@ -7,6 +7,7 @@
 
 #include "cmd.h"
 #include "conn.h"
+#include "nameset.h"
 #include "output.h"
 
 /* Width of the key column of get and stats. */
@@ -139,49 +140,103 @@ int cmd_get(const struct cli_args *args)
 
 /* ---- list ------------------------------------------------------------------------------ */
 
+/* Paging follows the reply's "next" (msg_reply.next; docs/PROTOCOL.md: the name to send as
+ * "after", given with more even when a page has few names or none, since the daemon examines a
+ * bounded number of objects per request), or the page's last name from a daemon without it.
+ * If the cursor is deleted before the next page is asked for, the daemon answers unknown_name:
+ * list then starts over once, and `seen` keeps the names printed from being printed again. */
+
 struct list_ctx {
-    cJSON *names; /* --json: every name; NULL otherwise */
-    char last[MSG_NAME_MAX + 1];
-    size_t count; /* names in the current page */
+    cJSON *names;                /* --json: every name; NULL otherwise */
+    struct nameset seen;         /* every name printed (or put in names) */
+    char last[MSG_NAME_MAX + 1]; /* the current page's last name */
+    size_t count;                /* names in the current page */
+    bool oom;
 };
 
 static void list_on_name(void *ctx, const char *name, size_t len)
 {
     struct list_ctx *l = ctx;
-    if (len > MSG_NAME_MAX)
+    if (len == 0 || len > MSG_NAME_MAX)
         return;
     memcpy(l->last, name, len);
     l->last[len] = '\0';
     l->count++;
+    int added = nameset_add(&l->seen, name, len);
+    if (added < 0)
+        l->oom = true;
+    if (added <= 0)
+        return;
     if (l->names)
         cJSON_AddItemToArray(l->names, cJSON_CreateString(l->last));
     else
         printf("%s\n", l->last);
 }
 
-/* Asks for pages until one says more = false. */
-static int list_pages(struct query *q, struct msg_request *req, struct list_ctx *l)
+/* Sets req's "after" for the page following rep; false (message printed) if rep gives no
+ * usable cursor. */
+static bool list_advance(struct msg_request *req, const struct msg_reply *rep,
+                         const struct list_ctx *l)
+{
+    const char *next = rep->next; /* checked by msg_parse_reply: empty or a valid name */
+    size_t n = rep->next_len;
+    if (n == 0) { /* a daemon without "next": the page's last name */
+        if (l->count == 0) {
+            fprintf(stderr, "orientctl: list: the daemon said more but gave no cursor\n");
+            return false;
+        }
+        next = l->last;
+        n = strlen(l->last);
+    }
+    if (req->has_after && n == req->after_len && memcmp(next, req->after, n) == 0) {
+        fprintf(stderr, "orientctl: list: the daemon's cursor did not move (%s)\n", next);
+        return false; /* asking again would loop for ever */
+    }
+    req->has_after = true;
+    req->after_len = n;
+    memcpy(req->after, next, n);
+    req->after[n] = '\0';
+    return true;
+}
+
+/* Asks for pages until one says more = false, starting over once if the cursor vanished. */
+static int list_pages(struct query *q, struct msg_request *req, struct list_ctx *l, int verbose)
 {
     struct msg_reply_handlers h = {.ctx = l, .name = list_on_name};
+    bool restarted = false;
     for (;;) {
-        int rc = query_call(q, req, MSG_REPLY_NAMES);
-        if (rc != CLI_OK)
-            return rc;
+        enum conn_result r = conn_call(&q->c, req, q->reply, sizeof q->reply, &q->len, &q->rep);
+        if (r != CONN_REPLY) {
+            conn_report_no_reply(&q->c, r, "list");
+            return CLI_ENOREPLY;
+        }
+        if (q->rep.op == MSG_REPLY_ERROR && q->rep.code == MSG_ERR_UNKNOWN_NAME && req->has_after &&
+            !restarted) {
+            if (verbose)
+                fprintf(stderr, "orientctl: list: %s was deleted; listing again from the start\n",
+                        req->after);
+            restarted = true;
+            req->has_after = false;
+            continue;
+        }
+        if (q->rep.op != MSG_REPLY_NAMES) {
+            conn_report_error(&q->rep);
+            return CLI_EDAEMON;
+        }
         const char *detail = NULL;
         l->count = 0;
         if (msg_parse_reply(q->reply, q->len, &q->rep, &h, &detail) != MSG_OK) {
             fprintf(stderr, "orientctl: list: malformed names reply: %s\n", detail);
             return CLI_EDAEMON;
         }
+        if (l->oom) {
+            fprintf(stderr, "orientctl: out of memory\n");
+            return CLI_ENOREPLY;
+        }
         if (!q->rep.more)
             return CLI_OK;
-        if (l->count == 0) { /* "more" without names would never end */
-            fprintf(stderr, "orientctl: list: the daemon said more but sent no names\n");
+        if (!list_advance(req, &q->rep, l))
             return CLI_EDAEMON;
-        }
-        req->has_after = true;
-        req->after_len = strlen(l->last);
-        memcpy(req->after, l->last, req->after_len + 1);
     }
 }
 
@@ -197,6 +252,7 @@ int cmd_list(const struct cli_args *args)
         req.n_filters = 1;
     }
     struct list_ctx l = {0};
+    nameset_init(&l.seen);
     if (args->json && !(l.names = cJSON_CreateArray())) {
         fprintf(stderr, "orientctl: out of memory\n");
         return CLI_ENOREPLY;
@@ -204,7 +260,7 @@ int cmd_list(const struct cli_args *args)
     struct query *q = query_new();
     int rc = q ? query_open(q, args) : CLI_ENOREPLY;
     if (rc == CLI_OK)
-        rc = list_pages(q, &req, &l);
+        rc = list_pages(q, &req, &l, args->verbose);
     if (rc == CLI_OK && l.names) {
         cJSON *o = cJSON_CreateObject();
         if (o && cJSON_AddItemToObject(o, "names", l.names)) {
@@ -215,6 +271,7 @@ int cmd_list(const struct cli_args *args)
         }
     }
     cJSON_Delete(l.names);
+    nameset_close(&l.seen);
     query_free(q);
     return rc;
 }

@@ -1,9 +1,10 @@
-# tests/integration/cli: orientctl. A cmocka unit test of its argument parsing, and Python 3
-# (standard library only) tests that drive the build's orientctl against the build's orientd on
-# a free loopback port; both paths come from generator expressions, so the sanitizer
-# configuration tests the sanitizer binaries.
+# tests/integration/cli: orientctl. cmocka unit tests of its argument parsing, output and name
+# set, and Python 3 (standard library only) tests that drive the build's orientctl against the
+# build's orientd (or a scripted fake, test_cli_fake.py) on a free loopback port; both paths
+# come from generator expressions, so the sanitizer configuration tests the sanitizer binaries.
 orient_unit_test(NAME test_cli_args SOURCES test_cli_args.c LIBS orientctl_lib)
 orient_unit_test(NAME test_cli_output SOURCES test_cli_output.c LIBS orientctl_lib)
+orient_unit_test(NAME test_cli_nameset SOURCES test_cli_nameset.c LIBS orientctl_lib)
 
 set(ORIENT_CLI_TESTS
   usage     # help, --version, usage errors (exit 2) that send nothing

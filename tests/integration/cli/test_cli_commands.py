@@ -168,6 +168,27 @@ class Commands(unittest.TestCase):
         self.assertTrue(set(names) <= set(everything))
         self.assertEqual(len(everything), len(set(everything)))
 
+    def test_list_with_a_filter_gets_every_match_once_across_pages_with_none(self):
+        # orientd examines at most 1024 objects per list request: between two far-apart matches
+        # there are pages with no names that still say more, each with its "next" cursor
+        names = ["scan/%04d" % i for i in range(2400)]
+        with Daemon("--mode", "snap") as d, d.client() as c:
+            for i in range(0, len(names), 200):  # each batch closed by an ack: no overflow
+                for n in names[i:i + 199]:
+                    c.send({"op": "set", "name": n, "q": [1, 0, 0, 0]})
+                ack = c.request({"op": "set", "name": names[i + 199], "q": [1, 0, 0, 0],
+                                 "ack": True, "id": i}, timeout=5)
+                self.assertEqual(ack["op"], "ack", ack)
+            r = run("-p", d.port, "-v", "-v", "list", "scan/[02]1[05]7")
+            clitest.check_clean(self, r.err)
+            self.assertEqual(r.rc, 0, r)
+            self.assertEqual(r.lines(), ["scan/0107", "scan/0157", "scan/2107", "scan/2157"])
+            self.assertIn('< {"op":"names","names":[],"more":true', r.err)  # an empty page
+            r = run("-p", d.port, "--json", "list", "scan/2*")
+            clitest.check_clean(self, r.err)
+            self.assertEqual(r.rc, 0, r)
+            self.assertEqual(json.loads(r.out)["names"], names[2000:])
+
     def test_list_json_prints_all_names_in_one_object(self):
         self.ok("set", "lj/a", "--quat", "1", "0", "0", "0")
         self.ok("set", "lj/b", "--quat", "1", "0", "0", "0")
