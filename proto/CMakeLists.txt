@@ -6,6 +6,7 @@ add_library(orient_proto STATIC
   msg_parse.c
   msg_encode.c
   msg_frame.c
-  msg_reply.c)
+  msg_reply.c
+  glob.c)
 target_include_directories(orient_proto PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(orient_proto PUBLIC PkgConfig::CJSON ${MATH_LIBRARY} PRIVATE orient_options)
