@@ -6,9 +6,9 @@
  * allocation on this path. */
 #include "handle.h"
 
-#include <fnmatch.h>
 #include <string.h>
 
+#include "glob.h"
 #include "out.h"
 #include "server.h"
 
@@ -113,13 +113,13 @@ static void answer(struct handle_ctx *c, size_t n)
 
 /* ---- Handlers ------------------------------------------------------------------------ */
 
-static bool globs_match(const struct msg_glob *g, size_t n, const char *name)
+static bool globs_match(const struct msg_glob *g, size_t n, const char *name, size_t len)
 {
     if (n == 0) {
         return true;
     }
     for (size_t i = 0; i < n; i++) {
-        if (fnmatch(g[i].text, name, 0) == 0) {
+        if (glob_match(g[i].text, name, len)) {
             return true;
         }
     }
@@ -238,7 +238,7 @@ static void handle_list(struct handle_ctx *c)
     uint32_t end = count - start > HANDLE_LIST_SCAN_MAX ? start + HANDLE_LIST_SCAN_MAX : count;
     for (uint32_t i = start; i < end; i++) {
         const struct store_object *o = store_at(&s->store, i);
-        if (globs_match(r->filters, r->n_filters, o->name)) {
+        if (globs_match(r->filters, r->n_filters, o->name, o->name_len)) {
             if (!msg_names_add(&w, o->name, o->name_len)) {
                 more = true;
                 break;

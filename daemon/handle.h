@@ -21,11 +21,11 @@ struct server;
 
 /* Store entries one list request examines at most. A filter may select few objects, so without a
  * bound one datagram (from any address: the amplification rule is applied to the answer, after
- * the work) would cost a scan of up to --max-objects entries, each through up to 16 fnmatch
- * calls: measured at 65,536 objects, a 1 to 35 ms round trip (one glob; 16 backtracking ones).
- * 1024 entries make that 0.05 to 1 ms, and still fill a page (about 100 names fit 1200 bytes)
- * whenever one object in ten matches. When the bound stops a scan, the reply says "more":true
- * and carries "next", the cursor to continue from (docs/PROTOCOL.md). */
+ * the work) would cost a scan of up to --max-objects entries, each through up to 16 globs:
+ * measured at 65,536 objects with fnmatch, a 1 to 35 ms round trip (one glob; 16 backtracking
+ * ones). 1024 entries make that 0.05 to 1 ms, and still fill a page (about 100 names fit 1200
+ * bytes) whenever one object in ten matches. When the bound stops a scan, the reply says
+ * "more":true and carries "next", the cursor to continue from (docs/PROTOCOL.md). */
 #define HANDLE_LIST_SCAN_MAX 1024
 
 /* Handles one datagram of len bytes from `from` at the current daemon time. */

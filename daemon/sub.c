@@ -1,7 +1,6 @@
 /* daemon/sub.c: subscriber and group indexes, expiry order, glob matching (see sub.h). */
 #include "sub.h"
 
-#include <fnmatch.h>
 #include <math.h>
 #include <sodium.h>
 #include <stdlib.h>
@@ -327,12 +326,11 @@ static void group_leave(struct sub_table *t, struct subscriber *s)
 
 bool sub_group_matches(const struct sub_group *g, const char *name, size_t len)
 {
-    (void)len; /* names are NUL-terminated in the store */
     if (g->match_all) {
         return true;
     }
     for (size_t i = 0; i < g->n_filters; i++) {
-        if (fnmatch(g->filters[i].text, name, 0) == 0) {
+        if (glob_match(g->filters[i].text, name, len)) {
             return true;
         }
     }

@@ -23,6 +23,7 @@
 #include <stdint.h>
 #include <sys/socket.h>
 
+#include "glob.h"
 #include "msg.h"
 
 /* A source address exactly as the socket reported it (IPv4 or IPv6 with port). */
@@ -41,7 +42,7 @@ struct sub_group {
     uint32_t every;                          /* ticks between frames, >= 1 */
     size_t n_filters;                        /* 0: everything */
     struct msg_glob filters[MSG_FILTER_MAX]; /* sorted, no duplicates */
-    bool match_all;                          /* no filters, or one of them is "*": skip fnmatch */
+    bool match_all;                          /* no filters, or one of them is "*": skip matching */
     uint64_t hash;
     struct subscriber *members; /* doubly linked through group_prev/group_next */
     uint32_t n_members;
@@ -110,7 +111,7 @@ uint32_t sub_expire(struct sub_table *t, double now);
 
 /* ---- Used by the tick ----------------------------------------------------------------- */
 
-/* True if a name of len bytes matches any of g's globs (fnmatch, flags 0). */
+/* True if a name of len bytes matches any of g's globs (proto/glob.h). */
 bool sub_group_matches(const struct sub_group *g, const char *name, size_t len);
 
 /* Live subscribers and groups. */

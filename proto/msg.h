@@ -172,9 +172,10 @@ struct msg_id {
     uint8_t len;
 };
 
-/* A glob of a filter: fnmatch(3) pattern, flags 0 (so '*' also matches '/'). */
+/* A glob of a filter, matched with glob_match (proto/glob.h: fnmatch(3) syntax, flags 0, so '*'
+ * also matches '/'). */
 struct msg_glob {
-    char text[MSG_GLOB_MAX + 1]; /* NUL-terminated, ready for fnmatch */
+    char text[MSG_GLOB_MAX + 1]; /* NUL-terminated, ready for glob_match */
     uint8_t len;
 };
 
