@@ -29,9 +29,12 @@ target_compile_options(orient_options INTERFACE
 target_compile_definitions(orient_options INTERFACE
   _POSIX_C_SOURCE=200809L ORIENT_VERSION="${PROJECT_VERSION}")
 if(ORIENT_SANITIZE)
+  # float-cast-overflow: gcc's -fsanitize=undefined leaves out the check that a double from the
+  # network fits the integer it is converted to.
   target_compile_options(orient_options INTERFACE
-    -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
-  target_link_options(orient_options INTERFACE -fsanitize=address,undefined)
+    -fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all
+    -fno-omit-frame-pointer)
+  target_link_options(orient_options INTERFACE -fsanitize=address,undefined,float-cast-overflow)
 endif()
 
 add_subdirectory(proto)

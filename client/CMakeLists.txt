@@ -19,10 +19,3 @@ target_link_libraries(orientctl_lib PUBLIC orient_proto PkgConfig::LIBUV PkgConf
 
 add_executable(orientctl main.c)
 target_link_libraries(orientctl PRIVATE orientctl_lib orient_options)
-
-# GCC's -fsanitize=undefined leaves out float-cast-overflow, yet numbers from the network reach
-# double-to-integer conversions here (ages, expiry times): the sanitizer build checks them too.
-if(ORIENT_SANITIZE)
-  target_compile_options(orientctl_lib PRIVATE -fsanitize=float-cast-overflow)
-  target_compile_options(orientctl PRIVATE -fsanitize=float-cast-overflow)
-endif()
