@@ -73,19 +73,22 @@ static inline void jw_str(struct jw *w, const char *s, size_t n)
 static inline void jw_u64(struct jw *w, uint64_t v)
 {
     char t[NUMFMT_MAX];
-    jw_raw(w, t, numfmt_u64(t, v));
+    size_t n = numfmt_u64(t, v);
+    jw_raw(w, t, n);
 }
 
 static inline void jw_double(struct jw *w, double v)
 {
     char t[NUMFMT_MAX];
-    jw_raw(w, t, numfmt_double(t, v));
+    size_t n = numfmt_double(t, v);
+    jw_raw(w, t, n);
 }
 
 static inline void jw_fixed(struct jw *w, double v, unsigned decimals)
 {
     char t[NUMFMT_MAX];
-    jw_raw(w, t, numfmt_fixed(t, v, decimals));
+    size_t n = numfmt_fixed(t, v, decimals);
+    jw_raw(w, t, n);
 }
 
 /* [w,x,y,z] with NUMFMT_UNIT_DECIMALS decimals per component. */
