@@ -240,6 +240,13 @@ void source_observe_clock(struct source *src, double sender_t, double arrival)
 
     if (!isfinite(d) || !second_of(arrival, &sec))
         return;
+    /* arrival - t rounds, and t + d may land an ulp after arrival. Lowering d until it does not
+     * (by the excess, or by one ulp of d where that is bigger; twice at most in practice) keeps
+     * t + d <= arrival exactly; rounding is monotonic, so every later t mapped with this offset
+     * lands at or before its arrival too, without the clamp in source_to_daemon_time, and a
+     * repeated t keeps mapping to the same time. */
+    for (int k = 0; k < 4 && sender_t + d > arrival; k++)
+        d = fmin(nextafter(d, -INFINITY), d - ((sender_t + d) - arrival));
     int i = slot_of(sec);
     if (src->clock_sec[i] != sec) { /* a slot left over from an older second starts afresh */
         src->clock_sec[i] = sec;

@@ -291,6 +291,36 @@ static void the_least_delayed_datagram_sets_the_offset(void **state)
     source_table_close(&t);
 }
 
+/* arrival - t rounds, so t + (arrival - t) can land one ulp after arrival; the mapping must still
+ * give a repeated sender time the same daemon time, or interp's duplicate check misses it. */
+static void a_repeated_sender_time_maps_to_the_same_daemon_time(void **state)
+{
+    (void)state;
+    struct sockaddr_in a = v4("127.0.0.1", 9);
+    struct rng r = {20261214};
+    int found = 0;
+    for (int k = 0; k < 400000 && found < 100; k++) {
+        /* a sender clock far from the daemon's: near clocks subtract exactly (Sterbenz) */
+        double arrival = 1000.0 + 1e3 * rng_unit(&r);
+        double t = 1e6 * rng_unit(&r);
+        if (t + (arrival - t) <= arrival) {
+            continue; /* only the pairs that round upwards are of interest */
+        }
+        found++;
+        struct source_table tab;
+        assert_int_equal(source_table_init(&tab, 10, 10), 0);
+        struct source *s = source_lookup_or_add(&tab, SA(a), arrival);
+        source_observe_clock(s, t, arrival);
+        double first = source_to_daemon_time(s, t, arrival);
+        source_observe_clock(s, t, arrival + 0.01);
+        double again = source_to_daemon_time(s, t, arrival + 0.01);
+        assert_true(first <= arrival);
+        assert_true(first == again);
+        source_table_close(&tab);
+    }
+    assert_true(found == 100);
+}
+
 static void the_offset_window_forgets_old_minima(void **state)
 {
     (void)state;
@@ -342,6 +372,7 @@ int main(void)
         cmocka_unit_test(a_rate_below_one_still_allows_one_datagram),
         cmocka_unit_test(the_rate_error_goes_out_at_most_once_a_second),
         cmocka_unit_test(without_a_clock_estimate_the_arrival_time_is_used),
+        cmocka_unit_test(a_repeated_sender_time_maps_to_the_same_daemon_time),
         cmocka_unit_test(the_least_delayed_datagram_sets_the_offset),
         cmocka_unit_test(the_offset_window_forgets_old_minima),
         cmocka_unit_test(close_accepts_null_and_a_closed_table),
