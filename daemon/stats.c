@@ -44,6 +44,26 @@ void stats_hist_record(struct stats_hist *h, uint64_t value)
     }
 }
 
+void stats_record_tick(struct stats *st, uint64_t now_ns, uint64_t us)
+{
+    struct stats_window *w = &st->tick_us_recent;
+    if (w->started_ns == 0) {
+        w->started_ns = now_ns;
+    } else if (now_ns - w->started_ns >= (uint64_t)STATS_WINDOW_S * 1000000000u) {
+        w->current ^= 1u;
+        memset(&w->hist[w->current], 0, sizeof w->hist[w->current]);
+        w->started_ns = now_ns;
+        w->complete = true;
+    }
+    stats_hist_record(&w->hist[w->current], us);
+    stats_hist_record(&st->tick_us, us);
+}
+
+const struct stats_hist *stats_window_hist(const struct stats_window *w)
+{
+    return &w->hist[w->complete ? w->current ^ 1u : w->current];
+}
+
 uint64_t stats_hist_quantile(const struct stats_hist *h, double p)
 {
     if (h->count == 0) {
@@ -126,6 +146,13 @@ size_t stats_encode(const struct stats *st, const struct stats_gauges *g, char *
     s[n++] = U64("p50", stats_hist_quantile(&st->tick_us, 0.50));
     s[n++] = U64("p99", stats_hist_quantile(&st->tick_us, 0.99));
     s[n++] = U64("max", st->tick_us.max);
+    s[n++] = END();
+    const struct stats_hist *recent = stats_window_hist(&st->tick_us_recent);
+    s[n++] = BEGIN("tick_us_recent");
+    s[n++] = U64("p50", stats_hist_quantile(recent, 0.50));
+    s[n++] = U64("p99", stats_hist_quantile(recent, 0.99));
+    s[n++] = U64("max", recent->max);
+    s[n++] = U64("ticks", recent->count);
     s[n++] = END();
     s[n++] = U64("rcvbuf", g->rcvbuf);
     return msg_encode_stats(buf, cap, s, n, id);

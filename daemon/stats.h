@@ -7,6 +7,7 @@
 #ifndef ORIENTD_STATS_H
 #define ORIENTD_STATS_H
 
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -28,6 +29,17 @@ struct stats_hist {
     uint64_t buckets[STATS_HIST_BUCKETS];
 };
 
+/* Tick durations over the last complete window of STATS_WINDOW_S seconds, beside the cumulative
+ * histogram: after hours of uptime the cumulative p99 barely moves, so a soak compares its tick
+ * p99 now with its start through this one. Two histograms alternate; rotating clears one. */
+#define STATS_WINDOW_S 10
+struct stats_window {
+    struct stats_hist hist[2];
+    unsigned current;    /* the index being filled; the other is the last complete window */
+    uint64_t started_ns; /* when the current one began (uv_hrtime clock) */
+    bool complete;       /* whether a whole window has been filled since start */
+};
+
 struct stats {
     uint64_t datagrams_in, bytes_in;
     uint64_t datagrams_out, bytes_out;
@@ -44,7 +56,8 @@ struct stats {
         frame_datagrams;       /* frames encoded (one per group per frame tick), parts sent */
     uint64_t ticks, overruns;  /* overruns: ticks started a whole period late */
     uint64_t sub_expired;      /* subscriptions that timed out */
-    struct stats_hist tick_us; /* tick durations, microseconds */
+    struct stats_hist tick_us; /* tick durations, microseconds, since start */
+    struct stats_window tick_us_recent;
 };
 
 /* Current values the server reads at reply time. */
@@ -59,11 +72,17 @@ void stats_init(struct stats *st);
 
 /* Records one value in the histogram: O(1), no allocation. */
 void stats_hist_record(struct stats_hist *h, uint64_t value);
+/* Records one tick of us microseconds that ended at now_ns (uv_hrtime) in the cumulative and
+ * the windowed histogram, rotating the window every STATS_WINDOW_S seconds. */
+void stats_record_tick(struct stats *st, uint64_t now_ns, uint64_t us);
+/* The last complete window, or the one being filled while none is complete yet. */
+const struct stats_hist *stats_window_hist(const struct stats_window *w);
 /* The value at quantile p in [0, 1] (the upper edge of its bucket, never above the maximum);
  * 0 for an empty histogram. */
 uint64_t stats_hist_quantile(const struct stats_hist *h, double p);
 
-/* Encodes the stats reply: counters, the gauges, tick p50/p99/max in us. Returns the bytes
+/* Encodes the stats reply: counters, the gauges, tick p50/p99/max in us since start and over the
+ * recent window (tick_us_recent, with its tick count). Returns the bytes
  * written, or 0 if it does not fit cap (msg_encode_stats). */
 size_t stats_encode(const struct stats *st, const struct stats_gauges *g, char *buf, size_t cap,
                     const struct msg_id *id);

@@ -246,7 +246,7 @@ void tick_run(struct server *s)
     broadcast(s, now);
 
     uint64_t t1 = uv_hrtime();
-    stats_hist_record(&s->stats.tick_us, (t1 - t0) / 1000);
+    stats_record_tick(&s->stats, t1, (t1 - t0) / 1000);
     if (late || t1 - t0 > s->period_ns) {
         /* Never catch up with a burst: the schedule restarts from this tick's start, so the next
          * tick comes one period after it (at once if this one ran longer: the rate then follows

@@ -134,6 +134,13 @@ class Requests(unittest.TestCase):
         self.assertLessEqual(after["tick_us"]["p50"], after["tick_us"]["p99"])
         self.assertLessEqual(after["tick_us"]["p99"], after["tick_us"]["max"])
         self.assertTrue(harness.wait_until(lambda: self.c.stats()["ticks"] > after["ticks"], 2))
+        later = self.c.stats()
+        recent = later["tick_us_recent"]  # the window being filled: younger than 10 s
+        self.assertEqual(set(recent), {"p50", "p99", "max", "ticks"})
+        self.assertLessEqual(recent["p50"], recent["p99"])
+        self.assertLessEqual(recent["p99"], recent["max"])
+        self.assertGreater(recent["ticks"], 0)
+        self.assertLessEqual(recent["ticks"], later["ticks"])
 
 
 class Limits(unittest.TestCase):

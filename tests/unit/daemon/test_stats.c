@@ -117,6 +117,31 @@ static void the_stats_reply_carries_counters_gauges_and_percentiles(void **state
     assert_int_equal(stats_encode(&st, &g, buf, 100, NULL), 0); /* too small: 0 */
 }
 
+/* The recent window holds the last complete STATS_WINDOW_S seconds: slow ticks at the start
+ * leave it once two windows have passed, while the cumulative p99 keeps them. */
+static void the_recent_window_forgets_old_ticks(void **state)
+{
+    (void)state;
+    struct stats st;
+    stats_init(&st);
+    const uint64_t s = 1000000000u, t0 = 5 * s;
+    for (int i = 0; i < 100; i++) { /* the first 2 s: slow ticks */
+        stats_record_tick(&st, t0 + (uint64_t)i * s / 50, 5000);
+    }
+    const struct stats_hist *recent = stats_window_hist(&st.tick_us_recent);
+    assert_int_equal(recent->count, 100); /* no complete window yet: the one being filled */
+    assert_int_equal(stats_hist_quantile(recent, 0.99), stats_hist_quantile(&st.tick_us, 0.99));
+    for (int i = 0; i < 1500; i++) { /* then 30 s of fast ticks */
+        stats_record_tick(&st, t0 + 2 * s + (uint64_t)i * s / 50, 10);
+    }
+    recent = stats_window_hist(&st.tick_us_recent);
+    assert_int_equal(stats_hist_quantile(recent, 0.99), 10);
+    assert_int_equal(recent->max, 10);
+    assert_int_equal(recent->count, STATS_WINDOW_S * 50);
+    assert_true(stats_hist_quantile(&st.tick_us, 0.99) >= 5000 * 15 / 16);
+    assert_int_equal(st.tick_us.count, 1600);
+}
+
 static void the_removed_ring_keeps_order_across_growth_and_trims(void **state)
 {
     (void)state;
@@ -156,6 +181,7 @@ int main(void)
         cmocka_unit_test(large_values_are_within_one_sixteenth_and_never_above_the_max),
         cmocka_unit_test(p99_picks_the_tail),
         cmocka_unit_test(the_stats_reply_carries_counters_gauges_and_percentiles),
+        cmocka_unit_test(the_recent_window_forgets_old_ticks),
         cmocka_unit_test(the_removed_ring_keeps_order_across_growth_and_trims),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
