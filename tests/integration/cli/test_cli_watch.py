@@ -297,7 +297,10 @@ class Monitor(unittest.TestCase):
 
     def test_monitor_counts_the_frames_lost_on_the_way(self):
         with Daemon("--tick-hz", "50") as d:
-            relay = clitest.Relay(d.addr, lambda tick: tick % 5 == 3)
+            # Drops start only after 5 frames went through: the monitor may still be setting up
+            # its session when the first ones arrive, and must not be charged for those.
+            relay = clitest.Relay(d.addr)
+            relay.drop = lambda tick: tick % 5 == 3 and len(relay.forwarded) >= 5
             spin = Background("-p", d.port, "spin", "ml/a", "--axis", "1", "0", "0", "--dps",
                               "40", "--hz", "25", "--duration", "20")
             try:
@@ -310,8 +313,7 @@ class Monitor(unittest.TestCase):
                 relay.close()
             self.assertEqual(m.rc, 0, m)
             last = json.loads(m.lines()[-1])
-            first = relay.forwarded[0]
-            expected = len([t for t in relay.dropped if first < t <= last["tick"]])
+            expected = len([t for t in relay.dropped if t <= last["tick"]])
             self.assertGreater(expected, 5)
             self.assertEqual(last["lost"], expected)
             (row,) = last["objects"]  # moving (follow) all along: in every frame it missed
