@@ -1,20 +1,12 @@
 /* client/nameset.c: list's set of names already printed (see nameset.h). */
 #include "nameset.h"
 
+#include "namehash.h"
+
 #include <stdlib.h>
 #include <string.h>
 
 #define NAMESET_MIN_CAP 64
-
-static uint64_t hash_name(const char *s, size_t len)
-{
-    uint64_t h = 1469598103934665603ull; /* FNV-1a offset basis */
-    for (size_t i = 0; i < len; i++) {
-        h ^= (unsigned char)s[i];
-        h *= 1099511628211ull;
-    }
-    return h;
-}
 
 void nameset_init(struct nameset *s)
 {
@@ -25,7 +17,7 @@ void nameset_init(struct nameset *s)
 static struct nameset_slot *probe(struct nameset_slot *slots, size_t cap, const char *name,
                                   size_t len)
 {
-    size_t i = (size_t)hash_name(name, len) & (cap - 1);
+    size_t i = (size_t)namehash(name, len) & (cap - 1);
     for (;;) {
         struct nameset_slot *e = &slots[i];
         if (e->len == 0 || (e->len == len && memcmp(e->name, name, len) == 0))

@@ -1,20 +1,12 @@
 /* client/objtab.c: monitor's name-keyed object table (see objtab.h). */
 #include "objtab.h"
 
+#include "namehash.h"
+
 #include <stdlib.h>
 #include <string.h>
 
 #define OBJTAB_MIN_CAP 64
-
-static uint64_t hash_name(const char *s, size_t len)
-{
-    uint64_t h = 1469598103934665603ull; /* FNV-1a offset basis */
-    for (size_t i = 0; i < len; i++) {
-        h ^= (unsigned char)s[i];
-        h *= 1099511628211ull;
-    }
-    return h;
-}
 
 void objtab_init(struct objtab *t)
 {
@@ -24,7 +16,7 @@ void objtab_init(struct objtab *t)
 static struct objtab_entry *probe(struct objtab_entry *slots, size_t cap, const char *name,
                                   size_t len)
 {
-    size_t i = (size_t)hash_name(name, len) & (cap - 1);
+    size_t i = (size_t)namehash(name, len) & (cap - 1);
     for (;;) {
         struct objtab_entry *e = &slots[i];
         if (e->name_len == 0 || (e->name_len == len && memcmp(e->name, name, len) == 0))
