@@ -2,35 +2,11 @@
  * valid for the address, port and 15-30 s they were made for, and nothing else. */
 #include "testutil.h"
 
-#include <arpa/inet.h>
 #include <ctype.h>
-#include <netinet/in.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "cookie.h"
-
-static struct sockaddr_in v4(const char *ip, uint16_t port)
-{
-    struct sockaddr_in a;
-    memset(&a, 0, sizeof a);
-    a.sin_family = AF_INET;
-    a.sin_port = htons(port);
-    assert_int_equal(inet_pton(AF_INET, ip, &a.sin_addr), 1);
-    return a;
-}
-
-static struct sockaddr_in6 v6(const char *ip, uint16_t port)
-{
-    struct sockaddr_in6 a;
-    memset(&a, 0, sizeof a);
-    a.sin6_family = AF_INET6;
-    a.sin6_port = htons(port);
-    assert_int_equal(inet_pton(AF_INET6, ip, &a.sin6_addr), 1);
-    return a;
-}
-
-#define SA(x) ((const struct sockaddr *)&(x))
 
 /* The executable links with -Wl,--wrap=sodium_memcmp (CMakeLists.txt), so the test can count the
  * comparisons cookie_check makes; the count is the one mutable global, as a wrapper has no other

@@ -3,33 +3,9 @@
  * sender-clock offset window. */
 #include "testutil.h"
 
-#include <arpa/inet.h>
-#include <netinet/in.h>
 #include <string.h>
 
 #include "source.h"
-
-static struct sockaddr_in v4(const char *ip, uint16_t port)
-{
-    struct sockaddr_in a;
-    memset(&a, 0, sizeof a);
-    a.sin_family = AF_INET;
-    a.sin_port = htons(port);
-    assert_int_equal(inet_pton(AF_INET, ip, &a.sin_addr), 1);
-    return a;
-}
-
-static struct sockaddr_in6 v6(const char *ip, uint16_t port)
-{
-    struct sockaddr_in6 a;
-    memset(&a, 0, sizeof a);
-    a.sin6_family = AF_INET6;
-    a.sin6_port = htons(port);
-    assert_int_equal(inet_pton(AF_INET6, ip, &a.sin6_addr), 1);
-    return a;
-}
-
-#define SA(x) ((const struct sockaddr *)&(x))
 
 static void init_rejects_zero_sources_and_a_non_finite_rate(void **state)
 {

@@ -1,6 +1,7 @@
 /* tests/unit/daemon/testutil.h: what the daemon state tests share: the cmocka includes in the
  * order cmocka needs, a seeded PRNG (every random test is reproducible from its seed) and
- * quaternion helpers. Header-only: each test executable is one translation unit. */
+ * quaternion and socket-address helpers. Header-only: each test executable is one translation unit.
+ */
 #ifndef ORIENTD_TESTUTIL_H
 #define ORIENTD_TESTUTIL_H
 
@@ -11,7 +12,10 @@
 
 #include <cmocka.h>
 
+#include <arpa/inet.h>
 #include <math.h>
+#include <netinet/in.h>
+#include <string.h>
 
 #include "quat.h"
 
@@ -73,5 +77,28 @@ static inline int same_components(quat a, quat b)
         if (!(d_ <= (eps)))                                                                        \
             fail_msg("rotations %.3g rad apart, allowed %.3g", d_, (double)(eps));                 \
     } while (0)
+
+/* Socket addresses for the per-source tests: ip is a literal the test knows to be valid. */
+static inline struct sockaddr_in v4(const char *ip, uint16_t port)
+{
+    struct sockaddr_in a;
+    memset(&a, 0, sizeof a);
+    a.sin_family = AF_INET;
+    a.sin_port = htons(port);
+    assert_int_equal(inet_pton(AF_INET, ip, &a.sin_addr), 1);
+    return a;
+}
+
+static inline struct sockaddr_in6 v6(const char *ip, uint16_t port)
+{
+    struct sockaddr_in6 a;
+    memset(&a, 0, sizeof a);
+    a.sin6_family = AF_INET6;
+    a.sin6_port = htons(port);
+    assert_int_equal(inet_pton(AF_INET6, ip, &a.sin6_addr), 1);
+    return a;
+}
+
+#define SA(x) ((const struct sockaddr *)&(x))
 
 #endif /* ORIENTD_TESTUTIL_H */
