@@ -4,7 +4,7 @@
 add_executable(orient-load
   load_main.c load_net.c load_send.c load_sink.c load_rx.c load_sub.c load_blast.c
   load_latency.c)
-target_link_libraries(orient-load PRIVATE ${MATH_LIBRARY} orient_options)
+target_link_libraries(orient-load PRIVATE orient_proto ${MATH_LIBRARY} orient_options)
 
 add_executable(orient-codec-bench codec_bench.c)
 target_link_libraries(orient-codec-bench PRIVATE orient_proto PkgConfig::CJSON orient_options)

@@ -5,6 +5,7 @@
 #define _GNU_SOURCE
 #include "load_modes.h"
 #include "load_net.h"
+#include "msg.h"
 
 #include <errno.h>
 #include <getopt.h>
@@ -151,12 +152,15 @@ static void lat_subscribe(lat_conn *c, const lat_opts *o, uint64_t now)
     if (slash != NULL) {
         slash[1] = '\0';
     }
-    /* Padded, so that the challenge fits the 3x amplification limit for unproven addresses. */
-    int n = snprintf(text, sizeof text,
-                     "{\"op\":\"subscribe\",\"filter\":[\"%s*\"]%s%s%s,\"pad\":\"%s\"}", prefix,
-                     c->cookie[0] ? ",\"cookie\":\"" : "", c->cookie, c->cookie[0] ? "\"" : "",
-                     "................................................................");
-    lat_send(c->rx, &c->daemon, text, (size_t)n);
+    /* Padded (msg_pad), so that the challenge fits the 3x amplification limit for unproven
+     * addresses. */
+    int n = snprintf(text, sizeof text, "{\"op\":\"subscribe\",\"filter\":[\"%s*\"]%s%s%s}", prefix,
+                     c->cookie[0] ? ",\"cookie\":\"" : "", c->cookie, c->cookie[0] ? "\"" : "");
+    if (n <= 0 || (size_t)n >= sizeof text) {
+        return;
+    }
+    size_t len = c->cookie[0] ? (size_t)n : msg_pad(text, (size_t)n, sizeof text, MSG_PAD_MIN);
+    lat_send(c->rx, &c->daemon, text, len);
     c->renewed = now;
 }
 

@@ -3,6 +3,7 @@
  * parsing it, so the receiver stays cheaper than the sender it measures. */
 #define _GNU_SOURCE
 #include "load_rx.h"
+#include "msg.h"
 
 #include <errno.h>
 #include <stdlib.h>
@@ -17,7 +18,6 @@
 #define RX_BATCHES_PER_SOCKET 4
 
 /* Padding of a first subscribe (an unknown field, which the daemon ignores). */
-#define RX_PAD "................................................................"
 
 /* Receive buffers, shared by the whole process: a set is used by one thread. */
 typedef struct {
@@ -130,10 +130,12 @@ void rx_subscribe(rx_set *set, size_t i, uint64_t now)
         len = snprintf(text, sizeof text, "{\"op\":\"subscribe\"%s%s,\"cookie\":\"%s\"}", sep,
                        set->sub_fields, s->cookie);
     } else {
-        /* The first subscribe is padded: the daemon answers an unproven address with at most 3x
-         * the request's bytes (PROTOCOL.md), and the challenge with its cookie is ~100 bytes. */
-        len = snprintf(text, sizeof text, "{\"op\":\"subscribe\"%s%s,\"pad\":\"%s\"}", sep,
-                       set->sub_fields, RX_PAD);
+        /* The first subscribe is padded (msg_pad): the daemon answers an unproven address with at
+         * most 3x the request's bytes (PROTOCOL.md), and its answer is a challenge. */
+        len = snprintf(text, sizeof text, "{\"op\":\"subscribe\"%s%s}", sep, set->sub_fields);
+        if (len > 0 && (size_t)len < sizeof text) {
+            len = (int)msg_pad(text, (size_t)len, sizeof text, MSG_PAD_MIN);
+        }
     }
     if (len > 0 && (size_t)len < sizeof text) {
         rx_send(set, s, text, len);

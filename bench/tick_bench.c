@@ -1,13 +1,14 @@
-/* tick_bench: orientd's own tick (tick_run of daemon/tick.h, linked from orientd_server) driven
- * directly at a fixed rate with N objects, moving or settled, and one real subscriber socket on
- * loopback. Each tick is timed on its own, so the figures are exact per-tick distributions with
- * no load phase mixed in: smoothing + encoding + sending to one subscriber. It injects requests
- * through handle_datagram, the daemon's own entry point for a received datagram. */
+/* tick_bench: orientd's own tick (ticker_tick of daemon/ticker.h, which runs tick_run; linked
+ * from orientd_server) driven directly at a fixed rate with N objects, moving or settled, and one
+ * real subscriber socket on loopback. Each tick is timed on its own, so the figures are exact
+ * per-tick distributions with no load phase mixed in: smoothing + encoding + sending to one
+ * subscriber. It injects requests through handle_datagram with the server's own UDP reply sink,
+ * the daemon's entry point for a received datagram. */
 #define _GNU_SOURCE
 #include "config.h"
 #include "handle.h"
 #include "server.h"
-#include "tick.h"
+#include "ticker.h"
 
 #include <arpa/inet.h>
 #include <errno.h>
@@ -66,6 +67,15 @@ static void tb_quat(unsigned long long *seed, double q[4])
     }
 }
 
+/* Hands one datagram from sa to the daemon, as the server's receive callback does. */
+static void tb_inject(struct server *s, const struct sockaddr *sa, const char *buf, size_t len)
+{
+    struct netaddr from;
+    if (netaddr_set(&from, sa) == 0) {
+        handle_datagram(&s->st, &s->sink, &from, buf, len, state_clock(&s->st, tb_now_ns()));
+    }
+}
+
 /* One set per object from a fake source; each round gives every object a new orientation. */
 static void tb_load(struct server *s, long n, unsigned long long *seed)
 {
@@ -79,7 +89,7 @@ static void tb_load(struct server *s, long n, unsigned long long *seed)
             snprintf(buf, sizeof buf,
                      "{\"op\":\"set\",\"name\":\"obj/%06ld\",\"q\":[%.17g,%.17g,%.17g,%.17g]}", i,
                      q[0], q[1], q[2], q[3]);
-        handle_datagram(s, (const struct sockaddr *)&src, buf, (size_t)len);
+        tb_inject(s, (const struct sockaddr *)&src, buf, (size_t)len);
     }
 }
 
@@ -102,9 +112,9 @@ static int tb_subscribe(struct server *s, int fd)
         return -1;
     }
     char buf[2048];
-    const char *first = "{\"op\":\"subscribe\",\"pad\":\"........................................"
-                        "........................\"}";
-    handle_datagram(s, (const struct sockaddr *)&me, first, strlen(first));
+    char first[64] = "{\"op\":\"subscribe\"}"; /* padded: its challenge must fit 3x */
+    size_t n_first = msg_pad(first, strlen(first), sizeof first, MSG_PAD_MIN);
+    tb_inject(s, (const struct sockaddr *)&me, first, n_first);
     struct pollfd pfd = {.fd = fd, .events = POLLIN};
     if (poll(&pfd, 1, 1000) != 1) {
         return -1;
@@ -123,7 +133,7 @@ static int tb_subscribe(struct server *s, int fd)
     size_t clen = strcspn(c, "\"");
     char req[256];
     int rl = snprintf(req, sizeof req, "{\"op\":\"subscribe\",\"cookie\":\"%.*s\"}", (int)clen, c);
-    handle_datagram(s, (const struct sockaddr *)&me, req, (size_t)rl);
+    tb_inject(s, (const struct sockaddr *)&me, req, (size_t)rl);
     if (poll(&pfd, 1, 1000) != 1 || (n = recv(fd, buf, sizeof buf - 1, 0)) <= 0) {
         return -1;
     }
@@ -145,7 +155,7 @@ static int tb_run(struct server *s, const tb_opts *o, int fd)
         tb_sleep_until(next);
         next += period;
         uint64_t t0 = tb_now_ns();
-        tick_run(s);
+        ticker_tick(&s->ticker);
         uint64_t t1 = tb_now_ns();
         long got = tb_drain(fd, buf, sizeof buf);
         if (t >= 0) {
@@ -166,8 +176,8 @@ static int tb_run(struct server *s, const tb_opts *o, int fd)
     double per = o->objects > 0 ? p50 * 1e3 / (double)o->objects : 0;
     printf("objects=%u moving=%u ticks=%ld p50_us=%.2f p99_us=%.2f mean_us=%.2f max_us=%.2f "
            "ns_per_object_p50=%.2f datagrams_per_tick=%.1f\n",
-           (unsigned)store_count(&s->store), (unsigned)store_moving_count(&s->store), o->ticks, p50,
-           p99, mean, (double)us[n - 1] / 1e3, per, (double)datagrams / (double)n);
+           (unsigned)store_count(&s->st.store), (unsigned)store_moving_count(&s->st.store),
+           o->ticks, p50, p99, mean, (double)us[n - 1] / 1e3, per, (double)datagrams / (double)n);
     fflush(stdout);
     free(us);
     return 0;

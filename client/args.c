@@ -7,9 +7,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* M_PI is not in strict C17 / POSIX. */
-#define ARGS_PI 3.14159265358979323846
-
 /* Only plain decimal notation: strtod alone would also take "inf", "nan", hex floats and
  * leading blanks, none of which a user means as an angle. */
 static bool is_decimal_text(const char *s)
@@ -122,17 +119,17 @@ bool args_euler_order(const char *opt, const char *seq, char order[4], char *err
 
 double args_deg_to_rad(double deg)
 {
-    return deg * (ARGS_PI / 180.0);
+    return deg * QUAT_DEG_TO_RAD;
 }
 
 double args_rad_to_deg(double rad)
 {
-    return rad * (180.0 / ARGS_PI);
+    return rad * QUAT_RAD_TO_DEG;
 }
 
 bool args_orient_to_quat(const struct args_orient *o, quat *out, char *err, size_t errcap)
 {
-    double k = o->deg ? ARGS_PI / 180.0 : 1.0;
+    double k = o->deg ? QUAT_DEG_TO_RAD : 1.0;
     vec3 v = {o->v[0], o->v[1], o->v[2]};
     switch (o->form) {
     case ARGS_ORIENT_QUAT:

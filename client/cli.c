@@ -92,14 +92,14 @@ static const struct cli_command commands[] = {
      "replace an object's target orientation",
      "Replaces NAME's target orientation and waits for the daemon's ack. Prints nothing on\n"
      "success (-v: a confirmation line; --json: the ack as received).\n" ORIENT_HELP,
-     ORIENT_OPTS, cmd_set},
+     ORIENT_OPTS, cmd_set, true},
     {"rotate", 1, 1, "rotate NAME ORIENTATION [--local] [--mode M] [--seq N]",
      "compose a rotation onto an object's target",
      "Composes ORIENTATION onto NAME's target and waits for the ack: in the world frame,\n"
      "target = delta * target; with --local, target = target * delta. An unknown NAME starts\n"
      "from the identity. Prints nothing on success (-v: a confirmation; --json: the ack).\n"
      "  --local                  compose in the object's own frame\n" ORIENT_HELP,
-     ORIENT_OPTS | BIT(OPT_LOCAL), cmd_rotate},
+     ORIENT_OPTS | BIT(OPT_LOCAL), cmd_rotate, true},
     {"get", 1, 1, "get NAME [--euler ORDER] [--deg]", "show one object",
      "Shows NAME, one 'key value...' line each, keys padded to 16 columns:\n"
      "  name      NAME\n"
@@ -114,7 +114,7 @@ static const struct cli_command commands[] = {
      "Numbers have enough digits to round-trip. --json prints the daemon's reply as received.\n"
      "  --euler ORDER            also show Euler angles in ORDER (e.g. ZYX, xyz)\n"
      "  --deg                    angles in degrees\n",
-     BIT(OPT_SHOW_EULER) | BIT(OPT_DEG), cmd_get},
+     BIT(OPT_SHOW_EULER) | BIT(OPT_DEG), cmd_get, true},
     {"list", 0, 1, "list [GLOB]", "list object names",
      "Prints every object name (matching the fnmatch GLOB, e.g. 'arm/*'), one per line,\n"
      "in the daemon's order (not sorted). --json: {\"names\":[...]}.\n"
@@ -123,21 +123,21 @@ static const struct cli_command commands[] = {
      "daemon's unknown_name), list starts again from the first page, once, and prints\n"
      "each name only once (-v says so); a second time is exit 1. Names created or deleted\n"
      "while it pages may be missing or shown: a state frame is the consistent view.\n",
-     0, cmd_list},
+     0, cmd_list, false},
     {"delete", 1, 1, "delete NAME", "delete an object",
      "Deletes NAME and waits for the ack. Prints nothing on success (-v: a confirmation;\n"
      "--json: the ack). An unknown NAME is the daemon's error unknown_name (exit 1).\n",
-     0, cmd_delete},
+     0, cmd_delete, true},
     {"stats", 0, 0, "stats", "show the daemon's counters",
      "Prints the daemon's counters as a table, one 'key value' line each, nested counters as\n"
      "'group.key' (e.g. rejected.bad_json). --json prints the daemon's reply as received.\n",
-     0, cmd_stats},
+     0, cmd_stats, false},
     {"ping", 0, 0, "ping [--count N]", "measure the round-trip time",
      "Sends ping and prints one line per pong:\n"
      "  pong HOST PORT rtt_ms=MS t=DAEMON_CLOCK_SECONDS\n"
      "--json: one {\"op\":\"pong\",\"host\":..,\"port\":..,\"rtt_ms\":..,\"t\":..} per line.\n"
      "  -c, --count N            send N pings, one after the other (default 1)\n",
-     BIT(OPT_COUNT), cmd_ping},
+     BIT(OPT_COUNT), cmd_ping, false},
     {"watch", 0, CLI_MAX_GLOBS,
      "watch [GLOB...] [--hz N] [--count N] [--duration S] [--euler ORDER] [--deg]",
      "print the state frames of a subscription",
@@ -154,7 +154,7 @@ static const struct cli_command commands[] = {
      "  --euler ORDER, --deg     add Euler angles (radians, or degrees; human form only)\n"
      "The name column is at least 16 wide and grows to the longest name seen so far.\n",
      BIT(OPT_HZ) | BIT(OPT_COUNT) | BIT(OPT_DURATION) | BIT(OPT_SHOW_EULER) | BIT(OPT_DEG),
-     cmd_watch},
+     cmd_watch, false},
     {"monitor", 0, CLI_MAX_GLOBS, "monitor [GLOB...] [--hz N] [--duration S]",
      "a live per-object table, refreshed every second",
      "Subscribes and, once a second, shows one row per object:\n"
@@ -178,7 +178,7 @@ static const struct cli_command commands[] = {
      "Ends, unsubscribing, on Ctrl-C or after S seconds.\n"
      "  --hz N                   frames per second to subscribe at\n"
      "  -d, --duration S         stop after S seconds\n",
-     BIT(OPT_HZ) | BIT(OPT_DURATION), cmd_monitor},
+     BIT(OPT_HZ) | BIT(OPT_DURATION), cmd_monitor, false},
     {"spin", 1, 1, "spin NAME --axis X Y Z --dps RATE [--hz 30] [--duration S] [--mode M]",
      "send a steadily rotating orientation",
      "Sends NAME a rotation about the axis at RATE degrees per second, --hz times a second,\n"
@@ -191,13 +191,14 @@ static const struct cli_command commands[] = {
      "  --hz N                   updates per second (default 30)\n"
      "  -d, --duration S         stop after S seconds\n"
      "  --mode snap|follow|interp  smoothing mode sent with each update\n",
-     BIT(OPT_AXIS) | BIT(OPT_DPS) | BIT(OPT_HZ) | BIT(OPT_DURATION) | BIT(OPT_MODE), cmd_spin},
+     BIT(OPT_AXIS) | BIT(OPT_DPS) | BIT(OPT_HZ) | BIT(OPT_DURATION) | BIT(OPT_MODE), cmd_spin,
+     true},
     {"send", 1, 1, "send JSON", "send one raw datagram and print the reply",
      "Sends JSON as one datagram, as is, and prints the reply as received. No cookie handshake\n"
      "is done: a challenge is printed like any reply. Exit 1 if the reply is an error. A set\n"
      "or rotate without \"ack\":true gets no reply on success: orientctl then waits for the\n"
      "timeout in case of an error and exits 0.\n",
-     0, cmd_send},
+     0, cmd_send, false},
 };
 
 static const struct cli_command *find_command(const char *name)
@@ -211,21 +212,25 @@ static const struct cli_command *find_command(const char *name)
 
 static void print_general_help(FILE *f)
 {
-    fprintf(f, "usage: orientctl [OPTIONS] COMMAND [ARGS...]\n"
-               "\n"
-               "The command-line client of orientd (JSON over UDP).\n"
-               "\n"
-               "Options (before or after the command):\n"
-               "  -H, --host HOST   daemon host name or address, IPv4 or IPv6\n"
-               "                    (default " CLI_DEFAULT_HOST ", or $ORIENT_HOST)\n"
-               "  -p, --port PORT   daemon UDP port (default 47800, or $ORIENT_PORT)\n"
-               "      --timeout MS  how long to wait for each reply (default 1000)\n"
-               "      --json        machine-readable output\n"
-               "  -v, --verbose     say what was done\n"
-               "  -h, --help        this help; 'orientctl COMMAND --help' for a command\n"
-               "      --version     print the version\n"
-               "\n"
-               "Commands:\n");
+    fprintf(
+        f,
+        "usage: orientctl [OPTIONS] COMMAND [ARGS...]\n"
+        "\n"
+        "The command-line client of orientd (JSON over UDP).\n"
+        "\n"
+        "Options (before or after the command):\n"
+        "  -H, --host HOST   daemon host name or address, IPv4 or IPv6\n"
+        "                    (default " CLI_DEFAULT_HOST ", or $ORIENT_HOST)\n"
+        "  -p, --port PORT   daemon UDP port (default " MSG_STR(
+            MSG_DEFAULT_PORT) ", or $ORIENT_PORT)\n"
+                              "      --timeout MS  how long to wait for each reply (default 1000)\n"
+                              "      --json        machine-readable output\n"
+                              "  -v, --verbose     say what was done\n"
+                              "  -h, --help        this help; 'orientctl COMMAND --help' for a "
+                              "command\n"
+                              "      --version     print the version\n"
+                              "\n"
+                              "Commands:\n");
     for (size_t i = 0; i < N_ELEMS(commands); i++)
         fprintf(f, "  %-8s %s\n", commands[i].name, commands[i].summary);
     fprintf(f, "\n"
@@ -314,16 +319,8 @@ static int parse_positive(struct parse *p, const char *opt, const char *s, doubl
 
 static int parse_mode(struct parse *p, const char *s)
 {
-    static const struct {
-        const char *name;
-        enum msg_mode mode;
-    } modes[] = {{"snap", MSG_MODE_SNAP}, {"follow", MSG_MODE_FOLLOW}, {"interp", MSG_MODE_INTERP}};
-    for (size_t i = 0; i < N_ELEMS(modes); i++) {
-        if (strcmp(s, modes[i].name) == 0) {
-            p->a->mode = modes[i].mode;
-            return CLI_OK;
-        }
-    }
+    if (msg_mode_from_name(s, strlen(s), &p->a->mode))
+        return CLI_OK;
     return usage(p, "--mode: \"%.48s\" is not one of snap, follow, interp", s);
 }
 
@@ -517,6 +514,12 @@ static int check_complete(struct parse *p)
     const struct cli_command *c = a->cmd;
     if (a->npos < c->min_pos)
         return usage(p, "%s: missing argument; usage: orientctl %s", c->name, c->synopsis);
+    /* The daemon's own check (proto/msg.h), before anything is sent. */
+    if (c->takes_name && strlen(a->pos[0]) > MSG_NAME_MAX)
+        return usage(p, "NAME is longer than %d bytes", MSG_NAME_MAX);
+    if (c->takes_name && !msg_name_valid(a->pos[0], strlen(a->pos[0])))
+        return usage(p, "NAME \"%.48s\" is not a name: 1 to %d bytes of A-Z a-z 0-9 _ . : / -",
+                     a->pos[0], MSG_NAME_MAX);
     if (c->options & BIT(OPT_QUAT)) {
         if (a->orient.form == ARGS_ORIENT_NONE)
             return usage(p, "%s needs an orientation: --quat, --axis-angle, --rotvec or --euler",

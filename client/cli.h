@@ -15,7 +15,7 @@
 #include "args.h"
 #include "msg.h"
 
-/* Exit statuses (issue 5): the same for every command. */
+/* Exit statuses: the same for every command (the README lists them). */
 enum cli_status {
     CLI_OK = 0,      /* success */
     CLI_EDAEMON = 1, /* the daemon answered with an error (code and detail on stderr) */
@@ -25,7 +25,7 @@ enum cli_status {
 
 /* Defaults of the global options; $ORIENT_HOST and $ORIENT_PORT override the first two. */
 #define CLI_DEFAULT_HOST       "127.0.0.1"
-#define CLI_DEFAULT_PORT       47800
+#define CLI_DEFAULT_PORT       MSG_DEFAULT_PORT
 #define CLI_DEFAULT_TIMEOUT_MS 1000
 /* Globs a watch or monitor may name: the codec's filter limit. */
 #define CLI_MAX_GLOBS MSG_FILTER_MAX
@@ -76,6 +76,7 @@ struct cli_command {
     const char *help;     /* the per-command help body */
     uint32_t options;     /* bit set of the per-command options it accepts */
     int (*run)(const struct cli_args *args);
+    bool takes_name; /* the first positional is an object NAME, checked with msg_name_valid */
 };
 
 /* Parses argv (argc entries, argv[0] the program). Returns CLI_OK with *out filled and a
@@ -90,7 +91,7 @@ int cli_parse(int argc, char **argv, const char *env_host, const char *env_port,
 int cli_run(const struct cli_args *args);
 
 /* Prints "orientctl: <message>; see 'orientctl <cmd> --help'" to stderr and returns CLI_EUSAGE:
- * the one-line usage error of issue 5, for checks a command makes after parsing. */
+ * the one-line usage error every command gives, for checks a command makes after parsing. */
 int cli_usage_error(const struct cli_args *args, const char *fmt, ...)
     __attribute__((format(printf, 2, 3)));
 

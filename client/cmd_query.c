@@ -62,14 +62,12 @@ static void query_free(struct query *q)
     free(q);
 }
 
-static int set_name(const struct cli_args *a, struct msg_request *req, const char *name)
+/* Copies NAME into req: a valid name, which cli_parse checked (takes_name). */
+static void set_name(struct msg_request *req, const char *name)
 {
     size_t n = strlen(name);
-    if (n > MSG_NAME_MAX)
-        return cli_usage_error(a, "NAME is longer than %d bytes", MSG_NAME_MAX);
     memcpy(req->name, name, n + 1);
     req->name_len = n;
-    return CLI_OK;
 }
 
 /* Runs one request whose reply is `want`; on success the reply is in q. *qp is to be freed. */
@@ -112,11 +110,9 @@ static void print_orientation(const char *key, quat q, const struct cli_args *a)
 int cmd_get(const struct cli_args *args)
 {
     struct msg_request req = {.op = MSG_OP_GET};
-    int rc = set_name(args, &req, args->pos[0]);
-    if (rc != CLI_OK)
-        return rc;
+    set_name(&req, args->pos[0]);
     struct query *q = NULL;
-    rc = one_request(args, &req, MSG_REPLY_OBJECT, &q);
+    int rc = one_request(args, &req, MSG_REPLY_OBJECT, &q);
     if (rc == CLI_OK && args->json) {
         out_raw_line(stdout, q->reply, q->len);
     } else if (rc == CLI_OK) {
@@ -281,11 +277,9 @@ int cmd_list(const struct cli_args *args)
 int cmd_delete(const struct cli_args *args)
 {
     struct msg_request req = {.op = MSG_OP_DELETE};
-    int rc = set_name(args, &req, args->pos[0]);
-    if (rc != CLI_OK)
-        return rc;
+    set_name(&req, args->pos[0]);
     struct query *q = NULL;
-    rc = one_request(args, &req, MSG_REPLY_ACK, &q);
+    int rc = one_request(args, &req, MSG_REPLY_ACK, &q);
     if (rc == CLI_OK && args->json)
         out_raw_line(stdout, q->reply, q->len);
     if (rc == CLI_OK && args->verbose)

@@ -29,9 +29,7 @@ static int build_update(const struct cli_args *a, enum msg_op op, struct msg_req
     char err[ARGS_ERR_MAX];
     memset(req, 0, sizeof *req);
     req->op = op;
-    size_t n = strlen(a->pos[0]);
-    if (n > MSG_NAME_MAX)
-        return cli_usage_error(a, "NAME is longer than %d bytes", MSG_NAME_MAX);
+    size_t n = strlen(a->pos[0]); /* a valid name: cli_parse checked it */
     memcpy(req->name, a->pos[0], n + 1);
     req->name_len = n;
     if (!args_orient_to_quat(&a->orient, &req->q, err, sizeof err))
@@ -42,7 +40,7 @@ static int build_update(const struct cli_args *a, enum msg_op op, struct msg_req
     req->ack = true;
     req->teleport = a->teleport;
     req->mode = a->mode;
-    req->frame = a->local ? MSG_FRAME_LOCAL : MSG_FRAME_WORLD;
+    req->space = a->local ? MSG_SPACE_LOCAL : MSG_SPACE_WORLD;
     return CLI_OK;
 }
 
@@ -240,9 +238,7 @@ int cmd_spin(const struct cli_args *args)
     struct spin s = {.c = &c, .a = args, .status = CLI_OK};
     s.req.op = MSG_OP_SET;
     s.req.mode = args->mode;
-    size_t n = strlen(args->pos[0]);
-    if (n > MSG_NAME_MAX)
-        return cli_usage_error(args, "NAME is longer than %d bytes", MSG_NAME_MAX);
+    size_t n = strlen(args->pos[0]); /* a valid name: cli_parse checked it */
     memcpy(s.req.name, args->pos[0], n + 1);
     s.req.name_len = n;
     s.req.form = MSG_ORIENT_Q;

@@ -40,31 +40,6 @@ static int send_bytes(struct conn *c, const char *buf, size_t len)
     return rc < 0 ? rc : 0;
 }
 
-/* Ops whose answer may exceed 3 times a small request, so that it is challenged. */
-static bool may_be_challenged(enum msg_op op)
-{
-    return op == MSG_OP_GET || op == MSG_OP_LIST || op == MSG_OP_STATS || op == MSG_OP_SUBSCRIBE;
-}
-
-/* Grows the n-byte encoded object in buf to CONN_PAD_MIN bytes with a "pad" field the daemon
- * ignores (unknown fields are, by the protocol), so that its challenge is allowed to fit. The
- * codec has no padding, hence this edit of its output: ...} becomes ...,"pad":"xx.."}. */
-static size_t pad_request(char *buf, size_t n, size_t cap)
-{
-    static const char field[] = ",\"pad\":\"";
-    if (n < 2 || n >= CONN_PAD_MIN || buf[n - 1] != '}' || CONN_PAD_MIN + 2 > cap)
-        return n;
-    size_t fixed = n - 1 + (sizeof field - 1) + 2; /* without '}', plus the field, '"}' */
-    size_t fill = fixed < CONN_PAD_MIN ? CONN_PAD_MIN - fixed : 0;
-    char *p = buf + n - 1;
-    memcpy(p, field, sizeof field - 1);
-    p += sizeof field - 1;
-    memset(p, 'x', fill);
-    p += fill;
-    memcpy(p, "\"}", 2);
-    return (size_t)(p + 2 - buf);
-}
-
 /* Encodes req with the connection's cookie (if any) and sends it. */
 static int send_request(struct conn *c, struct msg_request *req)
 {
@@ -73,8 +48,8 @@ static int send_request(struct conn *c, struct msg_request *req)
     size_t n = msg_encode_request(c->send_buf, sizeof c->send_buf, req);
     if (n == 0)
         return UV_ENOBUFS;
-    if (c->cookie_len == 0 && may_be_challenged(req->op))
-        n = pad_request(c->send_buf, n, sizeof c->send_buf);
+    if (c->cookie_len == 0 && msg_op_may_be_challenged(req->op))
+        n = msg_pad(c->send_buf, n, sizeof c->send_buf, MSG_PAD_MIN);
     return send_bytes(c, c->send_buf, n);
 }
 

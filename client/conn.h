@@ -2,7 +2,10 @@
  * request/reply with a timeout, and the cookie handshake done for the caller.
  *
  * The socket is connected to the daemon's address, so only its datagrams arrive and an ICMP
- * "port unreachable" ends a wait early. Every typed request gets a numeric id; the reply is the
+ * "port unreachable" ends a wait early. Each request is one JSON object in one datagram
+ * (msg_encode_request), padded to MSG_PAD_MIN bytes with an ignored "pad" field when it may be
+ * challenged and no cookie is known yet (msg_pad: the daemon's answer to an unproven address
+ * is at most 3 times the request). Every typed request gets a numeric id; the reply is the
  * next non-frame datagram with that id (or with none: an error for a datagram whose id could
  * not be read). A `challenge` reply is answered by resending the same request with its cookie,
  * and the cookie is kept for later requests; a bad_cookie (an expired one) clears it and
@@ -27,10 +30,6 @@
 /* Challenges answered per request before giving up: one is normal, a second means the cookie
  * window turned over in between; more would be a loop. */
 #define CONN_MAX_CHALLENGES 2
-/* A request that may be answered with a challenge is padded (an ignored "pad" field) to at
- * least this many bytes while no cookie is known: the daemon may send an unvalidated address
- * 3 times what it received, and a challenge with a 64-digit cookie and an id is ~111 bytes. */
-#define CONN_PAD_MIN 48
 /* Receive buffer asked of the kernel, so a burst of multi-part frames is not dropped. */
 #define CONN_RCVBUF_BYTES (4 * 1024 * 1024)
 

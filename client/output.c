@@ -5,8 +5,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define OUT_RAD_TO_DEG (180.0 / 3.14159265358979323846)
-
 size_t out_num(char buf[OUT_NUM_MAX], double v)
 {
     if (isnan(v))
@@ -60,7 +58,7 @@ bool out_euler(FILE *f, const char *seq, quat q, bool deg, int width)
     vec3 a;
     if (!quat_to_euler(seq, q, &a, NULL))
         return false;
-    double k = deg ? OUT_RAD_TO_DEG : 1.0;
+    double k = deg ? QUAT_RAD_TO_DEG : 1.0;
     double v[3] = {a.x * k, a.y * k, a.z * k};
     out_nums(f, v, 3, width);
     return true;
@@ -71,7 +69,7 @@ void out_axis_angle(FILE *f, quat q, bool deg)
     vec3 axis;
     double angle;
     quat_to_axis_angle(q, &axis, &angle);
-    double v[4] = {axis.x, axis.y, axis.z, deg ? angle * OUT_RAD_TO_DEG : angle};
+    double v[4] = {axis.x, axis.y, axis.z, deg ? angle * QUAT_RAD_TO_DEG : angle};
     out_nums(f, v, 4, 0);
 }
 

@@ -22,7 +22,7 @@
 #define SESSION_RETRY_MS 50
 /* The longest wait before a renewal (s): orientd's largest --sub-timeout. A longer expiry from
  * the network, up to infinity (1e999 parses as that), is renewed as if it were this long. */
-#define SESSION_RENEW_MAX_S 86400.0
+#define SESSION_RENEW_MAX_S ((double)MSG_SUB_TIMEOUT_MAX_S)
 
 struct session;
 

@@ -1,29 +1,35 @@
 # orientd: the daemon. Its modules form two libraries so that unit tests can link them, and
 # orientd itself is a thin main over them.
 
-# orientd_state: the pure state modules, no I/O: the object store, smoothing and interpolation,
-# per-source limits and address cookies.
+# orientd_state: the state modules, no I/O: the containers, addresses, the object store,
+# smoothing and interpolation, per-source limits, cookies, subscribers, removed names, counters,
+# the state that holds them, the request path and the tick, which reach the world only through
+# the interfaces they are given (handle.h's reply sink, tick.h's frame sink).
 add_library(orientd_state STATIC
+  htab.c
+  netaddr.c
   store.c
   smooth.c
   interp.c
   source.c
-  cookie.c)
-target_include_directories(orientd_state PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(orientd_state PUBLIC orient_proto PkgConfig::SODIUM ${MATH_LIBRARY}
-  PRIVATE orient_options)
-
-# orientd_server: the I/O side: loop, socket, handlers, subscribers, tick and broadcast,
-# configuration, logs, stats.
-add_library(orientd_server STATIC
-  config.c
-  log.c
-  stats.c
+  cookie.c
   sub.c
   removed.c
-  out.c
+  stats.c
+  log.c
+  config.c
+  state.c
   handle.c
-  tick.c
+  tick.c)
+target_include_directories(orientd_state PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(orientd_state PUBLIC orient_proto PkgConfig::LIBUV PkgConfig::SODIUM
+  ${MATH_LIBRARY} PRIVATE orient_options)
+
+# orientd_server: the I/O side: the loop, the UDP socket, signals, the ticker's timer and
+# sendmmsg batches.
+add_library(orientd_server STATIC
+  mmsg.c
+  ticker.c
   server.c)
 target_include_directories(orientd_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(orientd_server

@@ -38,7 +38,7 @@ static const struct opt_spec specs[] = {
      "follow: tau of exp(-dt/tau)"},
     {"max-dps", 0, K_DOUBLE, OFF(max_dps), 0, 1e9, "DPS",
      "follow: angular speed cap, deg/s (0 = off)"},
-    {"settle-rad", 0, K_DOUBLE, OFF(settle_rad), 0, 3.14159, "RAD",
+    {"settle-rad", 0, K_DOUBLE, OFF(settle_rad), 0, QUAT_PI, "RAD",
      "follow: snap to the target within this angle"},
     {"interp-delay-ms", 0, K_DOUBLE, OFF(interp_delay_ms), 0, 60e3, "MS",
      "interp: render at now minus this delay"},
@@ -47,7 +47,7 @@ static const struct opt_spec specs[] = {
     {"max-objects", 0, K_U32, OFF(max_objects), 1, 16777216, "N", "most objects held"},
     {"object-ttl", 0, K_DOUBLE, OFF(object_ttl_s), 0, 31536000, "S",
      "remove objects idle this long (0 = never)"},
-    {"sub-timeout", 0, K_DOUBLE, OFF(sub_timeout_s), 0.05, 86400, "S",
+    {"sub-timeout", 0, K_DOUBLE, OFF(sub_timeout_s), 0.05, MSG_SUB_TIMEOUT_MAX_S, "S",
      "subscriptions expire unless renewed"},
     {"max-subscribers", 0, K_U32, OFF(max_subscribers), 1, 1048576, "N",
      "most subscribers at once"},
@@ -69,11 +69,26 @@ static const struct opt_spec specs[] = {
 };
 #define N_SPECS (sizeof specs / sizeof specs[0])
 
+size_t config_flag_count(void)
+{
+    return N_SPECS;
+}
+
+const char *config_flag_name(size_t i)
+{
+    return i < N_SPECS ? specs[i].name : NULL;
+}
+
+bool config_flag_has_default(size_t i)
+{
+    return i < N_SPECS && specs[i].kind != K_HELP && specs[i].kind != K_VERSION;
+}
+
 void config_defaults(struct config *cfg)
 {
     memset(cfg, 0, sizeof *cfg);
     strcpy(cfg->bind, "127.0.0.1");
-    cfg->port = 47800;
+    cfg->port = MSG_DEFAULT_PORT;
     cfg->tick_hz = 60;
     cfg->mode = MSG_MODE_FOLLOW;
     cfg->smoothing_ms = 100;
@@ -183,13 +198,7 @@ static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg,
         return true;
     }
     case K_MODE:
-        if (strcmp(arg, "snap") == 0) {
-            cfg->mode = MSG_MODE_SNAP;
-        } else if (strcmp(arg, "follow") == 0) {
-            cfg->mode = MSG_MODE_FOLLOW;
-        } else if (strcmp(arg, "interp") == 0) {
-            cfg->mode = MSG_MODE_INTERP;
-        } else {
+        if (!msg_mode_from_name(arg, strlen(arg), &cfg->mode)) {
             fprintf(err, "orientd: --mode %s: expected snap, follow or interp\n", arg);
             return false;
         }

@@ -57,4 +57,11 @@ enum config_result config_parse(struct config *cfg, int argc, char **argv, FILE 
 /* Prints the usage text with every flag's default. */
 void config_usage(FILE *out);
 
+/* The flag table, for tests and documentation that must name every flag: the number of flags,
+ * and flag i's long name without dashes ("tick-hz"; NULL past the end) and whether it has a
+ * default printed by --help (every flag but help and version). */
+size_t config_flag_count(void);
+const char *config_flag_name(size_t i);
+bool config_flag_has_default(size_t i);
+
 #endif /* ORIENTD_CONFIG_H */

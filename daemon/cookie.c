@@ -1,16 +1,15 @@
 /* daemon/cookie.c: stateless address-validation cookies (see cookie.h for the contract).
  *
- * The hashed message is the normalized address of source.h (family, port, scope, address: the
- * same bytes for the same endpoint however the sockaddr was filled) followed by the window
- * index as 8 little-endian bytes, so the cookie does not depend on the host's byte order. */
+ * The hashed message is the address's canonical key (netaddr.h: family, port, scope, address,
+ * the same bytes for the same endpoint however the sockaddr was filled) followed by the window
+ * index as 8 little-endian bytes. */
 #include "cookie.h"
 
 #include <math.h>
 #include <sodium.h>
 #include <stdint.h>
 #include <string.h>
-
-#include "source.h"
+#include <uv.h>
 
 _Static_assert(sizeof(((struct cookie_key *)0)->k) == crypto_generichash_KEYBYTES,
                "cookie key size is libsodium's generichash key size");
@@ -18,7 +17,7 @@ _Static_assert(sizeof(((struct cookie_key *)0)->k) == crypto_generichash_KEYBYTE
 int cookie_init(struct cookie_key *key)
 {
     if (sodium_init() < 0)
-        return -1;
+        return UV_EIO;
     randombytes_buf(key->k, sizeof key->k);
     return 0;
 }
@@ -39,30 +38,29 @@ static bool window_of(double now, int64_t *w)
 }
 
 /* The hex cookie of address a in window w (COOKIE_HEX_LEN digits and a NUL). */
-static void make_hex(const struct cookie_key *key, const struct source_addr *a, int64_t w,
+static void make_hex(const struct cookie_key *key, const struct netaddr *a, int64_t w,
                      char out[COOKIE_HEX_LEN + 1])
 {
-    unsigned char msg[sizeof *a + 8];
+    unsigned char msg[NETADDR_KEY_BYTES + 8];
     unsigned char hash[COOKIE_HASH_BYTES];
     uint64_t uw = (uint64_t)w;
 
-    memcpy(msg, a, sizeof *a);
+    memcpy(msg, a->key.b, NETADDR_KEY_BYTES);
     for (int i = 0; i < 8; i++)
-        msg[sizeof *a + (size_t)i] = (unsigned char)(uw >> (8 * i));
+        msg[NETADDR_KEY_BYTES + (size_t)i] = (unsigned char)(uw >> (8 * i));
     crypto_generichash(hash, sizeof hash, msg, sizeof msg, key->k, sizeof key->k);
     sodium_bin2hex(out, COOKIE_HEX_LEN + 1, hash, sizeof hash);
 }
 
-size_t cookie_make(const struct cookie_key *key, const struct sockaddr *sa, double now,
+size_t cookie_make(const struct cookie_key *key, const struct netaddr *a, double now,
                    char out[COOKIE_HEX_LEN + 1])
 {
-    struct source_addr a;
     int64_t w;
 
     out[0] = '\0';
-    if (!window_of(now, &w) || !source_addr_from_sockaddr(sa, &a))
+    if (a == NULL || !window_of(now, &w))
         return 0;
-    make_hex(key, &a, w, out);
+    make_hex(key, a, w, out);
     return COOKIE_HEX_LEN;
 }
 
@@ -80,19 +78,18 @@ static bool lower_hex(const char *hex, size_t len, char *out)
     return true;
 }
 
-bool cookie_check(const struct cookie_key *key, const struct sockaddr *sa, const char *hex,
+bool cookie_check(const struct cookie_key *key, const struct netaddr *a, const char *hex,
                   size_t len, double now)
 {
-    struct source_addr a;
     char got[COOKIE_HEX_LEN], cur[COOKIE_HEX_LEN + 1], prev[COOKIE_HEX_LEN + 1];
     int64_t w;
 
     if (hex == NULL || len != COOKIE_HEX_LEN || !lower_hex(hex, len, got))
         return false;
-    if (!window_of(now, &w) || !source_addr_from_sockaddr(sa, &a))
+    if (a == NULL || !window_of(now, &w))
         return false;
-    make_hex(key, &a, w, cur);
-    make_hex(key, &a, w - 1, prev);
+    make_hex(key, a, w, cur);
+    make_hex(key, a, w - 1, prev);
     /* Both comparisons always run and their results are combined without short-circuits, so the
      * time taken says nothing about which window matched. Window -1 (asked for in window 0) was
      * never issued: its match is masked out rather than skipped. */

@@ -12,7 +12,8 @@
 
 #include <stdbool.h>
 #include <stddef.h>
-#include <sys/socket.h>
+
+#include "netaddr.h"
 
 /* Width of a time window (s); a cookie lives one to two windows. */
 #define COOKIE_WINDOW_S 15.0
@@ -26,23 +27,23 @@ struct cookie_key {
     unsigned char k[32]; /* crypto_generichash_KEYBYTES */
 };
 
-/* Calls sodium_init and draws a fresh random key (randombytes_buf). 0, or -1 if libsodium
+/* Calls sodium_init and draws a fresh random key (randombytes_buf). 0, or UV_EIO if libsodium
  * cannot initialize. */
 int cookie_init(struct cookie_key *key);
 
 /* Wipes the key (sodium_memzero). Accepts NULL. */
 void cookie_close(struct cookie_key *key);
 
-/* Writes the cookie for address sa at now into out: COOKIE_HEX_LEN lower-case hex digits and a
- * NUL. Returns COOKIE_HEX_LEN, or 0 (out = "") for NULL, an unsupported family or a non-finite
- * or negative now. */
-size_t cookie_make(const struct cookie_key *key, const struct sockaddr *sa, double now,
+/* Writes the cookie for address a at now into out: COOKIE_HEX_LEN lower-case hex digits and a
+ * NUL. Returns COOKIE_HEX_LEN, or 0 (out = "") for a NULL address or a non-finite or negative
+ * now. */
+size_t cookie_make(const struct cookie_key *key, const struct netaddr *a, double now,
                    char out[COOKIE_HEX_LEN + 1]);
 
-/* True if the len bytes at hex (no NUL needed) are the cookie of sa for the window of now or the
+/* True if the len bytes at hex (no NUL needed) are the cookie of a for the window of now or the
  * one before; hex digits in either case. False for any other length, a non-hex character,
  * another address or port, an expired window, or a cookie from a later window. */
-bool cookie_check(const struct cookie_key *key, const struct sockaddr *sa, const char *hex,
+bool cookie_check(const struct cookie_key *key, const struct netaddr *a, const char *hex,
                   size_t len, double now);
 
 #endif /* ORIENTD_COOKIE_H */

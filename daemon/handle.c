@@ -1,25 +1,27 @@
-/* daemon/handle.c: the per-datagram path and the handle_<op> dispatch table (see handle.h).
+/* daemon/handle.c: the request path and the handle_<op> dispatch table (see handle.h).
  *
  * Every handler receives a parsed, codec-validated request in a struct handle_ctx, checks it
- * against the daemon's state, applies it and answers through answer() or reply_error(), which
- * enforce the amplification rule. Replies are encoded into the server's one reply buffer: no
- * allocation on this path. */
+ * against the state, applies it and answers through answer() or reply_error(), which enforce
+ * the amplification rule. Replies are encoded into the transport's buffer (struct reply_sink):
+ * no allocation on this path beyond the parser's. */
 #include "handle.h"
 
+#include <stdarg.h>
+#include <stdio.h>
 #include <string.h>
+#include <uv.h>
 
 #include "glob.h"
-#include "out.h"
-#include "server.h"
 
 struct handle_ctx {
-    struct server *s;
-    const struct sockaddr *from;
+    struct state *st;
+    const struct reply_sink *out;
+    const struct netaddr *from;
     struct source *src;
-    size_t len; /* bytes of the request datagram */
+    size_t len; /* bytes of the request */
     double now;
-    bool validated;  /* carries a cookie that proves the address */
-    bool bad_cookie; /* carries a cookie that does not */
+    bool validated;  /* the address is proven: a valid cookie, or the transport's own proof */
+    bool bad_cookie; /* carries a cookie that does not prove it */
     struct msg_request req;
 };
 
@@ -29,19 +31,23 @@ typedef void (*handle_fn)(struct handle_ctx *c);
 
 static size_t budget(const struct handle_ctx *c)
 {
-    return HANDLE_AMPLIFICATION * c->len;
+    return MSG_AMPLIFICATION * c->len;
 }
 
-/* A reply the socket will not take now is dropped; out_reply has counted it. */
+static bool fits(const struct handle_ctx *c, size_t n)
+{
+    return c->validated || n <= budget(c);
+}
+
 static void send_reply(struct handle_ctx *c, size_t n)
 {
-    (void)out_reply(&c->s->udp, &c->s->stats, c->from, c->s->reply, n);
+    c->out->send(c->out, c->from, n);
 }
 
 static void count_reject(struct handle_ctx *c, enum msg_err code)
 {
     if (code > MSG_OK && code < MSG_ERR_COUNT) {
-        c->s->stats.rejected[code]++;
+        c->st->stats.rejected[code]++;
     }
 }
 
@@ -49,17 +55,18 @@ static void count_reject(struct handle_ctx *c, enum msg_err code)
  * then without the id; nothing (counted as suppressed) if even the bare code is too big. */
 static void send_error(struct handle_ctx *c, enum msg_err code, const char *detail)
 {
-    struct server *s = c->s;
+    char *buf = c->out->buf;
+    size_t cap = c->out->cap;
     const struct msg_id *id = &c->req.id;
-    size_t n = msg_encode_error(s->reply, s->reply_cap, code, detail, id);
-    if (!c->validated && n > budget(c)) {
-        n = msg_encode_error(s->reply, s->reply_cap, code, NULL, id);
+    size_t n = msg_encode_error(buf, cap, code, detail, id);
+    if (!fits(c, n)) {
+        n = msg_encode_error(buf, cap, code, NULL, id);
     }
-    if (!c->validated && n > budget(c)) {
-        n = msg_encode_error(s->reply, s->reply_cap, code, NULL, NULL);
+    if (!fits(c, n)) {
+        n = msg_encode_error(buf, cap, code, NULL, NULL);
     }
-    if (n == 0 || (!c->validated && n > budget(c))) {
-        s->stats.suppressed++;
+    if (n == 0 || !fits(c, n)) {
+        c->st->stats.suppressed++;
         return;
     }
     send_reply(c, n);
@@ -75,24 +82,26 @@ static void reply_error(struct handle_ctx *c, enum msg_err code, const char *det
  * a bad cookie is told so, anyone else gets a challenge (if even that fits). */
 static void challenge(struct handle_ctx *c)
 {
-    struct server *s = c->s;
+    struct state *st = c->st;
     if (c->bad_cookie) {
         reply_error(c, MSG_ERR_BAD_COOKIE,
                     "cookie expired or not for this address; resend "
                     "without it for a new challenge");
         return;
     }
+    char *buf = c->out->buf;
+    size_t cap = c->out->cap;
     char hex[COOKIE_HEX_LEN + 1];
-    size_t hn = cookie_make(&s->cookie, c->from, c->now, hex);
-    size_t n = hn ? msg_encode_challenge(s->reply, s->reply_cap, hex, hn, &c->req.id) : 0;
+    size_t hn = cookie_make(&st->cookie, c->from, c->now, hex);
+    size_t n = hn ? msg_encode_challenge(buf, cap, hex, hn, &c->req.id) : 0;
     if (n > budget(c)) {
-        n = msg_encode_challenge(s->reply, s->reply_cap, hex, hn, NULL);
+        n = msg_encode_challenge(buf, cap, hex, hn, NULL);
     }
     if (n == 0 || n > budget(c)) {
-        s->stats.suppressed++;
+        st->stats.suppressed++;
         return;
     }
-    s->stats.challenges++;
+    st->stats.challenges++;
     send_reply(c, n);
 }
 
@@ -104,11 +113,22 @@ static void answer(struct handle_ctx *c, size_t n)
         reply_error(c, MSG_ERR_INTERNAL, "reply too large");
         return;
     }
-    if (c->validated || n <= budget(c)) {
+    if (fits(c, n)) {
         send_reply(c, n);
         return;
     }
     challenge(c);
+}
+
+/* Answers a failure of the state's tables (state.h's convention): UV_ENOSPC is the limit the
+ * call checks (`limit`, with its flag named in the detail); anything else is internal. */
+static void reply_failure(struct handle_ctx *c, int err, enum msg_err limit, const char *flag)
+{
+    if (err == UV_ENOSPC) {
+        reply_error(c, limit, flag);
+    } else {
+        reply_error(c, MSG_ERR_INTERNAL, err == UV_ENOMEM ? "out of memory" : NULL);
+    }
 }
 
 /* ---- Handlers ------------------------------------------------------------------------ */
@@ -136,63 +156,71 @@ static void reject_stale(struct handle_ctx *c, const char *detail)
     }
 }
 
-/* set and rotate: create or find, stale check, map the sender's time, apply, record the seq
- * (once applied), ack if asked. */
-static void handle_update(struct handle_ctx *c)
+/* Applies the update to o (found or just created): maps the sender's time, smooths, records
+ * the seq. 0, or a negative error with o unchanged (state.h). */
+static int apply_update(struct handle_ctx *c, struct store_object *o)
 {
-    struct server *s = c->s;
+    struct state *st = c->st;
     const struct msg_request *r = &c->req;
-    struct store_object *o;
-    bool created;
-    enum msg_err e = store_get_or_create(&s->store, r->name, r->name_len, c->now, &o, &created);
-    if (e != MSG_OK) {
-        reply_error(c, e, e == MSG_ERR_TOO_MANY_OBJECTS ? "--max-objects reached" : NULL);
-        return;
-    }
-    if (r->has_seq && !store_seq_newer(o, c->src->key, r->seq)) {
-        s->stats.stale++;
-        reject_stale(c, "seq is not newer than the last applied one");
-        return;
-    }
     double sample_t = c->now;
     if (r->has_t) {
         source_observe_clock(c->src, r->t, c->now);
         sample_t = source_to_daemon_time(c->src, r->t, c->now);
     }
     struct smooth_update u;
-    e = smooth_update_from_request(r, sample_t, &u) ? MSG_OK : MSG_ERR_INTERNAL;
-    if (e == MSG_OK) {
-        e = smooth_apply(&s->smooth, &s->store, o, &u, c->now, s->tick + 1);
+    if (!smooth_update_from_request(r, sample_t, &u)) {
+        return UV_EINVAL; /* not a set or rotate: the dispatch table cannot send one here */
     }
-    if (e != MSG_OK) { /* o is unchanged; a new object must not stay behind at identity */
+    int rc = smooth_apply(&st->smooth, &st->store, o, &u, c->now, st->tick + 1);
+    if (rc == 0 && r->has_seq) { /* only now: an update that failed must not use up its seq */
+        store_seq_record(o, c->src->key, r->seq);
+    }
+    return rc;
+}
+
+/* set and rotate: create or find, stale check, apply, ack if asked. */
+static void handle_update(struct handle_ctx *c)
+{
+    struct state *st = c->st;
+    const struct msg_request *r = &c->req;
+    struct store_object *o;
+    bool created;
+    int rc = store_get_or_create(&st->store, r->name, r->name_len, c->now, &o, &created);
+    if (rc != 0) {
+        reply_failure(c, rc, MSG_ERR_TOO_MANY_OBJECTS, "--max-objects reached");
+        return;
+    }
+    if (r->has_seq && !store_seq_newer(o, c->src->key, r->seq)) {
+        st->stats.stale++;
+        reject_stale(c, "seq is not newer than the last applied one");
+        return;
+    }
+    rc = apply_update(c, o);
+    if (rc != 0) { /* o is unchanged; a new object must not stay behind at identity */
         if (created) {
-            store_remove(&s->store, o);
+            store_remove(&st->store, o);
         }
-        if (e == MSG_ERR_STALE) {
-            s->stats.interp_dropped++;
+        if (rc == UV_EALREADY) {
+            st->stats.interp_dropped++;
             reject_stale(c, "interp: a sample at this t is held, or it is older than the window");
         } else {
-            reply_error(c, e, "out of memory");
+            reply_failure(c, rc, MSG_ERR_INTERNAL, NULL);
         }
         return;
     }
-    if (r->has_seq) { /* only now: an update that failed above must not use up its seq */
-        store_seq_record(o, c->src->key, r->seq);
-    }
     if (r->op == MSG_OP_SET) {
-        s->stats.updates_set++;
+        st->stats.updates_set++;
     } else {
-        s->stats.updates_rotate++;
+        st->stats.updates_rotate++;
     }
     if (r->ack) {
-        answer(c, msg_encode_ack(s->reply, s->reply_cap, &r->id, r->has_seq, r->seq));
+        answer(c, msg_encode_ack(c->out->buf, c->out->cap, &r->id, r->has_seq, r->seq));
     }
 }
 
 static void handle_get(struct handle_ctx *c)
 {
-    struct server *s = c->s;
-    const struct store_object *o = store_find(&s->store, c->req.name, c->req.name_len);
+    const struct store_object *o = store_find(&c->st->store, c->req.name, c->req.name_len);
     if (o == NULL) {
         reply_error(c, MSG_ERR_UNKNOWN_NAME, "no object of that name");
         return;
@@ -206,7 +234,7 @@ static void handle_get(struct handle_ctx *c)
         .updates = o->updates,
         .mode = o->mode,
     };
-    answer(c, msg_encode_object(s->reply, s->reply_cap, &info, &c->req.id));
+    answer(c, msg_encode_object(c->out->buf, c->out->cap, &info, &c->req.id));
 }
 
 /* list: names in the store's dense order, from the one after "after", as many as fit one
@@ -218,11 +246,11 @@ static void handle_get(struct handle_ctx *c)
  * view. */
 static void handle_list(struct handle_ctx *c)
 {
-    struct server *s = c->s;
+    const struct store *store = &c->st->store;
     const struct msg_request *r = &c->req;
     uint32_t start = 0;
     if (r->has_after) {
-        const struct store_object *a = store_find(&s->store, r->after, r->after_len);
+        const struct store_object *a = store_find(store, r->after, r->after_len);
         if (a == NULL) {
             reply_error(c, MSG_ERR_UNKNOWN_NAME, "after: no such object; list again");
             return;
@@ -230,14 +258,14 @@ static void handle_list(struct handle_ctx *c)
         start = a->index + 1;
     }
     struct msg_names_writer w;
-    size_t cap = s->cfg.payload_size < s->reply_cap ? s->cfg.payload_size : s->reply_cap;
-    msg_names_begin(&w, s->reply, cap, &r->id); /* it keeps room for any "next" */
+    size_t payload = c->st->cfg.payload_size;
+    msg_names_begin(&w, c->out->buf, payload < c->out->cap ? payload : c->out->cap, &r->id);
     bool more = false;
     const struct store_object *cursor = NULL; /* the last entry this page accounts for */
-    uint32_t count = store_count(&s->store);
+    uint32_t count = store_count(store);
     uint32_t end = count - start > HANDLE_LIST_SCAN_MAX ? start + HANDLE_LIST_SCAN_MAX : count;
     for (uint32_t i = start; i < end; i++) {
-        const struct store_object *o = store_at(&s->store, i);
+        const struct store_object *o = store_at(store, i);
         if (globs_match(r->filters, r->n_filters, o->name, o->name_len)) {
             if (!msg_names_add(&w, o->name, o->name_len)) {
                 more = true;
@@ -258,113 +286,89 @@ static void handle_list(struct handle_ctx *c)
 
 static void handle_delete(struct handle_ctx *c)
 {
-    struct server *s = c->s;
-    struct store_object *o = store_find(&s->store, c->req.name, c->req.name_len);
+    struct state *st = c->st;
+    struct store_object *o = store_find(&st->store, c->req.name, c->req.name_len);
     if (o == NULL) {
         reply_error(c, MSG_ERR_UNKNOWN_NAME, "no object of that name");
         return;
     }
-    /* Announce it only if someone listens; a group created later starts with a full frame. */
-    if (sub_group_count(&s->subs) > 0) {
-        removed_add(&s->removed, s->tick + 1, o->name, o->name_len);
-    }
-    store_remove(&s->store, o);
-    s->stats.deletes++;
-    answer(c, msg_encode_ack(s->reply, s->reply_cap, &c->req.id, false, 0));
+    state_remove_object(st, o, st->tick + 1);
+    st->stats.deletes++;
+    answer(c, msg_encode_ack(c->out->buf, c->out->cap, &c->req.id, false, 0));
 }
 
 static void handle_stats(struct handle_ctx *c)
 {
-    struct server *s = c->s;
+    struct state *st = c->st;
     struct stats_gauges g = {
-        .objects = store_count(&s->store),
-        .moving = store_moving_count(&s->store),
-        .subscribers = sub_count(&s->subs),
-        .groups = sub_group_count(&s->subs),
-        .sources = source_count(&s->sources),
+        .objects = store_count(&st->store),
+        .moving = store_moving_count(&st->store),
+        .subscribers = sub_count(&st->subs),
+        .groups = sub_group_count(&st->subs),
+        .sources = source_count(&st->sources),
         .uptime_s = c->now,
-        .rcvbuf = s->rcvbuf,
+        .rcvbuf = st->rcvbuf,
     };
-    answer(c, stats_encode(&s->stats, &g, s->reply, s->reply_cap, &c->req.id));
+    answer(c, stats_encode(&st->stats, &g, c->out->buf, c->out->cap, &c->req.id));
 }
 
 static void handle_ping(struct handle_ctx *c)
 {
-    answer(c, msg_encode_pong(c->s->reply, c->s->reply_cap, c->now, &c->req.id));
+    answer(c, msg_encode_pong(c->out->buf, c->out->cap, c->now, &c->req.id));
 }
 
-static void format_addr(const struct sockaddr *sa, char *buf, size_t cap)
+/* A log line about the requester at level lv: "<what> ADDR<rest>", rest from fmt. Nothing is
+ * formatted when the level is off. */
+__attribute__((format(printf, 4, 5))) static void log_peer(struct handle_ctx *c, enum log_level lv,
+                                                           const char *what, const char *fmt, ...)
 {
-    char ip[INET6_ADDRSTRLEN] = "?";
-    if (sa->sa_family == AF_INET6) {
-        const struct sockaddr_in6 *a = (const struct sockaddr_in6 *)(const void *)sa;
-        uv_ip6_name(a, ip, sizeof ip);
-        snprintf(buf, cap, "[%s]:%u", ip, (unsigned)ntohs(a->sin6_port));
-    } else {
-        const struct sockaddr_in *a = (const struct sockaddr_in *)(const void *)sa;
-        uv_ip4_name(a, ip, sizeof ip);
-        snprintf(buf, cap, "%s:%u", ip, (unsigned)ntohs(a->sin_port));
+    if (!log_enabled(&c->st->log, lv)) {
+        return;
     }
-}
-
-static socklen_t addr_len(const struct sockaddr *sa)
-{
-    return sa->sa_family == AF_INET6 ? sizeof(struct sockaddr_in6) : sizeof(struct sockaddr_in);
+    char who[NETADDR_TEXT_MAX], rest[128];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(rest, sizeof rest, fmt, ap);
+    va_end(ap);
+    netaddr_format(c->from, who, sizeof who);
+    log_write(&c->st->log, lv, "%s %s%s", what, who, rest);
 }
 
 /* subscribe: always needs a proven address (a subscription is a stream of frames to it). */
 static void handle_subscribe(struct handle_ctx *c)
 {
-    struct server *s = c->s;
+    struct state *st = c->st;
     const struct msg_request *r = &c->req;
     if (!c->validated) {
         challenge(c);
         return;
     }
-    struct sub_addr a;
-    if (!sub_addr_set(&a, c->from, addr_len(c->from))) {
-        reply_error(c, MSG_ERR_INTERNAL, "unsupported address family");
-        return;
-    }
-    uint32_t every = sub_every((double)s->cfg.tick_hz, r->has_hz ? r->hz : 0);
+    uint32_t every = sub_every((double)st->cfg.tick_hz, r->has_hz ? r->hz : 0);
     struct subscriber *sub;
     bool created;
-    enum msg_err e = sub_subscribe(&s->subs, &a, r->filters, r->n_filters, every, c->now,
-                                   s->cfg.sub_timeout_s, &sub, &created);
-    if (e != MSG_OK) {
-        reply_error(c, e, e == MSG_ERR_TOO_MANY_SUBSCRIBERS ? "--max-subscribers reached" : NULL);
+    int rc = sub_subscribe(&st->subs, c->from, r->filters, r->n_filters, every, c->now,
+                           st->cfg.sub_timeout_s, &sub, &created);
+    if (rc != 0) {
+        reply_failure(c, rc, MSG_ERR_TOO_MANY_SUBSCRIBERS, "--max-subscribers reached");
         return;
     }
-    enum log_level lv = created ? LOG_INFO : LOG_DEBUG;
-    if (log_enabled(&s->log, lv)) {
-        char who[80];
-        format_addr(c->from, who, sizeof who);
-        log_write(&s->log, lv, "%s %s: %zu filter(s), every %u tick(s); %u subscriber(s)",
-                  created ? "subscribed" : "renewed", who, r->n_filters, (unsigned)every,
-                  (unsigned)sub_count(&s->subs));
-    }
-    answer(c, msg_encode_subscribed(s->reply, s->reply_cap, s->cfg.sub_timeout_s,
-                                    (double)s->cfg.tick_hz / every, every, &r->id));
+    log_peer(c, created ? LOG_INFO : LOG_DEBUG, created ? "subscribed" : "renewed",
+             ": %zu filter(s), every %u tick(s); %u subscriber(s)", r->n_filters, (unsigned)every,
+             (unsigned)sub_count(&st->subs));
+    answer(c, msg_encode_subscribed(c->out->buf, c->out->cap, st->cfg.sub_timeout_s,
+                                    (double)st->cfg.tick_hz / every, every, &r->id));
 }
 
 static void handle_unsubscribe(struct handle_ctx *c)
 {
-    struct server *s = c->s;
-    struct sub_addr a;
-    if (sub_addr_set(&a, c->from, addr_len(c->from))) {
-        struct subscriber *sub = sub_find(&s->subs, &a);
-        if (sub != NULL) {
-            sub_unsubscribe(&s->subs, sub);
-            if (log_enabled(&s->log, LOG_INFO)) {
-                char who[80];
-                format_addr(c->from, who, sizeof who);
-                log_write(&s->log, LOG_INFO, "unsubscribed %s; %u subscriber(s)", who,
-                          (unsigned)sub_count(&s->subs));
-            }
-        }
+    struct state *st = c->st;
+    struct subscriber *sub = sub_find(&st->subs, c->from);
+    if (sub != NULL) {
+        sub_unsubscribe(&st->subs, sub);
+        log_peer(c, LOG_INFO, "unsubscribed", "; %u subscriber(s)", (unsigned)sub_count(&st->subs));
     }
     /* Acked whether or not it was subscribed: unsubscribe is idempotent. */
-    answer(c, msg_encode_ack(s->reply, s->reply_cap, &c->req.id, false, 0));
+    answer(c, msg_encode_ack(c->out->buf, c->out->cap, &c->req.id, false, 0));
 }
 
 static const handle_fn handlers[MSG_OP_COUNT] = {
@@ -379,67 +383,80 @@ static const handle_fn handlers[MSG_OP_COUNT] = {
     [MSG_OP_UNSUBSCRIBE] = handle_unsubscribe,
 };
 
-/* ---- The datagram path --------------------------------------------------------------- */
+/* ---- The request path ---------------------------------------------------------------- */
 
-/* A debug line for a rejected datagram: its source and a sanitized sample of its start (the
+/* A debug line for a rejected request: its source and a sanitized sample of its start (the
  * bytes are the attacker's: printable ASCII only, at most 48). */
 static void log_reject(struct handle_ctx *c, const char *buf, enum msg_err e, const char *detail)
 {
-    if (!log_enabled(&c->s->log, LOG_DEBUG)) {
+    if (!log_enabled(&c->st->log, LOG_DEBUG)) {
         return;
     }
-    char who[80], sample[49];
-    format_addr(c->from, who, sizeof who);
+    char who[NETADDR_TEXT_MAX], sample[49];
+    netaddr_format(c->from, who, sizeof who);
     size_t n = c->len < 48 ? c->len : 48;
     for (size_t i = 0; i < n; i++) {
         unsigned char ch = (unsigned char)buf[i];
         sample[i] = ch >= 0x20 && ch < 0x7f ? (char)ch : '.';
     }
     sample[n] = '\0';
-    log_write(&c->s->log, LOG_DEBUG, "rejected %s from %s (%s): %zu bytes \"%s\"", msg_err_name(e),
+    log_write(&c->st->log, LOG_DEBUG, "rejected %s from %s (%s): %zu bytes \"%s\"", msg_err_name(e),
               who, detail ? detail : "", c->len, sample);
 }
 
-void handle_datagram(struct server *s, const struct sockaddr *from, const char *buf, size_t len)
+/* The token bucket: false (dropped, counted, and at most one error a second) when the source is
+ * over its rate. */
+static bool within_rate(struct handle_ctx *c)
+{
+    struct state *st = c->st;
+    if (source_take_token(&st->sources, c->src, c->now)) {
+        return true;
+    }
+    st->stats.rate_limited++;
+    count_reject(c, MSG_ERR_RATE_LIMITED);
+    if (source_may_send_rate_error(c->src, c->now)) {
+        send_error(c, MSG_ERR_RATE_LIMITED, "over --rate-limit; datagrams dropped");
+    }
+    return false;
+}
+
+void handle_datagram(struct state *st, const struct reply_sink *out, const struct netaddr *from,
+                     const char *buf, size_t len, double now)
 {
     struct handle_ctx c;
-    c.s = s;
+    c.st = st;
+    c.out = out;
     c.from = from;
     c.len = len;
-    c.now = server_now(s);
-    c.validated = c.bad_cookie = false;
-    s->stats.datagrams_in++;
-    s->stats.bytes_in += len;
+    c.now = now;
+    c.validated = out->proven;
+    c.bad_cookie = false;
+    c.req.id.len = 0; /* not parsed yet: no id to echo; the parser sets it even on error */
+    st->stats.datagrams_in++;
+    st->stats.bytes_in += len;
 
-    c.src = source_lookup_or_add(&s->sources, from, c.now);
+    c.src = source_lookup_or_add(&st->sources, from, now);
     if (c.src == NULL) {
-        return; /* an address family we do not serve, or no memory: nothing to answer to */
+        return; /* no memory for a new source: nothing to answer with */
     }
-    if (!source_take_token(&s->sources, c.src, c.now)) {
-        s->stats.rate_limited++;
-        count_reject(&c, MSG_ERR_RATE_LIMITED);
-        if (source_may_send_rate_error(c.src, c.now)) {
-            memset(&c.req.id, 0, sizeof c.req.id); /* not parsed: no id to echo */
-            send_error(&c, MSG_ERR_RATE_LIMITED, "over --rate-limit; datagrams dropped");
-        }
+    if (!within_rate(&c)) {
         return;
     }
     const char *detail = NULL;
-    c.req.id.len = 0; /* the parser sets it when it can read one, even on error */
-    enum msg_err e = msg_parse_request(buf, len, s->cfg.max_request, &c.req, &detail);
+    enum msg_err e = msg_parse_request(buf, len, st->cfg.max_request, &c.req, &detail);
     if (e != MSG_OK) {
         log_reject(&c, buf, e, detail);
         reply_error(&c, e, detail);
         return;
     }
-    if (c.req.cookie_len > 0) {
-        c.validated = cookie_check(&s->cookie, from, c.req.cookie, c.req.cookie_len, c.now);
+    if (c.req.cookie_len > 0 && !c.validated) {
+        c.validated = cookie_check(&st->cookie, from, c.req.cookie, c.req.cookie_len, now);
         c.bad_cookie = !c.validated;
     }
     if ((unsigned)c.req.op >= MSG_OP_COUNT || handlers[c.req.op] == NULL) {
         reply_error(&c, MSG_ERR_UNKNOWN_OP, "unknown op");
         return;
     }
-    s->stats.requests[c.req.op]++;
+    st->stats.requests[c.req.op]++;
     handlers[c.req.op](&c);
 }

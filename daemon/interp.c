@@ -1,6 +1,6 @@
-/* daemon/interp.c: the interp ring (see interp.h for the rules).
+/* daemon/interp.c: the interp history (see interp.h for the rules).
  *
- * The ring is a sorted array rather than a circular buffer: with INTERP_CAP samples an insert
+ * The history is a sorted array rather than a circular buffer: with INTERP_CAP samples an insert
  * or an eviction moves at most 9 samples (360 bytes), and sampling needs no index arithmetic.
  * Late samples usually belong near the newest end, so searches start there. */
 #include "interp.h"
@@ -8,22 +8,22 @@
 #include <math.h>
 #include <string.h>
 
-void interp_reset(struct interp_ring *r)
+void interp_reset(struct interp_history *r)
 {
     r->n = 0;
     r->floor = -INFINITY;
 }
 
-void interp_restart(struct interp_ring *r, double t, quat q)
+void interp_restart(struct interp_history *r, double t, quat q)
 {
     interp_reset(r);
     if (interp_add(r, t, q) == INTERP_ADDED)
         r->floor = t;
 }
 
-/* Which of the INTERP_CAP + 1 samples v[] (the full ring with the new one at index added) gives
+/* Which of the INTERP_CAP + 1 samples v[] (the full history with the new one at index added) gives
  * way. The oldest, once the next one is at or before the render time rt: rendering at rt and
- * later never needs it again. Otherwise the ring is too short for the delay (a fast sender), so
+ * later never needs it again. Otherwise the history is too short for the delay (a fast sender), so
  * it thins out: the sample between the closest pair of neighbours goes, never the oldest (it
  * brackets rt), the newest or the one just added. */
 static uint32_t victim(const struct interp_sample *v, uint32_t added, double rt)
@@ -42,7 +42,7 @@ static uint32_t victim(const struct interp_sample *v, uint32_t added, double rt)
     return best;
 }
 
-enum interp_add_result interp_add_rendering(struct interp_ring *r, double t, quat q, double rt)
+enum interp_add_result interp_add_rendering(struct interp_history *r, double t, quat q, double rt)
 {
     uint32_t i = r->n;
 
@@ -61,7 +61,7 @@ enum interp_add_result interp_add_rendering(struct interp_ring *r, double t, qua
         return INTERP_ADDED;
     }
     if (i == 0)
-        return INTERP_TOO_OLD; /* older than every sample of a full ring */
+        return INTERP_TOO_OLD; /* older than every sample of a full history */
     struct interp_sample v[INTERP_CAP + 1];
     memcpy(v, r->s, i * sizeof v[0]);
     v[i] = (struct interp_sample){t, q};
@@ -72,19 +72,19 @@ enum interp_add_result interp_add_rendering(struct interp_ring *r, double t, qua
     return INTERP_ADDED;
 }
 
-enum interp_add_result interp_add(struct interp_ring *r, double t, quat q)
+enum interp_add_result interp_add(struct interp_history *r, double t, quat q)
 {
     return interp_add_rendering(r, t, q, INFINITY);
 }
 
-static bool extrapolates(const struct interp_ring *r, double max_extrapolate_s)
+static bool extrapolates(const struct interp_history *r, double max_extrapolate_s)
 {
     return r->n >= 2 && isfinite(max_extrapolate_s) && max_extrapolate_s > 0;
 }
 
 /* The newest sample carried on for e seconds along the world-frame angular velocity of the
  * last two samples (the rotation from the second newest to the newest, over their interval). */
-static quat extrapolate(const struct interp_ring *r, double e)
+static quat extrapolate(const struct interp_history *r, double e)
 {
     const struct interp_sample *a = &r->s[r->n - 2], *b = &r->s[r->n - 1];
     vec3 rv = quat_to_rotvec(quat_mul(b->q, quat_conj(a->q)));
@@ -92,7 +92,7 @@ static quat extrapolate(const struct interp_ring *r, double e)
     return quat_integrate(b->q, omega, e);
 }
 
-bool interp_sample(const struct interp_ring *r, double rt, double max_extrapolate_s, quat *out)
+bool interp_sample(const struct interp_history *r, double rt, double max_extrapolate_s, quat *out)
 {
     if (r->n == 0)
         return false;
@@ -120,7 +120,7 @@ bool interp_sample(const struct interp_ring *r, double rt, double max_extrapolat
     return true;
 }
 
-bool interp_in_motion(const struct interp_ring *r, double rt, double max_extrapolate_s)
+bool interp_in_motion(const struct interp_history *r, double rt, double max_extrapolate_s)
 {
     if (r->n < 2)
         return false; /* one sample is shown unchanged at every render time */
@@ -130,12 +130,12 @@ bool interp_in_motion(const struct interp_ring *r, double rt, double max_extrapo
     return rt < end;
 }
 
-uint32_t interp_count(const struct interp_ring *r)
+uint32_t interp_count(const struct interp_history *r)
 {
     return r->n;
 }
 
-double interp_newest_t(const struct interp_ring *r)
+double interp_newest_t(const struct interp_history *r)
 {
     return r->n ? r->s[r->n - 1].t : NAN;
 }

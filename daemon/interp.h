@@ -1,4 +1,4 @@
-/* daemon/interp.h: snapshot interpolation for objects in interp mode. Owns struct interp_ring, a
+/* daemon/interp.h: snapshot interpolation for objects in interp mode. Owns struct interp_history, a
  * small fixed array of timestamped orientations kept in time order, and the rule that turns it
  * into the orientation at a render time (now - interp delay).
  *
@@ -7,9 +7,9 @@
  * by INTERP_CAP, not by the number of objects.
  *
  * Rules: a sample is inserted where its time belongs, so late (reordered) ones land in order; a
- * sample whose time equals one already held is dropped (duplicate); when the ring is full the
+ * sample whose time equals one already held is dropped (duplicate); when the history is full the
  * oldest sample gives way (or, while rendering still needs it, a sample in the densest part of
- * the ring: interp_add_rendering), and a sample older than every held one is then dropped
+ * the history: interp_add_rendering), and a sample older than every held one is then dropped
  * (outside the window), as is one older than a teleport (interp_restart). Sampling at render time
  * r: before the oldest sample, the oldest; between two, the slerp of the two bracketing samples;
  * exactly on one, that one; past the newest, the newest (hold), or with max_extrapolate_s > 0 the
@@ -23,11 +23,11 @@
 
 #include "quat.h"
 
-/* Samples per ring. The render time lags the newest sample by the interp delay, so the ring must
- * reach back delay x sender rate samples: 8 hold every sample of 100 ms at up to 70 Hz; a faster
- * sender's samples are thinned (interp_add_rendering) so that the ring still spans the delay,
- * interpolating over gaps of about delay / 7. The ring is 8 * 40 + 16 = 336 bytes, allocated
- * only for objects that use interp. */
+/* Samples per history. The render time lags the newest sample by the interp delay, so the history
+ * must reach back delay x sender rate samples: 8 hold every sample of 100 ms at up to 70 Hz; a
+ * faster sender's samples are thinned (interp_add_rendering) so that the history still spans the
+ * delay, interpolating over gaps of about delay / 7. The history is 8 * 40 + 16 = 336 bytes,
+ * allocated only for objects that use interp. */
 #define INTERP_CAP 8
 
 struct interp_sample {
@@ -35,8 +35,8 @@ struct interp_sample {
     quat q;   /* unit */
 };
 
-/* Samples s[0..n-1], strictly increasing in t. The caller owns the memory (store_ring). */
-struct interp_ring {
+/* Samples s[0..n-1], strictly increasing in t. The caller owns the memory (store_history). */
+struct interp_history {
     struct interp_sample s[INTERP_CAP];
     double floor; /* samples older than this are dropped; -inf unless set by interp_restart */
     uint32_t n;
@@ -46,41 +46,41 @@ struct interp_ring {
 enum interp_add_result {
     INTERP_ADDED = 0,     /* inserted in time order (the oldest may have given way) */
     INTERP_DUPLICATE = 1, /* a sample with exactly this t is held: dropped */
-    INTERP_TOO_OLD = 2,   /* older than every sample of a full ring, or than the floor: dropped */
-    INTERP_BAD = 3        /* t is not finite: dropped */
+    INTERP_TOO_OLD = 2, /* older than every sample of a full history, or than the floor: dropped */
+    INTERP_BAD = 3      /* t is not finite: dropped */
 };
 
-/* Empties the ring (and clears its floor). */
-void interp_reset(struct interp_ring *r);
+/* Empties the history (and clears its floor). */
+void interp_reset(struct interp_history *r);
 
-/* Empties the ring and holds (t, q) as its only sample, and from now on drops samples older than
+/* Empties the history and holds (t, q) as its only sample, and from now on drops samples older than
  * t (INTERP_TOO_OLD), so a teleport is not undone by a reordered datagram sent before it. A
- * non-finite t gives an empty ring without a floor. */
-void interp_restart(struct interp_ring *r, double t, quat q);
+ * non-finite t gives an empty history without a floor. */
+void interp_restart(struct interp_history *r, double t, quat q);
 
-/* Adds sample (t, q) by the rules above; q must be unit (the codec normalizes). A full ring
+/* Adds sample (t, q) by the rules above; q must be unit (the codec normalizes). A full history
  * gives up its oldest sample. */
-enum interp_add_result interp_add(struct interp_ring *r, double t, quat q);
+enum interp_add_result interp_add(struct interp_history *r, double t, quat q);
 
-/* As interp_add, for a ring rendered at rt and later: a full ring gives up its oldest sample
+/* As interp_add, for a history rendered at rt and later: a full history gives up its oldest sample
  * only once the next one is at or before rt (rendering never needs it again); before that (a
  * sender faster than INTERP_CAP samples per delay) it drops the sample between the closest pair
- * of neighbours, so the ring keeps spanning back to rt and the render time stays bracketed.
+ * of neighbours, so the history keeps spanning back to rt and the render time stays bracketed.
  * smooth_apply uses this with rt = now - interp_delay_s. */
-enum interp_add_result interp_add_rendering(struct interp_ring *r, double t, quat q, double rt);
+enum interp_add_result interp_add_rendering(struct interp_history *r, double t, quat q, double rt);
 
 /* The orientation at render time rt into *out by the rules above; false (and *out untouched) if
- * the ring is empty. max_extrapolate_s <= 0 (or not finite) holds the newest sample. */
-bool interp_sample(const struct interp_ring *r, double rt, double max_extrapolate_s, quat *out);
+ * the history is empty. max_extrapolate_s <= 0 (or not finite) holds the newest sample. */
+bool interp_sample(const struct interp_history *r, double rt, double max_extrapolate_s, quat *out);
 
 /* True while sampling at render times after rt can still give a different orientation: rt is
  * before the newest sample, or extrapolation (max_extrapolate_s > 0, at least two samples) has
- * not yet reached its cap. False for an empty ring. The tick keeps an interp object moving
+ * not yet reached its cap. False for an empty history. The tick keeps an interp object moving
  * while this holds. */
-bool interp_in_motion(const struct interp_ring *r, double rt, double max_extrapolate_s);
+bool interp_in_motion(const struct interp_history *r, double rt, double max_extrapolate_s);
 
 /* Number of samples held (0..INTERP_CAP), and the time of the newest (NaN if empty). */
-uint32_t interp_count(const struct interp_ring *r);
-double interp_newest_t(const struct interp_ring *r);
+uint32_t interp_count(const struct interp_history *r);
+double interp_newest_t(const struct interp_history *r);
 
 #endif /* ORIENTD_INTERP_H */

@@ -37,10 +37,8 @@ static bool grow(struct removed_log *r)
 
 bool removed_add(struct removed_log *r, uint64_t tick, const char *name, size_t len)
 {
-    if (len == 0 || len > MSG_NAME_MAX) {
-        return false;
-    }
-    if (r->count == r->cap && !grow(r)) {
+    if (len == 0 || len > MSG_NAME_MAX || (r->count == r->cap && !grow(r))) {
+        r->lost_tick = tick;
         return false;
     }
     struct removed_entry *e = &r->ring[(r->head + r->count) % r->cap];
@@ -58,6 +56,11 @@ void removed_trim(struct removed_log *r, uint64_t upto)
         r->head = (r->head + 1) % r->cap;
         r->count--;
     }
+}
+
+bool removed_lost_since(const struct removed_log *r, uint64_t since)
+{
+    return r->lost_tick > since;
 }
 
 size_t removed_count(const struct removed_log *r)

@@ -6,6 +6,7 @@
 #include "smooth.h"
 
 #include <math.h>
+#include <uv.h>
 
 #include "interp.h"
 
@@ -25,7 +26,7 @@ bool smooth_update_from_request(const struct msg_request *req, double sample_t,
     if (req->op == MSG_OP_SET)
         u->op = SMOOTH_SET;
     else if (req->op == MSG_OP_ROTATE)
-        u->op = req->frame == MSG_FRAME_LOCAL ? SMOOTH_ROTATE_LOCAL : SMOOTH_ROTATE_WORLD;
+        u->op = req->space == MSG_SPACE_LOCAL ? SMOOTH_ROTATE_LOCAL : SMOOTH_ROTATE_WORLD;
     else
         return false;
     u->q = req->q;
@@ -77,48 +78,47 @@ static quat compose(quat target, const struct smooth_update *u)
     return out;
 }
 
-/* Interp: puts the new sample in o's ring; the target becomes the newest sample. A teleport
- * restarts the ring from its sample (older ones, reordered, are dropped from then on); a new
- * object starts with an empty ring; a ring that starts in an object already shown elsewhere
+/* Interp: puts the new sample in o's history; the target becomes the newest sample. A teleport
+ * restarts the history from its sample (older ones, reordered, are dropped from then on); a new
+ * object starts with an empty history; a history that starts in an object already shown elsewhere
  * (a switch from follow or snap) is seeded with shown at the current render time, so the switch
- * blends instead of jumping. A sample the ring drops (duplicate time, too old, not finite) is
- * MSG_ERR_STALE with o unchanged: the ring is untouched (interp_add_rendering changes nothing
- * when it drops), and a fresh ring only matters once o->mode becomes interp, which the caller
+ * blends instead of jumping. A sample the history drops (duplicate time, too old, not finite) is
+ * UV_EALREADY with o unchanged: the history is untouched (interp_add_rendering changes nothing
+ * when it drops), and a fresh history only matters once o->mode becomes interp, which the caller
  * then does not do. */
-static enum msg_err add_sample(const struct smooth_config *c, struct store *s,
-                               struct store_object *o, const struct smooth_update *u, quat q,
-                               double now, bool first)
+static int add_sample(const struct smooth_config *c, struct store *s, struct store_object *o,
+                      const struct smooth_update *u, quat q, double now, bool first)
 {
-    struct interp_ring *ring = store_ring(s, o);
-    if (ring == NULL)
-        return MSG_ERR_INTERNAL;
+    struct interp_history *history = store_history(s, o);
+    if (history == NULL)
+        return UV_ENOMEM;
     double rt = now - c->interp_delay_s;
     if (u->teleport) {
-        interp_restart(ring, u->sample_t, q);
+        interp_restart(history, u->sample_t, q);
     } else {
         if (first || o->mode != MSG_MODE_INTERP) {
-            interp_reset(ring);
-            if (!first && rt < u->sample_t) /* into an empty ring: only a NaN rt is dropped */
-                (void)interp_add(ring, rt, o->shown);
+            interp_reset(history);
+            if (!first && rt < u->sample_t) /* into an empty history: only a NaN rt is dropped */
+                (void)interp_add(history, rt, o->shown);
         }
-        if (interp_add_rendering(ring, u->sample_t, q, rt) != INTERP_ADDED)
-            return MSG_ERR_STALE;
+        if (interp_add_rendering(history, u->sample_t, q, rt) != INTERP_ADDED)
+            return UV_EALREADY;
     }
-    uint32_t n = interp_count(ring);
-    o->target = n > 0 ? ring->s[n - 1].q : q; /* empty only if sample_t was not finite */
-    return MSG_OK;
+    uint32_t n = interp_count(history);
+    o->target = n > 0 ? history->s[n - 1].q : q; /* empty only if sample_t was not finite */
+    return 0;
 }
 
-enum msg_err smooth_apply(const struct smooth_config *c, struct store *s, struct store_object *o,
-                          const struct smooth_update *u, double now, uint64_t tick)
+int smooth_apply(const struct smooth_config *c, struct store *s, struct store_object *o,
+                 const struct smooth_update *u, double now, uint64_t tick)
 {
     bool first = o->updates == 0;
     enum msg_mode mode = resolve_mode(c, o, u->mode);
     quat target = compose(o->target, u);
 
     if (mode == MSG_MODE_INTERP) {
-        enum msg_err err = add_sample(c, s, o, u, target, now, first);
-        if (err != MSG_OK)
+        int err = add_sample(c, s, o, u, target, now, first);
+        if (err != 0)
             return err;
     } else {
         o->target = target;
@@ -134,7 +134,7 @@ enum msg_err smooth_apply(const struct smooth_config *c, struct store *s, struct
         store_set_moving(s, o, true);
     }
     store_touch(s, o, now);
-    return MSG_OK;
+    return 0;
 }
 
 /* What one follow step may do, the same for every object of a tick: the fraction of the
@@ -255,19 +255,19 @@ static bool step_follow(const struct smooth_config *c, struct store *s, struct s
     return true;
 }
 
-/* Interp: shown = the ring at render time; moving while later render times can differ. */
+/* Interp: shown = the history at render time; moving while later render times can differ. */
 static bool step_interp(const struct smooth_config *c, struct store *s, struct store_object *o,
                         double now, uint64_t tick)
 {
     double rt = now - c->interp_delay_s;
     quat q;
 
-    if (o->ring == NULL || !interp_sample(o->ring, rt, c->max_extrapolate_s, &q)) {
+    if (o->history == NULL || !interp_sample(o->history, rt, c->max_extrapolate_s, &q)) {
         show(s, o, o->target, tick, false);
         return false;
     }
     show(s, o, q, tick, false);
-    return interp_in_motion(o->ring, rt, c->max_extrapolate_s);
+    return interp_in_motion(o->history, rt, c->max_extrapolate_s);
 }
 
 static bool step(const struct smooth_config *c, struct store *s, struct store_object *o, double now,
@@ -302,7 +302,7 @@ uint32_t smooth_tick(const struct smooth_config *c, struct store *s, double now,
     struct store_object *next;
 
     for (struct store_object *o = store_moving_first(s); o != NULL; o = next) {
-        next = store_moving_next(o);
+        next = store_moving_next(s, o);
         step(c, s, o, now, fs, tick);
         changed += o->shown_tick == tick;
     }

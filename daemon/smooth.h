@@ -8,14 +8,15 @@
  *   the step angle is capped at max_rad_per_s * dt when that is > 0; within settle_rad of the
  *   target shown snaps to it and the object is settled (off the MOVING list). Slerp with a
  *   fraction in [0, 1] along the shorter arc never overshoots.
- * - INTERP: shown = the interp ring sampled at render time now - interp_delay_s (interp.h); the
+ * - INTERP: shown = the interp history sampled at render time now - interp_delay_s (interp.h); the
  *   target is the newest sample. The object is moving while the render time has not passed the
  *   newest sample (plus the extrapolation cap).
  * A new object (updates == 0) starts at its first target: no swing from identity. A teleport
- * sets shown = target at once in every mode (and restarts an interp ring from that sample).
+ * sets shown = target at once in every mode (and restarts an interp history from that sample).
  *
  * Every change of shown is recorded with store_mark_changed(tick), so it goes out in the frame
- * of that tick. Time: daemon clock seconds. No allocation except an object's first interp ring. */
+ * of that tick. Time: daemon clock seconds. No allocation except an object's first interp history.
+ */
 #ifndef ORIENTD_SMOOTH_H
 #define ORIENTD_SMOOTH_H
 
@@ -25,6 +26,8 @@
 #include "msg.h"
 #include "quat.h"
 #include "store.h"
+
+/* Errors follow state.h: 0 or a negative libuv code. */
 
 /* Defaults of the daemon's flags, in the units used here. */
 #define SMOOTH_TAU_DEFAULT_S        0.100 /* --smoothing-ms 100 */
@@ -71,11 +74,11 @@ bool smooth_update_from_request(const struct msg_request *req, double sample_t,
  * records a change of shown for tick (the tick whose frame carries it: the next tick when
  * called between ticks); then store_touch(s, o, now). The seq check comes before and the seq
  * is recorded after, only if this succeeds (store_seq_newer, store_seq_record).
- * MSG_OK; MSG_ERR_STALE if the interp ring drops the sample (its time is held already, it is
- * older than a full ring or a teleport, or it is not finite: interp.h); MSG_ERR_INTERNAL if the
- * first interp ring cannot be allocated. After an error o is unchanged (not touched either). */
-enum msg_err smooth_apply(const struct smooth_config *c, struct store *s, struct store_object *o,
-                          const struct smooth_update *u, double now, uint64_t tick);
+ * 0; UV_EALREADY if the interp history drops the sample (its time is held already, it is older
+ * than a full history or a teleport, or it is not finite: interp.h); UV_ENOMEM if the first
+ * interp history cannot be allocated. After an error o is unchanged (not touched either). */
+int smooth_apply(const struct smooth_config *c, struct store *s, struct store_object *o,
+                 const struct smooth_update *u, double now, uint64_t tick);
 
 /* Advances one object by dt seconds (the real elapsed time since the previous tick; dt <= 0 or
  * not finite changes nothing for follow) to time now, by its mode. Records a change of shown

@@ -1,13 +1,13 @@
 /* daemon/source.h: what the daemon remembers per source address (IPv4 or IPv6 address + port).
- * Owns the source table: a hash map keyed by the exact address, bounded by max_sources with the
- * least recently seen source forgotten first (O(1), an LRU list), and per source a token bucket
- * for --rate-limit, the time of the last rate_limited error, the sender-clock offset estimate
- * for interp, and the 64-bit key that store_seq_accept uses.
+ * Owns the source table: an index keyed by the exact address (htab.h over netaddr.h's canonical
+ * bytes), bounded by max_sources with the least recently seen source forgotten first (O(1), an
+ * LRU list), and per source a token bucket for --rate-limit, the time of the last rate_limited
+ * error, the sender-clock offset estimate for interp, and the 64-bit key that store_seq_accept
+ * uses.
  *
  * Time is the daemon clock in seconds, passed in. Single-threaded, no I/O. Entries are
  * allocated until max_sources is reached and then recycled: no allocation on the per-datagram
- * path once the table has reached its peak. Buckets hash the address with SipHash-2-4 under a
- * random per-table key (address spoofing cannot aim at one bucket).
+ * path once the table has reached its peak. Errors follow state.h: 0 or a negative libuv code.
  *
  * The seq key is that same keyed hash of the address, so it is stable for an address even if
  * its entry is evicted and re-created (its seq records in objects stay meaningful); two
@@ -17,34 +17,25 @@
 
 #include <stdbool.h>
 #include <stdint.h>
-#include <sys/socket.h>
+
+#include "htab.h"
+#include "netaddr.h"
+#include "queue.h"
 
 /* The clock-offset window: per-second minima of arrival - t in this many one-second slots, so the
  * estimate follows a sender's clock within about this many seconds after it jumps back. */
 #define SOURCE_CLOCK_SLOTS 4
 
-/* Smallest hash index; doubles when the load passes 3/4. */
+/* Smallest hash index; it grows past a load of 3/4 (htab.h). */
 #define SOURCE_INDEX_MIN 64
-
-/* An address as comparable bytes: family, port, IPv6 scope and address, zero-padded (IPv4 uses
- * addr[0..3]). Two sockaddrs of the same endpoint give identical bytes. */
-struct source_addr {
-    uint16_t family; /* AF_INET or AF_INET6 */
-    uint16_t port;   /* network byte order, as in the sockaddr */
-    uint32_t scope;  /* sin6_scope_id; 0 for IPv4 */
-    uint8_t addr[16];
-};
-
-/* Fills *out from sa; false (out zeroed) for NULL or a family other than AF_INET/AF_INET6. */
-bool source_addr_from_sockaddr(const struct sockaddr *sa, struct source_addr *out);
 
 /* One source. The caller may READ key; the rest is private. Valid until the next
  * source_lookup_or_add (which may recycle the least recent entry) or source_table_close. */
 struct source {
-    struct source_addr addr;
-    uint64_t key;         /* non-zero: for store_seq_accept */
-    struct source *chain; /* next in bucket, or in the free list */
-    struct source *lru_prev, *lru_next;
+    struct netaddr_key addr;
+    uint64_t key;           /* non-zero: for store_seq_accept (the index's hash of addr) */
+    struct htab_node node;  /* in the index */
+    struct queue lru;       /* least recently seen first */
     double tokens;          /* token bucket, at most the table's burst */
     double refilled;        /* daemon time the bucket was last refilled */
     double rate_error_sent; /* daemon time of the last rate_limited error; -inf never */
@@ -52,29 +43,29 @@ struct source {
     int64_t clock_sec[SOURCE_CLOCK_SLOTS]; /* which second each slot holds; INT64_MIN empty */
 };
 
-/* The table. Embed it anywhere; fields are private. */
+/* The table. Embed it anywhere; it must not move after init (its list is circular through it).
+ * Fields are private. */
 struct source_table {
-    struct source **buckets;
-    uint32_t nbuckets, count, max_sources;
-    struct source *lru_oldest, *lru_newest;
+    struct htab index;
+    struct queue lru; /* every source, least recently seen first */
+    uint32_t max_sources;
     double rate;  /* tokens per second; <= 0: no limit */
     double burst; /* bucket size: one second's worth (rate), at least 1 */
-    unsigned char key[16];
 };
 
 /* Initializes an empty table for at most max_sources (>= 1) sources, each limited to rate
- * updates per second with a burst of one second's worth (rate <= 0: unlimited). Calls
- * sodium_init. 0 on success; -1 for max_sources 0 or a non-finite rate, or if libsodium or
- * malloc fails (nothing to close then). */
+ * updates per second with a burst of one second's worth (rate <= 0: unlimited). 0; UV_EINVAL
+ * for max_sources 0 or a non-finite rate; UV_ENOMEM or UV_EIO if malloc or libsodium fails
+ * (nothing to close then). */
 int source_table_init(struct source_table *t, uint32_t max_sources, double rate);
 
 /* Frees every source. Accepts NULL and a table already closed. */
 void source_table_close(struct source_table *t);
 
-/* The source for sa, created if new (full bucket, no clock estimate), and marked as the most
- * recently seen. When the table is full the least recently seen source is forgotten and its
- * entry reused. NULL for an unsupported address family or if malloc fails. O(1) amortized. */
-struct source *source_lookup_or_add(struct source_table *t, const struct sockaddr *sa, double now);
+/* The source at address a, created if new (full bucket, no clock estimate), and marked as the
+ * most recently seen. When the table is full the least recently seen source is forgotten and
+ * its entry reused. NULL if malloc fails. O(1) amortized. */
+struct source *source_lookup_or_add(struct source_table *t, const struct netaddr *a, double now);
 
 /* Number of sources remembered. */
 uint32_t source_count(const struct source_table *t);

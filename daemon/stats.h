@@ -54,7 +54,8 @@ struct stats {
     uint64_t suppressed;              /* replies not sent: even a challenge exceeded 3x */
     uint64_t frames,
         frame_datagrams;       /* frames encoded (one per group per frame tick), parts sent */
-    uint64_t ticks, overruns;  /* overruns: ticks started a whole period late */
+    uint64_t ticks, overruns;  /* overruns: ticks that started more than half a period late or
+                                  ran longer than a period (ticker.h); the schedule restarts */
     uint64_t sub_expired;      /* subscriptions that timed out */
     struct stats_hist tick_us; /* tick durations, microseconds, since start */
     struct stats_window tick_us_recent;

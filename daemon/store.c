@@ -1,52 +1,35 @@
 /* daemon/store.c: the named-object store (see store.h for the contract).
  *
- * The index is chained: each object carries its bucket link and its full 64-bit hash, so a
- * rehash relinks objects without allocating per object and without hashing names again. The
+ * The index is the daemon's hash table (htab.h): each object carries its node and full hash, so
+ * growing relinks objects without allocating per object and without hashing names again. The
  * dense array gives O(1) iteration for full frames and O(1) removal by swapping the last entry
- * into the hole. Every other order is an intrusive list through the object itself. */
+ * into the hole. Every other order is an intrusive list (queue.h) through the object itself. */
 #include "store.h"
 
-#include <sodium.h>
 #include <stdlib.h>
 #include <string.h>
+#include <uv.h>
 
 #include "interp.h"
-#include "serial.h"
 
-static uint64_t name_hash(const struct store *s, const char *name, size_t len)
-{
-    unsigned char out[crypto_shorthash_BYTES];
-    uint64_t h;
-
-    crypto_shorthash(out, (const unsigned char *)name, len, s->key);
-    memcpy(&h, out, sizeof h);
-    return h;
-}
-
-static uint32_t bucket_of(uint64_t hash, uint32_t nbuckets)
-{
-    return (uint32_t)(hash & (uint64_t)(nbuckets - 1));
-}
-
-enum msg_err store_init(struct store *s, uint32_t max_objects)
+int store_init(struct store *s, uint32_t max_objects)
 {
     memset(s, 0, sizeof *s);
+    queue_init(&s->moving);
+    queue_init(&s->changed);
+    queue_init(&s->lru);
     if (max_objects == 0)
-        return MSG_ERR_BAD_VALUE;
-    if (sodium_init() < 0)
-        return MSG_ERR_INTERNAL;
-    s->buckets = calloc(STORE_INDEX_MIN, sizeof *s->buckets);
-    if (s->buckets == NULL)
-        return MSG_ERR_INTERNAL;
-    s->nbuckets = STORE_INDEX_MIN;
+        return UV_EINVAL;
+    int rc = htab_init(&s->index, STORE_INDEX_MIN);
+    if (rc != 0)
+        return rc;
     s->max_objects = max_objects;
-    randombytes_buf(s->key, sizeof s->key);
-    return MSG_OK;
+    return 0;
 }
 
 static void free_object(struct store_object *o)
 {
-    free(o->ring);
+    free(o->history);
     free(o);
 }
 
@@ -58,46 +41,43 @@ void store_close(struct store *s)
         free_object(s->dense[i]);
     while (s->free_list != NULL) {
         struct store_object *o = s->free_list;
-        s->free_list = o->chain;
+        s->free_list = (struct store_object *)(void *)o->node.next;
         free_object(o);
     }
     free(s->dense);
-    free(s->buckets);
-    sodium_memzero(s->key, sizeof s->key);
+    htab_close(&s->index);
     memset(s, 0, sizeof *s);
+    queue_init(&s->moving);
+    queue_init(&s->changed);
+    queue_init(&s->lru);
+}
+
+/* A lookup key for htab_find: the name and its length. */
+struct name_key {
+    const char *name;
+    size_t len;
+};
+
+static bool name_equal(const struct htab_node *n, const void *key)
+{
+    const struct store_object *o = htab_data(n, struct store_object, node);
+    const struct name_key *k = key;
+    return o->name_len == k->len && memcmp(o->name, k->name, k->len) == 0;
+}
+
+static struct store_object *find_hashed(const struct store *s, const char *name, size_t len,
+                                        uint64_t h)
+{
+    struct name_key k = {name, len};
+    struct htab_node *n = htab_find(&s->index, h, name_equal, &k);
+    return n ? htab_data(n, struct store_object, node) : NULL;
 }
 
 struct store_object *store_find(const struct store *s, const char *name, size_t len)
 {
-    if (len == 0 || len > STORE_NAME_MAX || s->nbuckets == 0)
+    if (len == 0 || len > STORE_NAME_MAX || s->index.size[0] == 0)
         return NULL;
-    uint64_t h = name_hash(s, name, len);
-    for (struct store_object *o = s->buckets[bucket_of(h, s->nbuckets)]; o; o = o->chain) {
-        if (o->hash == h && o->name_len == len && memcmp(o->name, name, len) == 0)
-            return o;
-    }
-    return NULL;
-}
-
-/* Doubles the index once the load passes 3/4. A failed allocation keeps the old index: lookups
- * stay correct, only chains grow, so it is not an error. */
-static void grow_index(struct store *s)
-{
-    if (s->count + 1 <= s->nbuckets / 4 * 3 || s->nbuckets > UINT32_MAX / 2)
-        return;
-    uint32_t n = s->nbuckets * 2;
-    struct store_object **b = calloc(n, sizeof *b);
-    if (b == NULL)
-        return;
-    for (uint32_t i = 0; i < s->count; i++) {
-        struct store_object *o = s->dense[i];
-        uint32_t k = bucket_of(o->hash, n);
-        o->chain = b[k];
-        b[k] = o;
-    }
-    free(s->buckets);
-    s->buckets = b;
-    s->nbuckets = n;
+    return find_hashed(s, name, len, htab_hash(&s->index, name, len));
 }
 
 /* Makes room for one more dense entry; false if that needs memory that is not there. */
@@ -116,45 +96,21 @@ static bool grow_dense(struct store *s)
     return true;
 }
 
-/* An object from the free list (its ring kept and emptied) or from malloc; NULL if none. */
+/* An object from the free list (its history kept and emptied) or from malloc; NULL if none. */
 static struct store_object *take_object(struct store *s)
 {
     struct store_object *o = s->free_list;
     if (o != NULL) {
-        s->free_list = o->chain;
+        s->free_list = (struct store_object *)(void *)o->node.next;
         s->free_count--;
-        struct interp_ring *ring = o->ring;
+        struct interp_history *history = o->history;
         memset(o, 0, sizeof *o);
-        o->ring = ring;
-        if (ring != NULL)
-            interp_reset(ring);
+        o->history = history;
+        if (history != NULL)
+            interp_reset(history);
         return o;
     }
     return calloc(1, sizeof *o);
-}
-
-static void lru_unlink(struct store *s, struct store_object *o)
-{
-    if (o->lru.prev)
-        o->lru.prev->lru.next = o->lru.next;
-    else
-        s->lru_oldest = o->lru.next;
-    if (o->lru.next)
-        o->lru.next->lru.prev = o->lru.prev;
-    else
-        s->lru_newest = o->lru.prev;
-    o->lru.prev = o->lru.next = NULL;
-}
-
-static void lru_append(struct store *s, struct store_object *o)
-{
-    o->lru.prev = s->lru_newest;
-    o->lru.next = NULL;
-    if (s->lru_newest)
-        s->lru_newest->lru.next = o;
-    else
-        s->lru_oldest = o;
-    s->lru_newest = o;
 }
 
 static void fill_new(struct store_object *o, const char *name, size_t len, uint64_t h, double now)
@@ -162,77 +118,55 @@ static void fill_new(struct store_object *o, const char *name, size_t len, uint6
     o->target = quat_identity();
     o->shown = quat_identity();
     o->updated = now;
-    o->hash = h;
+    o->node.hash = h;
     o->mode = MSG_MODE_FOLLOW;
     o->name_len = (uint8_t)len;
     memcpy(o->name, name, len);
     o->name[len] = '\0';
+    queue_init(&o->moving);
+    queue_init(&o->changed);
+    queue_init(&o->lru);
 }
 
-enum msg_err store_get_or_create(struct store *s, const char *name, size_t len, double now,
-                                 struct store_object **out, bool *created)
+int store_get_or_create(struct store *s, const char *name, size_t len, double now,
+                        struct store_object **out, bool *created)
 {
-    if (len == 0 || len > STORE_NAME_MAX)
-        return MSG_ERR_BAD_NAME;
-    struct store_object *o = store_find(s, name, len);
     *created = false;
+    if (len == 0 || len > STORE_NAME_MAX)
+        return UV_EINVAL;
+    uint64_t h = htab_hash(&s->index, name, len);
+    struct store_object *o = find_hashed(s, name, len, h);
     if (o != NULL) {
         *out = o;
-        return MSG_OK;
+        return 0;
     }
     if (s->count >= s->max_objects)
-        return MSG_ERR_TOO_MANY_OBJECTS;
+        return UV_ENOSPC;
     if (!grow_dense(s))
-        return MSG_ERR_INTERNAL;
-    grow_index(s);
+        return UV_ENOMEM;
     o = take_object(s);
     if (o == NULL)
-        return MSG_ERR_INTERNAL;
-    fill_new(o, name, len, name_hash(s, name, len), now);
-    uint32_t k = bucket_of(o->hash, s->nbuckets);
-    o->chain = s->buckets[k];
-    s->buckets[k] = o;
+        return UV_ENOMEM;
+    fill_new(o, name, len, h, now);
+    htab_insert(&s->index, &o->node);
     o->index = s->count;
     s->dense[s->count++] = o;
-    lru_append(s, o);
+    queue_insert_tail(&s->lru, &o->lru);
     *out = o;
     *created = true;
-    return MSG_OK;
-}
-
-static void index_unlink(struct store *s, struct store_object *o)
-{
-    struct store_object **p = &s->buckets[bucket_of(o->hash, s->nbuckets)];
-    while (*p != o)
-        p = &(*p)->chain;
-    *p = o->chain;
-}
-
-static void changed_unlink(struct store *s, struct store_object *o)
-{
-    if (o->shown_tick == 0)
-        return;
-    if (o->changed.prev)
-        o->changed.prev->changed.next = o->changed.next;
-    else
-        s->changed_oldest = o->changed.next;
-    if (o->changed.next)
-        o->changed.next->changed.prev = o->changed.prev;
-    else
-        s->changed_newest = o->changed.prev;
-    o->changed.prev = o->changed.next = NULL;
+    return 0;
 }
 
 void store_remove(struct store *s, struct store_object *o)
 {
     store_set_moving(s, o, false);
-    changed_unlink(s, o);
-    lru_unlink(s, o);
-    index_unlink(s, o);
+    queue_remove(&o->changed);
+    queue_remove(&o->lru);
+    htab_remove(&s->index, &o->node);
     struct store_object *last = s->dense[--s->count];
     s->dense[o->index] = last;
     last->index = o->index;
-    o->chain = s->free_list;
+    o->node.next = (struct htab_node *)(void *)s->free_list;
     s->free_list = o;
     s->free_count++;
 }
@@ -241,10 +175,8 @@ void store_touch(struct store *s, struct store_object *o, double now)
 {
     o->updated = now;
     o->updates++;
-    if (s->lru_newest != o) {
-        lru_unlink(s, o);
-        lru_append(s, o);
-    }
+    queue_remove(&o->lru);
+    queue_insert_tail(&s->lru, &o->lru);
 }
 
 /* The slot of source_key's record, or, when o has none, the least recent one (evicted by a
@@ -262,7 +194,7 @@ bool store_seq_newer(const struct store_object *o, uint64_t source_key, uint32_t
     if (source_key == 0)
         return true; /* no identity to remember it by */
     uint32_t i = seq_slot(o, source_key);
-    return o->seqs[i].source_key != source_key || serial_newer(seq, o->seqs[i].seq);
+    return o->seqs[i].source_key != source_key || msg_seq_newer(seq, o->seqs[i].seq);
 }
 
 void store_seq_record(struct store_object *o, uint64_t source_key, uint32_t seq)
@@ -287,75 +219,65 @@ bool store_seq_accept(struct store_object *o, uint64_t source_key, uint32_t seq)
 
 void store_set_moving(struct store *s, struct store_object *o, bool moving)
 {
-    if (o->is_moving == moving)
+    if (queue_linked(&o->moving) == moving)
         return;
     if (moving) {
-        o->moving.prev = NULL;
-        o->moving.next = s->moving_head;
-        if (s->moving_head)
-            s->moving_head->moving.prev = o;
-        s->moving_head = o;
+        queue_insert_head(&s->moving, &o->moving);
         s->moving_count++;
     } else {
-        if (o->moving.prev)
-            o->moving.prev->moving.next = o->moving.next;
-        else
-            s->moving_head = o->moving.next;
-        if (o->moving.next)
-            o->moving.next->moving.prev = o->moving.prev;
-        o->moving.prev = o->moving.next = NULL;
+        queue_remove(&o->moving);
         s->moving_count--;
     }
-    o->is_moving = moving;
+}
+
+bool store_is_moving(const struct store_object *o)
+{
+    return queue_linked(&o->moving);
 }
 
 void store_mark_changed(struct store *s, struct store_object *o, uint64_t tick)
 {
     if (tick == 0)
         tick = 1; /* 0 means "never changed" (not on the list) */
-    if (s->changed_newest == o) {
-        o->shown_tick = tick;
-        return;
-    }
-    changed_unlink(s, o);
     o->shown_tick = tick;
-    o->changed.prev = s->changed_newest;
-    o->changed.next = NULL;
-    if (s->changed_newest)
-        s->changed_newest->changed.next = o;
-    else
-        s->changed_oldest = o;
-    s->changed_newest = o;
+    if (queue_last(&s->changed) == &o->changed)
+        return;
+    queue_remove(&o->changed);
+    queue_insert_tail(&s->changed, &o->changed);
 }
+
+/* The object whose `field` link is q on the list at head h, or NULL when q is the head (the
+ * walk's end). */
+#define AT(h, q, field) ((q) == (h) ? NULL : queue_data((q), struct store_object, field))
 
 struct store_object *store_moving_first(const struct store *s)
 {
-    return s->moving_head;
+    return AT(&s->moving, queue_head(&s->moving), moving);
 }
 
-struct store_object *store_moving_next(const struct store_object *o)
+struct store_object *store_moving_next(const struct store *s, const struct store_object *o)
 {
-    return o->moving.next;
+    return AT(&s->moving, queue_next(&o->moving), moving);
 }
 
 struct store_object *store_changed_newest(const struct store *s)
 {
-    return s->changed_newest;
+    return AT(&s->changed, queue_last(&s->changed), changed);
 }
 
-struct store_object *store_changed_older(const struct store_object *o)
+struct store_object *store_changed_older(const struct store *s, const struct store_object *o)
 {
-    return o->changed.prev;
+    return AT(&s->changed, queue_prev(&o->changed), changed);
 }
 
 struct store_object *store_oldest(const struct store *s)
 {
-    return s->lru_oldest;
+    return AT(&s->lru, queue_head(&s->lru), lru);
 }
 
-struct store_object *store_lru_newer(const struct store_object *o)
+struct store_object *store_lru_newer(const struct store *s, const struct store_object *o)
 {
-    return o->lru.next;
+    return AT(&s->lru, queue_next(&o->lru), lru);
 }
 
 uint32_t store_count(const struct store *s)
@@ -373,13 +295,13 @@ struct store_object *store_at(const struct store *s, uint32_t i)
     return i < s->count ? s->dense[i] : NULL;
 }
 
-struct interp_ring *store_ring(struct store *s, struct store_object *o)
+struct interp_history *store_history(struct store *s, struct store_object *o)
 {
-    (void)s; /* the ring is per object; the store is the owner named in the contract */
-    if (o->ring == NULL) {
-        o->ring = malloc(sizeof *o->ring);
-        if (o->ring != NULL)
-            interp_reset(o->ring);
+    (void)s; /* the history is per object; the store is the owner named in the contract */
+    if (o->history == NULL) {
+        o->history = malloc(sizeof *o->history);
+        if (o->history != NULL)
+            interp_reset(o->history);
     }
-    return o->ring;
+    return o->history;
 }

@@ -8,17 +8,19 @@
  * Pure state, no I/O, single-threaded. Time is the daemon clock in seconds (a double the caller
  * takes from uv_hrtime); every function that needs it takes `now`, so tests control time fully.
  *
+ * Errors follow the daemon's convention (state.h): 0 or a negative libuv code.
+ *
  * Costs: find, create, remove, touch, seq check, moving/changed relinks are O(1) (create
- * amortized: the index and the dense array double when full, no per-object rehash allocation).
- * Nothing on a per-datagram or per-tick path scans all objects or allocates once the store has
- * reached its peak size. Lookups hash names with SipHash-2-4 (libsodium crypto_shorthash) under
- * a random per-store key, so crafted names cannot force collisions.
+ * amortized: the dense array doubles when full, the index grows incrementally, htab.h). Nothing
+ * on a per-datagram or per-tick path scans all objects or allocates once the store has reached
+ * its peak size. The index is the daemon's keyed hash table (htab.h), so crafted names cannot
+ * force collisions.
  *
  * Memory: sizeof(struct store_object) (304 bytes on x86-64, name inline) plus one to two
  * pointers in the dense array and 1.3 to 2.7 pointers of index per object (both double): about
  * 354 bytes of resident memory per object at 100,000 objects, measured. An object in interp mode
- * also holds one struct interp_ring (336 bytes), allocated on its first interp sample and kept
- * while the object's memory lives (recycled with it): about 700 bytes for such an object. */
+ * also holds one struct interp_history (336 bytes), allocated on its first interp sample and
+ * kept while the object's memory lives (recycled with it): about 700 bytes for such an object. */
 #ifndef ORIENTD_STORE_H
 #define ORIENTD_STORE_H
 
@@ -26,7 +28,9 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "htab.h"
 #include "msg.h"
+#include "queue.h"
 #include "quat.h"
 
 /* Names are the protocol's: 1..MSG_NAME_MAX bytes. Kept inline (NUL-terminated) so an object is
@@ -38,16 +42,10 @@
  * (it starts a fresh record). Four covers the real cases (one owner, a few tools) in 64 bytes. */
 #define STORE_SEQ_SOURCES 4
 
-/* Smallest hash index: 64 buckets; it doubles when the load passes 3/4 (chained buckets). */
+/* Smallest hash index: 64 buckets; it grows past a load of 3/4 (htab.h). */
 #define STORE_INDEX_MIN 64
 
-struct store_object;
-struct interp_ring;
-
-/* An intrusive doubly linked list link; NULL ends. */
-struct store_link {
-    struct store_object *prev, *next;
-};
+struct interp_history;
 
 /* One remembered (source, last accepted seq) pair. source_key 0 marks an empty slot. */
 struct store_seq {
@@ -64,43 +62,39 @@ struct store_object {
     uint64_t updates;    /* updates applied; 0 until the first smooth_apply */
     uint64_t shown_tick; /* tick whose frame carries the latest change of shown; 0 = never */
     struct store_seq seqs[STORE_SEQ_SOURCES]; /* most recently accepted first */
-    struct store_link moving;                 /* on the MOVING list iff is_moving */
-    struct store_link changed;                /* on the CHANGED list iff shown_tick != 0 */
-    struct store_link lru;                    /* LRU by last update; oldest at the head */
-    struct store_object *chain;               /* next in the hash bucket, or in the free list */
-    struct interp_ring *ring;                 /* interp samples; NULL until first needed */
-    uint64_t hash;                            /* SipHash of the name under the store's key */
+    struct queue moving;                      /* on the MOVING list, or unlisted */
+    struct queue changed;                     /* on the CHANGED list iff shown_tick != 0 */
+    struct queue lru;                         /* LRU by last update; oldest at the head */
+    struct htab_node node;                    /* in the index; when recycled, the free list */
+    struct interp_history *history;           /* interp samples; NULL until first needed */
     uint32_t index;                           /* position in the dense array */
     enum msg_mode mode;                       /* SNAP, FOLLOW or INTERP (never DEFAULT) */
-    bool is_moving;                           /* on the MOVING list */
     uint8_t name_len;                         /* 1..STORE_NAME_MAX */
     char name[STORE_NAME_MAX + 1];            /* NUL-terminated */
 };
 
-/* The store. Embed it anywhere (the caller owns its memory); fields are private. */
+/* The store. Embed it anywhere (the caller owns its memory); it must not move after
+ * store_init (its lists are circular through it). Fields are private. */
 struct store {
-    struct store_object **buckets; /* hash index, nbuckets (a power of two) chains */
-    uint32_t nbuckets;
+    struct htab index;           /* objects by name */
     struct store_object **dense; /* every live object, 0..count-1, for full frames and list */
     uint32_t count, dense_cap;
     uint32_t max_objects;
     uint32_t moving_count;
-    struct store_object *moving_head;                     /* MOVING list, any order */
-    struct store_object *changed_oldest, *changed_newest; /* CHANGED list by shown_tick */
-    struct store_object *lru_oldest, *lru_newest;         /* LRU list by last update */
-    struct store_object *free_list;                       /* recycled objects, linked by chain */
+    struct queue moving;            /* MOVING list, any order */
+    struct queue changed;           /* CHANGED list by shown_tick, newest last */
+    struct queue lru;               /* LRU list by last update, newest last */
+    struct store_object *free_list; /* recycled objects, linked by node.next */
     uint32_t free_count;
-    unsigned char key[16]; /* crypto_shorthash key, random per store */
 };
 
 /* ---- Lifecycle ------------------------------------------------------------------------ */
 
-/* Initializes an empty store that holds at most max_objects (>= 1) objects. Calls sodium_init
- * (idempotent) for the hash key. MSG_OK; MSG_ERR_BAD_VALUE for max_objects 0; MSG_ERR_INTERNAL
- * if libsodium or malloc fails (nothing to close then). */
-enum msg_err store_init(struct store *s, uint32_t max_objects);
+/* Initializes an empty store that holds at most max_objects (>= 1) objects. 0; UV_EINVAL for
+ * max_objects 0; UV_ENOMEM or UV_EIO if malloc or libsodium fails (nothing to close then). */
+int store_init(struct store *s, uint32_t max_objects);
 
-/* Frees every object (live and recycled), their rings and the index. Accepts NULL and a store
+/* Frees every object (live and recycled), their histories and the index. Accepts NULL and a store
  * already closed; the store must be initialized again before reuse. */
 void store_close(struct store *s);
 
@@ -113,11 +107,11 @@ struct store_object *store_find(const struct store *s, const char *name, size_t 
 
 /* Finds the named object or creates it: *out set, *created true for a new one. A new object has
  * target = shown = identity, updated = now, updates = 0, mode FOLLOW, no seq records, is on no
- * list but LRU (as the newest); smooth_apply gives it its first target. Returns MSG_OK;
- * MSG_ERR_TOO_MANY_OBJECTS when it would be object max_objects + 1; MSG_ERR_BAD_NAME for len 0
- * or above STORE_NAME_MAX; MSG_ERR_INTERNAL if growing fails (the store is unchanged then). */
-enum msg_err store_get_or_create(struct store *s, const char *name, size_t len, double now,
-                                 struct store_object **out, bool *created);
+ * list but LRU (as the newest); smooth_apply gives it its first target. Returns 0; UV_ENOSPC
+ * when it would be object max_objects + 1; UV_EINVAL for len 0 or above STORE_NAME_MAX;
+ * UV_ENOMEM if growing fails (the store is unchanged then). */
+int store_get_or_create(struct store *s, const char *name, size_t len, double now,
+                        struct store_object **out, bool *created);
 
 /* Removes o from every list and the index and recycles it (the pointer dies here: copy the name
  * first if it goes into a frame's "removed"). The last object of the dense array takes o's
@@ -147,25 +141,29 @@ bool store_seq_accept(struct store_object *o, uint64_t source_key, uint32_t seq)
 /* Puts o on (true) or takes it off (false) the MOVING list; no-op if already so. O(1). */
 void store_set_moving(struct store *s, struct store_object *o, bool moving);
 
+/* True if o is on the MOVING list. */
+bool store_is_moving(const struct store_object *o);
+
 /* Records that o's shown changed and goes out in the frame of tick `tick`: shown_tick = tick and
  * o becomes the newest of the CHANGED list. Ticks passed must never decrease (the list stays
  * ordered by shown_tick). smooth_ calls it; the caller rarely needs to. */
 void store_mark_changed(struct store *s, struct store_object *o, uint64_t tick);
 
-/* Moving objects, in no particular order. Fetch next before stepping o if the step may take o
- * off the list (smooth_step does): for (o = first; o; o = next) { next = store_moving_next(o); } */
+/* Moving objects, in no particular order; NULL ends. Fetch next before stepping o if the step may
+ * take o off the list (smooth_step does):
+ *   for (o = store_moving_first(s); o; o = next) { next = store_moving_next(s, o); ... } */
 struct store_object *store_moving_first(const struct store *s);
-struct store_object *store_moving_next(const struct store_object *o);
+struct store_object *store_moving_next(const struct store *s, const struct store_object *o);
 
 /* The CHANGED list from the most recent change back: a delta frame for a group whose previous
  * frame was tick L takes objects while o->shown_tick > L and stops at the first that is not. */
 struct store_object *store_changed_newest(const struct store *s);
-struct store_object *store_changed_older(const struct store_object *o);
+struct store_object *store_changed_older(const struct store *s, const struct store_object *o);
 
 /* The least recently updated object (NULL if empty), for TTL: while the oldest has
  * now - o->updated > ttl, announce and store_remove it. store_lru_newer walks toward the newest. */
 struct store_object *store_oldest(const struct store *s);
-struct store_object *store_lru_newer(const struct store_object *o);
+struct store_object *store_lru_newer(const struct store *s, const struct store_object *o);
 
 /* ---- All objects ---------------------------------------------------------------------- */
 
@@ -177,8 +175,8 @@ uint32_t store_moving_count(const struct store *s);
  * list: for (i = 0; i < store_count(s); i++) o = store_at(s, i). o->index == i. */
 struct store_object *store_at(const struct store *s, uint32_t i);
 
-/* o's interp ring, allocated (and reset to empty) on first use; NULL if malloc fails. The ring
- * lives as long as o's memory (it is kept when o is recycled, and reset on reuse). */
-struct interp_ring *store_ring(struct store *s, struct store_object *o);
+/* o's interp sample history, allocated (and reset to empty) on first use; NULL if malloc fails.
+ * It lives as long as o's memory (it is kept when o is recycled, and reset on reuse). */
+struct interp_history *store_history(struct store *s, struct store_object *o);
 
 #endif /* ORIENTD_STORE_H */

@@ -13,38 +13,28 @@
  * order of expiry; a renewal moves the subscriber to the newest end and sub_expire takes from
  * the oldest end in O(1) per expired subscriber. No per-tick scan.
  *
- * Costs: find, subscribe, renew, unsubscribe are O(1) amortized (indexes double as they fill);
- * memory is recycled through free lists and freed by sub_table_close. No I/O. */
+ * Costs: find, subscribe, renew, unsubscribe are O(1) amortized (both indexes are htab.h's);
+ * memory is recycled through free lists and freed by sub_table_close. No I/O. Errors follow
+ * state.h: 0 or a negative libuv code. */
 #ifndef ORIENTD_SUB_H
 #define ORIENTD_SUB_H
 
-#include <netinet/in.h>
 #include <stdbool.h>
 #include <stdint.h>
-#include <sys/socket.h>
 
 #include "glob.h"
+#include "htab.h"
 #include "msg.h"
-
-/* A source address exactly as the socket reported it (IPv4 or IPv6 with port). */
-struct sub_addr {
-    union {
-        struct sockaddr sa;
-        struct sockaddr_in in4;
-        struct sockaddr_in6 in6;
-    } u;
-    socklen_t len;
-};
-
-struct subscriber;
+#include "netaddr.h"
+#include "queue.h"
 
 struct sub_group {
     uint32_t every;                          /* ticks between frames, >= 1 */
     size_t n_filters;                        /* 0: everything */
     struct msg_glob filters[MSG_FILTER_MAX]; /* sorted, no duplicates */
     bool match_all;                          /* no filters, or one of them is "*": skip matching */
-    uint64_t hash;
-    struct subscriber *members; /* doubly linked through group_prev/group_next */
+    struct htab_node node;                   /* in the group index; recycled: the free list */
+    struct queue members;                    /* its subscribers, through their group_link */
     uint32_t n_members;
     /* Frame schedule, kept here for the tick (sub_ never reads these beyond setting them up).
      * A new group frames at the next tick, full. */
@@ -52,56 +42,51 @@ struct sub_group {
     uint64_t last_frame_tick; /* tick of the previous frame; 0 = none yet */
     double next_keyframe_t;   /* daemon clock of the next full frame */
     uint32_t n_new;           /* members with need_full set */
-    struct sub_group *hash_next;
-    struct sub_group *prev, *next; /* every live group */
+    struct queue link;        /* on the table's list of live groups */
 };
 
 struct subscriber {
-    struct sub_addr addr;
-    uint64_t hash;
+    struct netaddr addr;
     double expires; /* daemon clock, seconds */
     bool need_full; /* joined its group since the group's last frame: its next frame is full */
     struct sub_group *group;
-    struct subscriber *group_prev, *group_next;
-    struct subscriber *hash_next;
-    struct subscriber *older, *newer; /* expiry order */
+    struct queue group_link; /* among its group's members */
+    struct htab_node node;   /* in the subscriber index; recycled: the free list */
+    struct queue expiry;     /* the table's expiry order, oldest first */
 };
 
+/* The table. Embed it anywhere; it must not move after init (its lists are circular through
+ * it). Fields are private. */
 struct sub_table {
-    struct subscriber **buckets;
-    uint32_t nbuckets, count, max_subscribers;
-    struct sub_group **gbuckets;
-    uint32_t ngbuckets, gcount;
-    struct sub_group *groups;           /* every live group */
-    struct subscriber *oldest, *newest; /* expiry order */
+    struct htab subs;   /* subscribers by address */
+    struct htab groups; /* groups by (filter set, every) */
+    uint32_t max_subscribers;
+    struct queue group_list; /* every live group */
+    struct queue expiry;     /* every subscriber, soonest expiry first */
     struct subscriber *free_subs;
     struct sub_group *free_groups;
-    unsigned char key[16]; /* crypto_shorthash key for both indexes */
 };
 
 /* ---- Lifecycle ------------------------------------------------------------------------ */
 
-/* An empty table for at most max_subscribers (>= 1). MSG_OK, or MSG_ERR_INTERNAL if libsodium or
- * malloc fails (nothing to close then). */
-enum msg_err sub_table_init(struct sub_table *t, uint32_t max_subscribers);
+/* An empty table for at most max_subscribers (>= 1). 0; UV_EINVAL for 0; UV_ENOMEM or UV_EIO
+ * if malloc or libsodium fails (nothing to close then). */
+int sub_table_init(struct sub_table *t, uint32_t max_subscribers);
 /* Frees every subscriber and group, live or recycled. Accepts NULL and a closed table. */
 void sub_table_close(struct sub_table *t);
 
 /* ---- Per request ---------------------------------------------------------------------- */
 
-/* Fills a from a sockaddr of length len (AF_INET or AF_INET6); false for any other family. */
-bool sub_addr_set(struct sub_addr *a, const struct sockaddr *sa, socklen_t len);
-
 /* The subscriber at exactly this address, or NULL. */
-struct subscriber *sub_find(const struct sub_table *t, const struct sub_addr *a);
+struct subscriber *sub_find(const struct sub_table *t, const struct netaddr *a);
 
 /* Subscribes a, or renews it: expires = now + timeout_s. The globs (n of them, 0 = all) and the
  * interval `every` select its group; a subscriber whose globs or interval changed moves to the
- * matching group. *out and *created are set on MSG_OK. MSG_ERR_TOO_MANY_SUBSCRIBERS when a new
- * subscriber would be one too many; MSG_ERR_INTERNAL if memory runs out (nothing changes). */
-enum msg_err sub_subscribe(struct sub_table *t, const struct sub_addr *a,
-                           const struct msg_glob *globs, size_t n, uint32_t every, double now,
-                           double timeout_s, struct subscriber **out, bool *created);
+ * matching group. *out and *created are set on 0. UV_ENOSPC when a new subscriber would be one
+ * too many; UV_ENOMEM if memory runs out (nothing changes then). */
+int sub_subscribe(struct sub_table *t, const struct netaddr *a, const struct msg_glob *globs,
+                  size_t n, uint32_t every, double now, double timeout_s, struct subscriber **out,
+                  bool *created);
 
 /* Removes s (the pointer dies); its group goes with its last member. */
 void sub_unsubscribe(struct sub_table *t, struct subscriber *s);
@@ -113,6 +98,13 @@ uint32_t sub_expire(struct sub_table *t, double now);
 
 /* True if a name of len bytes matches any of g's globs (proto/glob.h). */
 bool sub_group_matches(const struct sub_group *g, const char *name, size_t len);
+
+/* The live groups, in no particular order, and a group's members; NULL ends each walk. A walk
+ * must not subscribe or unsubscribe on the way. */
+struct sub_group *sub_group_first(const struct sub_table *t);
+struct sub_group *sub_group_next(const struct sub_table *t, const struct sub_group *g);
+struct subscriber *sub_member_first(const struct sub_group *g);
+struct subscriber *sub_member_next(const struct sub_group *g, const struct subscriber *m);
 
 /* Live subscribers and groups. */
 uint32_t sub_count(const struct sub_table *t);

@@ -1,5 +1,5 @@
-/* proto/msg.c: the codec's tables (error codes, ops, modes) and the rules both sides share
- * (names, serial numbers). Parsing is in msg_parse.c and msg_reply.c, encoding in
+/* proto/msg.c: the codec's tables (error codes, ops and their shapes, modes, spaces) and the
+ * rules both sides share (names). Parsing is in msg_parse.c and msg_reply.c, encoding in
  * msg_encode.c and msg_frame.c. */
 #include "msg.h"
 
@@ -18,9 +18,21 @@ static const char *const msg_err_descriptions[MSG_ERR_COUNT] = {"success",
 };
 
 static const char *const msg_op_names[MSG_OP_COUNT] = {"none",
-#define MSG_X_NAME(e, s) s,
+#define MSG_X_NAME(e, s, shape, ch) s,
                                                        MSG_OPS(MSG_X_NAME)
 #undef MSG_X_NAME
+};
+
+static const enum msg_shape msg_op_shapes[MSG_OP_COUNT] = {MSG_SHAPE_NONE,
+#define MSG_X_SHAPE(e, s, shape, ch) MSG_SHAPE_##shape,
+                                                           MSG_OPS(MSG_X_SHAPE)
+#undef MSG_X_SHAPE
+};
+
+static const bool msg_op_challenged[MSG_OP_COUNT] = {false,
+#define MSG_X_CHALLENGED(e, s, shape, ch) ch,
+                                                     MSG_OPS(MSG_X_CHALLENGED)
+#undef MSG_X_CHALLENGED
 };
 
 static const char *const msg_reply_op_names[MSG_REPLY_COUNT] = {"none",
@@ -54,6 +66,16 @@ bool msg_err_from_name(const char *s, size_t len, enum msg_err *out)
     return false;
 }
 
+enum msg_shape msg_op_shape(enum msg_op op)
+{
+    return (unsigned)op < MSG_OP_COUNT ? msg_op_shapes[op] : MSG_SHAPE_NONE;
+}
+
+bool msg_op_may_be_challenged(enum msg_op op)
+{
+    return (unsigned)op < MSG_OP_COUNT && msg_op_challenged[op];
+}
+
 const char *msg_op_name(enum msg_op op)
 {
     if ((unsigned)op >= MSG_OP_COUNT)
@@ -83,9 +105,33 @@ const char *msg_mode_name(enum msg_mode mode)
     return "default";
 }
 
-const char *msg_frame_name(enum msg_frame frame)
+bool msg_mode_from_name(const char *s, size_t len, enum msg_mode *out)
 {
-    return frame == MSG_FRAME_LOCAL ? "local" : "world";
+    for (enum msg_mode m = MSG_MODE_SNAP; m <= MSG_MODE_INTERP; m++) {
+        const char *name = msg_mode_name(m);
+        if (strlen(name) == len && memcmp(name, s, len) == 0) {
+            *out = m;
+            return true;
+        }
+    }
+    return false;
+}
+
+const char *msg_space_name(enum msg_space space)
+{
+    return space == MSG_SPACE_LOCAL ? "local" : "world";
+}
+
+bool msg_space_from_name(const char *s, size_t len, enum msg_space *out)
+{
+    for (enum msg_space sp = MSG_SPACE_WORLD; sp <= MSG_SPACE_LOCAL; sp++) {
+        const char *name = msg_space_name(sp);
+        if (strlen(name) == len && memcmp(name, s, len) == 0) {
+            *out = sp;
+            return true;
+        }
+    }
+    return false;
 }
 
 /* 256-entry table: true for [A-Za-z0-9_.:/-]. One load per byte, no branches on ranges. */
@@ -110,10 +156,4 @@ bool msg_name_valid(const char *s, size_t len)
             return false;
     }
     return true;
-}
-
-bool msg_seq_newer(uint32_t a, uint32_t b)
-{
-    uint32_t d = a - b;
-    return d != 0 && d < 0x80000000u;
 }

@@ -21,7 +21,11 @@
 #include "quat.h"
 
 /* ---- Limits ---------------------------------------------------------------------------- */
+/* Each limit is a plain integer literal where it can be, so that MSG_STR(limit) puts the same
+ * number in the error details (msg_parse.c) that the check uses. */
 
+/* The daemon's UDP port unless told otherwise (orientd --port, orientctl -p). */
+#define MSG_DEFAULT_PORT 47800
 /* Object names: 1..64 bytes of [A-Za-z0-9_.:/-]. Short enough to keep a frame entry small and
  * the store's keys inline; the charset never needs JSON escaping, so frames copy names raw. */
 #define MSG_NAME_MAX 64
@@ -41,17 +45,38 @@
 /* Request size: default limit, and the largest a UDP datagram over IPv4 can carry. */
 #define MSG_REQUEST_MAX_DEFAULT 4096
 #define MSG_DATAGRAM_MAX        65507
+/* Members of one object the parser checks for duplicates; a request needs about 12, and a
+ * default-size (4096-byte) datagram cannot hold more than 682 ("\"a\":0,"). */
+#define MSG_MEMBERS_MAX 1024
 /* Frame payload: 1200 bytes fits every path's MTU (QUIC's assumption, RFC 9000 14.1). The
  * minimum leaves room for one part header plus one entry with a 64-byte name. */
 #define MSG_PAYLOAD_DEFAULT 1200
 #define MSG_PAYLOAD_MIN     512
 /* Parts of one frame: "part":[i,n] reserves 5 digits for n so it can be patched in place. */
 #define MSG_PARTS_MAX 65535
+/* seq is an unsigned 32-bit serial number (RFC 1982): 0..MSG_SEQ_MAX. */
+#define MSG_SEQ_MAX 4294967295
 /* A subscribe's hz: positive, at most this; the daemon also caps it at its tick rate. */
-#define MSG_HZ_MAX 1000.0
+#define MSG_HZ_MAX 1000
+/* The longest subscription a daemon grants (--sub-timeout's ceiling, s); a client renews a
+ * longer "expires" from the network as if it were this long. */
+#define MSG_SUB_TIMEOUT_MAX_S 86400
 /* A quaternion whose norm is below this is zero_quaternion; an axis this short with a non-zero
  * angle is bad_orientation (its direction would be noise). */
 #define MSG_ZERO_NORM 1e-9
+
+/* The amplification rule (RFC 9000 section 8): to an address that has not proven it receives
+ * there, the daemon sends at most this many times the bytes of the request it answers. */
+#define MSG_AMPLIFICATION 3
+/* So that the answer to a request can be a challenge, a client pads any request that may be
+ * challenged (an ignored "pad" field, msg_pad) to at least this many bytes while it has no
+ * cookie: a challenge with a 64-digit cookie and a short numeric id is about 111 bytes, and
+ * 3 x 48 = 144 leaves room for ids of up to 40 characters. */
+#define MSG_PAD_MIN 48
+
+/* A limit as a string literal, for details: MSG_STR(MSG_NAME_MAX) is "64". */
+#define MSG_STR(x)  MSG_STR_(x)
+#define MSG_STR_(x) #x
 
 /* ---- Error codes ----------------------------------------------------------------------- */
 
@@ -100,27 +125,44 @@ bool msg_err_from_name(const char *s, size_t len, enum msg_err *out);
 
 /* ---- Enumerations ---------------------------------------------------------------------- */
 
-/* Request ops, X(ENUM, "wire name"). MSG_OP_NONE: op absent or unreadable. */
+/* The fields a request carries beyond op, id and cookie, which the parser reads and the request
+ * encoder writes. An op declares its shape in MSG_OPS, so a new op of an existing shape needs no
+ * change to either. */
+enum msg_shape {
+    MSG_SHAPE_NONE = 0, /* nothing else: stats, ping, unsubscribe */
+    MSG_SHAPE_NAME,     /* name: get, delete */
+    MSG_SHAPE_SET,      /* name, an orientation, seq, t, ack, teleport, mode */
+    MSG_SHAPE_ROTATE,   /* as SET, plus the space of the delta ("frame") */
+    MSG_SHAPE_LIST,     /* filter, after */
+    MSG_SHAPE_SUBSCRIBE /* filter, hz */
+};
+
+/* Request ops, X(ENUM, "wire name", SHAPE, may be challenged): the one table of ops (the
+ * parser, the encoder, the stats reply and test_msg_doc walk it). "May be challenged": its
+ * answer may be bigger than 3 times a short request, so a client without a cookie pads it
+ * (msg_op_may_be_challenged). MSG_OP_NONE: op absent or unreadable. */
 #define MSG_OPS(X)                                                                                 \
-    X(SET, "set")                                                                                  \
-    X(ROTATE, "rotate")                                                                            \
-    X(GET, "get")                                                                                  \
-    X(LIST, "list")                                                                                \
-    X(DELETE, "delete")                                                                            \
-    X(STATS, "stats")                                                                              \
-    X(PING, "ping")                                                                                \
-    X(SUBSCRIBE, "subscribe")                                                                      \
-    X(UNSUBSCRIBE, "unsubscribe")
+    X(SET, "set", SET, false)                                                                      \
+    X(ROTATE, "rotate", ROTATE, false)                                                             \
+    X(GET, "get", NAME, true)                                                                      \
+    X(LIST, "list", LIST, true)                                                                    \
+    X(DELETE, "delete", NAME, false)                                                               \
+    X(STATS, "stats", NONE, true)                                                                  \
+    X(PING, "ping", NONE, false)                                                                   \
+    X(SUBSCRIBE, "subscribe", SUBSCRIBE, true)                                                     \
+    X(UNSUBSCRIBE, "unsubscribe", NONE, false)
 
 enum msg_op {
     MSG_OP_NONE = 0,
-#define MSG_X_ENUM(e, s) MSG_OP_##e,
+#define MSG_X_ENUM(e, s, shape, ch) MSG_OP_##e,
     MSG_OPS(MSG_X_ENUM)
 #undef MSG_X_ENUM
         MSG_OP_COUNT
 };
 /* "set", ...; "none" for MSG_OP_NONE or out of range. */
 const char *msg_op_name(enum msg_op op);
+/* The op's shape; MSG_SHAPE_NONE for MSG_OP_NONE or out of range. */
+enum msg_shape msg_op_shape(enum msg_op op);
 
 /* Reply and frame ops (daemon to client). */
 #define MSG_REPLY_OPS(X)                                                                           \
@@ -147,11 +189,17 @@ const char *msg_reply_op_name(enum msg_reply_op op);
 enum msg_mode { MSG_MODE_DEFAULT = 0, MSG_MODE_SNAP, MSG_MODE_FOLLOW, MSG_MODE_INTERP };
 /* "snap", "follow", "interp"; "default" for MSG_MODE_DEFAULT. */
 const char *msg_mode_name(enum msg_mode mode);
+/* The mode named by len bytes at s ("snap", "follow" or "interp"; never "default"), for the
+ * daemon's --mode, the parser and orientctl alike. False (out untouched) for anything else. */
+bool msg_mode_from_name(const char *s, size_t len, enum msg_mode *out);
 
-/* Composition frame of a rotate. world: target = delta * target; local: target = target * delta
- * (quat_mul order). */
-enum msg_frame { MSG_FRAME_WORLD = 0, MSG_FRAME_LOCAL };
-const char *msg_frame_name(enum msg_frame frame);
+/* The space a rotate's delta is expressed in (the wire field "frame"). world: target = delta *
+ * target; local: target = target * delta (quat_mul order). */
+enum msg_space { MSG_SPACE_WORLD = 0, MSG_SPACE_LOCAL };
+/* "world" or "local". */
+const char *msg_space_name(enum msg_space space);
+/* The space named by len bytes at s; false (out untouched) for anything but world and local. */
+bool msg_space_from_name(const char *s, size_t len, enum msg_space *out);
 
 /* Which ORIENTATION form a request used (informational; q is always filled). */
 enum msg_orient_form {
@@ -201,7 +249,7 @@ struct msg_request {
     bool ack;
     bool teleport;
     enum msg_mode mode;
-    enum msg_frame frame; /* rotate only */
+    enum msg_space space; /* rotate only (the wire field "frame") */
 
     /* list (filter, after) and subscribe (filter, hz, cookie) */
     size_t n_filters; /* 0: everything */
@@ -224,9 +272,19 @@ enum msg_err msg_parse_request(const char *buf, size_t len, size_t max_len, stru
                                const char **detail);
 
 /* Encodes a request (the client's side): op, id, and the fields that op uses; a set/rotate
- * carries its orientation as "q":[w,x,y,z]. mode DEFAULT, frame WORLD, n_filters 0 and absent
+ * carries its orientation as "q":[w,x,y,z]. mode DEFAULT, space WORLD, n_filters 0 and absent
  * flags are left out. Returns the bytes written, or 0 if it does not fit. */
 size_t msg_encode_request(char *buf, size_t cap, const struct msg_request *req);
+
+/* Grows the JSON object of n bytes in buf (it may end in whitespace) to at least min bytes with
+ * a "pad" field, which the daemon ignores: what the amplification rule asks of a client that
+ * wants an answer bigger than 3 times a tiny request (MSG_PAD_MIN). Returns the new length, or
+ * n unchanged when it is long enough already, does not end in '}', or min does not fit cap. */
+size_t msg_pad(char *buf, size_t n, size_t cap, size_t min);
+
+/* True for the ops whose answer may be bigger than 3 times a short request (MSG_OPS), so that a
+ * client without a cookie should pad them (msg_pad). */
+bool msg_op_may_be_challenged(enum msg_op op);
 
 /* ---- Replies (daemon to client) -------------------------------------------------------- */
 /* id may be NULL or empty (len 0): the "id" field is then left out. Each returns the bytes
@@ -393,7 +451,13 @@ enum msg_err msg_parse_reply(const char *buf, size_t len, struct msg_reply *out,
 bool msg_name_valid(const char *s, size_t len);
 
 /* RFC 1982 serial arithmetic on 32 bits: true if a is newer than b, i.e. a != b and
- * (a - b) mod 2^32 < 2^31. Exactly 2^31 apart is undefined in the RFC and counts as not newer. */
-bool msg_seq_newer(uint32_t a, uint32_t b);
+ * (a - b) mod 2^32 < 2^31, so 0 is newer than 0xFFFFFFFF. Exactly 2^31 apart is undefined in the
+ * RFC (section 3.2) and counts as not newer in either direction. Inline: the daemon checks it per
+ * update. */
+static inline bool msg_seq_newer(uint32_t a, uint32_t b)
+{
+    uint32_t d = a - b; /* unsigned: well defined on wrap */
+    return d != 0 && d < UINT32_C(0x80000000);
+}
 
 #endif /* ORIENT_MSG_H */

@@ -1,11 +1,12 @@
 /* proto/msg_encode.c: the encoders of replies (daemon side) and requests (client side).
  *
  * Each writes one JSON object with jsonw.h into the caller's buffer and returns its exact
- * length, or 0 when it does not fit. The id goes last in replies, as JSON text kept from the
- * request (struct msg_id), so it is echoed without re-parsing. */
+ * length, or 0 when it does not fit. A reply echoes the request's id from the JSON text kept
+ * in struct msg_id, so it is never re-parsed or re-formatted here. */
 #include "msg.h"
 
 #include <math.h>
+#include <string.h>
 
 #include "jsonw.h"
 
@@ -262,8 +263,6 @@ static void put_update(struct jw *w, const struct msg_request *req)
         jw_lit(w, msg_mode_name(req->mode));
         jw_raw(w, "\"", 1);
     }
-    if (req->op == MSG_OP_ROTATE && req->frame == MSG_FRAME_LOCAL)
-        jw_lit(w, ",\"frame\":\"local\"");
 }
 
 size_t msg_encode_request(char *buf, size_t cap, const struct msg_request *req)
@@ -276,31 +275,33 @@ size_t msg_encode_request(char *buf, size_t cap, const struct msg_request *req)
     jw_lit(&w, msg_op_name(req->op));
     jw_raw(&w, "\"", 1);
     put_id(&w, &req->id);
-    switch (req->op) {
-    case MSG_OP_SET:
-    case MSG_OP_ROTATE:
-    case MSG_OP_GET:
-    case MSG_OP_DELETE:
+    enum msg_shape shape = msg_op_shape(req->op);
+    switch (shape) {
+    case MSG_SHAPE_NAME:
+    case MSG_SHAPE_SET:
+    case MSG_SHAPE_ROTATE:
         jw_lit(&w, ",\"name\":");
         jw_str(&w, req->name, req->name_len);
-        if (req->op == MSG_OP_SET || req->op == MSG_OP_ROTATE)
+        if (shape != MSG_SHAPE_NAME)
             put_update(&w, req);
+        if (shape == MSG_SHAPE_ROTATE && req->space == MSG_SPACE_LOCAL)
+            jw_lit(&w, ",\"frame\":\"local\"");
         break;
-    case MSG_OP_LIST:
+    case MSG_SHAPE_LIST:
         put_filter(&w, req);
         if (req->has_after) {
             jw_lit(&w, ",\"after\":");
             jw_str(&w, req->after, req->after_len);
         }
         break;
-    case MSG_OP_SUBSCRIBE:
+    case MSG_SHAPE_SUBSCRIBE:
         put_filter(&w, req);
         if (req->has_hz) {
             jw_lit(&w, ",\"hz\":");
             jw_double(&w, req->hz);
         }
         break;
-    default:
+    case MSG_SHAPE_NONE:
         break;
     }
     if (req->cookie_len > 0) {
@@ -309,4 +310,38 @@ size_t msg_encode_request(char *buf, size_t cap, const struct msg_request *req)
     }
     jw_raw(&w, "}", 1);
     return jw_done(&w);
+}
+
+/* Whitespace a client may leave after the object (netcat's newline, an editor's). */
+static bool pad_ws(char c)
+{
+    return c == ' ' || c == '\t' || c == '\n' || c == '\r';
+}
+
+size_t msg_pad(char *buf, size_t n, size_t cap, size_t min)
+{
+    static const char key[] = "\"pad\":\"";
+    size_t end = n;
+    while (end > 0 && pad_ws(buf[end - 1]))
+        end--;
+    if (n >= min || end < 2 || buf[end - 1] != '}' || min > cap)
+        return n;
+    /* An empty object takes the field without a comma: {} becomes {"pad":"xx"}. */
+    size_t open = end - 1;
+    while (open > 0 && pad_ws(buf[open - 1]))
+        open--;
+    bool empty = buf[open - 1] == '{';
+    size_t fixed = end - 1 + !empty + (sizeof key - 1) + 2; /* object, ',', key, '"}' */
+    size_t fill = fixed < min ? min - fixed : 0;
+    if (fixed + fill > cap)
+        return n;
+    char *p = buf + end - 1;
+    if (!empty)
+        *p++ = ',';
+    memcpy(p, key, sizeof key - 1);
+    p += sizeof key - 1;
+    memset(p, 'x', fill);
+    p += fill;
+    memcpy(p, "\"}", 2);
+    return (size_t)(p + 2 - buf);
 }

@@ -13,12 +13,9 @@
 
 #include "jsonw.h"
 
-/* Members of one object we check for duplicates with a 16 KiB stack table; a request needs
- * about 12, and a default-size (4096-byte) datagram cannot hold more than 682 ("\"a\":0,"). */
-#define MSG_PARSE_MEMBERS_MAX 1024
-/* Up to this many members, pairwise comparison is cheaper than hashing. */
+/* Up to this many members, pairwise comparison is cheaper than hashing; beyond, duplicates are
+ * found with a 16 KiB stack table of 2 x MSG_MEMBERS_MAX slots. */
 #define MSG_PARSE_PAIRWISE_MAX 16
-#define MSG_PARSE_DEG          (3.14159265358979323846 / 180.0)
 
 enum field {
     F_OP,
@@ -159,9 +156,9 @@ static bool has_duplicate(const cJSON *obj, size_t n)
         }
         return false;
     }
-    /* open addressing, at most half full; 2 * MSG_PARSE_MEMBERS_MAX slots */
-    static const size_t slots_n = 2 * MSG_PARSE_MEMBERS_MAX;
-    const char *slots[2 * MSG_PARSE_MEMBERS_MAX];
+    /* open addressing, at most half full; 2 * MSG_MEMBERS_MAX slots */
+    static const size_t slots_n = 2 * MSG_MEMBERS_MAX;
+    const char *slots[2 * MSG_MEMBERS_MAX];
     memset(slots, 0, sizeof slots);
     for (const cJSON *a = obj->child; a; a = a->next) {
         size_t i = key_hash(a->string) & (slots_n - 1);
@@ -248,7 +245,7 @@ static enum msg_err parse_id(struct parse *p, const cJSON *v, struct msg_id *id)
     } else if (cJSON_IsString(v)) {
         size_t n = strlen(v->valuestring);
         if (n > MSG_ID_MAX)
-            return fail(p, MSG_ERR_BAD_VALUE, "id must be at most 32 bytes");
+            return fail(p, MSG_ERR_BAD_VALUE, "id must be at most " MSG_STR(MSG_ID_MAX) " bytes");
         jw_str(&w, v->valuestring, n);
     } else {
         return fail(p, MSG_ERR_BAD_TYPE, "id must be a number or a string");
@@ -297,9 +294,9 @@ static enum msg_err finish_quat(struct parse *p, quat q, struct msg_request *out
     if (!quat_is_finite(q))
         return fail(p, MSG_ERR_NON_FINITE, "the orientation is not finite");
     if (quat_norm(q) < MSG_ZERO_NORM)
-        return fail(p, MSG_ERR_ZERO_QUATERNION, "q has norm below 1e-9");
+        return fail(p, MSG_ERR_ZERO_QUATERNION, "q has norm below " MSG_STR(MSG_ZERO_NORM));
     if (!quat_normalize(q, &out->q))
-        return fail(p, MSG_ERR_ZERO_QUATERNION, "q has norm below 1e-9");
+        return fail(p, MSG_ERR_ZERO_QUATERNION, "q has norm below " MSG_STR(MSG_ZERO_NORM));
     return MSG_OK;
 }
 
@@ -340,7 +337,7 @@ static enum msg_err parse_orientation(struct parse *p, struct msg_request *out)
     enum msg_err e = get_bool(p, f[F_DEG], &deg, "deg must be true or false");
     if (e)
         return e;
-    double scale = deg ? MSG_PARSE_DEG : 1.0;
+    double scale = deg ? QUAT_DEG_TO_RAD : 1.0;
     double c[4];
     quat q;
 
@@ -411,28 +408,25 @@ static enum msg_err parse_mode(struct parse *p, const cJSON *v, enum msg_mode *m
         return MSG_OK;
     if (!cJSON_IsString(v))
         return fail(p, MSG_ERR_BAD_TYPE, "mode must be a string");
-    for (enum msg_mode m = MSG_MODE_SNAP; m <= MSG_MODE_INTERP; m++) {
-        if (strcmp(v->valuestring, msg_mode_name(m)) == 0) {
-            *mode = m;
-            return MSG_OK;
-        }
-    }
-    return fail(p, MSG_ERR_BAD_VALUE, "mode must be snap, follow or interp");
+    if (!msg_mode_from_name(v->valuestring, strlen(v->valuestring), mode))
+        return fail(p, MSG_ERR_BAD_VALUE, "mode must be snap, follow or interp");
+    return MSG_OK;
 }
 
 static enum msg_err parse_update(struct parse *p, struct msg_request *out)
 {
     const cJSON *const *f = p->f;
     enum msg_err e = get_name(p, f[F_NAME], out->name, &out->name_len, "name is required",
-                              "name must be a string", "name must be 1 to 64 of [A-Za-z0-9_.:/-]");
+                              "name must be a string",
+                              "name must be 1 to " MSG_STR(MSG_NAME_MAX) " of [A-Za-z0-9_.:/-]");
     if (e || (e = parse_orientation(p, out)))
         return e;
     if (f[F_SEQ]) {
         double s;
         if ((e = get_number(p, f[F_SEQ], &s, "seq must be a number")))
             return e;
-        if (s < 0 || s > 4294967295.0 || s != floor(s))
-            return fail(p, MSG_ERR_BAD_VALUE, "seq must be an integer in 0..4294967295");
+        if (s < 0 || s > MSG_SEQ_MAX || s != floor(s))
+            return fail(p, MSG_ERR_BAD_VALUE, "seq must be an integer in 0.." MSG_STR(MSG_SEQ_MAX));
         out->has_seq = true;
         out->seq = (uint32_t)s;
     }
@@ -445,15 +439,11 @@ static enum msg_err parse_update(struct parse *p, struct msg_request *out)
         (e = get_bool(p, f[F_TELEPORT], &out->teleport, "teleport must be true or false")) ||
         (e = parse_mode(p, f[F_MODE], &out->mode)))
         return e;
-    if (out->op == MSG_OP_ROTATE && f[F_FRAME]) {
+    if (msg_op_shape(out->op) == MSG_SHAPE_ROTATE && f[F_FRAME]) {
         const cJSON *v = f[F_FRAME];
         if (!cJSON_IsString(v))
             return fail(p, MSG_ERR_BAD_TYPE, "frame must be a string");
-        if (strcmp(v->valuestring, "world") == 0)
-            out->frame = MSG_FRAME_WORLD;
-        else if (strcmp(v->valuestring, "local") == 0)
-            out->frame = MSG_FRAME_LOCAL;
-        else
+        if (!msg_space_from_name(v->valuestring, strlen(v->valuestring), &out->space))
             return fail(p, MSG_ERR_BAD_VALUE, "frame must be world or local");
     }
     return MSG_OK;
@@ -465,7 +455,7 @@ static enum msg_err parse_glob(struct parse *p, const cJSON *v, struct msg_glob 
         return fail(p, MSG_ERR_BAD_TYPE, "filter must be a glob or an array of globs");
     size_t n = strlen(v->valuestring);
     if (n == 0 || n > MSG_GLOB_MAX)
-        return fail(p, MSG_ERR_BAD_VALUE, "a glob must be 1 to 128 bytes");
+        return fail(p, MSG_ERR_BAD_VALUE, "a glob must be 1 to " MSG_STR(MSG_GLOB_MAX) " bytes");
     for (size_t i = 0; i < n; i++) {
         unsigned char c = (unsigned char)v->valuestring[i];
         if (c <= 0x20 || c >= 0x7f)
@@ -489,14 +479,15 @@ static enum msg_err parse_filter(struct parse *p, const cJSON *v, struct msg_req
     size_t n = 0;
     for (const cJSON *c = v->child; c; c = c->next) {
         if (n == MSG_FILTER_MAX)
-            return fail(p, MSG_ERR_BAD_VALUE, "filter needs 1 to 16 globs");
+            return fail(p, MSG_ERR_BAD_VALUE,
+                        "filter needs 1 to " MSG_STR(MSG_FILTER_MAX) " globs");
         enum msg_err e = parse_glob(p, c, &out->filters[n]);
         if (e)
             return e;
         n++;
     }
     if (n == 0)
-        return fail(p, MSG_ERR_BAD_VALUE, "filter needs 1 to 16 globs");
+        return fail(p, MSG_ERR_BAD_VALUE, "filter needs 1 to " MSG_STR(MSG_FILTER_MAX) " globs");
     out->n_filters = n;
     return MSG_OK;
 }
@@ -509,11 +500,13 @@ static enum msg_err parse_cookie(struct parse *p, const cJSON *v, struct msg_req
         return fail(p, MSG_ERR_BAD_COOKIE, "cookie must be a string of hex digits");
     size_t n = strlen(v->valuestring);
     if (n == 0 || n > MSG_COOKIE_HEX_MAX)
-        return fail(p, MSG_ERR_BAD_COOKIE, "cookie must be 1 to 64 hex digits");
+        return fail(p, MSG_ERR_BAD_COOKIE,
+                    "cookie must be 1 to " MSG_STR(MSG_COOKIE_HEX_MAX) " hex digits");
     for (size_t i = 0; i < n; i++) {
         char c = v->valuestring[i];
         if (!((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f') || (c >= 'A' && c <= 'F')))
-            return fail(p, MSG_ERR_BAD_COOKIE, "cookie must be 1 to 64 hex digits");
+            return fail(p, MSG_ERR_BAD_COOKIE,
+                        "cookie must be 1 to " MSG_STR(MSG_COOKIE_HEX_MAX) " hex digits");
     }
     memcpy(out->cookie, v->valuestring, n + 1);
     out->cookie_len = n;
@@ -538,7 +531,7 @@ static enum msg_err parse_subscribe(struct parse *p, struct msg_request *out)
     if ((e = get_number(p, p->f[F_HZ], &out->hz, "hz must be a number")))
         return e;
     if (!(out->hz > 0 && out->hz <= MSG_HZ_MAX))
-        return fail(p, MSG_ERR_BAD_VALUE, "hz must be in (0, 1000]");
+        return fail(p, MSG_ERR_BAD_VALUE, "hz must be in (0, " MSG_STR(MSG_HZ_MAX) "]");
     out->has_hz = true;
     return MSG_OK;
 }
@@ -548,29 +541,31 @@ static enum msg_err parse_fields(struct parse *p, struct msg_request *out)
     enum msg_err e = parse_cookie(p, p->f[F_COOKIE], out);
     if (e)
         return e;
-    switch (out->op) {
-    case MSG_OP_SET:
-    case MSG_OP_ROTATE:
+    switch (msg_op_shape(out->op)) {
+    case MSG_SHAPE_SET:
+    case MSG_SHAPE_ROTATE:
         return parse_update(p, out);
-    case MSG_OP_GET:
-    case MSG_OP_DELETE:
+    case MSG_SHAPE_NAME:
         return get_name(p, p->f[F_NAME], out->name, &out->name_len, "name is required",
-                        "name must be a string", "name must be 1 to 64 of [A-Za-z0-9_.:/-]");
-    case MSG_OP_LIST:
+                        "name must be a string",
+                        "name must be 1 to " MSG_STR(MSG_NAME_MAX) " of [A-Za-z0-9_.:/-]");
+    case MSG_SHAPE_LIST:
         return parse_list(p, out);
-    case MSG_OP_SUBSCRIBE:
+    case MSG_SHAPE_SUBSCRIBE:
         return parse_subscribe(p, out);
-    default:
-        return MSG_OK;
+    case MSG_SHAPE_NONE:
+        break;
     }
+    return MSG_OK;
 }
 
 /* The object's members: slots, duplicates, then id, op and the op's fields. */
 static enum msg_err parse_object(struct parse *p, const cJSON *root, struct msg_request *out)
 {
     size_t n = count_members(root);
-    if (n > MSG_PARSE_MEMBERS_MAX)
-        return fail(p, MSG_ERR_TOO_LARGE, "more than 1024 members in one object");
+    if (n > MSG_MEMBERS_MAX)
+        return fail(p, MSG_ERR_TOO_LARGE,
+                    "more than " MSG_STR(MSG_MEMBERS_MAX) " members in one object");
     for (const cJSON *m = root->child; m; m = m->next) {
         int i = field_of(m->string);
         if (i >= 0 && p->f[i] == NULL)

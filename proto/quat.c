@@ -15,10 +15,7 @@
 #include <math.h>
 #include <stddef.h>
 
-/* math.h defines M_PI only with XSI or GNU extensions, which this strict C17 build does not ask
- * for. */
-static const double QUAT_PI = 3.14159265358979323846;
-static const double QUAT_PI_2 = 1.57079632679489661923;
+static const double QUAT_PI_2 = QUAT_PI / 2;
 
 /* Sums of squares within these bounds neither overflowed nor lost precision to underflow. */
 static const double SUMSQ_MIN = 1e-290;

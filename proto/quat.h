@@ -25,6 +25,12 @@
 extern "C" {
 #endif
 
+/* pi, and the factor from degrees to radians: math.h defines M_PI only with XSI or GNU
+ * extensions, which the strict C17 builds of orientd and its users need not ask for. */
+#define QUAT_PI         3.14159265358979323846
+#define QUAT_DEG_TO_RAD (QUAT_PI / 180.0)
+#define QUAT_RAD_TO_DEG (180.0 / QUAT_PI)
+
 /* A quaternion with its largest |component| below this is treated as zero by quat_normalize and
  * the functions that normalize: its direction is noise, not an orientation. */
 #define QUAT_NORM_MIN 1e-150

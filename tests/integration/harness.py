@@ -40,7 +40,7 @@ Client(addr, family=None, bind_port=0)
     .close()
 Frame: tick, t, full, parts, objects {name: [w,x,y,z]}, removed [names], datagrams [raw bytes]
 FrameAssembler: .add(reply_dict, raw) -> Frame when all parts of a tick are in, else None
-pad(msg, size=96) -> msg with a "pad" field so its JSON is at least size bytes
+pad(msg, size=PAD_MIN) -> msg with a "pad" field so its JSON is at least size bytes
 wait_until(pred, timeout=5.0, interval=0.005) -> the first truthy value of pred(), or None
 load_malformed(path=None) -> [(code, description, datagram bytes)] from tests/fuzz/malformed.txt
 Quaternion helpers (w-first lists): qmul, qconj, qnorm, qnormalize, qangle, qslerp,
@@ -61,6 +61,22 @@ import time
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 ORIENTD = os.environ.get("ORIENTD") or os.path.join(REPO, "build", "daemon", "orientd")
 
+
+
+def _msg_h(name):
+    """An integer limit of the codec, read from proto/msg.h: the one source of the protocol's
+    rules, so the harness cannot drift from what the daemon and orientctl compile in."""
+    with open(os.path.join(REPO, "proto", "msg.h"), encoding="utf-8") as f:
+        m = re.search(r"^#define %s\s+(\d+)\s*$" % name, f.read(), re.M)
+    assert m, name + " is not in proto/msg.h"
+    return int(m.group(1))
+
+
+# The amplification factor (RFC 9000 section 8) and the size a request that may be challenged
+# is padded to (msg_pad in proto/msg.h).
+AMPLIFICATION = _msg_h("MSG_AMPLIFICATION")
+PAD_MIN = _msg_h("MSG_PAD_MIN")
+
 _LISTEN_RE = re.compile(r"^orientd listening on udp://(\[([0-9a-fA-F:.]+)\]|([0-9.]+)):(\d+)$")
 _SANITIZER_MARKS = ("ERROR: AddressSanitizer", "ERROR: LeakSanitizer", "runtime error:",
                     "SUMMARY: UndefinedBehaviorSanitizer", "SUMMARY: AddressSanitizer")
@@ -78,9 +94,10 @@ def wait_until(pred, timeout=5.0, interval=0.005):
         time.sleep(interval)
 
 
-def pad(msg, size=96):
+def pad(msg, size=PAD_MIN):
     """msg (a dict) with a "pad" field making its compact JSON at least size bytes: a request
-    that may be answered with a challenge must be big enough for the challenge to fit 3x."""
+    that may be answered with a challenge must be big enough for the challenge to fit 3x (the
+    rule of msg_pad in proto/msg.h, which orientctl and bench/ use)."""
     m = dict(msg)
     n = len(_encode(m))
     if n < size:

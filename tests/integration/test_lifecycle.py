@@ -1,6 +1,7 @@
 """orientd as a process: the listening line (IPv4 and IPv6), --help and --version, usage
 errors, a port in use, and SIGTERM/SIGINT stopping within one tick, cleanly (exit 0, and no
 leak or other report in the sanitizer build)."""
+import os
 import re
 import signal
 import socket
@@ -11,10 +12,7 @@ import unittest
 import harness
 from harness import Daemon
 
-FLAGS = ["--bind", "--port", "--tick-hz", "--mode", "--smoothing-ms", "--max-dps",
-         "--settle-rad", "--interp-delay-ms", "--max-extrapolate-ms", "--max-objects",
-         "--object-ttl", "--sub-timeout", "--max-subscribers", "--keyframe-ms", "--rate-limit",
-         "--log-level", "--help", "--version"]
+README = os.path.join(os.path.dirname(__file__), "..", "..", "README.md")
 
 
 def run(*args):
@@ -22,16 +20,49 @@ def run(*args):
                           timeout=10)
 
 
+def help_flags():
+    """The flags orientd --help prints (its one flag table), each with the default it shows."""
+    r = run("--help")
+    flags = {}
+    for m in re.finditer(r"^  (?:-\w, )?\s*(--[\w-]+).*?(?:\(default (\S+)\))?$", r.stdout, re.M):
+        flags[m.group(1)] = m.group(2)
+    return r, flags
+
+
+def readme_flags():
+    """The flags of the README's flag table, with the default it documents."""
+    flags = {}
+    for line in open(README, encoding="utf-8"):
+        m = re.match(r"^\| `(?:-\w, )?(--[\w-]+)[^`]*` \| ([^|]*?) \|", line)
+        if m:
+            flags[m.group(1)] = m.group(2)
+    return flags
+
+
 class Process(unittest.TestCase):
     def test_help_lists_every_flag_with_its_default(self):
-        r = run("--help")
+        r, flags = help_flags()
         self.assertEqual(r.returncode, 0)
-        for f in FLAGS:
-            self.assertIn(f, r.stdout)
+        self.assertGreaterEqual(len(flags), 20)
+        for f, default in flags.items():
+            if f not in ("--help", "--version"):
+                self.assertIsNotNone(default, f + " has no default in --help")
         for default in ("127.0.0.1", "47800", "(default 60)", "(default follow)",
                         "(default 100)", "(default 65536)", "(default 1024)", "(default 1000)",
                         "(default 10000)", "(default info)", "(default 1e-06)"):
             self.assertIn(default, r.stdout)
+
+    def test_the_readme_documents_every_flag_with_the_default_of_help(self):
+        _, flags = help_flags()
+        doc = readme_flags()
+        self.assertEqual(sorted(doc), sorted(f for f in flags if f not in ("--help", "--version")))
+        for f, default in doc.items():
+            said, shown = default.split()[0], flags[f]
+            try:
+                same = float(said) == float(shown)
+            except ValueError:
+                same = said == shown
+            self.assertTrue(same, f"{f}: README says {default!r}, --help {shown!r}")
 
     def test_version_prints_the_version(self):
         r = run("--version")

@@ -28,7 +28,7 @@ class Malformed(unittest.TestCase):
                 data = data[:UDP_MAX]
                 sent = c.send(data)
                 want[code] += 1
-                if min_error_len(code) <= 3 * sent:
+                if min_error_len(code) <= harness.AMPLIFICATION * sent:
                     r = c.recv_json(2.0)
                     self.assertIsNotNone(r, desc)
                     self.assertEqual((r["op"], r["code"]), ("error", code), desc)
@@ -99,10 +99,10 @@ class Amplification(unittest.TestCase):
                     got = c.recv(0.3)
                     while got is not None:
                         r, raw = got
-                        self.assertLessEqual(len(raw), 3 * sent, "%r -> %r" % (req, raw))
+                        self.assertLessEqual(len(raw), harness.AMPLIFICATION * sent, "%r -> %r" % (req, raw))
                         seen.add(r["op"] if r else None)
                         got = c.recv(0.05)
-                    self.assertLessEqual(c.recv_bytes, 3 * c.sent_bytes, req)
+                    self.assertLessEqual(c.recv_bytes, harness.AMPLIFICATION * c.sent_bytes, req)
         # the answers that fit were given, the rest challenged
         self.assertTrue({"ack", "error", "pong", "challenge"} <= seen, seen)
 

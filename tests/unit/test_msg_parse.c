@@ -158,13 +158,13 @@ static void update_fields_are_read(void **state)
     assert_true(r.ack);
     assert_true(r.teleport);
     assert_int_equal(r.mode, MSG_MODE_INTERP);
-    assert_int_equal(r.frame, MSG_FRAME_LOCAL);
+    assert_int_equal(r.space, MSG_SPACE_LOCAL);
     struct msg_request s =
         parse_ok("{\"op\":\"set\",\"name\":\"a\",\"q\":[1,0,0,0],\"seq\":0,\"mode\":\"snap\"}");
     assert_true(s.has_seq);
     assert_int_equal(s.seq, 0);
     assert_int_equal(s.mode, MSG_MODE_SNAP);
-    assert_int_equal(s.frame, MSG_FRAME_WORLD);
+    assert_int_equal(s.space, MSG_SPACE_WORLD);
     /* frame means nothing to a set and is ignored there */
     parse_ok("{\"op\":\"set\",\"name\":\"a\",\"q\":[1,0,0,0],\"frame\":\"up\"}");
 }

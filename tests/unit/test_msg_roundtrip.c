@@ -106,7 +106,7 @@ static void updates_round_trip_with_orientation_within_1e_8_rad(void **state)
         r.ack = next_u64() & 1;
         r.teleport = next_u64() & 1;
         r.mode = (enum msg_mode)(next_u64() % 4);
-        r.frame = (enum msg_frame)(next_u64() % 2);
+        r.space = (enum msg_space)(next_u64() % 2);
         struct msg_request got = through_the_wire(&r);
         assert_int_equal(got.op, r.op);
         assert_int_equal(got.id.len, r.id.len);
@@ -124,7 +124,7 @@ static void updates_round_trip_with_orientation_within_1e_8_rad(void **state)
         assert_int_equal(got.ack, r.ack);
         assert_int_equal(got.teleport, r.teleport);
         assert_int_equal(got.mode, r.mode);
-        assert_int_equal(got.frame, r.op == MSG_OP_ROTATE ? r.frame : MSG_FRAME_WORLD);
+        assert_int_equal(got.space, r.op == MSG_OP_ROTATE ? r.space : MSG_SPACE_WORLD);
     }
     print_message("worst orientation error after a round trip: %.3g rad\n", worst);
 }

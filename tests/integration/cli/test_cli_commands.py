@@ -76,8 +76,14 @@ class Commands(unittest.TestCase):
         self.assertEqual(r.rc, 1, r)
         self.assertIn("zero_quaternion", r.err)
 
-    def test_a_bad_name_is_the_daemons_error_exit_1(self):
+    def test_a_bad_name_is_refused_before_sending_exit_2(self):
+        # orientctl checks names with the daemon's own rule (msg_name_valid) before sending.
         r = self.ctl("set", "has space", "--quat", "1", "0", "0", "0")
+        self.assertEqual(r.rc, 2, r)
+        self.assertIn("is not a name", r.err)
+
+    def test_a_bad_name_is_the_daemons_error_exit_1(self):
+        r = self.ctl("send", '{"op":"set","name":"has space","q":[1,0,0,0],"ack":true}')
         self.assertEqual(r.rc, 1, r)
         self.assertIn("bad_name", r.err)
 

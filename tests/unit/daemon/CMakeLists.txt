@@ -1,6 +1,8 @@
 # tests/unit/daemon: cmocka tests of the daemon's modules, one executable per module, each a
 # ctest test named after its module.
-orient_unit_test(NAME test_serial SOURCES test_serial.c LIBS orientd_state)
+orient_unit_test(NAME test_seq SOURCES test_seq.c LIBS orientd_state)
+orient_unit_test(NAME test_htab SOURCES test_htab.c LIBS orientd_state)
+orient_unit_test(NAME test_netaddr SOURCES test_netaddr.c LIBS orientd_state)
 orient_unit_test(NAME test_store SOURCES test_store.c LIBS orientd_state)
 orient_unit_test(NAME test_interp SOURCES test_interp.c LIBS orientd_state)
 orient_unit_test(NAME test_smooth SOURCES test_smooth.c LIBS orientd_state)
@@ -14,7 +16,14 @@ target_link_options(test_cookie PRIVATE -Wl,--wrap=sodium_memcmp)
 orient_unit_test(NAME test_store_oom SOURCES test_store_oom.c LIBS orientd_state)
 target_link_options(test_store_oom PRIVATE -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc)
 
-# The server side (orientd_server): flags, subscriber groups and expiry, stats and the histogram.
-orient_unit_test(NAME test_config SOURCES test_config.c LIBS orientd_server)
-orient_unit_test(NAME test_sub SOURCES test_sub.c LIBS orientd_server)
-orient_unit_test(NAME test_stats SOURCES test_stats.c LIBS orientd_server)
+# Flags, subscriber groups and expiry, stats and the histogram.
+orient_unit_test(NAME test_config SOURCES test_config.c LIBS orientd_state)
+orient_unit_test(NAME test_sub SOURCES test_sub.c LIBS orientd_state)
+orient_unit_test(NAME test_stats SOURCES test_stats.c LIBS orientd_state)
+
+# The request path and the tick through their interfaces (daemontest.h: a daemon without
+# sockets), with time passed in.
+orient_unit_test(NAME test_handle SOURCES test_handle.c LIBS orientd_state)
+target_compile_definitions(test_handle PRIVATE
+  MALFORMED_TABLE="${PROJECT_SOURCE_DIR}/tests/fuzz/malformed.txt")
+orient_unit_test(NAME test_tick SOURCES test_tick.c LIBS orientd_state)

@@ -38,7 +38,7 @@ static enum config_result parse(struct config *cfg, int *err_lines, const char *
     return r;
 }
 
-static void defaults_are_those_of_the_issue(void **state)
+static void defaults_are_those_of_the_readme(void **state)
 {
     (void)state;
     struct config c;
@@ -61,15 +61,64 @@ static void defaults_are_those_of_the_issue(void **state)
 static void every_flag_sets_its_field(void **state)
 {
     (void)state;
+    static const char *const args[] = {"--bind",
+                                       "::1",
+                                       "--port",
+                                       "0",
+                                       "--tick-hz",
+                                       "1000",
+                                       "--mode",
+                                       "interp",
+                                       "--smoothing-ms",
+                                       "50",
+                                       "--max-dps",
+                                       "90",
+                                       "--settle-rad",
+                                       "0.001",
+                                       "--interp-delay-ms",
+                                       "20",
+                                       "--max-extrapolate-ms",
+                                       "30",
+                                       "--max-objects",
+                                       "3",
+                                       "--object-ttl",
+                                       "2.5",
+                                       "--sub-timeout",
+                                       "4",
+                                       "--max-subscribers",
+                                       "5",
+                                       "--keyframe-ms",
+                                       "0",
+                                       "--rate-limit",
+                                       "0",
+                                       "--max-sources",
+                                       "99",
+                                       "--max-request",
+                                       "8192",
+                                       "--payload-size",
+                                       "512",
+                                       "--rcvbuf",
+                                       "0",
+                                       "--log-level",
+                                       "debug"};
+    enum { N = sizeof args / sizeof args[0] };
+    /* This test names every flag of the one table that has a value (a new flag fails it until
+     * it is added here, with the field it must set). */
+    for (size_t i = 0; i < config_flag_count(); i++) {
+        bool named = !config_flag_has_default(i);
+        for (size_t j = 0; j < N; j += 2)
+            named |= strcmp(args[j] + 2, config_flag_name(i)) == 0;
+        if (!named)
+            fail_msg("--%s is not exercised here", config_flag_name(i));
+    }
+    char *argv[N + 2] = {(char *)"orientd"};
+    for (size_t j = 0; j < N; j++)
+        argv[j + 1] = (char *)args[j];
     struct config c;
-    assert_int_equal(parse(&c, NULL, "--bind", "::1", "-p", "0", "--tick-hz", "1000", "--mode",
-                           "interp", "--smoothing-ms", "50", "--max-dps", "90", "--settle-rad",
-                           "0.001", "--interp-delay-ms", "20", "--max-extrapolate-ms", "30",
-                           "--max-objects", "3", "--object-ttl", "2.5", "--sub-timeout", "4",
-                           "--max-subscribers", "5", "--keyframe-ms", "0", "--rate-limit", "0",
-                           "--max-sources", "99", "--max-request", "8192", "--payload-size", "512",
-                           "--rcvbuf", "0", "--log-level", "debug", NULL),
-                     CONFIG_RUN);
+    FILE *out = tmpfile(), *err = tmpfile();
+    assert_int_equal(config_parse(&c, N + 1, argv, out, err), CONFIG_RUN);
+    fclose(out);
+    fclose(err);
     assert_string_equal(c.bind, "::1");
     assert_int_equal(c.port, 0);
     assert_int_equal(c.tick_hz, 1000);
@@ -161,45 +210,29 @@ static void help_names_every_flag_with_a_default(void **state)
     size_t n = fread(buf, 1, sizeof buf - 1, f);
     buf[n] = '\0';
     fclose(f);
-    static const char *const flags[] = {"--bind",
-                                        "--port",
-                                        "--tick-hz",
-                                        "--mode",
-                                        "--smoothing-ms",
-                                        "--max-dps",
-                                        "--settle-rad",
-                                        "--interp-delay-ms",
-                                        "--max-extrapolate-ms",
-                                        "--max-objects",
-                                        "--object-ttl",
-                                        "--sub-timeout",
-                                        "--max-subscribers",
-                                        "--keyframe-ms",
-                                        "--rate-limit",
-                                        "--max-sources",
-                                        "--max-request",
-                                        "--payload-size",
-                                        "--rcvbuf",
-                                        "--log-level",
-                                        "--help",
-                                        "--version"};
-    for (size_t i = 0; i < sizeof flags / sizeof flags[0]; i++) {
-        char *line = strstr(buf, flags[i]);
+    for (size_t i = 0; i < config_flag_count(); i++) { /* the one table, walked */
+        char flag[64];
+        snprintf(flag, sizeof flag, "--%s ", config_flag_name(i));
+        char *line = strstr(buf, flag);
+        if (line == NULL) { /* a flag without a value ends its column with spaces too */
+            snprintf(flag, sizeof flag, "--%s", config_flag_name(i));
+            line = strstr(buf, flag);
+        }
         assert_non_null(line);
         char *end = strchr(line, '\n');
-        bool meta = strcmp(flags[i], "--help") == 0 || strcmp(flags[i], "--version") == 0;
         *end = '\0';
-        if (!meta) {
+        if (config_flag_has_default(i)) {
             assert_non_null(strstr(line, "(default "));
         }
         *end = '\n';
     }
+    assert_null(config_flag_name(config_flag_count()));
 }
 
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(defaults_are_those_of_the_issue),
+        cmocka_unit_test(defaults_are_those_of_the_readme),
         cmocka_unit_test(every_flag_sets_its_field),
         cmocka_unit_test(ranges_accept_their_limits_and_refuse_one_past),
         cmocka_unit_test(usage_errors_are_one_line),

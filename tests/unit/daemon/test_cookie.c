@@ -44,7 +44,7 @@ static void a_cookie_is_32_lower_case_hex_digits(void **state)
     const struct cookie_key *k = *state;
     struct sockaddr_in a = v4("127.0.0.1", 5000);
     char c[COOKIE_HEX_LEN + 1];
-    assert_int_equal(cookie_make(k, SA(a), 100.0, c), COOKIE_HEX_LEN);
+    assert_int_equal(cookie_make(k, NA(a), 100.0, c), COOKIE_HEX_LEN);
     assert_int_equal(strlen(c), COOKIE_HEX_LEN);
     for (int i = 0; i < COOKIE_HEX_LEN; i++)
         assert_true(isdigit((unsigned char)c[i]) || (c[i] >= 'a' && c[i] <= 'f'));
@@ -56,10 +56,10 @@ static void a_fresh_cookie_is_valid_for_its_address(void **state)
     struct sockaddr_in a = v4("127.0.0.1", 5000);
     struct sockaddr_in6 b = v6("::1", 5000);
     char c[COOKIE_HEX_LEN + 1];
-    cookie_make(k, SA(a), 100.0, c);
-    assert_true(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 100.0));
-    cookie_make(k, SA(b), 100.0, c);
-    assert_true(cookie_check(k, SA(b), c, COOKIE_HEX_LEN, 100.0));
+    cookie_make(k, NA(a), 100.0, c);
+    assert_true(cookie_check(k, NA(a), c, COOKIE_HEX_LEN, 100.0));
+    cookie_make(k, NA(b), 100.0, c);
+    assert_true(cookie_check(k, NA(b), c, COOKIE_HEX_LEN, 100.0));
 }
 
 static void the_same_window_gives_the_same_cookie(void **state)
@@ -67,9 +67,9 @@ static void the_same_window_gives_the_same_cookie(void **state)
     const struct cookie_key *k = *state;
     struct sockaddr_in a = v4("127.0.0.1", 5000);
     char c1[COOKIE_HEX_LEN + 1], c2[COOKIE_HEX_LEN + 1], c3[COOKIE_HEX_LEN + 1];
-    cookie_make(k, SA(a), 15.0, c1);
-    cookie_make(k, SA(a), 29.999, c2);
-    cookie_make(k, SA(a), 30.0, c3);
+    cookie_make(k, NA(a), 15.0, c1);
+    cookie_make(k, NA(a), 29.999, c2);
+    cookie_make(k, NA(a), 30.0, c3);
     assert_string_equal(c1, c2);
     assert_string_not_equal(c1, c3);
 }
@@ -79,13 +79,13 @@ static void a_cookie_lives_through_the_next_window_and_no_longer(void **state)
     const struct cookie_key *k = *state;
     struct sockaddr_in a = v4("127.0.0.1", 5000);
     char c[COOKIE_HEX_LEN + 1];
-    cookie_make(k, SA(a), 29.9, c); /* window 1 = [15, 30) */
-    assert_true(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 30.0));
-    assert_true(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 44.999));
-    assert_false(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 45.0)); /* expired */
-    cookie_make(k, SA(a), 15.0, c); /* made at a window's start: valid 30 s */
-    assert_true(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 44.9));
-    assert_false(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 45.1));
+    cookie_make(k, NA(a), 29.9, c); /* window 1 = [15, 30) */
+    assert_true(cookie_check(k, NA(a), c, COOKIE_HEX_LEN, 30.0));
+    assert_true(cookie_check(k, NA(a), c, COOKIE_HEX_LEN, 44.999));
+    assert_false(cookie_check(k, NA(a), c, COOKIE_HEX_LEN, 45.0)); /* expired */
+    cookie_make(k, NA(a), 15.0, c); /* made at a window's start: valid 30 s */
+    assert_true(cookie_check(k, NA(a), c, COOKIE_HEX_LEN, 44.9));
+    assert_false(cookie_check(k, NA(a), c, COOKIE_HEX_LEN, 45.1));
 }
 
 static void a_cookie_from_a_later_window_is_refused(void **state)
@@ -93,8 +93,8 @@ static void a_cookie_from_a_later_window_is_refused(void **state)
     const struct cookie_key *k = *state;
     struct sockaddr_in a = v4("127.0.0.1", 5000);
     char c[COOKIE_HEX_LEN + 1];
-    cookie_make(k, SA(a), 100.0, c);
-    assert_false(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 80.0));
+    cookie_make(k, NA(a), 100.0, c);
+    assert_false(cookie_check(k, NA(a), c, COOKIE_HEX_LEN, 80.0));
 }
 
 static void a_cookie_for_another_address_or_port_is_refused(void **state)
@@ -104,10 +104,10 @@ static void a_cookie_for_another_address_or_port_is_refused(void **state)
                        host = v4("127.0.0.2", 5000);
     struct sockaddr_in6 mapped = v6("::ffff:127.0.0.1", 5000);
     char c[COOKIE_HEX_LEN + 1];
-    cookie_make(k, SA(a), 100.0, c);
-    assert_false(cookie_check(k, SA(port), c, COOKIE_HEX_LEN, 100.0));
-    assert_false(cookie_check(k, SA(host), c, COOKIE_HEX_LEN, 100.0));
-    assert_false(cookie_check(k, SA(mapped), c, COOKIE_HEX_LEN, 100.0));
+    cookie_make(k, NA(a), 100.0, c);
+    assert_false(cookie_check(k, NA(port), c, COOKIE_HEX_LEN, 100.0));
+    assert_false(cookie_check(k, NA(host), c, COOKIE_HEX_LEN, 100.0));
+    assert_false(cookie_check(k, NA(mapped), c, COOKIE_HEX_LEN, 100.0));
 }
 
 static void a_cookie_under_another_key_is_refused(void **state)
@@ -117,9 +117,9 @@ static void a_cookie_under_another_key_is_refused(void **state)
     struct sockaddr_in a = v4("127.0.0.1", 5000);
     char c[COOKIE_HEX_LEN + 1];
     assert_int_equal(cookie_init(&other), 0);
-    cookie_make(&other, SA(a), 100.0, c);
-    assert_false(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 100.0));
-    assert_true(cookie_check(&other, SA(a), c, COOKIE_HEX_LEN, 100.0));
+    cookie_make(&other, NA(a), 100.0, c);
+    assert_false(cookie_check(k, NA(a), c, COOKIE_HEX_LEN, 100.0));
+    assert_true(cookie_check(&other, NA(a), c, COOKIE_HEX_LEN, 100.0));
     cookie_close(&other);
 }
 
@@ -128,10 +128,10 @@ static void upper_case_hex_is_accepted(void **state)
     const struct cookie_key *k = *state;
     struct sockaddr_in a = v4("127.0.0.1", 5000);
     char c[COOKIE_HEX_LEN + 1];
-    cookie_make(k, SA(a), 100.0, c);
+    cookie_make(k, NA(a), 100.0, c);
     for (int i = 0; i < COOKIE_HEX_LEN; i++)
         c[i] = (char)toupper((unsigned char)c[i]);
-    assert_true(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 100.0));
+    assert_true(cookie_check(k, NA(a), c, COOKIE_HEX_LEN, 100.0));
 }
 
 static void garbage_is_refused(void **state)
@@ -139,23 +139,23 @@ static void garbage_is_refused(void **state)
     const struct cookie_key *k = *state;
     struct sockaddr_in a = v4("127.0.0.1", 5000);
     char c[COOKIE_HEX_LEN + 2], bad[COOKIE_HEX_LEN + 1];
-    cookie_make(k, SA(a), 100.0, c);
-    assert_false(cookie_check(k, SA(a), c, COOKIE_HEX_LEN - 1, 100.0)); /* truncated */
+    cookie_make(k, NA(a), 100.0, c);
+    assert_false(cookie_check(k, NA(a), c, COOKIE_HEX_LEN - 1, 100.0)); /* truncated */
     c[COOKIE_HEX_LEN] = '0';
-    assert_false(cookie_check(k, SA(a), c, COOKIE_HEX_LEN + 1, 100.0)); /* too long */
-    assert_false(cookie_check(k, SA(a), "", 0, 100.0));
-    assert_false(cookie_check(k, SA(a), NULL, COOKIE_HEX_LEN, 100.0));
+    assert_false(cookie_check(k, NA(a), c, COOKIE_HEX_LEN + 1, 100.0)); /* too long */
+    assert_false(cookie_check(k, NA(a), "", 0, 100.0));
+    assert_false(cookie_check(k, NA(a), NULL, COOKIE_HEX_LEN, 100.0));
     memcpy(bad, c, COOKIE_HEX_LEN);
     bad[5] = 'g';
-    assert_false(cookie_check(k, SA(a), bad, COOKIE_HEX_LEN, 100.0));
+    assert_false(cookie_check(k, NA(a), bad, COOKIE_HEX_LEN, 100.0));
     memcpy(bad, c, COOKIE_HEX_LEN);
     bad[0] = '\0';
-    assert_false(cookie_check(k, SA(a), bad, COOKIE_HEX_LEN, 100.0));
+    assert_false(cookie_check(k, NA(a), bad, COOKIE_HEX_LEN, 100.0));
     memcpy(bad, c, COOKIE_HEX_LEN);
     bad[COOKIE_HEX_LEN - 1] = bad[COOKIE_HEX_LEN - 1] == '0' ? '1' : '0'; /* one digit off */
-    assert_false(cookie_check(k, SA(a), bad, COOKIE_HEX_LEN, 100.0));
+    assert_false(cookie_check(k, NA(a), bad, COOKIE_HEX_LEN, 100.0));
     memset(bad, '0', COOKIE_HEX_LEN);
-    assert_false(cookie_check(k, SA(a), bad, COOKIE_HEX_LEN, 100.0));
+    assert_false(cookie_check(k, NA(a), bad, COOKIE_HEX_LEN, 100.0));
 }
 
 static void random_guesses_are_refused(void **state)
@@ -167,25 +167,24 @@ static void random_guesses_are_refused(void **state)
     for (int i = 0; i < 10000; i++) {
         for (int j = 0; j < COOKIE_HEX_LEN; j++)
             guess[j] = "0123456789abcdef"[rng_below(&g, 16)];
-        assert_false(cookie_check(k, SA(a), guess, COOKIE_HEX_LEN, 100.0));
+        assert_false(cookie_check(k, NA(a), guess, COOKIE_HEX_LEN, 100.0));
     }
 }
 
-static void an_unsupported_address_or_time_gets_no_cookie(void **state)
+/* (An unsupported family never becomes a struct netaddr: test_netaddr.c.) */
+static void no_address_or_an_unusable_time_gets_no_cookie(void **state)
 {
     const struct cookie_key *k = *state;
-    struct sockaddr other = {.sa_family = AF_UNIX};
     struct sockaddr_in a = v4("127.0.0.1", 5000);
     char c[COOKIE_HEX_LEN + 1] = "x";
-    assert_int_equal(cookie_make(k, &other, 100.0, c), 0);
-    assert_string_equal(c, "");
     assert_int_equal(cookie_make(k, NULL, 100.0, c), 0);
-    assert_int_equal(cookie_make(k, SA(a), NAN, c), 0);
-    assert_int_equal(cookie_make(k, SA(a), -1.0, c), 0);
-    assert_int_equal(cookie_make(k, SA(a), INFINITY, c), 0);
-    cookie_make(k, SA(a), 100.0, c);
-    assert_false(cookie_check(k, &other, c, COOKIE_HEX_LEN, 100.0));
-    assert_false(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, NAN));
+    assert_string_equal(c, "");
+    assert_int_equal(cookie_make(k, NA(a), NAN, c), 0);
+    assert_int_equal(cookie_make(k, NA(a), -1.0, c), 0);
+    assert_int_equal(cookie_make(k, NA(a), INFINITY, c), 0);
+    cookie_make(k, NA(a), 100.0, c);
+    assert_false(cookie_check(k, NULL, c, COOKIE_HEX_LEN, 100.0));
+    assert_false(cookie_check(k, NA(a), c, COOKIE_HEX_LEN, NAN));
 }
 
 static void the_first_window_has_no_previous_one(void **state)
@@ -193,10 +192,10 @@ static void the_first_window_has_no_previous_one(void **state)
     const struct cookie_key *k = *state;
     struct sockaddr_in a = v4("127.0.0.1", 5000);
     char c[COOKIE_HEX_LEN + 1];
-    cookie_make(k, SA(a), 0.0, c);
-    assert_true(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 14.9));
-    assert_true(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 29.9));
-    assert_false(cookie_check(k, SA(a), c, COOKIE_HEX_LEN, 30.0));
+    cookie_make(k, NA(a), 0.0, c);
+    assert_true(cookie_check(k, NA(a), c, COOKIE_HEX_LEN, 14.9));
+    assert_true(cookie_check(k, NA(a), c, COOKIE_HEX_LEN, 29.9));
+    assert_false(cookie_check(k, NA(a), c, COOKIE_HEX_LEN, 30.0));
 }
 
 /* The time a check takes must not tell which window matched, nor whether there was a previous
@@ -206,8 +205,8 @@ static void every_check_compares_both_windows(void **state)
     const struct cookie_key *k = *state;
     struct sockaddr_in a = v4("127.0.0.1", 5000);
     char c0[COOKIE_HEX_LEN + 1], c1[COOKIE_HEX_LEN + 1];
-    cookie_make(k, SA(a), 1.0, c0);
-    cookie_make(k, SA(a), 16.0, c1);
+    cookie_make(k, NA(a), 1.0, c0);
+    cookie_make(k, NA(a), 16.0, c1);
     const struct {
         const char *cookie;
         double now;
@@ -221,7 +220,7 @@ static void every_check_compares_both_windows(void **state)
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         memcmp_calls = 0;
-        assert_int_equal(cookie_check(k, SA(a), cases[i].cookie, COOKIE_HEX_LEN, cases[i].now),
+        assert_int_equal(cookie_check(k, NA(a), cases[i].cookie, COOKIE_HEX_LEN, cases[i].now),
                          cases[i].valid);
         assert_int_equal(memcmp_calls, 2);
     }
@@ -253,7 +252,7 @@ int main(void)
         T(upper_case_hex_is_accepted),
         T(garbage_is_refused),
         T(random_guesses_are_refused),
-        T(an_unsupported_address_or_time_gets_no_cookie),
+        T(no_address_or_an_unusable_time_gets_no_cookie),
         T(the_first_window_has_no_previous_one),
         T(every_check_compares_both_windows),
 #undef T

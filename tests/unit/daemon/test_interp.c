@@ -1,17 +1,17 @@
-/* tests/unit/daemon/test_interp.c: the interp ring (daemon/interp.h): ordering, duplicates, a
+/* tests/unit/daemon/test_interp.c: the interp history (daemon/interp.h): ordering, duplicates, a
  * full window, sampling between, on, before and past the samples, and the extrapolation cap. */
 #include "testutil.h"
 
 #include "interp.h"
 
-static void fill(struct interp_ring *r, const double *t, int n)
+static void fill(struct interp_history *r, const double *t, int n)
 {
     interp_reset(r);
     for (int i = 0; i < n; i++)
         assert_int_equal(interp_add(r, t[i], quat_z(t[i])), INTERP_ADDED);
 }
 
-static void assert_sorted(const struct interp_ring *r)
+static void assert_sorted(const struct interp_history *r)
 {
     for (uint32_t i = 1; i < r->n; i++)
         assert_true(r->s[i - 1].t < r->s[i].t);
@@ -20,7 +20,7 @@ static void assert_sorted(const struct interp_ring *r)
 static void an_empty_ring_gives_nothing(void **state)
 {
     (void)state;
-    struct interp_ring r;
+    struct interp_history r;
     quat q = {2, 2, 2, 2};
     interp_reset(&r);
     assert_int_equal(interp_count(&r), 0);
@@ -33,7 +33,7 @@ static void an_empty_ring_gives_nothing(void **state)
 static void samples_in_order_are_kept_in_order(void **state)
 {
     (void)state;
-    struct interp_ring r;
+    struct interp_history r;
     const double t[] = {1, 2, 3};
     fill(&r, t, 3);
     assert_int_equal(interp_count(&r), 3);
@@ -44,7 +44,7 @@ static void samples_in_order_are_kept_in_order(void **state)
 static void a_late_sample_is_inserted_where_it_belongs(void **state)
 {
     (void)state;
-    struct interp_ring r;
+    struct interp_history r;
     const double t[] = {1, 3, 4};
     fill(&r, t, 3);
     assert_int_equal(interp_add(&r, 2, quat_z(2)), INTERP_ADDED);
@@ -58,7 +58,7 @@ static void a_late_sample_is_inserted_where_it_belongs(void **state)
 static void a_sample_at_a_time_already_held_is_dropped(void **state)
 {
     (void)state;
-    struct interp_ring r;
+    struct interp_history r;
     const double t[] = {1, 2, 3};
     fill(&r, t, 3);
     assert_int_equal(interp_add(&r, 2, quat_z(-1)), INTERP_DUPLICATE);
@@ -71,7 +71,7 @@ static void a_sample_at_a_time_already_held_is_dropped(void **state)
 static void a_full_ring_gives_up_its_oldest_sample(void **state)
 {
     (void)state;
-    struct interp_ring r;
+    struct interp_history r;
     interp_reset(&r);
     for (int i = 0; i < INTERP_CAP + 3; i++)
         assert_int_equal(interp_add(&r, i, quat_z(i)), INTERP_ADDED);
@@ -84,7 +84,7 @@ static void a_full_ring_gives_up_its_oldest_sample(void **state)
 static void a_full_ring_drops_a_sample_older_than_all_it_holds(void **state)
 {
     (void)state;
-    struct interp_ring r;
+    struct interp_history r;
     interp_reset(&r);
     for (int i = 0; i < INTERP_CAP; i++)
         interp_add(&r, 10 + i, quat_z(i));
@@ -96,7 +96,7 @@ static void a_full_ring_drops_a_sample_older_than_all_it_holds(void **state)
 static void a_full_ring_takes_a_late_sample_inside_its_window(void **state)
 {
     (void)state;
-    struct interp_ring r;
+    struct interp_history r;
     interp_reset(&r);
     for (int i = 0; i < INTERP_CAP; i++)
         interp_add(&r, 10 + i, quat_z(i));
@@ -110,7 +110,7 @@ static void a_full_ring_takes_a_late_sample_inside_its_window(void **state)
 static void a_full_ring_keeps_its_oldest_sample_while_the_render_time_needs_it(void **state)
 {
     (void)state;
-    struct interp_ring r;
+    struct interp_history r;
     interp_reset(&r);
     const double t[INTERP_CAP] = {0, 0.001, 0.002, 0.010, 0.011, 0.020, 0.030, 0.040};
     for (int i = 0; i < INTERP_CAP; i++)
@@ -130,7 +130,7 @@ static void a_full_ring_keeps_its_oldest_sample_while_the_render_time_needs_it(v
 static void a_fast_sender_is_thinned_so_the_ring_still_spans_the_delay(void **state)
 {
     (void)state;
-    struct interp_ring r;
+    struct interp_history r;
     const double delay = 0.1;
     interp_reset(&r);
     for (int i = 0; i < 3000; i++) { /* 1 kHz for 3 s */
@@ -152,7 +152,7 @@ static void a_fast_sender_is_thinned_so_the_ring_still_spans_the_delay(void **st
 static void a_non_finite_time_is_refused(void **state)
 {
     (void)state;
-    struct interp_ring r;
+    struct interp_history r;
     interp_reset(&r);
     assert_int_equal(interp_add(&r, NAN, quat_identity()), INTERP_BAD);
     assert_int_equal(interp_add(&r, INFINITY, quat_identity()), INTERP_BAD);
@@ -163,7 +163,7 @@ static void a_non_finite_time_is_refused(void **state)
 static void a_restart_keeps_one_sample_and_drops_older_ones_from_then_on(void **state)
 {
     (void)state;
-    struct interp_ring r;
+    struct interp_history r;
     const double t[] = {1, 2, 3};
     fill(&r, t, 3);
     interp_restart(&r, 5, quat_z(5));
@@ -180,7 +180,7 @@ static void a_restart_keeps_one_sample_and_drops_older_ones_from_then_on(void **
 static void a_restart_at_a_non_finite_time_leaves_an_empty_ring_without_floor(void **state)
 {
     (void)state;
-    struct interp_ring r;
+    struct interp_history r;
     const double t[] = {1, 2};
     fill(&r, t, 2);
     interp_restart(&r, NAN, quat_identity());
@@ -191,7 +191,7 @@ static void a_restart_at_a_non_finite_time_leaves_an_empty_ring_without_floor(vo
 static void before_the_oldest_sample_the_oldest_is_shown(void **state)
 {
     (void)state;
-    struct interp_ring r;
+    struct interp_history r;
     const double t[] = {1, 2};
     quat q;
     fill(&r, t, 2);
@@ -204,7 +204,7 @@ static void before_the_oldest_sample_the_oldest_is_shown(void **state)
 static void exactly_on_a_sample_that_sample_is_shown(void **state)
 {
     (void)state;
-    struct interp_ring r;
+    struct interp_history r;
     const double t[] = {1, 2, 3};
     quat q;
     fill(&r, t, 3);
@@ -217,7 +217,7 @@ static void exactly_on_a_sample_that_sample_is_shown(void **state)
 static void between_two_samples_the_bracketing_pair_is_slerped(void **state)
 {
     (void)state;
-    struct interp_ring r;
+    struct interp_history r;
     struct rng g = {0x1e7};
     quat q, a = rng_quat(&g), b = rng_quat(&g), c = rng_quat(&g);
     interp_reset(&r);
@@ -236,7 +236,7 @@ static void between_two_samples_the_bracketing_pair_is_slerped(void **state)
 static void interpolation_takes_the_shorter_arc(void **state)
 {
     (void)state;
-    struct interp_ring r;
+    struct interp_history r;
     quat q, a = quat_z(0.1), b = quat_neg(quat_z(0.3)); /* b stored in the other hemisphere */
     interp_reset(&r);
     interp_add(&r, 0, a);
@@ -248,7 +248,7 @@ static void interpolation_takes_the_shorter_arc(void **state)
 static void past_the_newest_sample_it_holds_without_extrapolation(void **state)
 {
     (void)state;
-    struct interp_ring r;
+    struct interp_history r;
     const double t[] = {1, 2};
     quat q;
     fill(&r, t, 2);
@@ -265,7 +265,7 @@ static void past_the_newest_sample_it_holds_without_extrapolation(void **state)
 static void extrapolation_follows_the_last_angular_velocity(void **state)
 {
     (void)state;
-    struct interp_ring r;
+    struct interp_history r;
     quat q;
     /* A spin about z at 0.5 rad/s, then about x from t = 2 on: only the last pair counts. */
     interp_reset(&r);
@@ -280,7 +280,7 @@ static void extrapolation_follows_the_last_angular_velocity(void **state)
 static void extrapolation_stops_at_its_cap(void **state)
 {
     (void)state;
-    struct interp_ring r;
+    struct interp_history r;
     quat q;
     interp_reset(&r);
     interp_add(&r, 0.0, quat_identity());
@@ -296,7 +296,7 @@ static void extrapolation_stops_at_its_cap(void **state)
 static void one_sample_is_held_even_with_extrapolation(void **state)
 {
     (void)state;
-    struct interp_ring r;
+    struct interp_history r;
     quat q;
     interp_reset(&r);
     interp_add(&r, 1.0, quat_z(1));
@@ -308,7 +308,7 @@ static void one_sample_is_held_even_with_extrapolation(void **state)
 static void it_is_in_motion_until_the_render_time_passes_the_end(void **state)
 {
     (void)state;
-    struct interp_ring r;
+    struct interp_history r;
     const double t[] = {1, 2};
     fill(&r, t, 2);
     assert_true(interp_in_motion(&r, 0, 0)); /* before the oldest: it will move */
@@ -320,14 +320,14 @@ static void it_is_in_motion_until_the_render_time_passes_the_end(void **state)
     assert_false(interp_in_motion(&r, NAN, 0.5));
 }
 
-/* Whatever order samples arrive in, the ring holds the newest INTERP_CAP of them, sorted. */
+/* Whatever order samples arrive in, the history holds the newest INTERP_CAP of them, sorted. */
 static void random_arrival_orders_give_the_same_ring(void **state)
 {
     (void)state;
     struct rng g = {0xa11};
     for (int round = 0; round < 500; round++) {
         double t[INTERP_CAP];
-        struct interp_ring r;
+        struct interp_history r;
         interp_reset(&r);
         for (int i = 0; i < INTERP_CAP; i++)
             t[i] = i * 0.01 + round;

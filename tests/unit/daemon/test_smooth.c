@@ -3,6 +3,8 @@
  * composition, modes, interp through the tick, and that settled objects cost nothing. */
 #include "testutil.h"
 
+#include <uv.h>
+
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -18,7 +20,7 @@ struct fixture {
 static int setup(void **state)
 {
     struct fixture *f = calloc(1, sizeof *f);
-    if (f == NULL || store_init(&f->s, 1000) != MSG_OK)
+    if (f == NULL || store_init(&f->s, 1000) != 0)
         return -1;
     smooth_config_default(&f->c);
     *state = f;
@@ -37,7 +39,7 @@ static struct store_object *object(struct fixture *f, const char *name)
 {
     struct store_object *o;
     bool created;
-    assert_int_equal(store_get_or_create(&f->s, name, strlen(name), 0, &o, &created), MSG_OK);
+    assert_int_equal(store_get_or_create(&f->s, name, strlen(name), 0, &o, &created), 0);
     return o;
 }
 
@@ -46,7 +48,7 @@ static void apply(struct fixture *f, struct store_object *o, enum smooth_op op, 
 {
     struct smooth_update u = {
         .op = op, .q = q, .mode = mode, .teleport = teleport, .sample_t = now};
-    assert_int_equal(smooth_apply(&f->c, &f->s, o, &u, now, tick), MSG_OK);
+    assert_int_equal(smooth_apply(&f->c, &f->s, o, &u, now, tick), 0);
 }
 
 static void set(struct fixture *f, struct store_object *o, quat q, double now, uint64_t tick)
@@ -75,7 +77,7 @@ static void a_request_becomes_an_update(void **state)
     struct smooth_update u;
     memset(&req, 0, sizeof req);
     req.op = MSG_OP_ROTATE;
-    req.frame = MSG_FRAME_LOCAL;
+    req.space = MSG_SPACE_LOCAL;
     req.q = quat_z(1);
     req.mode = MSG_MODE_SNAP;
     req.teleport = true;
@@ -85,7 +87,7 @@ static void a_request_becomes_an_update(void **state)
     assert_int_equal(u.mode, MSG_MODE_SNAP);
     assert_true(u.teleport);
     assert_true(u.sample_t == 7.5);
-    req.frame = MSG_FRAME_WORLD;
+    req.space = MSG_SPACE_WORLD;
     assert_true(smooth_update_from_request(&req, 0, &u));
     assert_int_equal(u.op, SMOOTH_ROTATE_WORLD);
     req.op = MSG_OP_SET;
@@ -104,7 +106,7 @@ static void a_new_object_starts_at_its_first_target(void **state)
     set(f, o, quat_z(2), 1.0, 5);
     assert_true(same_components(o->shown, quat_z(2)));
     assert_true(same_components(o->target, quat_z(2)));
-    assert_false(o->is_moving); /* no swing from identity */
+    assert_false(store_is_moving(o)); /* no swing from identity */
     assert_int_equal(o->shown_tick, 5);
     assert_ptr_equal(store_changed_newest(&f->s), o);
     assert_int_equal(o->updates, 1);
@@ -126,7 +128,7 @@ static void follow_shrinks_the_angle_by_exp_of_minus_dt_over_tau_each_step(void 
     struct store_object *o = object(f, "a");
     set(f, o, quat_identity(), 0, 1);
     set(f, o, quat_z(1.0), 0, 2);
-    assert_true(o->is_moving);
+    assert_true(store_is_moving(o));
     const double dts[] = {1.0 / 60, 1.0 / 60, 0.004, 0.033, 1.0 / 1000, 0.05};
     double now = 0, angle = quat_angle(o->shown, o->target);
     for (size_t i = 0; i < sizeof dts / sizeof dts[0]; i++) {
@@ -208,7 +210,7 @@ static void follow_never_overshoots_and_stays_on_the_shorter_arc(void **state)
         set(f, o, from, 0, 1);
         set(f, o, to, 0, 1);
         double total = quat_angle(from, to), prev = total;
-        for (int i = 0; i < 100 && o->is_moving; i++) {
+        for (int i = 0; i < 100 && store_is_moving(o); i++) {
             double dt = 0.001 + 0.05 * rng_unit(&g);
             smooth_step(&f->c, &f->s, o, 0, dt, 2);
             double left = quat_angle(o->shown, to), done = quat_angle(from, o->shown);
@@ -235,7 +237,7 @@ static void follow_settles_on_the_target_within_settle_rad(void **state)
     int want = (int)ceil(log(3.0 / f->c.settle_rad) * f->c.tau_s / dt) - 1;
     assert_true(abs(steps - want) <= 1);
     assert_true(same_components(o->shown, o->target));
-    assert_false(o->is_moving);
+    assert_false(store_is_moving(o));
     assert_int_equal(store_moving_count(&f->s), 0);
     assert_int_equal(o->shown_tick, tick); /* the settling snap is a change */
     /* Another step does nothing and records nothing. */
@@ -249,7 +251,7 @@ static void a_target_within_settle_rad_snaps_on_the_next_step(void **state)
     struct store_object *o = object(f, "a");
     set(f, o, quat_identity(), 0, 1);
     set(f, o, quat_z(0.5e-6), 0, 1);
-    assert_true(o->is_moving);
+    assert_true(store_is_moving(o));
     assert_false(smooth_step(&f->c, &f->s, o, 0, 1e-3, 2));
     assert_true(same_components(o->shown, quat_z(0.5e-6)));
 }
@@ -260,7 +262,7 @@ static void the_same_target_again_does_not_move_the_object(void **state)
     struct store_object *o = object(f, "a");
     set(f, o, quat_z(1), 0, 1);
     set(f, o, quat_z(1), 0, 2);
-    assert_false(o->is_moving);
+    assert_false(store_is_moving(o));
     assert_int_equal(o->shown_tick, 1);
     assert_int_equal(o->updates, 2);
 }
@@ -324,7 +326,7 @@ static void snap_shows_the_target_at_once(void **state)
     apply(f, o, SMOOTH_SET, quat_z(2), MSG_MODE_DEFAULT, false, 0.5, 2);
     assert_int_equal(o->mode, MSG_MODE_SNAP); /* DEFAULT keeps the object's mode */
     assert_true(same_components(o->shown, quat_z(2)));
-    assert_false(o->is_moving);
+    assert_false(store_is_moving(o));
     assert_int_equal(o->shown_tick, 2);
 }
 
@@ -335,10 +337,10 @@ static void teleport_jumps_in_follow_mode(void **state)
     set(f, o, quat_identity(), 0, 1);
     set(f, o, quat_z(1), 0, 1);
     smooth_step(&f->c, &f->s, o, 0, 0.01, 2);
-    assert_true(o->is_moving);
+    assert_true(store_is_moving(o));
     apply(f, o, SMOOTH_SET, quat_z(-2), MSG_MODE_DEFAULT, true, 0.02, 3);
     assert_true(same_components(o->shown, quat_z(-2)));
-    assert_false(o->is_moving);
+    assert_false(store_is_moving(o));
     assert_int_equal(o->shown_tick, 3);
     assert_int_equal(o->mode, MSG_MODE_FOLLOW);
 }
@@ -367,7 +369,7 @@ static void a_rotate_of_a_new_object_starts_from_identity(void **state)
     apply(f, o, SMOOTH_ROTATE_LOCAL, quat_z(0.7), MSG_MODE_DEFAULT, false, 0, 1);
     assert_rot_near(o->target, quat_z(0.7), 1e-15);
     assert_rot_near(o->shown, quat_z(0.7), 1e-15);
-    assert_false(o->is_moving);
+    assert_false(store_is_moving(o));
 }
 
 static void a_new_object_takes_the_configured_default_mode(void **state)
@@ -379,7 +381,7 @@ static void a_new_object_takes_the_configured_default_mode(void **state)
     assert_int_equal(o->mode, MSG_MODE_SNAP);
     apply(f, o, SMOOTH_SET, quat_z(1), MSG_MODE_FOLLOW, false, 0, 2);
     assert_int_equal(o->mode, MSG_MODE_FOLLOW); /* a mode in the request sticks */
-    assert_true(o->is_moving);
+    assert_true(store_is_moving(o));
     set(f, o, quat_z(2), 0, 2);
     assert_int_equal(o->mode, MSG_MODE_FOLLOW);
 }
@@ -393,7 +395,7 @@ static void a_step_in_snap_mode_settles_a_moving_object(void **state)
     smooth_step(&f->c, &f->s, o, 0, 0.01, 2);
     apply(f, o, SMOOTH_SET, quat_z(1), MSG_MODE_SNAP, false, 0.01, 3);
     assert_true(same_components(o->shown, quat_z(1)));
-    assert_false(o->is_moving);
+    assert_false(store_is_moving(o));
 }
 
 static void interp_shows_the_slerp_at_now_minus_the_delay(void **state)
@@ -403,7 +405,7 @@ static void interp_shows_the_slerp_at_now_minus_the_delay(void **state)
     apply(f, o, SMOOTH_SET, quat_z(0), MSG_MODE_INTERP, false, 1.0, 1);
     apply(f, o, SMOOTH_SET, quat_z(1), MSG_MODE_DEFAULT, false, 1.5, 2);
     assert_int_equal(o->mode, MSG_MODE_INTERP);
-    assert_true(o->is_moving);
+    assert_true(store_is_moving(o));
     assert_rot_near(o->target, quat_z(1), 1e-15); /* target: the newest sample */
     /* At now = 1.3 the render time is 1.2: 40 % of the way from 1.0 to 1.5. */
     assert_true(smooth_step(&f->c, &f->s, o, 1.3, 1 / 60.0, 3));
@@ -412,7 +414,7 @@ static void interp_shows_the_slerp_at_now_minus_the_delay(void **state)
     /* Once the render time reaches the newest sample it holds there and settles. */
     assert_false(smooth_step(&f->c, &f->s, o, 1.6, 1 / 60.0, 4));
     assert_rot_near(o->shown, quat_z(1), 1e-15);
-    assert_false(o->is_moving);
+    assert_false(store_is_moving(o));
 }
 
 static void interp_renders_a_fast_sender_at_the_configured_delay(void **state)
@@ -426,7 +428,7 @@ static void interp_renders_a_fast_sender_at_the_configured_delay(void **state)
         double now = i * 0.001;
         u.q = quat_z(now);
         u.sample_t = now;
-        assert_int_equal(smooth_apply(&f->c, &f->s, o, &u, now, tick + 1), MSG_OK);
+        assert_int_equal(smooth_apply(&f->c, &f->s, o, &u, now, tick + 1), 0);
         if (now >= next_tick) {
             smooth_step(&f->c, &f->s, o, now, 1.0 / 60, ++tick);
             next_tick += 1.0 / 60;
@@ -445,9 +447,9 @@ static void interp_uses_the_samples_time_not_the_arrival_order(void **state)
     for (int i = 0; i < 3; i++) {
         u.q = quat_z(t[i]);
         u.sample_t = t[i];
-        assert_int_equal(smooth_apply(&f->c, &f->s, o, &u, 3.0, 1), MSG_OK);
+        assert_int_equal(smooth_apply(&f->c, &f->s, o, &u, 3.0, 1), 0);
     }
-    assert_int_equal(interp_count(o->ring), 3);
+    assert_int_equal(interp_count(o->history), 3);
     assert_rot_near(o->target, quat_z(3.0), 1e-15);
     smooth_step(&f->c, &f->s, o, 2.6, 0.01, 2); /* render time 2.5 */
     assert_rot_near(o->shown, quat_z(2.5), 1e-12);
@@ -472,8 +474,8 @@ static void switching_to_interp_blends_from_the_shown_orientation(void **state)
     struct store_object *o = object(f, "a");
     set(f, o, quat_z(0.5), 0, 1);
     apply(f, o, SMOOTH_SET, quat_z(1.5), MSG_MODE_INTERP, false, 10.0, 2);
-    /* The ring was seeded with shown at render time 9.9, the new sample sits at 10. */
-    assert_int_equal(interp_count(o->ring), 2);
+    /* The history was seeded with shown at render time 9.9, the new sample sits at 10. */
+    assert_int_equal(interp_count(o->history), 2);
     smooth_step(&f->c, &f->s, o, 10.0, 0.01, 3);
     assert_rot_near(o->shown, quat_z(0.5), 1e-12);
     smooth_step(&f->c, &f->s, o, 10.05, 0.01, 4);
@@ -487,9 +489,9 @@ static void teleport_in_interp_restarts_the_ring(void **state)
     apply(f, o, SMOOTH_SET, quat_z(0), MSG_MODE_INTERP, false, 1.0, 1);
     apply(f, o, SMOOTH_SET, quat_z(1), MSG_MODE_DEFAULT, false, 1.1, 1);
     apply(f, o, SMOOTH_SET, quat_z(-2), MSG_MODE_DEFAULT, true, 1.2, 2);
-    assert_int_equal(interp_count(o->ring), 1);
+    assert_int_equal(interp_count(o->history), 1);
     assert_true(same_components(o->shown, quat_z(-2)));
-    assert_false(o->is_moving);
+    assert_false(store_is_moving(o));
 }
 
 static void a_teleport_in_interp_is_not_undone_by_a_reordered_older_sample(void **state)
@@ -499,8 +501,8 @@ static void a_teleport_in_interp_is_not_undone_by_a_reordered_older_sample(void 
     apply(f, o, SMOOTH_SET, quat_z(0), MSG_MODE_INTERP, false, 1.0, 1);
     apply(f, o, SMOOTH_SET, quat_z(3), MSG_MODE_DEFAULT, true, 2.0, 2); /* respawn at t = 2 */
     struct smooth_update late = {.op = SMOOTH_SET, .q = quat_z(0.5), .sample_t = 1.9};
-    assert_int_equal(smooth_apply(&f->c, &f->s, o, &late, 2.01, 2), MSG_ERR_STALE);
-    assert_int_equal(interp_count(o->ring), 1);
+    assert_int_equal(smooth_apply(&f->c, &f->s, o, &late, 2.01, 2), UV_EALREADY);
+    assert_int_equal(interp_count(o->history), 1);
     smooth_step(&f->c, &f->s, o, 2.02, 0.01, 3); /* render time 1.92: before the teleport */
     assert_rot_near(o->shown, quat_z(3), 1e-15);
     assert_rot_near(o->target, quat_z(3), 1e-15);
@@ -523,9 +525,9 @@ static struct snapshot snapshot_of(const struct store_object *o)
                          .shown = o->shown,
                          .updated = o->updated,
                          .updates = o->updates,
-                         .samples = o->ring ? interp_count(o->ring) : 0,
+                         .samples = o->history ? interp_count(o->history) : 0,
                          .mode = o->mode,
-                         .moving = o->is_moving,
+                         .moving = store_is_moving(o),
                          .shown_tick = o->shown_tick};
     return n;
 }
@@ -552,17 +554,17 @@ static void a_duplicate_time_interp_sample_is_stale_and_does_not_touch_the_objec
     assert_ptr_equal(store_oldest(&f->s), a);
     struct snapshot before = snapshot_of(a);
     struct smooth_update dup = {.op = SMOOTH_SET, .q = quat_z(-1), .sample_t = 1.5};
-    assert_int_equal(smooth_apply(&f->c, &f->s, a, &dup, 3.0, 4), MSG_ERR_STALE);
+    assert_int_equal(smooth_apply(&f->c, &f->s, a, &dup, 3.0, 4), UV_EALREADY);
     assert_same_snapshot(snapshot_of(a), before);
     assert_ptr_equal(store_oldest(&f->s), a); /* not moved to the LRU's newest end: no TTL reset */
     /* a rotate at a held time composes nothing either */
     struct smooth_update rot = {.op = SMOOTH_ROTATE_WORLD, .q = quat_z(0.5), .sample_t = 1.0};
-    assert_int_equal(smooth_apply(&f->c, &f->s, a, &rot, 3.0, 4), MSG_ERR_STALE);
+    assert_int_equal(smooth_apply(&f->c, &f->s, a, &rot, 3.0, 4), UV_EALREADY);
     assert_same_snapshot(snapshot_of(a), before);
 }
 
 static void
-a_sample_older_than_a_full_interp_ring_is_stale_and_does_not_touch_the_object(void **state)
+a_sample_older_than_a_full_interp_history_is_stale_and_does_not_touch_the_object(void **state)
 {
     struct fixture *f = *state;
     struct store_object *o = object(f, "a");
@@ -570,13 +572,13 @@ a_sample_older_than_a_full_interp_ring_is_stale_and_does_not_touch_the_object(vo
     for (int i = 0; i < INTERP_CAP; i++) { /* render time 0.9: every sample is still needed */
         u.q = quat_z(i);
         u.sample_t = 1.0 + 0.01 * i;
-        assert_int_equal(smooth_apply(&f->c, &f->s, o, &u, 1.0, 1), MSG_OK);
+        assert_int_equal(smooth_apply(&f->c, &f->s, o, &u, 1.0, 1), 0);
     }
-    assert_int_equal(interp_count(o->ring), INTERP_CAP);
+    assert_int_equal(interp_count(o->history), INTERP_CAP);
     struct snapshot before = snapshot_of(o);
     u.q = quat_z(9);
     u.sample_t = 0.95;
-    assert_int_equal(smooth_apply(&f->c, &f->s, o, &u, 1.05, 2), MSG_ERR_STALE);
+    assert_int_equal(smooth_apply(&f->c, &f->s, o, &u, 1.05, 2), UV_EALREADY);
     assert_same_snapshot(snapshot_of(o), before);
 }
 
@@ -595,7 +597,7 @@ static void a_tick_steps_only_the_moving_objects(void **state)
     assert_int_equal(smooth_tick(&f->c, &f->s, 1 / 60.0, 1 / 60.0, 2), 10);
     for (uint32_t i = 0; i < store_count(&f->s); i++) {
         struct store_object *o = store_at(&f->s, i);
-        assert_int_equal(o->shown_tick, o->is_moving ? 2 : 1); /* settled ones untouched */
+        assert_int_equal(o->shown_tick, store_is_moving(o) ? 2 : 1); /* settled ones untouched */
     }
     /* Run until all settle: each leaves the list, none is stepped again. */
     uint64_t tick = 2;
@@ -604,7 +606,7 @@ static void a_tick_steps_only_the_moving_objects(void **state)
     assert_int_equal(smooth_tick(&f->c, &f->s, 0, 1 / 60.0, ++tick), 0);
     int newest = 0;
     for (struct store_object *o = store_changed_newest(&f->s); o && o->shown_tick >= tick - 1;
-         o = store_changed_older(o))
+         o = store_changed_older(&f->s, o))
         newest++;
     assert_int_equal(newest, 10); /* the settling snaps were the last changes */
 }
@@ -634,8 +636,8 @@ static void random_updates_and_ticks_keep_every_invariant(void **state)
             uint32_t moving = 0;
             for (uint32_t i = 0; i < store_count(&f->s); i++) {
                 const struct store_object *o = store_at(&f->s, i);
-                moving += o->is_moving;
-                if (!o->is_moving)
+                moving += store_is_moving(o);
+                if (!store_is_moving(o))
                     assert_true(same_components(o->shown, o->target));
                 assert_true(fabs(quat_norm(o->shown) - 1) < 1e-12);
                 assert_true(fabs(quat_norm(o->target) - 1) < 1e-12);
@@ -644,7 +646,7 @@ static void random_updates_and_ticks_keep_every_invariant(void **state)
             assert_int_equal(moving, store_moving_count(&f->s));
             uint64_t last = UINT64_MAX;
             for (const struct store_object *o = store_changed_newest(&f->s); o;
-                 o = store_changed_older(o)) {
+                 o = store_changed_older(&f->s, o)) {
                 assert_true(o->shown_tick <= last);
                 last = o->shown_tick;
             }
@@ -664,12 +666,12 @@ static void random_updates_and_ticks_keep_every_invariant(void **state)
             .sample_t = now - 0.2 * rng_unit(&g), /* late and reordered samples too */
         };
         struct snapshot before = snapshot_of(o);
-        enum msg_err e = smooth_apply(&f->c, &f->s, o, &u, now, tick + 1);
-        if (e == MSG_ERR_STALE) { /* a reordered interp sample the ring dropped */
+        int e = smooth_apply(&f->c, &f->s, o, &u, now, tick + 1);
+        if (e == UV_EALREADY) { /* a reordered interp sample the history dropped */
             assert_int_equal(o->mode, MSG_MODE_INTERP);
             assert_same_snapshot(snapshot_of(o), before);
         } else {
-            assert_int_equal(e, MSG_OK);
+            assert_int_equal(e, 0);
         }
     }
 }
@@ -708,7 +710,7 @@ int main(void)
         T(teleport_in_interp_restarts_the_ring),
         T(a_teleport_in_interp_is_not_undone_by_a_reordered_older_sample),
         T(a_duplicate_time_interp_sample_is_stale_and_does_not_touch_the_object),
-        T(a_sample_older_than_a_full_interp_ring_is_stale_and_does_not_touch_the_object),
+        T(a_sample_older_than_a_full_interp_history_is_stale_and_does_not_touch_the_object),
         T(a_tick_steps_only_the_moving_objects),
         T(random_updates_and_ticks_keep_every_invariant),
 #undef T

@@ -1,9 +1,10 @@
 /* tests/unit/daemon/test_source.c: the per-source table (daemon/source.h): exact-address keys,
- * LRU eviction at max_sources, growth, the token bucket, the rate_limited error pacing, and the
- * sender-clock offset window. */
+ * (their canonical bytes are test_netaddr.c's), LRU eviction at max_sources, growth, the token
+ * bucket, the rate_limited error pacing, and the sender-clock offset window. */
 #include "testutil.h"
 
 #include <string.h>
+#include <uv.h>
 
 #include "source.h"
 
@@ -11,32 +12,10 @@ static void init_rejects_zero_sources_and_a_non_finite_rate(void **state)
 {
     (void)state;
     struct source_table t;
-    assert_int_equal(source_table_init(&t, 0, 10), -1);
-    assert_int_equal(source_table_init(&t, 10, NAN), -1);
-    assert_int_equal(source_table_init(&t, 10, INFINITY), -1);
+    assert_int_equal(source_table_init(&t, 0, 10), UV_EINVAL);
+    assert_int_equal(source_table_init(&t, 10, NAN), UV_EINVAL);
+    assert_int_equal(source_table_init(&t, 10, INFINITY), UV_EINVAL);
     source_table_close(&t);
-}
-
-static void addresses_become_comparable_bytes(void **state)
-{
-    (void)state;
-    struct source_addr a, b;
-    struct sockaddr_in x = v4("127.0.0.1", 5000), y = v4("127.0.0.1", 5000);
-    memset(x.sin_zero, 0x55, sizeof x.sin_zero); /* padding must not matter */
-    assert_true(source_addr_from_sockaddr(SA(x), &a));
-    assert_true(source_addr_from_sockaddr(SA(y), &b));
-    assert_memory_equal(&a, &b, sizeof a);
-    assert_int_equal(a.family, AF_INET);
-    assert_int_equal(a.port, htons(5000));
-    struct sockaddr_in6 z = v6("::1", 5000);
-    z.sin6_scope_id = 3;
-    assert_true(source_addr_from_sockaddr(SA(z), &a));
-    assert_int_equal(a.family, AF_INET6);
-    assert_int_equal(a.scope, 3);
-    struct sockaddr other = {.sa_family = AF_UNIX};
-    assert_false(source_addr_from_sockaddr(&other, &a));
-    assert_false(source_addr_from_sockaddr(NULL, &a));
-    assert_int_equal(a.family, 0); /* zeroed on failure */
 }
 
 static void the_same_address_finds_the_same_source(void **state)
@@ -47,29 +26,17 @@ static void the_same_address_finds_the_same_source(void **state)
     struct sockaddr_in port = v4("127.0.0.1", 4001), host = v4("127.0.0.2", 4000);
     struct sockaddr_in6 six = v6("::ffff:127.0.0.1", 4000); /* v4-mapped is another address */
     assert_int_equal(source_table_init(&t, 100, 10), 0);
-    struct source *s = source_lookup_or_add(&t, SA(a), 0);
+    struct source *s = source_lookup_or_add(&t, NA(a), 0);
     assert_non_null(s);
     assert_true(s->key != 0);
-    assert_ptr_equal(source_lookup_or_add(&t, SA(a2), 1), s);
+    assert_ptr_equal(source_lookup_or_add(&t, NA(a2), 1), s);
     assert_int_equal(source_count(&t), 1);
-    struct source *sp = source_lookup_or_add(&t, SA(port), 0);
-    struct source *sh = source_lookup_or_add(&t, SA(host), 0);
-    struct source *s6 = source_lookup_or_add(&t, SA(six), 0);
+    struct source *sp = source_lookup_or_add(&t, NA(port), 0);
+    struct source *sh = source_lookup_or_add(&t, NA(host), 0);
+    struct source *s6 = source_lookup_or_add(&t, NA(six), 0);
     assert_true(sp != s && sh != s && s6 != s && sp != sh && s6 != sp && s6 != sh);
     assert_true(sp->key != s->key && sh->key != s->key && s6->key != s->key);
     assert_int_equal(source_count(&t), 4);
-    source_table_close(&t);
-}
-
-static void an_unsupported_family_gets_no_source(void **state)
-{
-    (void)state;
-    struct source_table t;
-    struct sockaddr other = {.sa_family = AF_UNIX};
-    assert_int_equal(source_table_init(&t, 10, 10), 0);
-    assert_null(source_lookup_or_add(&t, &other, 0));
-    assert_null(source_lookup_or_add(&t, NULL, 0));
-    assert_int_equal(source_count(&t), 0);
     source_table_close(&t);
 }
 
@@ -80,20 +47,20 @@ static void a_full_table_forgets_the_least_recently_seen_source(void **state)
     struct sockaddr_in a = v4("10.0.0.1", 1), b = v4("10.0.0.2", 1), c = v4("10.0.0.3", 1),
                        d = v4("10.0.0.4", 1);
     assert_int_equal(source_table_init(&t, 3, 2), 0);
-    struct source *sa = source_lookup_or_add(&t, SA(a), 0);
-    uint64_t key_b = source_lookup_or_add(&t, SA(b), 0)->key;
-    source_lookup_or_add(&t, SA(c), 0);
+    struct source *sa = source_lookup_or_add(&t, NA(a), 0);
+    uint64_t key_b = source_lookup_or_add(&t, NA(b), 0)->key;
+    source_lookup_or_add(&t, NA(c), 0);
     assert_true(source_take_token(&t, sa, 0));
     assert_true(source_take_token(&t, sa, 0));
     assert_false(source_take_token(&t, sa, 0));               /* a is out of tokens */
-    assert_ptr_equal(source_lookup_or_add(&t, SA(a), 1), sa); /* a seen again: b is oldest */
-    struct source *sd = source_lookup_or_add(&t, SA(d), 1);
+    assert_ptr_equal(source_lookup_or_add(&t, NA(a), 1), sa); /* a seen again: b is oldest */
+    struct source *sd = source_lookup_or_add(&t, NA(d), 1);
     assert_non_null(sd);
     assert_int_equal(source_count(&t), 3);
-    assert_ptr_equal(source_lookup_or_add(&t, SA(a), 1), sa); /* a survived, bucket kept: */
+    assert_ptr_equal(source_lookup_or_add(&t, NA(a), 1), sa); /* a survived, bucket kept: */
     assert_false(source_take_token(&t, sa, 0));               /* still empty at time 0 */
     /* b comes back as new (evicting c, now the oldest), with a full bucket and the same key. */
-    struct source *sb = source_lookup_or_add(&t, SA(b), 1);
+    struct source *sb = source_lookup_or_add(&t, NA(b), 1);
     assert_int_equal(sb->key, key_b);
     assert_true(source_take_token(&t, sb, 1));
     assert_true(source_take_token(&t, sb, 1));
@@ -110,13 +77,13 @@ static void the_index_grows_and_keeps_every_source_findable(void **state)
     assert_int_equal(source_table_init(&t, n, 10), 0);
     for (uint32_t i = 0; i < n; i++) {
         struct sockaddr_in a = v4("192.168.0.1", (uint16_t)(1000 + i));
-        seen[i] = source_lookup_or_add(&t, SA(a), i);
+        seen[i] = source_lookup_or_add(&t, NA(a), i);
         assert_non_null(seen[i]);
     }
-    assert_true(t.nbuckets >= n * 4 / 3);
+    assert_true(t.index.size[htab_growing(&t.index) ? 1 : 0] >= n * 4 / 3);
     for (uint32_t i = 0; i < n; i++) {
         struct sockaddr_in a = v4("192.168.0.1", (uint16_t)(1000 + i));
-        assert_ptr_equal(source_lookup_or_add(&t, SA(a), n), seen[i]);
+        assert_ptr_equal(source_lookup_or_add(&t, NA(a), n), seen[i]);
     }
     assert_int_equal(source_count(&t), n);
     source_table_close(&t);
@@ -134,7 +101,7 @@ static void a_spoofing_flood_never_grows_the_table_past_its_limit(void **state)
         a.sin_family = AF_INET;
         a.sin_port = (uint16_t)rng_next(&g);
         a.sin_addr.s_addr = (uint32_t)rng_next(&g);
-        assert_non_null(source_lookup_or_add(&t, SA(a), i));
+        assert_non_null(source_lookup_or_add(&t, NA(a), i));
         assert_true(source_count(&t) <= 64);
     }
     assert_int_equal(source_count(&t), 64);
@@ -147,7 +114,7 @@ static void the_bucket_allows_a_seconds_burst_then_engages(void **state)
     struct source_table t;
     struct sockaddr_in a = v4("127.0.0.1", 9);
     assert_int_equal(source_table_init(&t, 10, 100), 0);
-    struct source *s = source_lookup_or_add(&t, SA(a), 5.0);
+    struct source *s = source_lookup_or_add(&t, NA(a), 5.0);
     for (int i = 0; i < 100; i++)
         assert_true(source_take_token(&t, s, 5.0));
     assert_false(source_take_token(&t, s, 5.0));
@@ -161,7 +128,7 @@ static void the_bucket_refills_at_the_rate_and_releases(void **state)
     struct source_table t;
     struct sockaddr_in a = v4("127.0.0.1", 9);
     assert_int_equal(source_table_init(&t, 10, 100), 0);
-    struct source *s = source_lookup_or_add(&t, SA(a), 0);
+    struct source *s = source_lookup_or_add(&t, NA(a), 0);
     while (source_take_token(&t, s, 0))
         ;
     assert_false(source_take_token(&t, s, 0.005)); /* half a token */
@@ -184,7 +151,7 @@ static void a_clock_that_goes_back_refills_nothing(void **state)
     struct source_table t;
     struct sockaddr_in a = v4("127.0.0.1", 9);
     assert_int_equal(source_table_init(&t, 10, 2), 0);
-    struct source *s = source_lookup_or_add(&t, SA(a), 10.0);
+    struct source *s = source_lookup_or_add(&t, NA(a), 10.0);
     assert_true(source_take_token(&t, s, 10.0));
     assert_true(source_take_token(&t, s, 10.0));
     assert_false(source_take_token(&t, s, 5.0));
@@ -199,7 +166,7 @@ static void a_rate_of_zero_means_no_limit(void **state)
     struct source_table t;
     struct sockaddr_in a = v4("127.0.0.1", 9);
     assert_int_equal(source_table_init(&t, 10, 0), 0);
-    struct source *s = source_lookup_or_add(&t, SA(a), 0);
+    struct source *s = source_lookup_or_add(&t, NA(a), 0);
     for (int i = 0; i < 100000; i++)
         assert_true(source_take_token(&t, s, 0));
     source_table_close(&t);
@@ -211,7 +178,7 @@ static void a_rate_below_one_still_allows_one_datagram(void **state)
     struct source_table t;
     struct sockaddr_in a = v4("127.0.0.1", 9);
     assert_int_equal(source_table_init(&t, 10, 0.5), 0);
-    struct source *s = source_lookup_or_add(&t, SA(a), 0);
+    struct source *s = source_lookup_or_add(&t, NA(a), 0);
     assert_true(source_take_token(&t, s, 0));
     assert_false(source_take_token(&t, s, 1.0));
     assert_true(source_take_token(&t, s, 2.0));
@@ -224,7 +191,7 @@ static void the_rate_error_goes_out_at_most_once_a_second(void **state)
     struct source_table t;
     struct sockaddr_in a = v4("127.0.0.1", 9);
     assert_int_equal(source_table_init(&t, 10, 10), 0);
-    struct source *s = source_lookup_or_add(&t, SA(a), 0);
+    struct source *s = source_lookup_or_add(&t, NA(a), 0);
     assert_true(source_may_send_rate_error(s, 3.0));
     assert_false(source_may_send_rate_error(s, 3.0));
     assert_false(source_may_send_rate_error(s, 3.999));
@@ -240,7 +207,7 @@ static void without_a_clock_estimate_the_arrival_time_is_used(void **state)
     struct source_table t;
     struct sockaddr_in a = v4("127.0.0.1", 9);
     assert_int_equal(source_table_init(&t, 10, 10), 0);
-    struct source *s = source_lookup_or_add(&t, SA(a), 0);
+    struct source *s = source_lookup_or_add(&t, NA(a), 0);
     assert_true(source_to_daemon_time(s, 123.0, 50.0) == 50.0);
     source_observe_clock(s, NAN, 50.0); /* ignored */
     source_observe_clock(s, 1.0, INFINITY);
@@ -256,7 +223,7 @@ static void the_least_delayed_datagram_sets_the_offset(void **state)
     struct source_table t;
     struct sockaddr_in a = v4("127.0.0.1", 9);
     assert_int_equal(source_table_init(&t, 10, 10), 0);
-    struct source *s = source_lookup_or_add(&t, SA(a), 0);
+    struct source *s = source_lookup_or_add(&t, NA(a), 0);
     /* Sender clock = daemon clock - 1000; network delay 5, 2, 9 ms. */
     source_observe_clock(s, 0.000, 1000.005);
     source_observe_clock(s, 0.100, 1000.102);
@@ -285,7 +252,7 @@ static void a_repeated_sender_time_maps_to_the_same_daemon_time(void **state)
         found++;
         struct source_table tab;
         assert_int_equal(source_table_init(&tab, 10, 10), 0);
-        struct source *s = source_lookup_or_add(&tab, SA(a), arrival);
+        struct source *s = source_lookup_or_add(&tab, NA(a), arrival);
         source_observe_clock(s, t, arrival);
         double first = source_to_daemon_time(s, t, arrival);
         source_observe_clock(s, t, arrival + 0.01);
@@ -303,7 +270,7 @@ static void the_offset_window_forgets_old_minima(void **state)
     struct source_table t;
     struct sockaddr_in a = v4("127.0.0.1", 9);
     assert_int_equal(source_table_init(&t, 10, 10), 0);
-    struct source *s = source_lookup_or_add(&t, SA(a), 0);
+    struct source *s = source_lookup_or_add(&t, NA(a), 0);
     source_observe_clock(s, 0.0, 100.0); /* offset 100 at second 100 */
     /* The sender's clock jumps back by 50 s: offset 150 from now on. */
     for (int i = 1; i <= 10; i++) {
@@ -325,19 +292,17 @@ static void close_accepts_null_and_a_closed_table(void **state)
     struct sockaddr_in a = v4("127.0.0.1", 9);
     source_table_close(NULL);
     assert_int_equal(source_table_init(&t, 10, 10), 0);
-    source_lookup_or_add(&t, SA(a), 0);
+    source_lookup_or_add(&t, NA(a), 0);
     source_table_close(&t);
     source_table_close(&t);
-    assert_null(source_lookup_or_add(&t, SA(a), 0));
+    assert_null(source_lookup_or_add(&t, NA(a), 0));
 }
 
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(init_rejects_zero_sources_and_a_non_finite_rate),
-        cmocka_unit_test(addresses_become_comparable_bytes),
         cmocka_unit_test(the_same_address_finds_the_same_source),
-        cmocka_unit_test(an_unsupported_family_gets_no_source),
         cmocka_unit_test(a_full_table_forgets_the_least_recently_seen_source),
         cmocka_unit_test(the_index_grows_and_keeps_every_source_findable),
         cmocka_unit_test(a_spoofing_flood_never_grows_the_table_past_its_limit),

@@ -5,15 +5,19 @@
 #include <stdio.h>
 #include <string.h>
 
+#include <uv.h>
+
 #include "interp.h"
-#include "serial.h"
 #include "store.h"
+
+/* Half the serial space (RFC 1982): this far apart is neither newer nor older. */
+#define SERIAL_HALF UINT32_C(0x80000000)
 
 static struct store_object *create(struct store *s, const char *name, double now)
 {
     struct store_object *o = NULL;
     bool created = false;
-    assert_int_equal(store_get_or_create(s, name, strlen(name), now, &o, &created), MSG_OK);
+    assert_int_equal(store_get_or_create(s, name, strlen(name), now, &o, &created), 0);
     assert_true(created);
     return o;
 }
@@ -27,21 +31,21 @@ static void check_invariants(const struct store *s)
         assert_non_null(o);
         assert_int_equal(o->index, i);
         assert_ptr_equal(store_find(s, o->name, o->name_len), o);
-        moving += o->is_moving;
+        moving += store_is_moving(o);
     }
     assert_null(store_at(s, n));
-    for (struct store_object *o = store_moving_first(s); o; o = store_moving_next(o))
-        assert_true(o->is_moving), moving--;
+    for (struct store_object *o = store_moving_first(s); o; o = store_moving_next(s, o))
+        assert_true(store_is_moving(o)), moving--;
     assert_int_equal(moving, 0);
     double last = -INFINITY;
-    for (struct store_object *o = store_oldest(s); o; o = store_lru_newer(o)) {
+    for (struct store_object *o = store_oldest(s); o; o = store_lru_newer(s, o)) {
         assert_true(o->updated >= last);
         last = o->updated;
         lru++;
     }
     assert_int_equal(lru, n);
     uint64_t tick = UINT64_MAX;
-    for (struct store_object *o = store_changed_newest(s); o; o = store_changed_older(o)) {
+    for (struct store_object *o = store_changed_newest(s); o; o = store_changed_older(s, o)) {
         assert_true(o->shown_tick != 0 && o->shown_tick <= tick);
         tick = o->shown_tick;
     }
@@ -51,7 +55,7 @@ static void init_rejects_a_zero_object_limit(void **state)
 {
     (void)state;
     struct store s;
-    assert_int_equal(store_init(&s, 0), MSG_ERR_BAD_VALUE);
+    assert_int_equal(store_init(&s, 0), UV_EINVAL);
     store_close(&s);
 }
 
@@ -59,7 +63,7 @@ static void a_new_store_is_empty(void **state)
 {
     (void)state;
     struct store s;
-    assert_int_equal(store_init(&s, 10), MSG_OK);
+    assert_int_equal(store_init(&s, 10), 0);
     assert_int_equal(store_count(&s), 0);
     assert_int_equal(store_moving_count(&s), 0);
     assert_null(store_find(&s, "a", 1));
@@ -76,8 +80,8 @@ static void a_created_object_is_found_and_starts_at_identity(void **state)
     struct store s;
     struct store_object *o, *again;
     bool created;
-    assert_int_equal(store_init(&s, 10), MSG_OK);
-    assert_int_equal(store_get_or_create(&s, "arm/wrist", 9, 5.5, &o, &created), MSG_OK);
+    assert_int_equal(store_init(&s, 10), 0);
+    assert_int_equal(store_get_or_create(&s, "arm/wrist", 9, 5.5, &o, &created), 0);
     assert_true(created);
     assert_string_equal(o->name, "arm/wrist");
     assert_int_equal(o->name_len, 9);
@@ -87,10 +91,10 @@ static void a_created_object_is_found_and_starts_at_identity(void **state)
     assert_int_equal(o->updates, 0);
     assert_int_equal(o->shown_tick, 0);
     assert_int_equal(o->mode, MSG_MODE_FOLLOW);
-    assert_false(o->is_moving);
-    assert_null(o->ring);
+    assert_false(store_is_moving(o));
+    assert_null(o->history);
     assert_ptr_equal(store_find(&s, "arm/wrist", 9), o);
-    assert_int_equal(store_get_or_create(&s, "arm/wrist", 9, 6.0, &again, &created), MSG_OK);
+    assert_int_equal(store_get_or_create(&s, "arm/wrist", 9, 6.0, &again, &created), 0);
     assert_false(created);
     assert_ptr_equal(again, o);
     assert_true(o->updated == 5.5); /* finding is not an update */
@@ -103,7 +107,7 @@ static void names_are_compared_by_length_and_bytes(void **state)
 {
     (void)state;
     struct store s;
-    assert_int_equal(store_init(&s, 10), MSG_OK);
+    assert_int_equal(store_init(&s, 10), 0);
     struct store_object *ab = create(&s, "ab", 0), *abc = create(&s, "abc", 0);
     assert_ptr_not_equal(ab, abc);
     assert_ptr_equal(store_find(&s, "abc", 2), ab); /* only len bytes count, no NUL needed */
@@ -121,13 +125,12 @@ static void names_of_zero_or_more_than_64_bytes_are_refused(void **state)
     bool created;
     char name[STORE_NAME_MAX + 2];
     memset(name, 'n', sizeof name);
-    assert_int_equal(store_init(&s, 10), MSG_OK);
-    assert_int_equal(store_get_or_create(&s, name, 0, 0, &o, &created), MSG_ERR_BAD_NAME);
-    assert_int_equal(store_get_or_create(&s, name, STORE_NAME_MAX + 1, 0, &o, &created),
-                     MSG_ERR_BAD_NAME);
+    assert_int_equal(store_init(&s, 10), 0);
+    assert_int_equal(store_get_or_create(&s, name, 0, 0, &o, &created), UV_EINVAL);
+    assert_int_equal(store_get_or_create(&s, name, STORE_NAME_MAX + 1, 0, &o, &created), UV_EINVAL);
     assert_null(store_find(&s, name, 0));
     assert_null(store_find(&s, name, STORE_NAME_MAX + 1));
-    assert_int_equal(store_get_or_create(&s, name, STORE_NAME_MAX, 0, &o, &created), MSG_OK);
+    assert_int_equal(store_get_or_create(&s, name, STORE_NAME_MAX, 0, &o, &created), 0);
     assert_true(created);
     assert_int_equal(o->name_len, STORE_NAME_MAX);
     assert_int_equal(o->name[STORE_NAME_MAX], '\0');
@@ -136,20 +139,26 @@ static void names_of_zero_or_more_than_64_bytes_are_refused(void **state)
     store_close(&s);
 }
 
+/* The buckets the index has, counting the larger array while it grows (htab.h). */
+static uint32_t buckets(const struct store *s)
+{
+    return htab_growing(&s->index) ? s->index.size[1] : s->index.size[0];
+}
+
 static void the_index_grows_and_keeps_every_object_findable(void **state)
 {
     (void)state;
     struct store s;
     char name[32];
     const uint32_t n = 20000;
-    assert_int_equal(store_init(&s, n), MSG_OK);
-    assert_int_equal(s.nbuckets, STORE_INDEX_MIN);
+    assert_int_equal(store_init(&s, n), 0);
+    assert_int_equal(buckets(&s), STORE_INDEX_MIN);
     for (uint32_t i = 0; i < n; i++) {
         snprintf(name, sizeof name, "obj-%u", i);
         create(&s, name, i);
-        assert_true(s.count <= s.nbuckets / 4 * 3); /* load kept at or below 3/4 */
+        assert_true(s.count <= buckets(&s) / 4 * 3); /* load kept at or below 3/4 */
     }
-    assert_true(s.nbuckets >= n * 4 / 3);
+    assert_true(buckets(&s) >= n * 4 / 3);
     for (uint32_t i = 0; i < n; i++) {
         snprintf(name, sizeof name, "obj-%u", i);
         struct store_object *o = store_find(&s, name, strlen(name));
@@ -166,19 +175,19 @@ static void the_object_limit_allows_exactly_max_objects(void **state)
     struct store s;
     struct store_object *o;
     bool created = true;
-    assert_int_equal(store_init(&s, 3), MSG_OK);
+    assert_int_equal(store_init(&s, 3), 0);
     struct store_object *a = create(&s, "a", 0);
     create(&s, "b", 0);
     create(&s, "c", 0);
-    assert_int_equal(store_get_or_create(&s, "d", 1, 0, &o, &created), MSG_ERR_TOO_MANY_OBJECTS);
+    assert_int_equal(store_get_or_create(&s, "d", 1, 0, &o, &created), UV_ENOSPC);
     assert_false(created);
     assert_int_equal(store_count(&s), 3);
     assert_null(store_find(&s, "d", 1));
     /* Existing names are still served at the limit. */
-    assert_int_equal(store_get_or_create(&s, "b", 1, 0, &o, &created), MSG_OK);
+    assert_int_equal(store_get_or_create(&s, "b", 1, 0, &o, &created), 0);
     assert_false(created);
     store_remove(&s, a);
-    assert_int_equal(store_get_or_create(&s, "d", 1, 0, &o, &created), MSG_OK);
+    assert_int_equal(store_get_or_create(&s, "d", 1, 0, &o, &created), 0);
     assert_true(created);
     check_invariants(&s);
     store_close(&s);
@@ -190,9 +199,9 @@ static void a_limit_of_one_object_holds_one(void **state)
     struct store s;
     struct store_object *o;
     bool created;
-    assert_int_equal(store_init(&s, 1), MSG_OK);
+    assert_int_equal(store_init(&s, 1), 0);
     create(&s, "only", 0);
-    assert_int_equal(store_get_or_create(&s, "more", 4, 0, &o, &created), MSG_ERR_TOO_MANY_OBJECTS);
+    assert_int_equal(store_get_or_create(&s, "more", 4, 0, &o, &created), UV_ENOSPC);
     store_close(&s);
 }
 
@@ -200,7 +209,7 @@ static void removing_moves_the_last_object_into_the_hole(void **state)
 {
     (void)state;
     struct store s;
-    assert_int_equal(store_init(&s, 10), MSG_OK);
+    assert_int_equal(store_init(&s, 10), 0);
     struct store_object *a = create(&s, "a", 0);
     struct store_object *b = create(&s, "b", 1);
     struct store_object *c = create(&s, "c", 2);
@@ -224,16 +233,16 @@ static void a_removed_object_is_recycled_and_comes_back_clean(void **state)
 {
     (void)state;
     struct store s;
-    assert_int_equal(store_init(&s, 10), MSG_OK);
+    assert_int_equal(store_init(&s, 10), 0);
     struct store_object *a = create(&s, "a", 0);
     a->target = quat_z(1);
     store_touch(&s, a, 1);
     assert_true(store_seq_accept(a, 7, 100));
     store_set_moving(&s, a, true);
     store_mark_changed(&s, a, 3);
-    struct interp_ring *ring = store_ring(&s, a);
-    assert_non_null(ring);
-    interp_add(ring, 1.0, quat_identity());
+    struct interp_history *history = store_history(&s, a);
+    assert_non_null(history);
+    interp_add(history, 1.0, quat_identity());
     store_remove(&s, a);
     assert_int_equal(s.free_count, 1);
     assert_int_equal(store_moving_count(&s), 0);
@@ -246,10 +255,10 @@ static void a_removed_object_is_recycled_and_comes_back_clean(void **state)
     assert_true(same_components(b->target, quat_identity()));
     assert_int_equal(b->updates, 0);
     assert_int_equal(b->shown_tick, 0);
-    assert_false(b->is_moving);
+    assert_false(store_is_moving(b));
     assert_true(store_seq_accept(b, 7, 1)); /* the old source record is gone */
-    assert_ptr_equal(b->ring, ring);        /* the ring is kept, and empty */
-    assert_int_equal(interp_count(b->ring), 0);
+    assert_ptr_equal(b->history, history);  /* the history is kept, and empty */
+    assert_int_equal(interp_count(b->history), 0);
     check_invariants(&s);
     store_close(&s);
 }
@@ -265,7 +274,7 @@ static void random_churn_matches_a_simple_model(void **state)
     uint32_t live = 0;
     char name[16];
     memset(model, 0, sizeof model);
-    assert_int_equal(store_init(&s, LIMIT), MSG_OK);
+    assert_int_equal(store_init(&s, LIMIT), 0);
     for (int op = 0; op < OPS; op++) {
         uint32_t k = rng_below(&r, NAMES);
         snprintf(name, sizeof name, "n%u", k);
@@ -280,15 +289,15 @@ static void random_churn_matches_a_simple_model(void **state)
         } else {
             struct store_object *o;
             bool created;
-            enum msg_err e = store_get_or_create(&s, name, len, op, &o, &created);
+            int e = store_get_or_create(&s, name, len, op, &o, &created);
             if (model[k] != NULL) {
-                assert_int_equal(e, MSG_OK);
+                assert_int_equal(e, 0);
                 assert_false(created);
                 assert_ptr_equal(o, model[k]);
             } else if (live == LIMIT) {
-                assert_int_equal(e, MSG_ERR_TOO_MANY_OBJECTS);
+                assert_int_equal(e, UV_ENOSPC);
             } else {
-                assert_int_equal(e, MSG_OK);
+                assert_int_equal(e, 0);
                 assert_true(created);
                 model[k] = o;
                 live++;
@@ -310,16 +319,16 @@ static void touch_records_the_update_and_makes_the_object_newest(void **state)
 {
     (void)state;
     struct store s;
-    assert_int_equal(store_init(&s, 10), MSG_OK);
+    assert_int_equal(store_init(&s, 10), 0);
     struct store_object *a = create(&s, "a", 1), *b = create(&s, "b", 2), *c = create(&s, "c", 3);
     assert_ptr_equal(store_oldest(&s), a);
     store_touch(&s, a, 4);
     assert_true(a->updated == 4);
     assert_int_equal(a->updates, 1);
     assert_ptr_equal(store_oldest(&s), b);
-    assert_ptr_equal(store_lru_newer(b), c);
-    assert_ptr_equal(store_lru_newer(c), a);
-    assert_null(store_lru_newer(a));
+    assert_ptr_equal(store_lru_newer(&s, b), c);
+    assert_ptr_equal(store_lru_newer(&s, c), a);
+    assert_null(store_lru_newer(&s, a));
     store_touch(&s, a, 5); /* already newest */
     assert_int_equal(a->updates, 2);
     assert_ptr_equal(store_oldest(&s), b);
@@ -332,7 +341,7 @@ static void ttl_expiry_takes_objects_oldest_first_and_stops_at_a_fresh_one(void 
     (void)state;
     struct store s;
     char name[8];
-    assert_int_equal(store_init(&s, 100), MSG_OK);
+    assert_int_equal(store_init(&s, 100), 0);
     for (int i = 0; i < 10; i++) {
         snprintf(name, sizeof name, "o%d", i);
         create(&s, name, i);
@@ -356,7 +365,7 @@ static void the_first_seq_from_a_source_is_accepted_and_then_only_newer_ones(voi
 {
     (void)state;
     struct store s;
-    assert_int_equal(store_init(&s, 10), MSG_OK);
+    assert_int_equal(store_init(&s, 10), 0);
     struct store_object *o = create(&s, "a", 0);
     assert_true(store_seq_accept(o, 11, 500));
     assert_false(store_seq_accept(o, 11, 500)); /* equal: stale */
@@ -371,7 +380,7 @@ static void seq_wraps_from_the_largest_value_to_zero(void **state)
 {
     (void)state;
     struct store s;
-    assert_int_equal(store_init(&s, 10), MSG_OK);
+    assert_int_equal(store_init(&s, 10), 0);
     struct store_object *o = create(&s, "a", 0);
     assert_true(store_seq_accept(o, 1, UINT32_MAX - 1));
     assert_true(store_seq_accept(o, 1, UINT32_MAX));
@@ -385,7 +394,7 @@ static void seq_exactly_half_the_circle_ahead_is_stale(void **state)
 {
     (void)state;
     struct store s;
-    assert_int_equal(store_init(&s, 10), MSG_OK);
+    assert_int_equal(store_init(&s, 10), 0);
     struct store_object *o = create(&s, "a", 0);
     assert_true(store_seq_accept(o, 1, 10));
     assert_false(store_seq_accept(o, 1, 10 + SERIAL_HALF));
@@ -397,7 +406,7 @@ static void each_source_has_its_own_seq(void **state)
 {
     (void)state;
     struct store s;
-    assert_int_equal(store_init(&s, 10), MSG_OK);
+    assert_int_equal(store_init(&s, 10), 0);
     struct store_object *o = create(&s, "a", 0), *p = create(&s, "b", 0);
     assert_true(store_seq_accept(o, 1, 100));
     assert_true(store_seq_accept(o, 2, 5)); /* another source may be far behind */
@@ -411,7 +420,7 @@ static void a_fifth_source_evicts_the_least_recently_accepted_one(void **state)
 {
     (void)state;
     struct store s;
-    assert_int_equal(store_init(&s, 10), MSG_OK);
+    assert_int_equal(store_init(&s, 10), 0);
     struct store_object *o = create(&s, "a", 0);
     for (uint64_t k = 1; k <= STORE_SEQ_SOURCES; k++)
         assert_true(store_seq_accept(o, k, 100));
@@ -432,7 +441,7 @@ static void a_zero_source_key_is_always_accepted_and_never_recorded(void **state
 {
     (void)state;
     struct store s;
-    assert_int_equal(store_init(&s, 10), MSG_OK);
+    assert_int_equal(store_init(&s, 10), 0);
     struct store_object *o = create(&s, "a", 0);
     assert_true(store_seq_accept(o, 0, 5));
     assert_true(store_seq_accept(o, 0, 5));
@@ -444,7 +453,7 @@ static void a_seq_check_alone_records_nothing(void **state)
 {
     (void)state;
     struct store s;
-    assert_int_equal(store_init(&s, 10), MSG_OK);
+    assert_int_equal(store_init(&s, 10), 0);
     struct store_object *o = create(&s, "a", 0);
     assert_true(store_seq_newer(o, 1, 5));
     assert_true(store_seq_newer(o, 1, 5)); /* not used up: the update may still fail */
@@ -469,7 +478,7 @@ static void the_moving_list_holds_exactly_the_objects_set_moving(void **state)
 {
     (void)state;
     struct store s;
-    assert_int_equal(store_init(&s, 10), MSG_OK);
+    assert_int_equal(store_init(&s, 10), 0);
     struct store_object *a = create(&s, "a", 0), *b = create(&s, "b", 0), *c = create(&s, "c", 0);
     store_set_moving(&s, a, true);
     store_set_moving(&s, b, true);
@@ -478,7 +487,7 @@ static void the_moving_list_holds_exactly_the_objects_set_moving(void **state)
     store_set_moving(&s, c, false); /* not on it: no-op */
     assert_int_equal(store_moving_count(&s), 2);
     int seen_a = 0, seen_b = 0;
-    for (struct store_object *o = store_moving_first(&s); o; o = store_moving_next(o)) {
+    for (struct store_object *o = store_moving_first(&s); o; o = store_moving_next(&s, o)) {
         seen_a += o == a;
         seen_b += o == b;
         assert_ptr_not_equal(o, c);
@@ -500,7 +509,7 @@ static void objects_may_leave_the_moving_list_while_it_is_walked(void **state)
     (void)state;
     struct store s;
     char name[8];
-    assert_int_equal(store_init(&s, 100), MSG_OK);
+    assert_int_equal(store_init(&s, 100), 0);
     for (int i = 0; i < 50; i++) {
         snprintf(name, sizeof name, "m%d", i);
         store_set_moving(&s, create(&s, name, 0), true);
@@ -508,7 +517,7 @@ static void objects_may_leave_the_moving_list_while_it_is_walked(void **state)
     int visited = 0;
     struct store_object *next;
     for (struct store_object *o = store_moving_first(&s); o; o = next) {
-        next = store_moving_next(o);
+        next = store_moving_next(&s, o);
         if (visited++ % 2 == 0)
             store_set_moving(&s, o, false);
     }
@@ -522,7 +531,7 @@ static void the_changed_list_walks_from_the_newest_change(void **state)
 {
     (void)state;
     struct store s;
-    assert_int_equal(store_init(&s, 10), MSG_OK);
+    assert_int_equal(store_init(&s, 10), 0);
     struct store_object *a = create(&s, "a", 0), *b = create(&s, "b", 0), *c = create(&s, "c", 0);
     store_mark_changed(&s, a, 1);
     store_mark_changed(&s, b, 2);
@@ -530,19 +539,19 @@ static void the_changed_list_walks_from_the_newest_change(void **state)
     store_mark_changed(&s, a, 3); /* a again: it moves to the newest end */
     assert_ptr_equal(store_changed_newest(&s), a);
     assert_int_equal(a->shown_tick, 3);
-    assert_ptr_equal(store_changed_older(a), c);
-    assert_ptr_equal(store_changed_older(c), b);
-    assert_null(store_changed_older(b));
+    assert_ptr_equal(store_changed_older(&s, a), c);
+    assert_ptr_equal(store_changed_older(&s, c), b);
+    assert_null(store_changed_older(&s, b));
     /* A delta for a group whose last frame was tick 2 takes only a. */
     int taken = 0;
     for (struct store_object *o = store_changed_newest(&s); o && o->shown_tick > 2;
-         o = store_changed_older(o))
+         o = store_changed_older(&s, o))
         taken++;
     assert_int_equal(taken, 1);
     store_mark_changed(&s, a, 3); /* re-marking the newest keeps the list intact */
-    assert_ptr_equal(store_changed_older(a), c);
+    assert_ptr_equal(store_changed_older(&s, a), c);
     store_remove(&s, c);
-    assert_ptr_equal(store_changed_older(a), b);
+    assert_ptr_equal(store_changed_older(&s, a), b);
     check_invariants(&s);
     store_close(&s);
 }
@@ -551,7 +560,7 @@ static void a_change_at_tick_zero_is_recorded_as_tick_one(void **state)
 {
     (void)state;
     struct store s;
-    assert_int_equal(store_init(&s, 10), MSG_OK);
+    assert_int_equal(store_init(&s, 10), 0);
     struct store_object *a = create(&s, "a", 0);
     store_mark_changed(&s, a, 0);
     assert_int_equal(a->shown_tick, 1);
@@ -559,17 +568,17 @@ static void a_change_at_tick_zero_is_recorded_as_tick_one(void **state)
     store_close(&s);
 }
 
-static void the_interp_ring_is_allocated_once_and_empty(void **state)
+static void the_interp_history_is_allocated_once_and_empty(void **state)
 {
     (void)state;
     struct store s;
-    assert_int_equal(store_init(&s, 10), MSG_OK);
+    assert_int_equal(store_init(&s, 10), 0);
     struct store_object *a = create(&s, "a", 0);
-    struct interp_ring *r = store_ring(&s, a);
+    struct interp_history *r = store_history(&s, a);
     assert_non_null(r);
     assert_int_equal(interp_count(r), 0);
     interp_add(r, 1, quat_identity());
-    assert_ptr_equal(store_ring(&s, a), r);
+    assert_ptr_equal(store_history(&s, a), r);
     assert_int_equal(interp_count(r), 1); /* a second call does not reset it */
     store_close(&s);
 }
@@ -579,7 +588,7 @@ static void close_accepts_null_and_a_closed_store(void **state)
     (void)state;
     struct store s;
     store_close(NULL);
-    assert_int_equal(store_init(&s, 4), MSG_OK);
+    assert_int_equal(store_init(&s, 4), 0);
     create(&s, "a", 0);
     store_remove(&s, create(&s, "b", 0)); /* one live, one on the free list: both freed */
     store_close(&s);
@@ -623,7 +632,7 @@ int main(void)
         cmocka_unit_test(objects_may_leave_the_moving_list_while_it_is_walked),
         cmocka_unit_test(the_changed_list_walks_from_the_newest_change),
         cmocka_unit_test(a_change_at_tick_zero_is_recorded_as_tick_one),
-        cmocka_unit_test(the_interp_ring_is_allocated_once_and_empty),
+        cmocka_unit_test(the_interp_history_is_allocated_once_and_empty),
         cmocka_unit_test(close_accepts_null_and_a_closed_store),
         cmocka_unit_test(an_object_is_small),
     };

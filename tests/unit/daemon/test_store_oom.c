@@ -9,6 +9,8 @@
  * injector has no other way in. */
 #include "testutil.h"
 
+#include <uv.h>
+
 #include <netinet/in.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -54,7 +56,7 @@ void *__wrap_realloc(void *p, size_t n)
 }
 
 /* Creates objects until 300 exist (two dense and two index doublings), puts every tenth in
- * interp mode (a ring each), removes a few and recreates them from the free list. Every call
+ * interp mode (a history each), removes a few and recreates them from the free list. Every call
  * that fails must say so and leave the store as it was. */
 static void store_scenario(void)
 {
@@ -62,7 +64,7 @@ static void store_scenario(void)
     struct smooth_config c;
     char name[16];
     smooth_config_default(&c);
-    if (store_init(&s, 1000) != MSG_OK) {
+    if (store_init(&s, 1000) != 0) {
         store_close(&s);
         return;
     }
@@ -71,9 +73,9 @@ static void store_scenario(void)
         bool created = true;
         snprintf(name, sizeof name, "o%d", i);
         uint32_t before = store_count(&s);
-        enum msg_err e = store_get_or_create(&s, name, strlen(name), i, &o, &created);
-        if (e != MSG_OK) {
-            assert_int_equal(e, MSG_ERR_INTERNAL);
+        int e = store_get_or_create(&s, name, strlen(name), i, &o, &created);
+        if (e != 0) {
+            assert_int_equal(e, UV_ENOMEM);
             assert_false(created);
             assert_int_equal(store_count(&s), before);
             assert_null(store_find(&s, name, strlen(name)));
@@ -84,10 +86,10 @@ static void store_scenario(void)
                                   .mode = i % 10 ? MSG_MODE_DEFAULT : MSG_MODE_INTERP,
                                   .sample_t = i};
         e = smooth_apply(&c, &s, o, &u, i, 1);
-        if (e != MSG_OK) {
-            assert_int_equal(e, MSG_ERR_INTERNAL);
+        if (e != 0) {
+            assert_int_equal(e, UV_ENOMEM);
             assert_int_equal(o->updates, 0); /* unchanged */
-            assert_null(o->ring);
+            assert_null(o->history);
             store_remove(&s, o); /* what the server does with a new object it cannot use */
         }
     }
@@ -100,7 +102,7 @@ static void store_scenario(void)
         struct store_object *o;
         bool created;
         snprintf(name, sizeof name, "again%d", i);
-        assert_int_equal(store_get_or_create(&s, name, strlen(name), 0, &o, &created), MSG_OK);
+        assert_int_equal(store_get_or_create(&s, name, strlen(name), 0, &o, &created), 0);
     }
     store_close(&s);
 }
@@ -117,7 +119,7 @@ static void store_survives_every_failed_allocation(void **state)
         if (failures == 0)
             break;
     }
-    assert_true(n > 10); /* the scenario did allocate: init, growth, objects, rings */
+    assert_true(n > 10); /* the scenario did allocate: init, growth, objects, histories */
 }
 
 /* Adds 200 sources (index growth) into a table of 150 (recycling), with failures anywhere. */
@@ -135,13 +137,13 @@ static void source_scenario(void)
         a.sin_port = htons((uint16_t)(1000 + i));
         a.sin_addr.s_addr = htonl(0x7f000001);
         uint32_t before = source_count(&t);
-        struct source *src = source_lookup_or_add(&t, (const struct sockaddr *)&a, i);
+        struct source *src = source_lookup_or_add(&t, NA(a), i);
         if (src == NULL) {
             assert_int_equal(source_count(&t), before);
             continue;
         }
         assert_true(source_take_token(&t, src, i));
-        assert_ptr_equal(source_lookup_or_add(&t, (const struct sockaddr *)&a, i), src);
+        assert_ptr_equal(source_lookup_or_add(&t, NA(a), i), src);
     }
     assert_true(source_count(&t) <= 150);
     source_table_close(&t);
@@ -163,7 +165,7 @@ static void the_source_table_survives_every_failed_allocation(void **state)
 }
 
 /* The update path's order (daemon/handle.c handle_update): check the seq, apply, record the seq
- * only once applied. An interp update whose ring cannot be allocated must leave its seq usable:
+ * only once applied. An interp update whose history cannot be allocated must leave its seq usable:
  * the same update sent again (a retry after the internal error) is applied. */
 static void an_update_that_runs_out_of_memory_does_not_use_up_its_seq(void **state)
 {
@@ -173,25 +175,25 @@ static void an_update_that_runs_out_of_memory_does_not_use_up_its_seq(void **sta
     struct store_object *o;
     bool created;
     smooth_config_default(&c);
-    assert_int_equal(store_init(&s, 10), MSG_OK);
-    assert_int_equal(store_get_or_create(&s, "a", 1, 0, &o, &created), MSG_OK);
+    assert_int_equal(store_init(&s, 10), 0);
+    assert_int_equal(store_get_or_create(&s, "a", 1, 0, &o, &created), 0);
     struct smooth_update u = {.op = SMOOTH_SET, .q = quat_z(1), .sample_t = 1};
     assert_true(store_seq_newer(o, 7, 1));
-    assert_int_equal(smooth_apply(&c, &s, o, &u, 1, 1), MSG_OK); /* follow: no ring */
+    assert_int_equal(smooth_apply(&c, &s, o, &u, 1, 1), 0); /* follow: no history */
     store_seq_record(o, 7, 1);
 
     u.mode = MSG_MODE_INTERP;
     u.sample_t = 2;
     assert_true(store_seq_newer(o, 7, 2));
     failures = 0;
-    fail_countdown = 0; /* the ring's allocation fails */
-    enum msg_err e = smooth_apply(&c, &s, o, &u, 2, 2);
+    fail_countdown = 0; /* the history's allocation fails */
+    int e = smooth_apply(&c, &s, o, &u, 2, 2);
     fail_countdown = -1;
     assert_int_equal(failures, 1);
-    assert_int_equal(e, MSG_ERR_INTERNAL);
+    assert_int_equal(e, UV_ENOMEM);
     assert_int_equal(o->updates, 1);
     assert_true(store_seq_newer(o, 7, 2)); /* the retry is not stale */
-    assert_int_equal(smooth_apply(&c, &s, o, &u, 2.1, 3), MSG_OK);
+    assert_int_equal(smooth_apply(&c, &s, o, &u, 2.1, 3), 0);
     store_seq_record(o, 7, 2);
     assert_false(store_seq_newer(o, 7, 2));
     assert_int_equal(o->mode, MSG_MODE_INTERP);

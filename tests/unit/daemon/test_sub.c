@@ -9,21 +9,23 @@
 #include <arpa/inet.h>
 #include <string.h>
 
+#include <uv.h>
+
 #include "sub.h"
 
-static struct sub_addr v4(uint16_t port)
+static struct netaddr v4(uint16_t port)
 {
     struct sockaddr_in in;
     memset(&in, 0, sizeof in);
     in.sin_family = AF_INET;
     in.sin_port = htons(port);
     in.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    struct sub_addr a;
-    assert_true(sub_addr_set(&a, (const struct sockaddr *)&in, sizeof in));
+    struct netaddr a;
+    assert_int_equal(netaddr_set(&a, (const struct sockaddr *)&in), 0);
     return a;
 }
 
-static struct sub_addr v6(uint16_t port, uint32_t scope)
+static struct netaddr v6(uint16_t port, uint32_t scope)
 {
     struct sockaddr_in6 in;
     memset(&in, 0, sizeof in);
@@ -31,8 +33,8 @@ static struct sub_addr v6(uint16_t port, uint32_t scope)
     in.sin6_port = htons(port);
     in.sin6_addr = in6addr_loopback;
     in.sin6_scope_id = scope;
-    struct sub_addr a;
-    assert_true(sub_addr_set(&a, (const struct sockaddr *)&in, sizeof in));
+    struct netaddr a;
+    assert_int_equal(netaddr_set(&a, (const struct sockaddr *)&in), 0);
     return a;
 }
 
@@ -45,7 +47,7 @@ static struct msg_glob glob(const char *s)
     return g;
 }
 
-static struct subscriber *subscribe(struct sub_table *t, struct sub_addr a, const char *g1,
+static struct subscriber *subscribe(struct sub_table *t, struct netaddr a, const char *g1,
                                     const char *g2, uint32_t every, double now, bool *created)
 {
     struct msg_glob gs[2];
@@ -58,7 +60,7 @@ static struct subscriber *subscribe(struct sub_table *t, struct sub_addr a, cons
     }
     struct subscriber *s = NULL;
     bool c;
-    assert_int_equal(sub_subscribe(t, &a, gs, n, every, now, 10.0, &s, &c), MSG_OK);
+    assert_int_equal(sub_subscribe(t, &a, gs, n, every, now, 10.0, &s, &c), 0);
     if (created) {
         *created = c;
     }
@@ -69,7 +71,7 @@ static void the_same_filter_set_and_interval_share_one_group(void **state)
 {
     (void)state;
     struct sub_table t;
-    assert_int_equal(sub_table_init(&t, 10), MSG_OK);
+    assert_int_equal(sub_table_init(&t, 10), 0);
     bool created;
     struct subscriber *a = subscribe(&t, v4(1), "arm/*", "leg/*", 2, 0, &created);
     assert_true(created);
@@ -90,7 +92,7 @@ static void a_renewal_keeps_the_group_and_a_changed_filter_moves_it(void **state
 {
     (void)state;
     struct sub_table t;
-    assert_int_equal(sub_table_init(&t, 10), MSG_OK);
+    assert_int_equal(sub_table_init(&t, 10), 0);
     bool created;
     struct subscriber *a = subscribe(&t, v4(1), "x*", NULL, 1, 0, NULL);
     struct sub_group *g = a->group;
@@ -117,15 +119,14 @@ static void the_limit_is_exact_and_renewal_at_the_limit_works(void **state)
 {
     (void)state;
     struct sub_table t;
-    assert_int_equal(sub_table_init(&t, 3), MSG_OK);
+    assert_int_equal(sub_table_init(&t, 3), 0);
     for (uint16_t p = 1; p <= 3; p++) {
         subscribe(&t, v4(p), NULL, NULL, 1, 0, NULL);
     }
-    struct sub_addr a = v4(4);
+    struct netaddr a = v4(4);
     struct subscriber *s;
     bool created;
-    assert_int_equal(sub_subscribe(&t, &a, NULL, 0, 1, 0, 10, &s, &created),
-                     MSG_ERR_TOO_MANY_SUBSCRIBERS);
+    assert_int_equal(sub_subscribe(&t, &a, NULL, 0, 1, 0, 10, &s, &created), UV_ENOSPC);
     subscribe(&t, v4(2), NULL, NULL, 1, 1, &created);
     assert_false(created);
     assert_int_equal(sub_count(&t), 3);
@@ -136,14 +137,14 @@ static void expiry_takes_the_oldest_first_and_renewal_postpones_it(void **state)
 {
     (void)state;
     struct sub_table t;
-    assert_int_equal(sub_table_init(&t, 10), MSG_OK);
+    assert_int_equal(sub_table_init(&t, 10), 0);
     subscribe(&t, v4(1), NULL, NULL, 1, 0, NULL);
     subscribe(&t, v4(2), NULL, NULL, 1, 1, NULL);
     subscribe(&t, v4(3), NULL, NULL, 1, 2, NULL);
     subscribe(&t, v4(1), NULL, NULL, 1, 3, NULL); /* renewed: now expires at 13 */
     assert_int_equal(sub_expire(&t, 10.5), 0);
     assert_int_equal(sub_expire(&t, 11.0), 1); /* port 2: expires exactly at 11 */
-    struct sub_addr a2 = v4(2), a3 = v4(3), a1 = v4(1);
+    struct netaddr a2 = v4(2), a3 = v4(3), a1 = v4(1);
     assert_null(sub_find(&t, &a2));
     assert_non_null(sub_find(&t, &a3));
     assert_int_equal(sub_expire(&t, 12.5), 1);
@@ -158,20 +159,21 @@ static void addresses_differ_by_family_port_and_scope(void **state)
 {
     (void)state;
     struct sub_table t;
-    assert_int_equal(sub_table_init(&t, 10), MSG_OK);
+    assert_int_equal(sub_table_init(&t, 10), 0);
     struct subscriber *a = subscribe(&t, v6(7, 0), NULL, NULL, 1, 0, NULL);
     struct subscriber *b = subscribe(&t, v6(7, 2), NULL, NULL, 1, 0, NULL);
     struct subscriber *c = subscribe(&t, v4(7), NULL, NULL, 1, 0, NULL);
     assert_ptr_not_equal(a, b);
     assert_ptr_not_equal(a, c);
-    struct sub_addr q = v6(7, 2);
+    struct netaddr q = v6(7, 2);
     assert_ptr_equal(sub_find(&t, &q), b);
     struct sockaddr_un_like {
         sa_family_t family;
         char path[20];
     } un = {.family = AF_UNIX};
-    struct sub_addr bad;
-    assert_false(sub_addr_set(&bad, (const struct sockaddr *)(const void *)&un, sizeof un));
+    struct netaddr bad;
+    assert_int_equal(netaddr_set(&bad, (const struct sockaddr *)(const void *)&un),
+                     UV_EAFNOSUPPORT);
     sub_table_close(&t);
 }
 
@@ -179,7 +181,7 @@ static void many_subscribers_grow_the_index_and_recycle(void **state)
 {
     (void)state;
     struct sub_table t;
-    assert_int_equal(sub_table_init(&t, 1000), MSG_OK);
+    assert_int_equal(sub_table_init(&t, 1000), 0);
     for (int round = 0; round < 3; round++) {
         for (uint16_t p = 1; p <= 500; p++) {
             subscribe(&t, v4(p), p % 2 ? "odd" : "even", NULL, 1 + p % 3, 0, NULL);
@@ -187,7 +189,7 @@ static void many_subscribers_grow_the_index_and_recycle(void **state)
         assert_int_equal(sub_count(&t), 500);
         assert_int_equal(sub_group_count(&t), 6);
         for (uint16_t p = 1; p <= 500; p++) {
-            struct sub_addr a = v4(p);
+            struct netaddr a = v4(p);
             struct subscriber *s = sub_find(&t, &a);
             assert_non_null(s);
             assert_int_equal(s->group->every, 1 + p % 3);
@@ -205,7 +207,7 @@ static void globs_match_with_fnmatch_and_star_matches_everything(void **state)
 {
     (void)state;
     struct sub_table t;
-    assert_int_equal(sub_table_init(&t, 10), MSG_OK);
+    assert_int_equal(sub_table_init(&t, 10), 0);
     struct subscriber *a = subscribe(&t, v4(1), "arm/*", "player-?", 1, 0, NULL);
     assert_true(sub_group_matches(a->group, "arm/wrist", 9));
     assert_true(sub_group_matches(a->group, "arm/a/b", 7)); /* '*' crosses '/' (flags 0) */

@@ -17,6 +17,7 @@
 #include <netinet/in.h>
 #include <string.h>
 
+#include "netaddr.h"
 #include "quat.h"
 
 /* splitmix64: tiny, fast, and a fixed seed gives the same sequence on every machine. */
@@ -100,5 +101,16 @@ static inline struct sockaddr_in6 v6(const char *ip, uint16_t port)
 }
 
 #define SA(x) ((const struct sockaddr *)&(x))
+
+/* The daemon's address type for a sockaddr the test knows to be valid. */
+static inline struct netaddr netaddr_of(const struct sockaddr *sa)
+{
+    struct netaddr a;
+    assert_int_equal(netaddr_set(&a, sa), 0);
+    return a;
+}
+
+/* A pointer to the netaddr of sockaddr variable x, valid in the enclosing block. */
+#define NA(x) (&(struct netaddr[1]){netaddr_of(SA(x))}[0])
 
 #endif /* ORIENTD_TESTUTIL_H */

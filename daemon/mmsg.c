@@ -1,36 +1,22 @@
-/* daemon/out.c: non-blocking reply sends and sendmmsg batches (see out.h). */
+/* daemon/mmsg.c: sendmmsg batches that never block (see mmsg.h). */
 #define _GNU_SOURCE /* sendmmsg */
-#include "out.h"
+#include "mmsg.h"
 
 #include <errno.h>
 #include <stdlib.h>
 #include <string.h>
 
-struct out_batch {
+struct mmsg_batch {
     int fd;
     struct stats *st;
     size_t n;
-    struct mmsghdr msgs[OUT_BATCH];
-    struct iovec iov[OUT_BATCH];
+    struct mmsghdr msgs[MMSG_BATCH];
+    struct iovec iov[MMSG_BATCH];
 };
 
-int out_reply(uv_udp_t *udp, struct stats *st, const struct sockaddr *to, const char *buf,
-              size_t len)
+struct mmsg_batch *mmsg_batch_new(int fd, struct stats *st)
 {
-    uv_buf_t b = uv_buf_init((char *)buf, (unsigned)len);
-    int rc = uv_udp_try_send(udp, &b, 1, to);
-    if (rc >= 0) {
-        st->datagrams_out++;
-        st->bytes_out += len;
-        return 0;
-    }
-    st->send_drops++;
-    return rc;
-}
-
-struct out_batch *out_batch_new(int fd, struct stats *st)
-{
-    struct out_batch *b = calloc(1, sizeof *b);
+    struct mmsg_batch *b = calloc(1, sizeof *b);
     if (b != NULL) {
         b->fd = fd;
         b->st = st;
@@ -38,13 +24,13 @@ struct out_batch *out_batch_new(int fd, struct stats *st)
     return b;
 }
 
-void out_batch_free(struct out_batch *b)
+void mmsg_batch_free(struct mmsg_batch *b)
 {
     free(b);
 }
 
-void out_batch_add(struct out_batch *b, const struct sockaddr *to, socklen_t tolen, const char *buf,
-                   size_t len)
+void mmsg_batch_add(struct mmsg_batch *b, const struct sockaddr *to, socklen_t tolen,
+                    const char *buf, size_t len)
 {
     size_t i = b->n;
     b->iov[i].iov_base = (void *)buf;
@@ -54,12 +40,12 @@ void out_batch_add(struct out_batch *b, const struct sockaddr *to, socklen_t tol
     b->msgs[i].msg_hdr.msg_namelen = tolen;
     b->msgs[i].msg_hdr.msg_iov = &b->iov[i];
     b->msgs[i].msg_hdr.msg_iovlen = 1;
-    if (++b->n == OUT_BATCH) {
-        out_batch_flush(b);
+    if (++b->n == MMSG_BATCH) {
+        mmsg_batch_flush(b);
     }
 }
 
-void out_batch_flush(struct out_batch *b)
+void mmsg_batch_flush(struct mmsg_batch *b)
 {
     size_t off = 0;
     while (off < b->n) {

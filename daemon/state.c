@@ -1,0 +1,79 @@
+/* daemon/state.c: the daemon's state, its lifecycle and the removal of objects (see state.h). */
+#include "state.h"
+
+#include <string.h>
+#include <uv.h>
+
+static void smoothing_from_config(struct smooth_config *sc, const struct config *cfg)
+{
+    smooth_config_default(sc);
+    sc->tau_s = cfg->smoothing_ms / 1000.0;
+    sc->max_rad_per_s = cfg->max_dps * QUAT_DEG_TO_RAD;
+    sc->settle_rad = cfg->settle_rad;
+    sc->interp_delay_s = cfg->interp_delay_ms / 1000.0;
+    sc->max_extrapolate_s = cfg->max_extrapolate_ms / 1000.0;
+    sc->default_mode = cfg->mode;
+}
+
+/* Logs why a table could not start; returns rc. */
+static int failed(struct state *st, const char *what, int rc)
+{
+    log_write(&st->log, LOG_ERROR, "%s: %s", what, uv_strerror(rc));
+    return rc;
+}
+
+int state_init(struct state *st, const struct config *cfg, FILE *log_out, uint64_t start_ns)
+{
+    memset(st, 0, sizeof *st);
+    st->cfg = *cfg;
+    st->start_ns = start_ns;
+    log_init(&st->log, cfg->log_level, log_out);
+    stats_init(&st->stats);
+    removed_init(&st->removed);
+    smoothing_from_config(&st->smooth, cfg);
+
+    int rc = store_init(&st->store, cfg->max_objects);
+    if (rc != 0)
+        return failed(st, "object store", rc);
+    st->store_ready = true;
+    if ((rc = source_table_init(&st->sources, cfg->max_sources, cfg->rate_limit)) != 0)
+        return failed(st, "source table", rc);
+    st->sources_ready = true;
+    if ((rc = cookie_init(&st->cookie)) != 0)
+        return failed(st, "cookie key", rc);
+    st->cookie_ready = true;
+    if ((rc = sub_table_init(&st->subs, cfg->max_subscribers)) != 0)
+        return failed(st, "subscriber table", rc);
+    st->subs_ready = true;
+    return 0;
+}
+
+void state_close(struct state *st)
+{
+    if (st->subs_ready)
+        sub_table_close(&st->subs);
+    if (st->cookie_ready)
+        cookie_close(&st->cookie);
+    if (st->sources_ready)
+        source_table_close(&st->sources);
+    if (st->store_ready)
+        store_close(&st->store);
+    st->subs_ready = st->cookie_ready = st->sources_ready = st->store_ready = false;
+    removed_close(&st->removed);
+}
+
+double state_clock(const struct state *st, uint64_t hrtime_ns)
+{
+    return (double)(hrtime_ns - st->start_ns) / 1e9;
+}
+
+void state_remove_object(struct state *st, struct store_object *o, uint64_t tick)
+{
+    /* Only groups that exist now can have seen the object; a group created later starts with a
+     * full frame. A removal the log cannot hold makes the groups' next frames full instead
+     * (removed.h), so it is never lost. */
+    if (sub_group_count(&st->subs) > 0 && !removed_add(&st->removed, tick, o->name, o->name_len))
+        log_write(&st->log, LOG_WARN, "removed %s: not recorded (no memory); full frames follow",
+                  o->name);
+    store_remove(&st->store, o);
+}

@@ -1,0 +1,69 @@
+/* daemon/state.h: everything a request or a tick reads or changes, in one struct: the
+ * configuration, the log, the counters, the smoothing parameters, the object store, the source
+ * table, the cookie key, the subscribers and their groups, the names removed recently, and the
+ * tick counter. There is no global state: the request path (handle.h) and the tick (tick.h) take
+ * a struct state as their first argument, and the server (server.h) owns the one the daemon
+ * runs. No I/O happens here, and time is always passed in, so a unit test can drive a state
+ * through any sequence of requests and ticks.
+ *
+ * The daemon's error convention, for every module below the server:
+ * - A function that can fail returns 0 or a negative libuv error code (uv.h: UV_ENOMEM, ...), so
+ *   that the daemon's own errors and libuv's read the same and uv_strerror names both.
+ * - The codes mean: UV_ENOMEM out of memory; UV_ENOSPC a configured limit is reached (objects,
+ *   subscribers); UV_EINVAL an argument out of its documented range; UV_EALREADY an update that
+ *   is out of date (an interp sample at a time already held or older than the window);
+ *   UV_EAFNOSUPPORT an address family that is not served; UV_EIO libsodium cannot initialize.
+ * - Wire error codes (enum msg_err) appear only where a reply is built: the parser's result and
+ *   handle.c, which maps the codes above to the protocol's (UV_ENOSPC from the store is
+ *   too_many_objects, UV_EALREADY is stale, UV_ENOMEM is internal, ...).
+ * - A function whose result says only whether something happened returns bool; a result is
+ *   never ignored (a failed announcement of a removal forces full frames, removed.h). */
+#ifndef ORIENTD_STATE_H
+#define ORIENTD_STATE_H
+
+#include <stdbool.h>
+#include <stdint.h>
+#include <stdio.h>
+
+#include "config.h"
+#include "cookie.h"
+#include "log.h"
+#include "removed.h"
+#include "smooth.h"
+#include "source.h"
+#include "stats.h"
+#include "store.h"
+#include "sub.h"
+
+struct state {
+    struct config cfg; /* copied at init; read-only after */
+    struct log log;
+    struct stats stats;
+    struct smooth_config smooth; /* from cfg */
+    struct store store;
+    struct source_table sources;
+    struct cookie_key cookie;
+    struct sub_table subs;
+    struct removed_log removed;
+    uint64_t start_ns; /* the daemon clock's zero, on uv_hrtime's clock (ns) */
+    uint64_t tick;     /* ticks run; changes between ticks go out in the frames of tick + 1 */
+    uint32_t rcvbuf;   /* the socket's receive buffer (bytes) as the transport got it; 0 unknown */
+    bool store_ready, sources_ready, cookie_ready, subs_ready;
+};
+
+/* Sets up st from cfg (copied), logging to log_out (borrowed; stderr in the daemon) and with the
+ * daemon clock starting at start_ns. 0, or a negative error after logging why; st must be
+ * closed either way. Must not move after init (its tables hold lists circular through it). */
+int state_init(struct state *st, const struct config *cfg, FILE *log_out, uint64_t start_ns);
+
+/* Frees everything st owns. Accepts a state whose init failed, and one already closed. */
+void state_close(struct state *st);
+
+/* The daemon clock (seconds since start_ns) at an hrtime stamp in ns. */
+double state_clock(const struct state *st, uint64_t hrtime_ns);
+
+/* Removes object o (deleted, or expired) and announces its name in the frames of `tick` to the
+ * groups that may have it. o's pointer dies here. */
+void state_remove_object(struct state *st, struct store_object *o, uint64_t tick);
+
+#endif /* ORIENTD_STATE_H */

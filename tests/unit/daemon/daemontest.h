@@ -1,0 +1,157 @@
+/* tests/unit/daemon/daemontest.h: a daemon without sockets, for the tests of the request path
+ * and the tick: a struct state, a reply sink and a frame sink that capture what would be sent,
+ * and helpers that send a request from an address at a given time and read the replies back.
+ * Header-only, like testutil.h; time is always passed in. */
+#ifndef ORIENTD_DAEMONTEST_H
+#define ORIENTD_DAEMONTEST_H
+
+#include "testutil.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "handle.h"
+#include "msg.h"
+#include "state.h"
+#include "tick.h"
+
+/* Datagrams a capture keeps, and bytes each (a frame part or a reply never exceeds this in the
+ * tests: payloads are at most 2048 here). */
+#define DT_CAPTURE_MAX 4096
+#define DT_DATAGRAM    2048
+
+struct dt_datagram {
+    struct netaddr to;
+    size_t len;
+    char data[DT_DATAGRAM + 1]; /* NUL-terminated for strstr */
+};
+
+struct dt_capture {
+    size_t n;
+    size_t dropped; /* beyond DT_CAPTURE_MAX: the test asked for too much */
+    struct dt_datagram d[DT_CAPTURE_MAX];
+};
+
+struct dt {
+    struct state st;
+    struct tick_arena arena;
+    char reply_buf[MSG_DATAGRAM_MAX];
+    struct reply_sink sink;
+    struct frame_sink frames;
+    struct dt_capture replies, sent; /* replies to requests; frame datagrams from the tick */
+    size_t flushes;
+};
+
+static inline void dt_keep(struct dt_capture *c, const struct netaddr *to, const char *buf,
+                           size_t len)
+{
+    assert_true(len <= DT_DATAGRAM);
+    if (c->n == DT_CAPTURE_MAX) {
+        c->dropped++;
+        return;
+    }
+    struct dt_datagram *d = &c->d[c->n++];
+    d->to = *to;
+    d->len = len;
+    memcpy(d->data, buf, len);
+    d->data[len] = '\0';
+}
+
+static inline void dt_reply(const struct reply_sink *sink, const struct netaddr *to, size_t len)
+{
+    struct dt *t = sink->ctx;
+    dt_keep(&t->replies, to, sink->buf, len);
+}
+
+static inline void dt_frame(void *ctx, const struct netaddr *to, const char *buf, size_t len)
+{
+    struct dt *t = ctx;
+    dt_keep(&t->sent, to, buf, len);
+}
+
+static inline void dt_flush(void *ctx)
+{
+    ((struct dt *)ctx)->flushes++;
+}
+
+/* A daemon with cfg (NULL: the defaults, with the rate limit off so tests may send freely). */
+static inline struct dt *dt_new(const struct config *cfg)
+{
+    struct dt *t = calloc(1, sizeof *t);
+    assert_non_null(t);
+    struct config c;
+    if (cfg == NULL) {
+        config_defaults(&c);
+        c.rate_limit = 0;
+        cfg = &c;
+    }
+    assert_int_equal(state_init(&t->st, cfg, NULL, 0), 0);
+    assert_int_equal(tick_arena_init(&t->arena, cfg->payload_size), 0);
+    t->sink = (struct reply_sink){t->reply_buf, sizeof t->reply_buf, false, dt_reply, t};
+    t->frames = (struct frame_sink){dt_frame, dt_flush, t};
+    return t;
+}
+
+static inline void dt_free(struct dt *t)
+{
+    tick_arena_close(&t->arena);
+    state_close(&t->st);
+    free(t);
+}
+
+/* A loopback address with this port. */
+static inline struct netaddr dt_addr(uint16_t port)
+{
+    struct sockaddr_in a = v4("127.0.0.1", port);
+    return netaddr_of(SA(a));
+}
+
+/* Sends text (its strlen bytes) from `from` at time now; returns how many replies it caused. */
+static inline size_t dt_send(struct dt *t, const struct netaddr *from, const char *text, double now)
+{
+    size_t before = t->replies.n;
+    handle_datagram(&t->st, &t->sink, from, text, strlen(text), now);
+    return t->replies.n - before;
+}
+
+/* The last reply, parsed; fails the test if there is none or it does not parse. */
+static inline struct msg_reply dt_last(const struct dt *t)
+{
+    assert_true(t->replies.n > 0);
+    const struct dt_datagram *d = &t->replies.d[t->replies.n - 1];
+    struct msg_reply r;
+    const char *detail = NULL;
+    assert_int_equal(msg_parse_reply(d->data, d->len, &r, NULL, &detail), MSG_OK);
+    return r;
+}
+
+/* The last reply's bytes. */
+static inline const struct dt_datagram *dt_last_raw(const struct dt *t)
+{
+    assert_true(t->replies.n > 0);
+    return &t->replies.d[t->replies.n - 1];
+}
+
+/* A cookie for `from` at now, through the daemon's own challenge to a padded request. */
+static inline void dt_cookie(struct dt *t, const struct netaddr *from, double now,
+                             char out[MSG_COOKIE_HEX_MAX + 1])
+{
+    char req[128] = "{\"op\":\"stats\"}";
+    size_t n = msg_pad(req, strlen(req), sizeof req - 1, MSG_PAD_MIN);
+    req[n] = '\0';
+    assert_int_equal(dt_send(t, from, req, now), 1);
+    struct msg_reply r = dt_last(t);
+    assert_int_equal(r.op, MSG_REPLY_CHALLENGE);
+    memcpy(out, r.cookie, r.cookie_len + 1);
+}
+
+/* Runs one tick at now, dt after the previous one; returns the frame datagrams it sent. */
+static inline size_t dt_tick(struct dt *t, double now, double dt)
+{
+    size_t before = t->sent.n;
+    tick_run(&t->st, &t->arena, &t->frames, now, dt);
+    return t->sent.n - before;
+}
+
+#endif /* ORIENTD_DAEMONTEST_H */
