@@ -333,10 +333,19 @@ size_t rx_count_subscribed(const rx_set *set)
     return n;
 }
 
+/* An unsubscribe takes effect only with the socket's cookie (a proven address); without one
+ * there is nothing to end. */
 static void rx_unsubscribe(rx_set *set, size_t i)
 {
-    static const char text[] = "{\"op\":\"unsubscribe\"}";
-    rx_send(set, &set->socks[i], text, (int)sizeof text - 1);
+    rx_sock *s = &set->socks[i];
+    char text[160];
+    if (s->cookie[0] == '\0') {
+        return;
+    }
+    int len = snprintf(text, sizeof text, "{\"op\":\"unsubscribe\",\"cookie\":\"%s\"}", s->cookie);
+    if (len > 0 && (size_t)len < sizeof text) {
+        rx_send(set, s, text, len);
+    }
 }
 
 int rx_churn(rx_set *set, size_t i, uint64_t now)

@@ -415,7 +415,11 @@ static int apply_command_opt(struct parse *p, enum cli_opt_id id, const char *co
         a->teleport = true;
         return CLI_OK;
     case OPT_HZ:
-        return parse_positive(p, "--hz", vals[0], MSG_HZ_MAX, &a->hz);
+        if (parse_positive(p, "--hz", vals[0], MSG_HZ_MAX, &a->hz) != CLI_OK)
+            return CLI_EUSAGE;
+        if (a->hz < MSG_HZ_MIN) /* the daemon's floor for a subscription's rate */
+            return usage(p, "--hz: \"%.48s\" is below %g", vals[0], MSG_HZ_MIN);
+        return CLI_OK;
     case OPT_COUNT:
         if (!args_parse_u64(vals[0], 1, UINT64_MAX, &n))
             return usage(p, "--count: \"%.48s\" is not a positive integer", vals[0]);

@@ -29,6 +29,11 @@ enum cli_status {
 #define CLI_DEFAULT_TIMEOUT_MS 1000
 /* Globs a watch or monitor may name: the codec's filter limit. */
 #define CLI_MAX_GLOBS MSG_FILTER_MAX
+/* list's bounds: orientd examines up to 1024 objects a page and holds at most 16,777,216
+ * (--max-objects), so no honest listing needs more than 16,384 pages, and at a page per round
+ * trip that is well within the minute. */
+#define CLI_LIST_PAGES_MAX   20000
+#define CLI_LIST_SECONDS_MAX 60.0
 /* A spin's default rate: smooth to the eye, light on the daemon. */
 #define CLI_SPIN_DEFAULT_HZ 30.0
 

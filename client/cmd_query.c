@@ -185,8 +185,9 @@ static bool list_advance(struct msg_request *req, const struct msg_reply *rep,
         n = strlen(l->last);
     }
     if (req->has_after && n == req->after_len && memcmp(next, req->after, n) == 0) {
-        fprintf(stderr, "orientctl: list: the daemon's cursor did not move (%s)\n", next);
-        return false; /* asking again would loop for ever */
+        fprintf(stderr, "orientctl: list: the daemon's cursor did not move (%.*s)\n", (int)n,
+                next); /* a valid name (msg_parse_reply checked it): printable */
+        return false;  /* asking again would loop for ever */
     }
     req->has_after = true;
     req->after_len = n;
@@ -195,12 +196,23 @@ static bool list_advance(struct msg_request *req, const struct msg_reply *rep,
     return true;
 }
 
-/* Asks for pages until one says more = false, starting over once if the cursor vanished. */
+/* Asks for pages until one says more = false, starting over once if the cursor vanished, and
+ * giving up after CLI_LIST_PAGES_MAX pages or CLI_LIST_SECONDS_MAX seconds: a daemon that keeps
+ * saying more (a lying one) cannot keep list running for ever. */
 static int list_pages(struct query *q, struct msg_request *req, struct list_ctx *l, int verbose)
 {
     struct msg_reply_handlers h = {.ctx = l, .name = list_on_name};
     bool restarted = false;
-    for (;;) {
+    uint64_t start = uv_hrtime();
+    for (unsigned long pages = 0;; pages++) {
+        if (pages >= CLI_LIST_PAGES_MAX ||
+            (double)(uv_hrtime() - start) / 1e9 > CLI_LIST_SECONDS_MAX) {
+            fprintf(stderr,
+                    "orientctl: list: still more after %lu pages and %.0f s; stopping (a daemon "
+                    "of the largest size needs at most %lu)\n",
+                    pages, (double)(uv_hrtime() - start) / 1e9, (unsigned long)CLI_LIST_PAGES_MAX);
+            return CLI_EDAEMON;
+        }
         enum conn_result r = conn_call(&q->c, req, q->reply, sizeof q->reply, &q->len, &q->rep);
         if (r != CONN_REPLY) {
             conn_report_no_reply(&q->c, r, "list");
@@ -418,8 +430,12 @@ int cmd_send(const struct cli_args *args)
         query_free(q);
         return rc;
     }
+    /* Padded like every request orientctl sends without a cookie (msg_pad: unknown fields are
+     * ignored), so that a challenge or an error fits the daemon's 3x budget. */
+    memcpy(q->c.send_buf, json, len);
+    size_t padded = msg_pad(q->c.send_buf, len, sizeof q->c.send_buf, MSG_PAD_MIN);
     enum conn_result r =
-        conn_call_raw(&q->c, json, len, q->reply, sizeof q->reply, &q->len, &q->rep);
+        conn_call_raw(&q->c, q->c.send_buf, padded, q->reply, sizeof q->reply, &q->len, &q->rep);
     if (r == CONN_REPLY) {
         out_raw_line(stdout, q->reply, q->len);
         if (q->rep.op == MSG_REPLY_ERROR) {

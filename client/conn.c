@@ -1,6 +1,8 @@
 /* client/conn.c: UDP request/reply with timeout and the cookie handshake (see conn.h). */
 #include "conn.h"
 
+#include "output.h"
+
 #include <stdio.h>
 #include <string.h>
 
@@ -350,8 +352,11 @@ static void on_call_reply(struct conn *c, enum conn_result result, const char *b
                           const struct msg_reply *rep, void *ctx)
 {
     struct call *k = ctx;
-    (void)c;
     k->done = true;
+    /* The loop must return now: when the timer fires before the loop polls (a short timeout
+     * that expired while the request was being set up), uv_run(UV_RUN_ONCE) would otherwise go
+     * on to poll with no timer armed and wait for ever. */
+    uv_stop(&c->loop);
     k->result = result;
     if (k->rep)
         *k->rep = *rep;
@@ -418,10 +423,12 @@ void conn_report_no_reply(const struct conn *c, enum conn_result result, const c
 
 void conn_report_error(const struct msg_reply *rep)
 {
-    if (rep->op == MSG_REPLY_ERROR)
-        fprintf(stderr, "orientctl: orientd answered error %s: %s\n", msg_err_name(rep->code),
-                rep->detail[0] ? rep->detail : msg_err_description(rep->code));
-    else
+    if (rep->op == MSG_REPLY_ERROR) {
+        const char *d = rep->detail[0] ? rep->detail : msg_err_description(rep->code);
+        fprintf(stderr, "orientctl: orientd answered error %s: ", msg_err_name(rep->code));
+        out_text(stderr, d, strlen(d)); /* the daemon's words: never raw to a terminal */
+        fputc('\n', stderr);
+    } else
         fprintf(stderr, "orientctl: unexpected reply \"%s\" from orientd\n",
                 msg_reply_op_name(rep->op));
 }

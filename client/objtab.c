@@ -85,7 +85,8 @@ size_t objtab_sorted(const struct objtab *t, struct objtab_entry **out)
         if (t->slots[i].name_len)
             out[n++] = &t->slots[i];
     }
-    qsort(out, n, sizeof *out, by_name);
+    if (n > 1) /* qsort of zero elements with a NULL array is undefined (C17 7.22.5) */
+        qsort(out, n, sizeof *out, by_name);
     return n;
 }
 

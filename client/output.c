@@ -73,9 +73,58 @@ void out_axis_angle(FILE *f, quat q, bool deg)
     out_nums(f, v, 4, 0);
 }
 
+/* Length of the valid UTF-8 sequence at s (n bytes left), or 0 (RFC 3629: no overlong forms,
+ * no surrogates, nothing above U+10FFFF). */
+static size_t utf8_len(const unsigned char *s, size_t n)
+{
+    unsigned char c = s[0];
+    size_t len = c >= 0xF0 && c <= 0xF4 ? 4 : c >= 0xE0 ? 3 : c >= 0xC2 && c < 0xE0 ? 2 : 0;
+    if (len == 0 || n < len)
+        return 0;
+    unsigned char lo = c == 0xE0 ? 0xA0 : c == 0xF0 ? 0x90 : 0x80;
+    unsigned char hi = c == 0xED ? 0x9F : c == 0xF4 ? 0x8F : 0xBF;
+    if (s[1] < lo || s[1] > hi)
+        return 0;
+    for (size_t i = 2; i < len; i++) {
+        if (s[i] < 0x80 || s[i] > 0xBF)
+            return 0;
+    }
+    return len;
+}
+
+void out_text(FILE *f, const char *s, size_t len)
+{
+    const unsigned char *u = (const unsigned char *)s;
+    for (size_t i = 0; i < len;) {
+        unsigned char c = u[i];
+        if (c == '\\') {
+            fputs("\\\\", f);
+            i++;
+        } else if (c < 0x20 || c == 0x7f) {
+            fprintf(f, "\\x%02x", c);
+            i++;
+        } else if (c < 0x80) {
+            fputc(c, f);
+            i++;
+        } else {
+            size_t k = utf8_len(u + i, len - i);
+            if (k == 0) {
+                fprintf(f, "\\x%02x", c);
+                i++;
+            } else if (k == 2 && c == 0xC2 && u[i + 1] <= 0x9F) { /* U+0080..U+009F */
+                fprintf(f, "\\u%04x", u[i + 1]);
+                i += 2;
+            } else {
+                fwrite(u + i, 1, k, f);
+                i += k;
+            }
+        }
+    }
+}
+
 void out_raw_line(FILE *f, const char *buf, size_t len)
 {
-    fwrite(buf, 1, len, f);
+    out_text(f, buf, len);
     fputc('\n', f);
 }
 

@@ -40,8 +40,13 @@ bool out_euler(FILE *f, const char *seq, quat q, bool deg, int width);
 /* Prints "X Y Z ANGLE" of q's axis-angle (angle in [0, pi], or degrees). */
 void out_axis_angle(FILE *f, quat q, bool deg);
 
-/* Prints len bytes as one line (the datagram as received, for --json). */
+/* Prints len bytes as one line (the datagram as received, for --json), escaped as out_text. */
 void out_raw_line(FILE *f, const char *buf, size_t len);
+
+/* Prints text from the network so that it cannot drive a terminal: C0 controls and DEL as \xHH,
+ * C1 controls (U+0080..U+009F) as \uHHHH, a byte that is not part of valid UTF-8 as \xHH, and a
+ * backslash as \\; everything else as it is. */
+void out_text(FILE *f, const char *s, size_t len);
 
 /* Prints item as one unformatted JSON line and frees it (NULL: prints nothing, returns false:
  * cJSON ran out of memory). */

@@ -4,6 +4,8 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "output.h"
+
 /* ---- Ending ---------------------------------------------------------------------------- */
 
 static void finish(struct session *s)
@@ -153,8 +155,9 @@ static void on_datagram(struct conn *c, const char *buf, size_t len, const struc
             s->on_frame(s, buf, len, rep, s->ctx);
     } else if (rep->op == MSG_REPLY_ERROR) {
         /* Not an answer to our request (e.g. rate_limited): say so, keep watching. */
-        fprintf(stderr, "orientctl: orientd sent error %s: %s\n", msg_err_name(rep->code),
-                rep->detail);
+        fprintf(stderr, "orientctl: orientd sent error %s: ", msg_err_name(rep->code));
+        out_text(stderr, rep->detail, strlen(rep->detail));
+        fputc('\n', stderr);
     }
 }
 

@@ -212,11 +212,16 @@ static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg,
     default:
         break;
     }
+    bool integral = s->kind != K_DOUBLE;
+    /* Ports and counts are decimal digits only: strtod would take "0x10" as 16 and "1e3". */
+    if (integral && arg[strspn(arg, "0123456789")] != '\0') {
+        fprintf(err, "orientd: --%s %s: not a decimal integer\n", s->name, arg);
+        return false;
+    }
     if (!parse_double(arg, &v)) {
         fprintf(err, "orientd: --%s %s: not a number\n", s->name, arg);
         return false;
     }
-    bool integral = s->kind != K_DOUBLE;
     if ((integral && v != floor(v)) || v < s->min || v > s->max) {
         fprintf(err, "orientd: --%s %s: out of range (%s%g to %g)\n", s->name, arg,
                 integral ? "an integer, " : "", s->min, s->max);

@@ -133,19 +133,6 @@ static void reply_failure(struct handle_ctx *c, int err, enum msg_err limit, con
 
 /* ---- Handlers ------------------------------------------------------------------------ */
 
-static bool globs_match(const struct msg_glob *g, size_t n, const char *name, size_t len)
-{
-    if (n == 0) {
-        return true;
-    }
-    for (size_t i = 0; i < n; i++) {
-        if (glob_match(g[i].text, name, len)) {
-            return true;
-        }
-    }
-    return false;
-}
-
 /* An update that is not applied because it is out of date: counted as a stale rejection, and
  * answered only to a sender that asked for replies. */
 static void reject_stale(struct handle_ctx *c, const char *detail)
@@ -164,7 +151,9 @@ static int apply_update(struct handle_ctx *c, struct store_object *o)
     const struct msg_request *r = &c->req;
     double sample_t = c->now;
     if (r->has_t) {
-        source_observe_clock(c->src, r->t, c->now);
+        if (!source_observe_clock(c->src, r->t, c->now)) {
+            st->stats.t_refused++; /* not learnt from; it still maps, clamped to its arrival */
+        }
         sample_t = source_to_daemon_time(c->src, r->t, c->now);
     }
     struct smooth_update u;
@@ -185,20 +174,23 @@ static void handle_update(struct handle_ctx *c)
     const struct msg_request *r = &c->req;
     struct store_object *o;
     bool created;
-    int rc = store_get_or_create(&st->store, r->name, r->name_len, c->now, &o, &created);
+    int rc = state_get_or_create(st, r->name, r->name_len, c->now, &o, &created);
     if (rc != 0) {
         reply_failure(c, rc, MSG_ERR_TOO_MANY_OBJECTS, "--max-objects reached");
         return;
     }
     if (r->has_seq && !store_seq_newer(o, c->src->key, r->seq)) {
-        st->stats.stale++;
-        reject_stale(c, "seq is not newer than the last applied one");
-        return;
+        if (!store_seq_resync(o, c->src->key, r->seq)) {
+            st->stats.stale++;
+            reject_stale(c, "seq is not newer than the last applied one");
+            return;
+        }
+        st->stats.seq_resyncs++; /* the sender's counter restarted (or a forgery pushed ours) */
     }
     rc = apply_update(c, o);
     if (rc != 0) { /* o is unchanged; a new object must not stay behind at identity */
         if (created) {
-            store_remove(&st->store, o);
+            state_discard_object(st, o);
         }
         if (rc == UV_EALREADY) {
             st->stats.interp_dropped++;
@@ -238,16 +230,21 @@ static void handle_get(struct handle_ctx *c)
 }
 
 /* list: names in the store's dense order, from the one after "after", as many as fit one
- * payload, examining at most HANDLE_LIST_SCAN_MAX entries. When a page is full or the bound is
- * reached, the reply has more = true and next = the last entry examined whose successors are
- * still to come (the last name sent, or the non-matching entry the scan stopped at), so paging
- * with "after" = next visits every entry once. Paging is by position, so a name deleted between
- * pages may shift another past the cursor: list is a snapshot tool, frames are the consistent
- * view. */
+ * payload, examining at most HANDLE_LIST_SCAN_MAX entries. Its work grows with the store, so an
+ * address that has not proven itself is challenged before any of it. When a page is full or the
+ * bound is reached, the reply has more = true and next = the last entry examined whose
+ * successors are still to come (the last name sent, or the non-matching entry the scan stopped
+ * at), so paging with "after" = next visits every entry once. Paging is by position, so a name
+ * deleted between pages may shift another past the cursor: list is a snapshot tool, frames are
+ * the consistent view. */
 static void handle_list(struct handle_ctx *c)
 {
     const struct store *store = &c->st->store;
     const struct msg_request *r = &c->req;
+    if (!c->validated) {
+        challenge(c);
+        return;
+    }
     uint32_t start = 0;
     if (r->has_after) {
         const struct store_object *a = store_find(store, r->after, r->after_len);
@@ -256,6 +253,16 @@ static void handle_list(struct handle_ctx *c)
             return;
         }
         start = a->index + 1;
+    }
+    struct glob_prog progs[MSG_FILTER_MAX];
+    const char *texts[MSG_FILTER_MAX];
+    struct glob_set filter;
+    for (size_t i = 0; i < r->n_filters; i++) {
+        texts[i] = r->filters[i].text;
+    }
+    if (glob_set_compile(&filter, progs, texts, r->n_filters) != 0) {
+        reply_error(c, MSG_ERR_BAD_VALUE, "a glob has too many elements"); /* the codec stops it */
+        return;
     }
     struct msg_names_writer w;
     size_t payload = c->st->cfg.payload_size;
@@ -266,7 +273,7 @@ static void handle_list(struct handle_ctx *c)
     uint32_t end = count - start > HANDLE_LIST_SCAN_MAX ? start + HANDLE_LIST_SCAN_MAX : count;
     for (uint32_t i = start; i < end; i++) {
         const struct store_object *o = store_at(store, i);
-        if (globs_match(r->filters, r->n_filters, o->name, o->name_len)) {
+        if (glob_set_run(&filter, o->name, o->name_len)) {
             if (!msg_names_add(&w, o->name, o->name_len)) {
                 more = true;
                 break;
@@ -346,7 +353,7 @@ static void handle_subscribe(struct handle_ctx *c)
     uint32_t every = sub_every((double)st->cfg.tick_hz, r->has_hz ? r->hz : 0);
     struct subscriber *sub;
     bool created;
-    int rc = sub_subscribe(&st->subs, c->from, r->filters, r->n_filters, every, c->now,
+    int rc = sub_subscribe(&st->subs, &st->store, c->from, r->filters, r->n_filters, every, c->now,
                            st->cfg.sub_timeout_s, &sub, &created);
     if (rc != 0) {
         reply_failure(c, rc, MSG_ERR_TOO_MANY_SUBSCRIBERS, "--max-subscribers reached");
@@ -359,9 +366,15 @@ static void handle_subscribe(struct handle_ctx *c)
                                     (double)st->cfg.tick_hz / every, every, &r->id));
 }
 
+/* unsubscribe: ends the stream to a proven address only: a forged datagram from a subscriber's
+ * address gets a challenge (sent to that address, useless to the forger), never an effect. */
 static void handle_unsubscribe(struct handle_ctx *c)
 {
     struct state *st = c->st;
+    if (!c->validated) {
+        challenge(c);
+        return;
+    }
     struct subscriber *sub = sub_find(&st->subs, c->from);
     if (sub != NULL) {
         sub_unsubscribe(&st->subs, sub);

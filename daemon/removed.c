@@ -21,6 +21,9 @@ void removed_close(struct removed_log *r)
 static bool grow(struct removed_log *r)
 {
     size_t cap = r->cap ? r->cap * 2 : 64;
+    if (cap > REMOVED_MAX) {
+        cap = REMOVED_MAX;
+    }
     struct removed_entry *ring = malloc(cap * sizeof *ring);
     if (ring == NULL) {
         return false;
@@ -37,7 +40,18 @@ static bool grow(struct removed_log *r)
 
 bool removed_add(struct removed_log *r, uint64_t tick, const char *name, size_t len)
 {
-    if (len == 0 || len > MSG_NAME_MAX || (r->count == r->cap && !grow(r))) {
+    if (len == 0 || len > MSG_NAME_MAX) {
+        r->lost_tick = tick;
+        return false;
+    }
+    if (r->count == r->cap && r->cap == REMOVED_MAX) {
+        const struct removed_entry *oldest = &r->ring[r->head];
+        if (oldest->tick > r->lost_tick) {
+            r->lost_tick = oldest->tick;
+        }
+        r->head = (r->head + 1) % r->cap;
+        r->count--;
+    } else if (r->count == r->cap && !grow(r)) {
         r->lost_tick = tick;
         return false;
     }

@@ -6,6 +6,7 @@
 #define _GNU_SOURCE /* SO_RCVBUFFORCE, SO_SNDBUFFORCE */
 #include "server.h"
 
+#include <signal.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -58,11 +59,48 @@ static void on_recv(uv_udp_t *udp, ssize_t nread, const uv_buf_t *buf, const str
 
 /* ---- Signals and failures --------------------------------------------------------------- */
 
+/* What each handled signal does. Everything else keeps its default: SIGPIPE is ignored (main.c),
+ * SIGKILL and SIGSTOP cannot be caught, and the crash signals are reported by main.c. */
+enum sig_action { SIG_STOP_CLEANLY, SIG_RELOAD, SIG_LOG_ONLY, SIG_CORE };
+
+static const struct {
+    int signum;
+    const char *name;
+    enum sig_action action;
+} server_signals[SERVER_SIGNALS] = {
+    {SIGINT, "SIGINT", SIG_STOP_CLEANLY}, {SIGTERM, "SIGTERM", SIG_STOP_CLEANLY},
+    {SIGHUP, "SIGHUP", SIG_RELOAD},       {SIGQUIT, "SIGQUIT", SIG_CORE},
+    {SIGUSR1, "SIGUSR1", SIG_LOG_ONLY},   {SIGUSR2, "SIGUSR2", SIG_LOG_ONLY},
+    {SIGALRM, "SIGALRM", SIG_LOG_ONLY},   {SIGVTALRM, "SIGVTALRM", SIG_LOG_ONLY},
+    {SIGPROF, "SIGPROF", SIG_LOG_ONLY},   {SIGIO, "SIGIO", SIG_LOG_ONLY},
+    {SIGPWR, "SIGPWR", SIG_LOG_ONLY},     {SIGXFSZ, "SIGXFSZ", SIG_LOG_ONLY},
+};
+
 static void on_signal(uv_signal_t *sig, int signum)
 {
     struct server *s = sig->data;
-    log_write(&s->st.log, LOG_INFO, "%s: stopping", signum == SIGINT ? "SIGINT" : "SIGTERM");
-    server_stop(s);
+    size_t i = (size_t)(sig - s->signals);
+    const char *name = server_signals[i].name;
+    switch (server_signals[i].action) {
+    case SIG_STOP_CLEANLY:
+        log_write(&s->st.log, LOG_INFO, "%s: stopping", name);
+        server_stop(s);
+        break;
+    case SIG_RELOAD:
+        log_write(&s->st.log, LOG_INFO, "%s: nothing to reload (no configuration file)", name);
+        break;
+    case SIG_LOG_ONLY:
+        log_write(&s->st.log, LOG_WARN, "%s: ignored", name);
+        break;
+    case SIG_CORE:
+        /* Keep SIGQUIT's meaning (quit and dump core) but say so first: the default action,
+         * once libuv's handler is gone. */
+        log_write(&s->st.log, LOG_ERROR, "%s: quitting with a core dump", name);
+        uv_signal_stop(sig);
+        signal(signum, SIG_DFL);
+        raise(signum);
+        break;
+    }
 }
 
 static void on_ticker_failed(void *ctx)
@@ -185,19 +223,18 @@ int server_init(struct server *s, const struct config *cfg, FILE *log_out)
     if (ticker_init(&s->ticker, &s->loop, &s->st, s->fd, on_ticker_failed, s) != 0) {
         return -1;
     }
-    uv_signal_t *sigs[2] = {&s->sigint, &s->sigterm};
-    for (int i = 0; i < 2; i++) {
-        uv_signal_init(&s->loop, sigs[i]);
-        sigs[i]->data = s;
+    for (size_t i = 0; i < SERVER_SIGNALS; i++) {
+        uv_signal_init(&s->loop, &s->signals[i]);
+        s->signals[i].data = s;
     }
     return 0;
 }
 
 int server_run(struct server *s)
 {
-    int rc = uv_signal_start(&s->sigint, on_signal, SIGINT);
-    if (rc == 0) {
-        rc = uv_signal_start(&s->sigterm, on_signal, SIGTERM);
+    int rc = 0;
+    for (size_t i = 0; i < SERVER_SIGNALS && rc == 0; i++) {
+        rc = uv_signal_start(&s->signals[i], on_signal, server_signals[i].signum);
     }
     if (rc == 0) {
         rc = uv_udp_recv_start(&s->udp, on_alloc, on_recv);
@@ -244,8 +281,9 @@ void server_stop(struct server *s)
     if (s->ticker_ready) {
         ticker_stop(&s->ticker);
     }
-    close_handle((uv_handle_t *)&s->sigint);
-    close_handle((uv_handle_t *)&s->sigterm);
+    for (size_t i = 0; i < SERVER_SIGNALS; i++) {
+        close_handle((uv_handle_t *)&s->signals[i]);
+    }
     close_handle((uv_handle_t *)&s->udp);
 }
 

@@ -28,10 +28,14 @@
 #define SERVER_RECV_CHUNKS 20
 #define SERVER_RECV_CHUNK  65536
 
+/* The signals the loop handles (server.c's table says what each does; README's "Signals" lists
+ * them): every one whose default would end the daemon without a word. */
+#define SERVER_SIGNALS 12
+
 struct server {
     uv_loop_t loop;
     uv_udp_t udp;
-    uv_signal_t sigint, sigterm;
+    uv_signal_t signals[SERVER_SIGNALS];
     bool loop_ready, stopping;
 
     struct state st;

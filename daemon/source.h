@@ -26,6 +26,18 @@
  * estimate follows a sender's clock within about this many seconds after it jumps back. */
 #define SOURCE_CLOCK_SLOTS 4
 
+/* How far a sender time may disagree with the source's offset estimate before it is refused
+ * (not observed; it still maps, clamped to its arrival): a t that claims the datagram took
+ * SOURCE_CLOCK_AHEAD_S less than the least-delayed one so far (no honest datagram beats the
+ * fastest by more than clock drift), or SOURCE_CLOCK_BEHIND_S more (a clock that went back, or
+ * a datagram that waited for over a second). SOURCE_CLOCK_RESYNC refused times in a row that
+ * agree with each other within SOURCE_CLOCK_BEHIND_S are the sender's new clock: the estimate
+ * restarts from them. So one forged t moves a sender's offset by at most 50 ms, for at most
+ * SOURCE_CLOCK_SLOTS seconds. */
+#define SOURCE_CLOCK_AHEAD_S  0.05
+#define SOURCE_CLOCK_BEHIND_S 1.0
+#define SOURCE_CLOCK_RESYNC   4
+
 /* Smallest hash index; it grows past a load of 3/4 (htab.h). */
 #define SOURCE_INDEX_MIN 64
 
@@ -41,6 +53,8 @@ struct source {
     double rate_error_sent; /* daemon time of the last rate_limited error; -inf never */
     double clock_min[SOURCE_CLOCK_SLOTS];  /* min of arrival - t per second slot */
     int64_t clock_sec[SOURCE_CLOCK_SLOTS]; /* which second each slot holds; INT64_MIN empty */
+    double jump_offset;                    /* the smallest arrival - t of a run of refused times */
+    uint32_t jump_run;                     /* refused times in a row that agree with each other */
 };
 
 /* The table. Embed it anywhere; it must not move after init (its list is circular through it).
@@ -78,9 +92,11 @@ bool source_take_token(const struct source_table *t, struct source *src, double 
  * this records now. False otherwise (send nothing). */
 bool source_may_send_rate_error(struct source *src, double now);
 
-/* Records one datagram carrying sender time sender_t that arrived at daemon time arrival. Non-
- * finite values are ignored. */
-void source_observe_clock(struct source *src, double sender_t, double arrival);
+/* Records one datagram carrying sender time sender_t that arrived at daemon time arrival, unless
+ * it disagrees with the offset estimate by more than the window above (a run of
+ * SOURCE_CLOCK_RESYNC that agree restarts the estimate from the last of them). True if it was
+ * recorded; false if refused, and for non-finite values (ignored). */
+bool source_observe_clock(struct source *src, double sender_t, double arrival);
 
 /* sender_t on the daemon clock: sender_t + the smallest arrival - t seen in the last
  * SOURCE_CLOCK_SLOTS seconds before arrival (the least delayed datagram best shows the offset),

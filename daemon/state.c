@@ -67,6 +67,21 @@ double state_clock(const struct state *st, uint64_t hrtime_ns)
     return (double)(hrtime_ns - st->start_ns) / 1e9;
 }
 
+int state_get_or_create(struct state *st, const char *name, size_t len, double now,
+                        struct store_object **out, bool *created)
+{
+    int rc = store_get_or_create(&st->store, name, len, now, out, created);
+    if (rc == 0 && *created)
+        sub_object_added(&st->subs, *out);
+    return rc;
+}
+
+void state_discard_object(struct state *st, struct store_object *o)
+{
+    sub_object_removed(&st->subs, o);
+    store_remove(&st->store, o);
+}
+
 void state_remove_object(struct state *st, struct store_object *o, uint64_t tick)
 {
     /* Only groups that exist now can have seen the object; a group created later starts with a
@@ -75,5 +90,6 @@ void state_remove_object(struct state *st, struct store_object *o, uint64_t tick
     if (sub_group_count(&st->subs) > 0 && !removed_add(&st->removed, tick, o->name, o->name_len))
         log_write(&st->log, LOG_WARN, "removed %s: not recorded (no memory); full frames follow",
                   o->name);
+    sub_object_removed(&st->subs, o);
     store_remove(&st->store, o);
 }

@@ -62,8 +62,17 @@ void state_close(struct state *st);
 /* The daemon clock (seconds since start_ns) at an hrtime stamp in ns. */
 double state_clock(const struct state *st, uint64_t hrtime_ns);
 
+/* store_get_or_create, and a new object is queued for the subscriber groups' classification
+ * (sub_object_added). Same returns. */
+int state_get_or_create(struct state *st, const char *name, size_t len, double now,
+                        struct store_object **out, bool *created);
+
 /* Removes object o (deleted, or expired) and announces its name in the frames of `tick` to the
  * groups that may have it. o's pointer dies here. */
 void state_remove_object(struct state *st, struct store_object *o, uint64_t tick);
+
+/* Removes an object created for an update that then failed: nobody has seen it, so nothing is
+ * announced. o's pointer dies here. */
+void state_discard_object(struct state *st, struct store_object *o);
 
 #endif /* ORIENTD_STATE_H */

@@ -45,6 +45,7 @@ void store_close(struct store *s)
         free_object(o);
     }
     free(s->dense);
+    free(s->slots);
     htab_close(&s->index);
     memset(s, 0, sizeof *s);
     queue_init(&s->moving);
@@ -96,7 +97,22 @@ static bool grow_dense(struct store *s)
     return true;
 }
 
-/* An object from the free list (its history kept and emptied) or from malloc; NULL if none. */
+/* Makes room for one more slot when a new object's memory will need one. */
+static bool grow_slots(struct store *s)
+{
+    if (s->free_list != NULL || s->nslots < s->slots_cap)
+        return true;
+    uint32_t n = s->slots_cap ? s->slots_cap * 2 : 64;
+    struct store_object **d = realloc(s->slots, (size_t)n * sizeof *d);
+    if (d == NULL)
+        return false;
+    s->slots = d;
+    s->slots_cap = n;
+    return true;
+}
+
+/* An object from the free list (its history and slot kept, the history emptied) or from malloc
+ * with a new slot (room made by grow_slots); NULL if malloc fails. */
 static struct store_object *take_object(struct store *s)
 {
     struct store_object *o = s->free_list;
@@ -104,13 +120,18 @@ static struct store_object *take_object(struct store *s)
         s->free_list = (struct store_object *)(void *)o->node.next;
         s->free_count--;
         struct interp_history *history = o->history;
+        uint32_t slot = o->slot;
         memset(o, 0, sizeof *o);
         o->history = history;
+        o->slot = slot;
         if (history != NULL)
             interp_reset(history);
         return o;
     }
-    return calloc(1, sizeof *o);
+    o = calloc(1, sizeof *o);
+    if (o != NULL)
+        o->slot = s->nslots++;
+    return o;
 }
 
 static void fill_new(struct store_object *o, const char *name, size_t len, uint64_t h, double now)
@@ -142,7 +163,7 @@ int store_get_or_create(struct store *s, const char *name, size_t len, double no
     }
     if (s->count >= s->max_objects)
         return UV_ENOSPC;
-    if (!grow_dense(s))
+    if (!grow_dense(s) || !grow_slots(s))
         return UV_ENOMEM;
     o = take_object(s);
     if (o == NULL)
@@ -151,6 +172,7 @@ int store_get_or_create(struct store *s, const char *name, size_t len, double no
     htab_insert(&s->index, &o->node);
     o->index = s->count;
     s->dense[s->count++] = o;
+    s->slots[o->slot] = o;
     queue_insert_tail(&s->lru, &o->lru);
     *out = o;
     *created = true;
@@ -166,6 +188,7 @@ void store_remove(struct store *s, struct store_object *o)
     struct store_object *last = s->dense[--s->count];
     s->dense[o->index] = last;
     last->index = o->index;
+    s->slots[o->slot] = NULL;
     o->node.next = (struct htab_node *)(void *)s->free_list;
     s->free_list = o;
     s->free_count++;
@@ -205,8 +228,21 @@ void store_seq_record(struct store_object *o, uint64_t source_key, uint32_t seq)
      * ones move down one so the recorded source becomes the most recent. */
     uint32_t i = seq_slot(o, source_key);
     memmove(&o->seqs[1], &o->seqs[0], i * sizeof o->seqs[0]);
-    o->seqs[0].source_key = source_key;
-    o->seqs[0].seq = seq;
+    o->seqs[0] = (struct store_seq){.source_key = source_key, .seq = seq};
+}
+
+bool store_seq_resync(struct store_object *o, uint64_t source_key, uint32_t seq)
+{
+    uint32_t i = seq_slot(o, source_key);
+    struct store_seq *r = &o->seqs[i];
+    if (source_key == 0 || r->source_key != source_key || r->seq - seq <= STORE_SEQ_RESYNC_GAP)
+        return false; /* a duplicate, or reordered within the gap: simply stale */
+    if (r->resync_run > 0 && msg_seq_newer(seq, r->resync_seq))
+        r->resync_run++;
+    else
+        r->resync_run = 1;
+    r->resync_seq = seq;
+    return r->resync_run >= STORE_SEQ_RESYNC;
 }
 
 bool store_seq_accept(struct store_object *o, uint64_t source_key, uint32_t seq)
@@ -293,6 +329,16 @@ uint32_t store_moving_count(const struct store *s)
 struct store_object *store_at(const struct store *s, uint32_t i)
 {
     return i < s->count ? s->dense[i] : NULL;
+}
+
+uint32_t store_slot_count(const struct store *s)
+{
+    return s->nslots;
+}
+
+struct store_object *store_at_slot(const struct store *s, uint32_t i)
+{
+    return i < s->nslots ? s->slots[i] : NULL;
 }
 
 struct interp_history *store_history(struct store *s, struct store_object *o)

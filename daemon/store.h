@@ -47,10 +47,21 @@
 
 struct interp_history;
 
-/* One remembered (source, last accepted seq) pair. source_key 0 marks an empty slot. */
+/* A seq more than this far behind the last applied one from its source is not a reordered
+ * datagram (those come within a few seqs) but a counter that restarted, or a record pushed
+ * ahead by a forged datagram; STORE_SEQ_RESYNC such seqs in a row, each newer than the one
+ * before, are taken as the sender's new counter (store_seq_resync). So one forged datagram can
+ * make at most STORE_SEQ_RESYNC_GAP of a sender's updates stale. */
+#define STORE_SEQ_RESYNC_GAP 8
+#define STORE_SEQ_RESYNC     3
+
+/* One remembered (source, last accepted seq) pair, and a resync in progress. source_key 0 marks
+ * an empty slot. */
 struct store_seq {
     uint64_t source_key;
     uint32_t seq;
+    uint32_t resync_seq; /* the last far-behind seq of a run */
+    uint32_t resync_run; /* far-behind seqs in a row, each newer than the previous */
 };
 
 /* A named object. The caller may READ every field; it changes them only through store_ and
@@ -68,9 +79,10 @@ struct store_object {
     struct htab_node node;                    /* in the index; when recycled, the free list */
     struct interp_history *history;           /* interp samples; NULL until first needed */
     uint32_t index;                           /* position in the dense array */
-    enum msg_mode mode;                       /* SNAP, FOLLOW or INTERP (never DEFAULT) */
-    uint8_t name_len;                         /* 1..STORE_NAME_MAX */
-    char name[STORE_NAME_MAX + 1];            /* NUL-terminated */
+    uint32_t slot;      /* stable id of this memory, 0..store_slot_count-1, kept when recycled */
+    enum msg_mode mode; /* SNAP, FOLLOW or INTERP (never DEFAULT) */
+    uint8_t name_len;   /* 1..STORE_NAME_MAX */
+    char name[STORE_NAME_MAX + 1]; /* NUL-terminated */
 };
 
 /* The store. Embed it anywhere (the caller owns its memory); it must not move after
@@ -86,6 +98,8 @@ struct store {
     struct queue lru;               /* LRU list by last update, newest last */
     struct store_object *free_list; /* recycled objects, linked by node.next */
     uint32_t free_count;
+    struct store_object **slots; /* slot -> live object, or NULL while its memory is free */
+    uint32_t nslots, slots_cap;
 };
 
 /* ---- Lifecycle ------------------------------------------------------------------------ */
@@ -133,6 +147,13 @@ bool store_seq_newer(const struct store_object *o, uint64_t source_key, uint32_t
  * does not use up its seq. source_key must be non-zero (source.h's keys are); 0 records nothing. */
 void store_seq_record(struct store_object *o, uint64_t source_key, uint32_t seq);
 
+/* For an update that store_seq_newer called stale: counts it toward a resync when it is more
+ * than STORE_SEQ_RESYNC_GAP behind source_key's record and newer than the previous such seq
+ * (else it starts a new run), and returns true when it is the STORE_SEQ_RESYNC-th of a run: the
+ * caller then applies it and records it (store_seq_record), which ends the run. False for a
+ * stale update (a duplicate or one reordered within the gap; one of a run too short yet). */
+bool store_seq_resync(struct store_object *o, uint64_t source_key, uint32_t seq);
+
 /* store_seq_newer, then store_seq_record if it is newer: for an update that cannot fail. */
 bool store_seq_accept(struct store_object *o, uint64_t source_key, uint32_t seq);
 
@@ -174,6 +195,14 @@ uint32_t store_moving_count(const struct store *s);
 /* The object at dense index i (0 <= i < store_count), or NULL out of range. For full frames and
  * list: for (i = 0; i < store_count(s); i++) o = store_at(s, i). o->index == i. */
 struct store_object *store_at(const struct store *s, uint32_t i);
+
+/* Slots: every object's memory has a stable id, so another module can keep per-object state in
+ * plain arrays or bitmaps indexed by slot (sub.h's group membership) without a pointer into the
+ * object. Slots are 0..store_slot_count-1 (the peak number of objects); a live object keeps its
+ * slot for life, and a recycled object's memory brings its slot along. */
+uint32_t store_slot_count(const struct store *s);
+/* The live object in slot i, or NULL (a free slot, or i out of range). */
+struct store_object *store_at_slot(const struct store *s, uint32_t i);
 
 /* o's interp sample history, allocated (and reset to empty) on first use; NULL if malloc fails.
  * It lives as long as o's memory (it is kept when o is recycled, and reset on reuse). */

@@ -40,6 +40,7 @@ void sub_table_close(struct sub_table *t)
         n = (struct sub_group *)(void *)g->node.next;
         free(g);
     }
+    free(t->pending);
     htab_close(&t->subs);
     htab_close(&t->groups);
     memset(t, 0, sizeof *t);
@@ -131,8 +132,45 @@ static bool group_equal(const struct htab_node *n, const void *key)
     return group_same(htab_data(n, struct sub_group, node), key);
 }
 
+/* Compiles g's globs and sizes its bits for the objects of s; they are classified later
+ * (sub_classify). A glob matching every name makes the group match_all: no bits at all. */
+static bool group_compile(struct sub_group *g, const struct store *s)
+{
+    g->match_all = g->n_filters == 0;
+    if (g->match_all) {
+        return true;
+    }
+    g->progs = malloc(g->n_filters * sizeof *g->progs);
+    if (g->progs == NULL) {
+        return false;
+    }
+    for (size_t i = 0; i < g->n_filters; i++) {
+        /* The codec refuses a glob that would not compile (MSG_GLOB_ELEMENTS_MAX); one that
+         * slipped through would match nothing rather than everything. */
+        if (glob_compile(&g->progs[i], g->filters[i].text) != 0) {
+            g->progs[i].never = true;
+        }
+        g->match_all |= g->progs[i].all;
+    }
+    if (g->match_all) {
+        free(g->progs);
+        g->progs = NULL;
+        return true;
+    }
+    g->classify_end = store_slot_count(s);
+    g->bit_words = (g->classify_end + 63) / 64;
+    g->bits = g->bit_words ? calloc(g->bit_words, sizeof *g->bits) : NULL;
+    if (g->bit_words && g->bits == NULL) {
+        free(g->progs);
+        g->progs = NULL;
+        return false;
+    }
+    return true;
+}
+
 /* The group for k (normalized globs), created if needed; NULL if memory runs out. */
-static struct sub_group *group_get(struct sub_table *t, const struct group_key *k)
+static struct sub_group *group_get(struct sub_table *t, const struct store *s,
+                                   const struct group_key *k)
 {
     uint64_t h = group_hash(t, k);
     struct htab_node *n = htab_find(&t->groups, h, group_equal, k);
@@ -149,12 +187,12 @@ static struct sub_group *group_get(struct sub_table *t, const struct group_key *
     g->every = k->every;
     g->n_filters = k->n;
     memcpy(g->filters, k->globs, k->n * sizeof *k->globs);
-    g->match_all = k->n == 0;
-    for (size_t i = 0; i < k->n; i++) {
-        if (strcmp(k->globs[i].text, "*") == 0) {
-            g->match_all = true;
-        }
+    if (!group_compile(g, s)) {
+        g->node.next = (struct htab_node *)(void *)t->free_groups;
+        t->free_groups = g;
+        return NULL;
     }
+    t->filtered += !g->match_all;
     queue_init(&g->members);
     g->node.hash = h; /* last_frame_tick 0: its first frame is full for everyone */
     htab_insert(&t->groups, &g->node);
@@ -166,6 +204,11 @@ static void group_free(struct sub_table *t, struct sub_group *g)
 {
     htab_remove(&t->groups, &g->node);
     queue_remove(&g->link);
+    t->filtered -= !g->match_all;
+    free(g->progs);
+    free(g->bits);
+    g->progs = NULL;
+    g->bits = NULL;
     g->node.next = (struct htab_node *)(void *)t->free_groups;
     t->free_groups = g;
 }
@@ -199,11 +242,143 @@ bool sub_group_matches(const struct sub_group *g, const char *name, size_t len)
         return true;
     }
     for (size_t i = 0; i < g->n_filters; i++) {
-        if (glob_match(g->filters[i].text, name, len)) {
+        if (glob_run(&g->progs[i], name, len)) {
             return true;
         }
     }
     return false;
+}
+
+bool sub_group_has(const struct sub_group *g, const struct store_object *o)
+{
+    if (g->match_all) {
+        return true;
+    }
+    uint32_t w = o->slot / 64;
+    return w < g->bit_words && (g->bits[w] >> (o->slot % 64)) & 1;
+}
+
+bool sub_group_ready(const struct sub_group *g)
+{
+    return g->match_all || g->classify_next >= g->classify_end;
+}
+
+/* ---- Membership ---------------------------------------------------------------------- */
+
+/* Sets or clears slot's bit in g, growing the bits to cover it; false if they cannot grow. */
+static bool set_member(struct sub_group *g, uint32_t slot, bool in)
+{
+    uint32_t w = slot / 64;
+    if (w >= g->bit_words) {
+        if (!in) {
+            return true; /* beyond the bits: already out */
+        }
+        uint32_t n = g->bit_words ? g->bit_words : 1;
+        while (n <= w) {
+            n *= 2;
+        }
+        uint64_t *m = realloc(g->bits, n * sizeof *m);
+        if (m == NULL) {
+            return false;
+        }
+        memset(m + g->bit_words, 0, (n - g->bit_words) * sizeof *m);
+        g->bits = m;
+        g->bit_words = n;
+    }
+    uint64_t bit = UINT64_C(1) << (slot % 64);
+    g->bits[w] = in ? g->bits[w] | bit : g->bits[w] & ~bit;
+    return true;
+}
+
+/* The glob steps classifying a name of len bytes into g costs at most. */
+static uint64_t group_cost(const struct sub_group *g, size_t len)
+{
+    return (uint64_t)g->n_filters * (len ? len : 1);
+}
+
+/* Classifies o into g: *in tells whether it matches. False if g's bits cannot grow (o then
+ * stays unclassified in g: out of memory, it is not framed for g). */
+static bool classify(struct sub_group *g, const struct store_object *o, bool *in)
+{
+    *in = sub_group_matches(g, o->name, o->name_len);
+    return set_member(g, o->slot, *in);
+}
+
+/* Classifies o into every filtered group; returns the steps spent, and *any whether o is in at
+ * least one of them. */
+static uint64_t classify_everywhere(struct sub_table *t, const struct store_object *o, bool *any)
+{
+    uint64_t spent = 0;
+    *any = false;
+    for (struct sub_group *g = sub_group_first(t); g != NULL; g = sub_group_next(t, g)) {
+        if (!g->match_all) {
+            bool in = false;
+            *any |= classify(g, o, &in) && in;
+            spent += group_cost(g, o->name_len);
+        }
+    }
+    return spent;
+}
+
+void sub_object_added(struct sub_table *t, const struct store_object *o)
+{
+    if (t->filtered == 0) {
+        return; /* nothing to classify into; a group created later walks the store */
+    }
+    if (t->npending == t->pending_cap) {
+        uint32_t n = t->pending_cap ? t->pending_cap * 2 : 256;
+        uint32_t *p = realloc(t->pending, n * sizeof *p);
+        if (p == NULL) {
+            bool any;
+            classify_everywhere(t, o, &any); /* cannot queue it: do the work now */
+            return;
+        }
+        t->pending = p;
+        t->pending_cap = n;
+    }
+    t->pending[t->npending++] = o->slot;
+}
+
+void sub_object_removed(struct sub_table *t, const struct store_object *o)
+{
+    for (struct sub_group *g = sub_group_first(t); g != NULL; g = sub_group_next(t, g)) {
+        if (!g->match_all) {
+            (void)set_member(g, o->slot, false); /* clearing never allocates */
+        }
+    }
+}
+
+uint64_t sub_classify(struct sub_table *t, struct store *s, uint64_t tick, uint64_t steps)
+{
+    uint64_t spent = 0;
+    /* Queued objects first, newest first (a slot queued twice is classified twice: harmless).
+     * One whose first frame went out before it was classified (a flood used up the budgets) is
+     * marked changed, so the groups it joined get it in this tick's delta. */
+    while (t->npending > 0 && spent < steps) {
+        struct store_object *o = store_at_slot(s, t->pending[--t->npending]);
+        if (o != NULL) {
+            bool any;
+            spent += classify_everywhere(t, o, &any);
+            if (any && o->shown_tick < tick) {
+                store_mark_changed(s, o, tick);
+            }
+        }
+    }
+    for (struct sub_group *g = sub_group_first(t); g != NULL && spent < steps;
+         g = sub_group_next(t, g)) {
+        while (!sub_group_ready(g) && spent < steps) {
+            const struct store_object *o = store_at_slot(s, g->classify_next);
+            bool in;
+            if (o != NULL) {
+                if (!classify(g, o, &in)) {
+                    return spent; /* out of memory: try again next tick */
+                }
+                spent += group_cost(g, o->name_len);
+            }
+            g->classify_next++;
+        }
+    }
+    return spent;
 }
 
 /* ---- Subscribers --------------------------------------------------------------------- */
@@ -226,9 +401,9 @@ static struct subscriber *sub_new(struct sub_table *t, const struct netaddr *a)
     return s;
 }
 
-int sub_subscribe(struct sub_table *t, const struct netaddr *a, const struct msg_glob *globs,
-                  size_t n, uint32_t every, double now, double timeout_s, struct subscriber **out,
-                  bool *created)
+int sub_subscribe(struct sub_table *t, const struct store *store, const struct netaddr *a,
+                  const struct msg_glob *globs, size_t n, uint32_t every, double now,
+                  double timeout_s, struct subscriber **out, bool *created)
 {
     struct msg_glob norm[MSG_FILTER_MAX];
     struct group_key k = {norm, normalize(globs, n, norm), every == 0 ? 1 : every};
@@ -238,7 +413,7 @@ int sub_subscribe(struct sub_table *t, const struct netaddr *a, const struct msg
     }
     *created = false;
     if (s == NULL || !group_same(s->group, &k)) {
-        struct sub_group *g = group_get(t, &k);
+        struct sub_group *g = group_get(t, store, &k);
         if (g == NULL) {
             return UV_ENOMEM;
         }
@@ -319,6 +494,11 @@ uint32_t sub_count(const struct sub_table *t)
 uint32_t sub_group_count(const struct sub_table *t)
 {
     return htab_count(&t->groups);
+}
+
+uint32_t sub_pending_count(const struct sub_table *t)
+{
+    return t->npending;
 }
 
 uint32_t sub_every(double tick_hz, double hz)

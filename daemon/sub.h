@@ -9,6 +9,17 @@
  * A member that joins an existing group is marked need_full: the tick sends it its own full frame
  * once, while the others keep getting deltas.
  *
+ * Membership: a group with a filter compiles its globs once (glob.h) and keeps one bit per object
+ * slot (store.h) saying whether the object matches, so a keyframe walks the set bits and a delta
+ * tests a bit: neither matches a glob per object. The bits are computed when they are needed
+ * and never in one long stall: a new object is queued (sub_object_added) and a new group starts
+ * unclassified, and sub_classify, called by each tick, works through both within a budget of
+ * glob steps (one name byte through one compiled glob). A group frames only once it has
+ * classified every object that existed when it was created. A queued object is classified in the
+ * tick after its creation, before the frames, unless a flood of new names used up the budget: it
+ * is then classified a few ticks later and marked changed, so its groups still get it in a
+ * delta.
+ *
  * Expiry: every subscription lasts the same timeout, so the order of (re)subscription is the
  * order of expiry; a renewal moves the subscriber to the newest end and sub_expire takes from
  * the oldest end in O(1) per expired subscriber. No per-tick scan.
@@ -27,14 +38,25 @@
 #include "msg.h"
 #include "netaddr.h"
 #include "queue.h"
+#include "store.h"
+
+/* Glob steps a second of ticks may spend on classification (sub_classify): at about 1 ns a step
+ * that is under a tenth of a core, so no tick runs long because of it (a tick's budget is this
+ * divided by the tick rate). Measured in bench/ (the classification row). */
+#define SUB_CLASSIFY_STEPS_PER_S 100000000.0
 
 struct sub_group {
     uint32_t every;                          /* ticks between frames, >= 1 */
     size_t n_filters;                        /* 0: everything */
     struct msg_glob filters[MSG_FILTER_MAX]; /* sorted, no duplicates */
-    bool match_all;                          /* no filters, or one of them is "*": skip matching */
-    struct htab_node node;                   /* in the group index; recycled: the free list */
-    struct queue members;                    /* its subscribers, through their group_link */
+    bool match_all;          /* no filters, or one of them matches every name: no bits */
+    struct glob_prog *progs; /* n_filters compiled globs (NULL when match_all) */
+    uint64_t *bits;          /* a bit per object slot: the object matches (filtered groups) */
+    uint32_t bit_words;      /* words allocated in bits */
+    uint32_t classify_next;  /* the next slot to classify; every one below is classified */
+    uint32_t classify_end;   /* the slots that existed at creation: ready once next reaches it */
+    struct htab_node node;   /* in the group index; recycled: the free list */
+    struct queue members;    /* its subscribers, through their group_link */
     uint32_t n_members;
     /* Frame schedule, kept here for the tick (sub_ never reads these beyond setting them up).
      * A new group frames at the next tick, full. */
@@ -61,6 +83,9 @@ struct sub_table {
     struct htab subs;   /* subscribers by address */
     struct htab groups; /* groups by (filter set, every) */
     uint32_t max_subscribers;
+    uint32_t filtered; /* groups with bits (not match_all) */
+    uint32_t *pending; /* slots of objects created since the last classification */
+    uint32_t npending, pending_cap;
     struct queue group_list; /* every live group */
     struct queue expiry;     /* every subscriber, soonest expiry first */
     struct subscriber *free_subs;
@@ -80,13 +105,14 @@ void sub_table_close(struct sub_table *t);
 /* The subscriber at exactly this address, or NULL. */
 struct subscriber *sub_find(const struct sub_table *t, const struct netaddr *a);
 
-/* Subscribes a, or renews it: expires = now + timeout_s. The globs (n of them, 0 = all) and the
- * interval `every` select its group; a subscriber whose globs or interval changed moves to the
- * matching group. *out and *created are set on 0. UV_ENOSPC when a new subscriber would be one
- * too many; UV_ENOMEM if memory runs out (nothing changes then). */
-int sub_subscribe(struct sub_table *t, const struct netaddr *a, const struct msg_glob *globs,
-                  size_t n, uint32_t every, double now, double timeout_s, struct subscriber **out,
-                  bool *created);
+/* Subscribes a, or renews it: expires = now + timeout_s. The globs (n of them, 0 = all;
+ * validated by the codec) and the interval `every` select its group; a subscriber whose globs or
+ * interval changed moves to the matching group. A new filtered group compiles its globs and has
+ * the objects of store to classify. *out and *created are set on 0. UV_ENOSPC when a new subscriber
+ * would be one too many; UV_ENOMEM if memory runs out (nothing changes then). */
+int sub_subscribe(struct sub_table *t, const struct store *store, const struct netaddr *a,
+                  const struct msg_glob *globs, size_t n, uint32_t every, double now,
+                  double timeout_s, struct subscriber **out, bool *created);
 
 /* Removes s (the pointer dies); its group goes with its last member. */
 void sub_unsubscribe(struct sub_table *t, struct subscriber *s);
@@ -96,8 +122,32 @@ uint32_t sub_expire(struct sub_table *t, double now);
 
 /* ---- Used by the tick ----------------------------------------------------------------- */
 
-/* True if a name of len bytes matches any of g's globs (proto/glob.h). */
+/* True if a name of len bytes matches any of g's globs, through its compiled programs (for names
+ * that no longer have an object: removed ones). */
 bool sub_group_matches(const struct sub_group *g, const char *name, size_t len);
+
+/* True if object o is in g: always for a match_all group, else o's bit (valid once g is ready
+ * and o has been classified, which sub_classify does before the tick frames). O(1). */
+bool sub_group_has(const struct sub_group *g, const struct store_object *o);
+
+/* True once g has classified every object (a match_all group always is): it may frame. */
+bool sub_group_ready(const struct sub_group *g);
+
+/* ---- Membership upkeep ----------------------------------------------------------------- */
+
+/* A new object o: queued for classification into the filtered groups (no work now). When the
+ * queue cannot grow, o is classified at once instead, so it is never missed. */
+void sub_object_added(struct sub_table *t, const struct store_object *o);
+
+/* Object o goes away: its bit is cleared in every filtered group (O(groups)). Call before
+ * store_remove recycles its slot. */
+void sub_object_removed(struct sub_table *t, const struct store_object *o);
+
+/* Classifies the queued objects into every filtered group (marking changed, for `tick`, one that
+ * joined a group after its first frame went out), then advances the groups that are not ready
+ * yet over the objects of s, spending at most `steps` glob steps (an object is always classified
+ * whole, so it may overrun by one object's worth). Returns the steps spent. */
+uint64_t sub_classify(struct sub_table *t, struct store *s, uint64_t tick, uint64_t steps);
 
 /* The live groups, in no particular order, and a group's members; NULL ends each walk. A walk
  * must not subscribe or unsubscribe on the way. */
@@ -106,9 +156,10 @@ struct sub_group *sub_group_next(const struct sub_table *t, const struct sub_gro
 struct subscriber *sub_member_first(const struct sub_group *g);
 struct subscriber *sub_member_next(const struct sub_group *g, const struct subscriber *m);
 
-/* Live subscribers and groups. */
+/* Live subscribers and groups, and objects waiting to be classified. */
 uint32_t sub_count(const struct sub_table *t);
 uint32_t sub_group_count(const struct sub_table *t);
+uint32_t sub_pending_count(const struct sub_table *t);
 
 /* The frame interval for a wanted rate: ceil(tick_hz / hz), at least 1; hz <= 0 (absent) or
  * above tick_hz gives 1. */

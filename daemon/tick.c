@@ -75,31 +75,54 @@ static void expire_subscriptions(struct state *st, double now)
 
 /* ---- Frames --------------------------------------------------------------------------- */
 
+/* Writes every object of g into w: the dense array for a group without a filter, the set bits
+ * of a filtered group (no glob is matched here: sub.h keeps the membership). False if the arena
+ * filled up. */
+static bool fill_full(const struct state *st, const struct sub_group *g, struct msg_frame_writer *w)
+{
+    const struct store *store = &st->store;
+    if (g->match_all) {
+        uint32_t n = store_count(store);
+        for (uint32_t i = 0; i < n; i++) {
+            const struct store_object *o = store_at(store, i);
+            if (!msg_frame_add_object(w, o->name, o->name_len, o->shown)) {
+                return false;
+            }
+        }
+        return true;
+    }
+    for (uint32_t wi = 0; wi < g->bit_words; wi++) {
+        for (uint64_t bits = g->bits[wi]; bits != 0; bits &= bits - 1) {
+            uint32_t slot = wi * 64 + (uint32_t)__builtin_ctzll(bits);
+            const struct store_object *o = store_at_slot(store, slot);
+            if (o != NULL && !msg_frame_add_object(w, o->name, o->name_len, o->shown)) {
+                return false;
+            }
+        }
+    }
+    return true;
+}
+
 /* Writes g's objects and removed names into w; false if the arena filled up. */
 static bool fill_frame(const struct state *st, const struct sub_group *g,
                        struct msg_frame_writer *w, bool full)
 {
     const struct store *store = &st->store;
     if (full) {
-        uint32_t n = store_count(store);
-        for (uint32_t i = 0; i < n; i++) {
-            const struct store_object *o = store_at(store, i);
-            if (sub_group_matches(g, o->name, o->name_len) &&
-                !msg_frame_add_object(w, o->name, o->name_len, o->shown)) {
-                return false;
-            }
+        if (!fill_full(st, g, w)) {
+            return false;
         }
     } else {
         for (const struct store_object *o = store_changed_newest(store);
              o != NULL && o->shown_tick > g->last_frame_tick; o = store_changed_older(store, o)) {
-            if (sub_group_matches(g, o->name, o->name_len) &&
-                !msg_frame_add_object(w, o->name, o->name_len, o->shown)) {
+            if (sub_group_has(g, o) && !msg_frame_add_object(w, o->name, o->name_len, o->shown)) {
                 return false;
             }
         }
     }
     /* Removed since the previous frame, newest last; a name re-created since is live again. A
-     * group's first frame has no previous one: its members have nothing to remove. */
+     * group's first frame has no previous one: its members have nothing to remove. The object
+     * is gone, so its name goes through the group's compiled globs: O(name) each. */
     size_t nr = g->last_frame_tick == 0 ? 0 : removed_count(&st->removed);
     for (size_t i = nr; i-- > 0;) {
         const struct removed_entry *e = removed_at(&st->removed, i);
@@ -187,13 +210,15 @@ static void frame_group(struct state *st, struct tick_arena *a, struct sub_group
 static void broadcast(struct state *st, struct tick_arena *a, const struct frame_sink *out,
                       double now)
 {
-    uint64_t oldest = st->tick; /* the oldest previous frame of any group after this tick */
+    /* The oldest previous frame of any group after this tick; a group that has not framed yet
+     * starts with a full frame and needs no removal. */
+    uint64_t oldest = st->tick;
     for (struct sub_group *g = sub_group_first(&st->subs); g != NULL;
          g = sub_group_next(&st->subs, g)) {
-        if (st->tick >= g->next_frame_tick) {
+        if (st->tick >= g->next_frame_tick && sub_group_ready(g)) {
             frame_group(st, a, g, out, now);
         }
-        if (g->last_frame_tick < oldest) {
+        if (g->last_frame_tick != 0 && g->last_frame_tick < oldest) {
             oldest = g->last_frame_tick;
         }
     }
@@ -210,5 +235,7 @@ void tick_run(struct state *st, struct tick_arena *arena, const struct frame_sin
     smooth_tick(&st->smooth, &st->store, now, dt, st->tick);
     expire_objects(st, now);
     expire_subscriptions(st, now);
+    sub_classify(&st->subs, &st->store, st->tick,
+                 (uint64_t)(SUB_CLASSIFY_STEPS_PER_S / st->cfg.tick_hz));
     broadcast(st, arena, out, now);
 }

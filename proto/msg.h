@@ -38,6 +38,10 @@
  * selection, and a bounded filter keeps struct msg_request fixed-size (no allocation). */
 #define MSG_FILTER_MAX 16
 #define MSG_GLOB_MAX   128
+/* Single-byte elements per glob (a literal, '?' or a [set]; '*' is not one): each consumes one
+ * byte of a name, so a glob with more than MSG_NAME_MAX of them could never match. The bound
+ * keeps a compiled glob's automaton to 65 states (proto/glob.h). */
+#define MSG_GLOB_ELEMENTS_MAX 64
 /* A cookie is a hex string; the daemon's keyed hash is at most 32 bytes (64 hex digits). */
 #define MSG_COOKIE_HEX_MAX 64
 /* Error details are short static strings; a parsed reply keeps at most this many bytes. */
@@ -56,7 +60,10 @@
 #define MSG_PARTS_MAX 65535
 /* seq is an unsigned 32-bit serial number (RFC 1982): 0..MSG_SEQ_MAX. */
 #define MSG_SEQ_MAX 4294967295
-/* A subscribe's hz: positive, at most this; the daemon also caps it at its tick rate. */
+/* A subscribe's hz: at least MSG_HZ_MIN (a frame every 10 s; a slower group would make the daemon
+ * keep its removed names for longer than it is worth: removed.h), at most MSG_HZ_MAX; the daemon
+ * also caps it at its tick rate. */
+#define MSG_HZ_MIN 0.1
 #define MSG_HZ_MAX 1000
 /* The longest subscription a daemon grants (--sub-timeout's ceiling, s); a client renews a
  * longer "expires" from the network as if it were this long. */
@@ -150,7 +157,7 @@ enum msg_shape {
     X(STATS, "stats", NONE, true)                                                                  \
     X(PING, "ping", NONE, false)                                                                   \
     X(SUBSCRIBE, "subscribe", SUBSCRIBE, true)                                                     \
-    X(UNSUBSCRIBE, "unsubscribe", NONE, false)
+    X(UNSUBSCRIBE, "unsubscribe", NONE, true)
 
 enum msg_op {
     MSG_OP_NONE = 0,
@@ -258,7 +265,7 @@ struct msg_request {
     char after[MSG_NAME_MAX + 1];
     size_t after_len;
     bool has_hz;
-    double hz;                           /* in (0, MSG_HZ_MAX] */
+    double hz;                           /* in [MSG_HZ_MIN, MSG_HZ_MAX] */
     char cookie[MSG_COOKIE_HEX_MAX + 1]; /* lower- or upper-case hex digits, as sent */
     size_t cookie_len;                   /* 0: no cookie */
 };

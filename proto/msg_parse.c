@@ -11,7 +11,11 @@
 #include <math.h>
 #include <string.h>
 
+#include "glob.h"
 #include "jsonw.h"
+
+_Static_assert(MSG_GLOB_ELEMENTS_MAX == GLOB_ELEMENTS_MAX,
+               "the codec's glob limit is the matcher's");
 
 /* Up to this many members, pairwise comparison is cheaper than hashing; beyond, duplicates are
  * found with a 16 KiB stack table of 2 x MSG_MEMBERS_MAX slots. */
@@ -461,6 +465,10 @@ static enum msg_err parse_glob(struct parse *p, const cJSON *v, struct msg_glob 
         if (c <= 0x20 || c >= 0x7f)
             return fail(p, MSG_ERR_BAD_VALUE, "a glob must be printable ASCII without spaces");
     }
+    if (glob_elements(v->valuestring) > MSG_GLOB_ELEMENTS_MAX)
+        return fail(p, MSG_ERR_BAD_VALUE,
+                    "a glob may have at most " MSG_STR(
+                        MSG_GLOB_ELEMENTS_MAX) " single-byte elements (no name is longer)");
     memcpy(g->text, v->valuestring, n + 1);
     g->len = (uint8_t)n;
     return MSG_OK;
@@ -530,8 +538,9 @@ static enum msg_err parse_subscribe(struct parse *p, struct msg_request *out)
         return e;
     if ((e = get_number(p, p->f[F_HZ], &out->hz, "hz must be a number")))
         return e;
-    if (!(out->hz > 0 && out->hz <= MSG_HZ_MAX))
-        return fail(p, MSG_ERR_BAD_VALUE, "hz must be in (0, " MSG_STR(MSG_HZ_MAX) "]");
+    if (!(out->hz >= MSG_HZ_MIN && out->hz <= MSG_HZ_MAX))
+        return fail(p, MSG_ERR_BAD_VALUE,
+                    "hz must be in [" MSG_STR(MSG_HZ_MIN) ", " MSG_STR(MSG_HZ_MAX) "]");
     out->has_hz = true;
     return MSG_OK;
 }

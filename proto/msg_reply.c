@@ -203,6 +203,8 @@ static enum msg_err reply_fields(struct rparse *p, const cJSON *root, struct msg
         break;
     case MSG_REPLY_OBJECT:
         if ((e = str(p, root, "name", out->name, sizeof out->name, &out->name_len)) ||
+            (!msg_name_valid(out->name, out->name_len) &&
+             (e = rfail(p, MSG_ERR_BAD_NAME, "name must be a valid name"))) ||
             (e = quat4(p, member(root, "q"), &out->q)) ||
             (e = quat4(p, member(root, "target"), &out->target)) ||
             (e = num(p, root, "age", &out->age, false)) ||

@@ -371,7 +371,8 @@ class Client:
         return self.handshake(m, timeout)
 
     def unsubscribe(self, timeout=1.0):
-        return self.request({"op": "unsubscribe", "id": "unsub-%d" % self._take_id()}, timeout)
+        """Ends this socket's subscription: it needs a proven address (the cookie handshake)."""
+        return self.handshake({"op": "unsubscribe", "id": "unsub-%d" % self._take_id()}, timeout)
 
     def _take_id(self):
         self._next_id += 1

@@ -102,7 +102,7 @@ static void the_limits_in_the_header_are_the_documented_ones(void **state)
     assert_in_doc(s);
     snprintf(s, sizeof s, "| Parts per frame | %d |", MSG_PARTS_MAX);
     assert_in_doc(s);
-    snprintf(s, sizeof s, "| `hz` | (0, %d]", MSG_HZ_MAX);
+    snprintf(s, sizeof s, "| `hz` | [%g, %d]", MSG_HZ_MIN, MSG_HZ_MAX);
     assert_in_doc(s);
 }
 

@@ -38,6 +38,18 @@ static struct netaddr v6(uint16_t port, uint32_t scope)
     return a;
 }
 
+/* The objects the groups classify: none here (test_tick.c and test_classify.c have objects). */
+static struct store *empty_store(void)
+{
+    static struct store store;
+    static bool ready;
+    if (!ready) {
+        assert_int_equal(store_init(&store, 1), 0);
+        ready = true;
+    }
+    return &store;
+}
+
 static struct msg_glob glob(const char *s)
 {
     struct msg_glob g;
@@ -60,7 +72,7 @@ static struct subscriber *subscribe(struct sub_table *t, struct netaddr a, const
     }
     struct subscriber *s = NULL;
     bool c;
-    assert_int_equal(sub_subscribe(t, &a, gs, n, every, now, 10.0, &s, &c), 0);
+    assert_int_equal(sub_subscribe(t, empty_store(), &a, gs, n, every, now, 10.0, &s, &c), 0);
     if (created) {
         *created = c;
     }
@@ -126,7 +138,8 @@ static void the_limit_is_exact_and_renewal_at_the_limit_works(void **state)
     struct netaddr a = v4(4);
     struct subscriber *s;
     bool created;
-    assert_int_equal(sub_subscribe(&t, &a, NULL, 0, 1, 0, 10, &s, &created), UV_ENOSPC);
+    assert_int_equal(sub_subscribe(&t, empty_store(), &a, NULL, 0, 1, 0, 10, &s, &created),
+                     UV_ENOSPC);
     subscribe(&t, v4(2), NULL, NULL, 1, 1, &created);
     assert_false(created);
     assert_int_equal(sub_count(&t), 3);
