@@ -171,6 +171,7 @@ static int element_set(const char *p, uint64_t set[4])
         int n = bracket_set(p + 1, set);
         if (n != 0)
             return n + 1;
+        memset(set, 0, 4 * sizeof set[0]); /* no ']': a literal '[', not what was read so far */
     }
     set_add(set, (unsigned char)*p);
     return 1;
