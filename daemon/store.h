@@ -51,7 +51,8 @@ struct interp_history;
  * datagram (those come within a few seqs) but a counter that restarted, or a record pushed
  * ahead by a forged datagram; STORE_SEQ_RESYNC such seqs in a row, each newer than the one
  * before, are taken as the sender's new counter (store_seq_resync). So one forged datagram can
- * make at most STORE_SEQ_RESYNC_GAP of a sender's updates stale. */
+ * make at most STORE_SEQ_RESYNC_GAP + STORE_SEQ_RESYNC (11) of a sender's updates stale: a jump
+ * of up to that many is waited out, a longer one is resynced after STORE_SEQ_RESYNC - 1. */
 #define STORE_SEQ_RESYNC_GAP 8
 #define STORE_SEQ_RESYNC     3
 

@@ -10,6 +10,17 @@ foreach(target fuzz_msg_request fuzz_msg_reply)
   set_tests_properties(${target}_corpus_replay PROPERTIES TIMEOUT 120)
 endforeach()
 
+# The whole request path (handle_datagram, the tick, the reply policy) on scripts of datagrams:
+# its own corpus, since its inputs are scripts rather than single datagrams. The codec's corpus
+# is replayed through it too (each file then is one datagram from peer 0's view of its first
+# byte), so every parser seed also crosses the daemon.
+set(FUZZ_PATH_CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus-path)
+add_executable(fuzz_request_path_replay fuzz_request_path.c replay_main.c)
+target_link_libraries(fuzz_request_path_replay PRIVATE orientd_state orient_options)
+add_test(NAME fuzz_request_path_corpus_replay
+  COMMAND fuzz_request_path_replay ${FUZZ_PATH_CORPUS} ${FUZZ_CORPUS})
+set_tests_properties(fuzz_request_path_corpus_replay PROPERTIES TIMEOUT 120)
+
 if(ORIENT_FUZZ)
   if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")
     message(FATAL_ERROR "ORIENT_FUZZ needs clang: CC=clang cmake -DORIENT_FUZZ=ON ...")
@@ -17,6 +28,20 @@ if(ORIENT_FUZZ)
   # The codec's sources again, instrumented for coverage, so libFuzzer sees inside the parser.
   get_target_property(proto_sources orient_proto SOURCES)
   list(TRANSFORM proto_sources PREPEND ${PROJECT_SOURCE_DIR}/proto/)
+  # ...and the daemon's, for the request path.
+  get_target_property(state_sources orientd_state SOURCES)
+  list(TRANSFORM state_sources PREPEND ${PROJECT_SOURCE_DIR}/daemon/)
+  add_executable(fuzz_request_path fuzz_request_path.c ${proto_sources} ${state_sources})
+  target_include_directories(fuzz_request_path PRIVATE ${PROJECT_SOURCE_DIR}/proto
+                             ${PROJECT_SOURCE_DIR}/daemon)
+  target_compile_options(fuzz_request_path PRIVATE -fsanitize=fuzzer,address,undefined
+                         -fno-sanitize-recover=all -fno-omit-frame-pointer -g -O1)
+  target_link_options(fuzz_request_path PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_libraries(fuzz_request_path PRIVATE PkgConfig::CJSON PkgConfig::SODIUM
+                        PkgConfig::LIBUV ${MATH_LIBRARY} orient_options)
+  add_test(NAME fuzz_request_path_libfuzzer_corpus
+    COMMAND fuzz_request_path -runs=0 ${FUZZ_PATH_CORPUS})
+  set_tests_properties(fuzz_request_path_libfuzzer_corpus PROPERTIES TIMEOUT 120)
   foreach(target fuzz_msg_request fuzz_msg_reply)
     add_executable(${target} ${target}.c ${proto_sources})
     target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/proto)

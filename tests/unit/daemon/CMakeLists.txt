@@ -27,3 +27,5 @@ orient_unit_test(NAME test_handle SOURCES test_handle.c LIBS orientd_state)
 target_compile_definitions(test_handle PRIVATE
   MALFORMED_TABLE="${PROJECT_SOURCE_DIR}/tests/fuzz/malformed.txt")
 orient_unit_test(NAME test_tick SOURCES test_tick.c LIBS orientd_state)
+orient_unit_test(NAME test_membership SOURCES test_membership.c LIBS orientd_state)
+orient_unit_test(NAME test_removed SOURCES test_removed.c LIBS orientd_state)

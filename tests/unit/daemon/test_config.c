@@ -151,6 +151,10 @@ static void ranges_accept_their_limits_and_refuse_one_past(void **state)
         {"--tick-hz", "1.5"},
         {"--port", "65536"},
         {"--port", "-1"},
+        {"--port", "0x10"}, /* strtod reads hex: ports and counts are decimal digits only */
+        {"--port", "1e3"},
+        {"--max-objects", "+5"},
+        {"--tick-hz", " 60"},
         {"--payload-size", "511"},
         {"--payload-size", "65508"},
         {"--max-objects", "0"},

@@ -360,9 +360,127 @@ static void the_object_limit_is_too_many_objects_and_leaves_nothing_behind(void 
     dt_free(t);
 }
 
+/* A list's scan grows with the store: an unproven address gets a challenge before any of it,
+ * even when the names would fit its budget (before, the scan ran and then the reply was sized). */
+static void a_list_from_an_unproven_address_is_challenged_before_any_work(void **state)
+{
+    (void)state;
+    struct dt *t = dt_new(NULL);
+    add_objects(t, 20, "x/", 2);
+    struct netaddr a = dt_addr(9400);
+    char big[1200] = "{\"op\":\"list\",\"filter\":\"x/*\"}";
+    size_t n = msg_pad(big, strlen(big), sizeof big - 1, 1000);
+    big[n] = '\0';
+    assert_int_equal(dt_send(t, &a, big, 1.0), 1);
+    assert_int_equal(dt_last(t).op, MSG_REPLY_CHALLENGE);
+    assert_int_equal(t->st.stats.challenges, 1);
+    dt_free(t);
+}
+
+static void unsubscribe_without_a_cookie_is_challenged_and_ends_nothing(void **state)
+{
+    (void)state;
+    struct dt *t = dt_new(NULL);
+    struct netaddr a = dt_addr(9500);
+    char cookie[MSG_COOKIE_HEX_MAX + 1], req[200];
+    dt_cookie(t, &a, 1.0, cookie);
+    snprintf(req, sizeof req, "{\"op\":\"subscribe\",\"cookie\":\"%s\"}", cookie);
+    assert_int_equal(dt_send(t, &a, req, 1.0), 1);
+    assert_int_equal(sub_count(&t->st.subs), 1);
+    /* A forger who knows the subscriber's address but not its cookie. */
+    char forged[128] = "{\"op\":\"unsubscribe\"}";
+    size_t n = msg_pad(forged, strlen(forged), sizeof forged - 1, MSG_PAD_MIN);
+    forged[n] = '\0';
+    assert_int_equal(dt_send(t, &a, forged, 2.0), 1);
+    assert_int_equal(dt_last(t).op, MSG_REPLY_CHALLENGE); /* to the subscriber, not the forger */
+    assert_int_equal(sub_count(&t->st.subs), 1);
+    assert_int_equal(dt_send(t, &a, "{\"op\":\"unsubscribe\"}", 2.0), 0); /* too small: nothing */
+    assert_int_equal(sub_count(&t->st.subs), 1);
+    snprintf(req, sizeof req, "{\"op\":\"unsubscribe\",\"cookie\":\"%s\"}", cookie);
+    assert_int_equal(dt_send(t, &a, req, 2.0), 1);
+    assert_int_equal(dt_last(t).op, MSG_REPLY_ACK);
+    assert_int_equal(sub_count(&t->st.subs), 0);
+    dt_free(t);
+}
+
+/* Sends set seq s of object "victim" from a; returns true if it was applied (updates grew). */
+static bool set_seq(struct dt *t, const struct netaddr *a, uint32_t s, double now)
+{
+    char req[160];
+    uint64_t before = t->st.stats.updates_set;
+    snprintf(req, sizeof req, "{\"op\":\"set\",\"name\":\"victim\",\"q\":[1,0,0,0],\"seq\":%u}",
+             (unsigned)s);
+    dt_send(t, a, req, now);
+    return t->st.stats.updates_set > before;
+}
+
+/* "seq":2147483648 from the sender's address used to make every later update of the sender
+ * stale until its counter caught up (2^31 updates); now a far jump costs STORE_SEQ_RESYNC - 1,
+ * and a short one at most its size, STORE_SEQ_RESYNC_GAP + STORE_SEQ_RESYNC. */
+static void a_forged_seq_costs_a_sender_at_most_a_few_updates(void **state)
+{
+    (void)state;
+    struct dt *t = dt_new(NULL);
+    struct netaddr a = dt_addr(9600);
+    uint32_t s = 1;
+    for (; s <= 5; s++)
+        assert_true(set_seq(t, &a, s, 1.0));
+    assert_true(set_seq(t, &a, 2147483648u, 1.0)); /* the forgery, from a's address */
+    int lost = 0;
+    for (int i = 0; i < 20; i++, s++)
+        lost += !set_seq(t, &a, s, 1.0);
+    assert_true(lost <= STORE_SEQ_RESYNC - 1);
+    assert_int_equal(t->st.stats.seq_resyncs, 1);
+    /* A jump just past the gap, and one within it. */
+    assert_true(set_seq(t, &a, s + STORE_SEQ_RESYNC_GAP + 1, 1.0));
+    lost = 0;
+    for (int i = 0; i < 20; i++, s++)
+        lost += !set_seq(t, &a, s, 1.0);
+    assert_true(lost <= STORE_SEQ_RESYNC_GAP + STORE_SEQ_RESYNC);
+    /* Reordering within the gap stays simply stale, and never rolls the counter back. */
+    uint32_t newest = s - 1;
+    for (uint32_t k = 1; k <= STORE_SEQ_RESYNC_GAP; k++)
+        assert_false(set_seq(t, &a, newest - k, 1.0));
+    assert_true(set_seq(t, &a, newest + 1, 1.0));
+    dt_free(t);
+}
+
+/* The source's clock offset, as the request path would map a sender time. */
+static double mapped(struct dt *t, const struct netaddr *a, double sender_t, double now)
+{
+    struct source *src = source_lookup_or_add(&t->st.sources, a, now);
+    return source_to_daemon_time(src, sender_t, now);
+}
+
+/* "t":1e300 used to drive the offset to -1e300 and make the sender's interp samples drop for
+ * 4 s; now a time that far from the sender's clock is not learnt from. */
+static void a_forged_sender_time_does_not_move_the_senders_clock(void **state)
+{
+    (void)state;
+    struct dt *t = dt_new(NULL);
+    struct netaddr a = dt_addr(9700);
+    char req[200];
+    for (int k = 0; k < 10; k++) { /* sender clock = daemon clock - 100 */
+        double now = 100.0 + 0.01 * k;
+        snprintf(req, sizeof req, "{\"op\":\"set\",\"name\":\"c\",\"q\":[1,0,0,0],\"t\":%.17g}",
+                 now - 100.0);
+        dt_send(t, &a, req, now);
+    }
+    assert_true(fabs(mapped(t, &a, 0.2, 100.2) - 100.2) < 1e-9);
+    dt_send(t, &a, "{\"op\":\"set\",\"name\":\"c\",\"q\":[1,0,0,0],\"t\":1e300}", 100.2);
+    dt_send(t, &a, "{\"op\":\"set\",\"name\":\"c\",\"q\":[1,0,0,0],\"t\":0.9}", 100.2);
+    assert_int_equal(t->st.stats.t_refused, 2); /* 1e300, and 0.7 s ahead of the clock */
+    assert_true(fabs(mapped(t, &a, 0.21, 100.21) - 100.21) < 1e-9); /* unmoved */
+    dt_free(t);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(a_list_from_an_unproven_address_is_challenged_before_any_work),
+        cmocka_unit_test(unsubscribe_without_a_cookie_is_challenged_and_ends_nothing),
+        cmocka_unit_test(a_forged_seq_costs_a_sender_at_most_a_few_updates),
+        cmocka_unit_test(a_forged_sender_time_does_not_move_the_senders_clock),
         cmocka_unit_test(every_reply_to_an_unproven_address_stays_within_three_times_its_request),
         cmocka_unit_test(a_large_answer_is_a_challenge_and_the_cookie_unlocks_it),
         cmocka_unit_test(a_subscribe_is_challenged_even_when_its_answer_would_fit),

@@ -285,6 +285,49 @@ static void the_offset_window_forgets_old_minima(void **state)
     source_table_close(&t);
 }
 
+/* A t that claims its datagram beat the fastest one by more than SOURCE_CLOCK_AHEAD_S is not
+ * learnt from: one forged datagram cannot move the offset. */
+static void a_time_far_ahead_of_the_clock_is_refused(void **state)
+{
+    (void)state;
+    struct source_table t;
+    struct sockaddr_in a = v4("127.0.0.1", 9);
+    assert_int_equal(source_table_init(&t, 10, 10), 0);
+    struct source *s = source_lookup_or_add(&t, NA(a), 0);
+    assert_true(source_observe_clock(s, 0.0, 100.0)); /* offset 100 */
+    assert_false(source_observe_clock(s, 1e300, 100.1));
+    assert_false(source_observe_clock(s, 0.2, 100.1));                           /* 0.1 s ahead */
+    assert_true(source_observe_clock(s, 0.1 + SOURCE_CLOCK_AHEAD_S / 2, 100.1)); /* drift */
+    assert_true(fabs(source_to_daemon_time(s, 0.5, 100.6) - (100.5 - SOURCE_CLOCK_AHEAD_S / 2)) <
+                1e-9);                                 /* the new, smaller offset: 99.975 */
+    assert_true(source_observe_clock(s, 0.3, 100.4));  /* 0.15 s late: a slow datagram, fine */
+    assert_false(source_observe_clock(s, 0.3, 102.0)); /* 1.65 s late: a clock that went back? */
+    source_table_close(&t);
+}
+
+/* A forged first datagram (or a clock that jumped) is outvoted: SOURCE_CLOCK_RESYNC refused
+ * times that agree restart the estimate. */
+static void refused_times_that_agree_restart_the_clock(void **state)
+{
+    (void)state;
+    struct source_table t;
+    struct sockaddr_in a = v4("127.0.0.1", 9);
+    assert_int_equal(source_table_init(&t, 10, 10), 0);
+    struct source *s = source_lookup_or_add(&t, NA(a), 0);
+    assert_true(source_observe_clock(s, 1e12, 100.0)); /* the forgery came first */
+    for (int i = 1; i < SOURCE_CLOCK_RESYNC; i++)
+        assert_false(source_observe_clock(s, 0.01 * i, 100.0 + 0.01 * i + 0.002 * (i % 2)));
+    assert_true(source_observe_clock(s, 0.04, 100.04)); /* the fourth that agrees */
+    assert_true(fabs(source_to_daemon_time(s, 0.05, 100.05) - 100.05) < 1e-9);
+    /* Refused times that do not agree with each other restart nothing. */
+    assert_false(source_observe_clock(s, 10.0, 100.06));
+    assert_false(source_observe_clock(s, 20.0, 100.07));
+    assert_false(source_observe_clock(s, 30.0, 100.08));
+    assert_false(source_observe_clock(s, 40.0, 100.09));
+    assert_true(fabs(source_to_daemon_time(s, 0.1, 100.1) - 100.1) < 1e-9);
+    source_table_close(&t);
+}
+
 static void close_accepts_null_and_a_closed_table(void **state)
 {
     (void)state;
@@ -316,6 +359,8 @@ int main(void)
         cmocka_unit_test(a_repeated_sender_time_maps_to_the_same_daemon_time),
         cmocka_unit_test(the_least_delayed_datagram_sets_the_offset),
         cmocka_unit_test(the_offset_window_forgets_old_minima),
+        cmocka_unit_test(a_time_far_ahead_of_the_clock_is_refused),
+        cmocka_unit_test(refused_times_that_agree_restart_the_clock),
         cmocka_unit_test(close_accepts_null_and_a_closed_table),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -376,6 +376,37 @@ static void the_first_seq_from_a_source_is_accepted_and_then_only_newer_ones(voi
     store_close(&s);
 }
 
+/* STORE_SEQ_RESYNC seqs in a row far behind the record, each newer than the last, are a new
+ * counter; a duplicate or a reorder within the gap never is, and nor is a far-behind run that
+ * goes backwards. */
+static void a_run_far_behind_the_record_resyncs_and_a_reorder_never_does(void **state)
+{
+    (void)state;
+    struct store s;
+    assert_int_equal(store_init(&s, 10), 0);
+    struct store_object *o = create(&s, "a", 0);
+    store_seq_record(o, 11, 1000);
+    for (uint32_t k = 0; k <= STORE_SEQ_RESYNC_GAP; k++)
+        assert_false(store_seq_resync(o, 11, 1000 - k)); /* a duplicate, or within the gap */
+    assert_false(store_seq_resync(o, 11, 5));
+    assert_false(store_seq_resync(o, 11, 6));
+    assert_true(store_seq_resync(o, 11, 7)); /* the third in a row: a new counter */
+    store_seq_record(o, 11, 7);
+    assert_true(store_seq_newer(o, 11, 8));
+    assert_false(store_seq_newer(o, 11, 6)); /* the new counter is the reference now */
+    /* A run that is not increasing starts over each time it goes back. */
+    store_seq_record(o, 11, 5000);
+    assert_false(store_seq_resync(o, 11, 300));
+    assert_false(store_seq_resync(o, 11, 200));
+    assert_false(store_seq_resync(o, 11, 100));
+    assert_false(store_seq_resync(o, 11, 101));
+    assert_true(store_seq_resync(o, 11, 102));
+    /* Only the source's own record counts; an unknown source has no record to resync. */
+    assert_false(store_seq_resync(o, 12, 1));
+    assert_false(store_seq_resync(o, 0, 1));
+    store_close(&s);
+}
+
 static void seq_wraps_from_the_largest_value_to_zero(void **state)
 {
     (void)state;
@@ -622,6 +653,7 @@ int main(void)
         cmocka_unit_test(touch_records_the_update_and_makes_the_object_newest),
         cmocka_unit_test(ttl_expiry_takes_objects_oldest_first_and_stops_at_a_fresh_one),
         cmocka_unit_test(the_first_seq_from_a_source_is_accepted_and_then_only_newer_ones),
+        cmocka_unit_test(a_run_far_behind_the_record_resyncs_and_a_reorder_never_does),
         cmocka_unit_test(seq_wraps_from_the_largest_value_to_zero),
         cmocka_unit_test(seq_exactly_half_the_circle_ahead_is_stale),
         cmocka_unit_test(each_source_has_its_own_seq),
