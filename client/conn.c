@@ -30,8 +30,10 @@ static void on_timeout(uv_timer_t *t)
 
 static void trace(const struct conn *c, const char *dir, const char *buf, size_t len)
 {
-    if (c->verbose >= 2)
-        fprintf(stderr, "orientctl: %s %.*s\n", dir, (int)(len > 2000 ? 2000 : len), buf);
+    if (c->verbose >= 2) {
+        fprintf(stderr, "orientctl: %s ", dir);
+        out_raw_line(stderr, buf, len > 2000 ? 2000 : len); /* escaped: it may be anything */
+    }
 }
 
 static int send_bytes(struct conn *c, const char *buf, size_t len)

@@ -92,12 +92,13 @@ static size_t utf8_len(const unsigned char *s, size_t n)
     return len;
 }
 
-void out_text(FILE *f, const char *s, size_t len)
+/* out_text's escaping; a backslash is doubled only for free text (JSON has escaped its own). */
+static void put_escaped(FILE *f, const char *s, size_t len, bool double_backslash)
 {
     const unsigned char *u = (const unsigned char *)s;
     for (size_t i = 0; i < len;) {
         unsigned char c = u[i];
-        if (c == '\\') {
+        if (c == '\\' && double_backslash) {
             fputs("\\\\", f);
             i++;
         } else if (c < 0x20 || c == 0x7f) {
@@ -122,9 +123,16 @@ void out_text(FILE *f, const char *s, size_t len)
     }
 }
 
+void out_text(FILE *f, const char *s, size_t len)
+{
+    put_escaped(f, s, len, true);
+}
+
 void out_raw_line(FILE *f, const char *buf, size_t len)
 {
-    out_text(f, buf, len);
+    /* JSON text stays JSON: its own escapes pass through, only terminal controls are escaped
+     * (a valid JSON reply has none outside strings, and none raw inside them). */
+    put_escaped(f, buf, len, false);
     fputc('\n', f);
 }
 

@@ -40,7 +40,8 @@ bool out_euler(FILE *f, const char *seq, quat q, bool deg, int width);
 /* Prints "X Y Z ANGLE" of q's axis-angle (angle in [0, pi], or degrees). */
 void out_axis_angle(FILE *f, quat q, bool deg);
 
-/* Prints len bytes as one line (the datagram as received, for --json), escaped as out_text. */
+/* Prints len bytes as one line (the datagram as received, for --json), its controls escaped as
+ * out_text does but its backslashes as they are, so that a JSON reply prints as the same JSON. */
 void out_raw_line(FILE *f, const char *buf, size_t len);
 
 /* Prints text from the network so that it cannot drive a terminal: C0 controls and DEL as \xHH,

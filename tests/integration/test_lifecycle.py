@@ -1,8 +1,10 @@
 """orientd as a process: the listening line (IPv4 and IPv6), --help and --version, usage
-errors, a port in use, and SIGTERM/SIGINT stopping within one tick, cleanly (exit 0, and no
-leak or other report in the sanitizer build)."""
+errors, a port in use, SIGTERM/SIGINT stopping within one tick, cleanly (exit 0, and no
+leak or other report in the sanitizer build), SIGHUP, SIGUSR1 and SIGUSR2 logged and survived,
+and SIGQUIT logged and then quitting by the signal."""
 import os
 import re
+import resource
 import signal
 import socket
 import subprocess
@@ -141,6 +143,52 @@ class Process(unittest.TestCase):
     def test_sigint_stops_too(self):
         err = self.stop_after_activity(signal.SIGINT)
         self.assertIn("SIGINT", err)
+
+    def test_sighup_and_sigusr_are_logged_and_survived_and_sigquit_quits_by_the_signal(self):
+        # SIGQUIT's default action dumps core: a core limit of 0 for this daemon keeps a core
+        # file out of the working directory (the build tree, or the repository). harness.Daemon
+        # takes no preexec_fn, so the limit is lowered here around its start (fork + exec
+        # inherit it) and restored at once; nothing else runs meanwhile. The sanitizer build
+        # behaves the same: ASan and UBSan handle no SIGQUIT (only crash signals such as SIGSEGV)
+        # and ASan turns core dumps off itself on 64-bit (disable_coredump); a death by signal
+        # runs no leak check, so its stderr holds no report either.
+        cwd_before = set(os.listdir("."))
+        soft, hard = resource.getrlimit(resource.RLIMIT_CORE)
+        resource.setrlimit(resource.RLIMIT_CORE, (0, hard))
+        try:
+            d = Daemon()
+        finally:
+            resource.setrlimit(resource.RLIMIT_CORE, (soft, hard))
+        try:
+            with d.client() as c:
+                for sig, line in ((signal.SIGHUP, "SIGHUP: nothing to reload"),
+                                  (signal.SIGUSR1, "SIGUSR1: ignored"),
+                                  (signal.SIGUSR2, "SIGUSR2: ignored")):
+                    d.proc.send_signal(sig)
+                    self.assertTrue(harness.wait_until(lambda: line in d.stderr_text()),
+                                    "no %r in the log: %s" % (line, d.stderr_text()))
+                    self.assertTrue(d.alive(), sig)
+                    pong = c.request({"op": "ping", "id": int(sig)})
+                    self.assertEqual((pong or {}).get("op"), "pong", (sig, pong))
+                    self.assertEqual(d.stderr_text().count(line), 1, d.stderr_text())
+            d.proc.send_signal(signal.SIGQUIT)
+            rc = d.proc.wait(10)
+            err = d.stderr_text()
+        finally:
+            if d.alive():
+                d.proc.kill()
+                d.proc.wait()
+            try:
+                d.stop()  # closes its pipes; it raises as the exit status is not 0, by design
+            except AssertionError:
+                pass
+        self.assertEqual(rc, -signal.SIGQUIT, err)
+        self.assertIn("orientd error: SIGQUIT: quitting with a core dump\n", err)
+        self.assertNotIn("stopped after", err)  # not a clean stop
+        for m in harness._SANITIZER_MARKS:
+            self.assertNotIn(m, err)
+        new = set(os.listdir(".")) - cwd_before
+        self.assertEqual([f for f in new if f.startswith("core")], [])
 
 
 if __name__ == "__main__":

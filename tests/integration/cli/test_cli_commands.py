@@ -1,10 +1,12 @@
 """orientctl's request/reply commands against a real orientd: set, rotate, get, list, delete,
 stats, ping and send, in human and --json form; the exit statuses 0, 1 and 3; the cookie
-handshake done transparently; IPv6, host names and $ORIENT_HOST/$ORIENT_PORT."""
+handshake done transparently; IPv6, host names and $ORIENT_HOST/$ORIENT_PORT; a timeout that
+expires at once never hangs; monitor of a daemon without objects."""
 import json
 import math
 import re
 import socket
+import subprocess
 import unittest
 
 import clitest
@@ -268,6 +270,39 @@ class Commands(unittest.TestCase):
         r = self.ok("send", '{"op":"subscribe","id":"s","pad":"%s"}' % ("x" * 80))
         self.assertEqual(json.loads(r.out)["op"], "challenge")
 
+    def test_send_of_a_tiny_request_gets_its_challenge(self):
+        # {"op":"stats"} is 14 bytes: unpadded, the challenge (about 64 bytes) would exceed 3x
+        # its size and orientd would answer nothing at all (exit 3, "no answer"); send pads it
+        for req in ('{"op":"stats"}', '{"op":"subscribe"}'):
+            r = self.ok("send", req)
+            self.assertEqual(len(r.lines()), 1, r)
+            self.assertIn("challenge", r.out)
+            self.assertEqual(json.loads(r.out)["op"], "challenge", req)
+            self.assertEqual(r.err, "")
+
+    def test_json_output_stays_json_when_it_holds_escapes(self):
+        # --json and send print the daemon's JSON as it came, only terminal controls escaped:
+        # its own escapes (a quote, a backslash, \n in a string id) must come through unchanged.
+        for ident in ('a"b', 'back\\slash', 'new\nline'):
+            req = json.dumps({"op": "ping", "id": ident}, separators=(",", ":"))
+            r = self.ok("send", req)
+            self.assertEqual(json.loads(r.out)["id"], ident, r.out)
+
+    def test_send_with_a_1_ms_timeout_always_returns(self):
+        # An update without ack gets no reply, so each run ends by its timeout. With 1 ms the
+        # timer may fire before the loop first polls; the reply callback must stop uv_run then,
+        # or the loop polls with no timer left and waits for ever (half the runs before the
+        # fix). A run that takes 3 s has hung; the first one fails the test.
+        req = '{"op":"set","name":"t/a","q":[1,0,0,0]}'
+        for i in range(50):
+            try:
+                r = run("-p", self.d.port, "--timeout", "1", "send", req, timeout=3)
+            except subprocess.TimeoutExpired:
+                self.fail("run %d of 50 hung (killed after 3 s)" % (i + 1))
+            clitest.check_clean(self, r.err)
+            self.assertEqual((r.rc, r.out), (0, ""), (i + 1, r))
+        self.assertLess(qangle(self.target("t/a"), [1, 0, 0, 0]), EPS)
+
     # ---- the handshake ----------------------------------------------------------------------
 
     def test_the_cookie_handshake_is_done_transparently(self):
@@ -296,6 +331,29 @@ class Commands(unittest.TestCase):
         r = run("-H", "localhost", "-p", self.d.port, "ping")
         self.assertEqual(r.rc, 0, r)
         self.assertTrue(r.out.startswith("pong localhost "), r)
+
+
+class EmptyDaemon(unittest.TestCase):
+    def test_monitor_of_a_daemon_without_objects_exits_0_cleanly(self):
+        # Its table of no rows used to qsort a NULL array of 0 entries: undefined behaviour,
+        # which the sanitizer build reports (and aborts on). 1.5 s, not 1: the table comes every
+        # 1000 ms, and a --duration of exactly 1 s would race the first one.
+        with Daemon() as d:
+            for form in ([], ["--json"]):
+                r = run("-p", d.port, *form, "monitor", "--duration", "1.5", timeout=10)
+                clitest.check_clean(self, r.err)
+                self.assertEqual(r.rc, 0, (form, r))
+                self.assertEqual(r.err, "", form)
+                if form:
+                    line = json.loads(r.lines()[-1])
+                    self.assertEqual(line["objects"], [], r)
+                    self.assertEqual(line["stats"]["objects"], 0, r)
+                else:
+                    # each table a header and the summary row, no object rows
+                    kinds = [l.split()[0] for l in r.lines()]
+                    self.assertEqual(kinds[:2], ["NAME", "(all)"], r)
+                    self.assertEqual(set(kinds), {"NAME", "(all)"}, r)
+                    self.assertIn("objects=0", r.out)
 
 
 class NoAnswer(unittest.TestCase):

@@ -3,12 +3,34 @@ does not send but the network may: numbers out of any sane range (the reply pars
 any JSON number, 1e999 being infinity), which must be shown as unknown and never reach a
 double-to-integer conversion (undefined behaviour, reported by the sanitizer build); and list
 paging where a real daemon would need a race: the cursor deleted between pages, empty pages that
-still say more, a "next" cursor that is not the page's last name."""
+still say more, a "next" cursor that is not the page's last name, a daemon that says more for
+ever; text from the daemon with terminal control characters, which must reach the terminal
+escaped; and the padding of a tiny raw request (send)."""
 import json
+import os
+import re
+import subprocess
 import unittest
 
 import clitest
-from clitest import FakeDaemon, run
+import harness
+from clitest import FakeDaemon, Silent, run
+
+
+def cli_h(name):
+    """An integer limit of orientctl, read from client/cli.h (as harness reads proto/msg.h)."""
+    with open(os.path.join(harness.REPO, "client", "cli.h"), encoding="utf-8") as f:
+        m = re.search(r"^#define %s\s+(\d+)\s*$" % name, f.read(), re.M)
+    assert m, name + " is not in client/cli.h"
+    return int(m.group(1))
+
+
+def run_bytes(*args, timeout=10.0):
+    """Runs orientctl to completion; (rc, stdout bytes, stderr bytes), nothing decoded, so that
+    a raw control byte cannot hide behind a decoding."""
+    p = subprocess.run([clitest.ORIENTCTL] + [str(a) for a in args], stdin=subprocess.DEVNULL,
+                       capture_output=True, env=clitest.child_env(None), timeout=timeout)
+    return p.returncode, p.stdout, p.stderr
 
 # The daemon's age of each object, as raw JSON: out of range, then one real age for contrast.
 AGES = {"fk/negative": "-1", "fk/huge": "1e300", "fk/infinite": "1e999", "fk/known": "2.5"}
@@ -198,6 +220,131 @@ class ListPaging(unittest.TestCase):
             self.assertEqual(r.rc, 3, r)  # no well-formed answer within the timeout
             self.assertIn("ignoring a malformed datagram (bad_name: next must be", r.err)
             self.assertEqual(r.out, "")
+
+    def test_a_daemon_that_always_says_more_is_given_up_after_the_page_limit(self):
+        # Every page says more with a valid cursor that differs from the last one (it alternates
+        # between two names), so the "cursor did not move" check never fires: only the bound on
+        # pages (CLI_LIST_PAGES_MAX; the 60 s bound is not reached, the fake answers at once)
+        # ends it. Before the bound, list asked for ever.
+        pages_max = cli_h("CLI_LIST_PAGES_MAX")
+
+        def answer(req):
+            nxt = "lie/b" if req.get("after") == "lie/a" else "lie/a"
+            return [names_reply([], True, nxt)]
+
+        with FakeDaemon(answer) as d:
+            try:  # about 3 s here for the 20000 round trips
+                r = run("-p", d.port, "list", timeout=20)
+            except subprocess.TimeoutExpired:
+                self.fail("list did not stop within 20 s (%d pages asked)" % len(d.ops("list")))
+            clitest.check_clean(self, r.err)
+            self.assertEqual(r.rc, 1, r)
+            self.assertEqual(r.out, "")
+            self.assertIn("still more after %d pages" % pages_max, r.err)
+            self.assertEqual(r.err.count("\n"), 1, r.err)
+            self.assertEqual(len(d.ops("list")), pages_max)
+            self.assertEqual(self.lists(d)[:4], [None, "lie/a", "lie/b", "lie/a"])
+
+
+# A detail with terminal controls, JSON-escaped as a daemon would send it: ESC [31m (red), CR,
+# LF and U+0085 (NEL, a C1 control; \u0085 decodes to the UTF-8 bytes C2 85).
+EVIL_DETAIL = r"\u001b[31mred\r\n\u0085x"
+EVIL_SHOWN = rb"\x1b[31mred\x0d\x0a\u0085x"  # as out_text writes it
+RAW_CONTROLS = (b"\x1b", b"\r", b"\xc2\x85")
+
+
+class Escaping(unittest.TestCase):
+    """What the daemon says reaches the terminal escaped (out_text in client/output.c): C0
+    controls as \\xHH, C1 controls as \\uHHHH, bytes that are not UTF-8 as \\xHH."""
+
+    def assert_no_raw_controls(self, data):
+        for b in RAW_CONTROLS:
+            self.assertNotIn(b, data)
+
+    def test_an_error_detail_with_control_characters_is_escaped_on_stderr(self):
+        error = ('{"op":"error","code":"unknown_name","detail":"%s","id":{id}}' % EVIL_DETAIL)
+        with FakeDaemon(lambda req: [error]) as d:
+            rc, out, err = run_bytes("-p", d.port, "get", "esc/a")
+        clitest.check_clean(self, err.decode(errors="replace"))
+        self.assertEqual(rc, 1, err)
+        self.assertEqual(out, b"")
+        self.assert_no_raw_controls(err)
+        self.assertEqual(err, b"orientctl: orientd answered error unknown_name: " + EVIL_SHOWN
+                         + b"\n")
+
+    def test_an_error_sent_during_a_watch_is_escaped_on_stderr(self):
+        # an error that answers nothing of ours (another id) while watching: session.c says so
+        def answer(req):
+            if req.get("op") == "subscribe":
+                return ['{"op":"subscribed","expires":10,"hz":10,"every":1,"id":{id}}',
+                        '{"op":"error","code":"rate_limited","detail":"%s","id":"other"}'
+                        % EVIL_DETAIL]
+            return ['{"op":"ack","id":{id}}']
+
+        with FakeDaemon(answer) as d:
+            rc, out, err = run_bytes("-p", d.port, "watch", "--duration", "0.3")
+        clitest.check_clean(self, err.decode(errors="replace"))
+        self.assertEqual(rc, 0, err)
+        self.assert_no_raw_controls(err)
+        self.assertIn(b"orientctl: orientd sent error rate_limited: " + EVIL_SHOWN + b"\n", err)
+
+    def test_send_prints_a_raw_reply_with_control_bytes_escaped(self):
+        # not JSON at all, so send prints it as received, but escaped: an OSC title, BEL, a
+        # clear screen, CR, U+0085 in UTF-8, a lone 0x85 (not UTF-8); the euro sign stays
+        raw = b"\x1b]0;title\x07\x1b[2J\r\xc2\x85\x85 ok \xe2\x82\xac"
+        with FakeDaemon(lambda req: [raw]) as d:
+            rc, out, err = run_bytes("-p", d.port, "send", '{"op":"ping","id":"e"}')
+        clitest.check_clean(self, err.decode(errors="replace"))
+        self.assertEqual(rc, 0, err)
+        self.assert_no_raw_controls(out)
+        self.assertNotIn(b"\x07", out)
+        self.assertEqual(out, rb"\x1b]0;title\x07\x1b[2J\x0d\u0085\x85 ok " + b"\xe2\x82\xac\n")
+
+
+class SendPadding(unittest.TestCase):
+    """send pads a request shorter than MSG_PAD_MIN (msg_pad), so that orientd may answer it
+    (a challenge or an error) within 3x its size; a longer one, or one that is not an object,
+    goes as given."""
+
+    def sent(self, json_text):
+        """The datagram that send puts on the wire for json_text."""
+        s = Silent()
+        try:
+            r = run("-p", s.port, "--timeout", "100", "send", json_text)
+            self.assertEqual(r.rc, 3, r)  # nothing answers
+            got = s.received()
+        finally:
+            s.close()
+        self.assertEqual(len(got), 1, got)
+        return got[0]
+
+    def test_a_tiny_request_is_padded_to_the_minimum(self):
+        data = self.sent('{"op":"stats"}')
+        self.assertGreaterEqual(len(data), harness.PAD_MIN, data)
+        self.assertIn(b'"pad":"', data)
+        m = json.loads(data)
+        self.assertEqual(m.pop("op"), "stats")
+        self.assertEqual(set(m["pad"]), {"x"})
+        self.assertEqual(sorted(m), ["pad"])
+        self.assertTrue(data.startswith(b'{"op":"stats",'), data)
+
+    def test_a_long_request_or_one_that_is_not_an_object_is_sent_as_given(self):
+        for text in ('{"op":"stats","id":"a-request-that-is-already-long-enough"}', '[1,2]',
+                     'not json'):
+            self.assertEqual(self.sent(text), text.encode(), text)
+
+    def test_the_fake_daemon_gets_the_padded_request_and_its_reply_is_printed(self):
+        with FakeDaemon(lambda req: ['{"op":"stats","objects":0}']) as d:
+            r = run("-p", d.port, "send", '{"op":"stats"}')
+            clitest.check_clean(self, r.err)
+            self.assertEqual(r.rc, 0, r)
+            self.assertEqual(json.loads(r.out), {"op": "stats", "objects": 0})
+            self.assertEqual(len(d.requests), 1)
+            req = d.requests[0]
+        self.assertEqual(req["op"], "stats")
+        self.assertIn("pad", req)
+        # orientctl writes compact ASCII JSON: re-encoded compactly, it is the datagram
+        self.assertGreaterEqual(len(json.dumps(req, separators=(",", ":"))), harness.PAD_MIN)
 
 
 if __name__ == "__main__":
