@@ -222,11 +222,16 @@ static void rx_frame(rx_set *set, size_t i, const char *text, size_t len)
             return; /* joined in the middle of a frame: start with the next */
         }
         s->armed = true;
+        if (!s->ticked) {
+            s->ticked = true;
+            s->first_tick = tick;
+        }
     } else if (tick != s->tick || part <= s->part_last) {
         rx_finish_frame(s);
         long long step = set->tick_step;
         if (set->to_daemon && tick > s->tick + step) {
             s->lost += (uint64_t)((tick - s->tick) / step - 1) * (uint64_t)s->parts_n;
+            s->missed += (uint64_t)((tick - s->tick) / step - 1);
         }
         s->seen = 0;
     }
@@ -377,8 +382,13 @@ void rx_flush(rx_set *set)
 {
     for (size_t i = 0; i < set->n; i++) {
         rx_sock *s = &set->socks[i];
-        if (s->armed && s->seen == s->parts_n) {
+        bool complete = s->armed && s->seen == s->parts_n;
+        if (complete) {
             s->frames++;
+        }
+        if (s->ticked && set->tick_step > 0) {
+            /* a last frame cut by the window is not expected, as it is not counted */
+            s->expected = (uint64_t)((s->tick - s->first_tick) / set->tick_step) + complete;
         }
         s->armed = false;
     }
@@ -386,20 +396,28 @@ void rx_flush(rx_set *set)
 
 void rx_print_totals(const rx_set *set, FILE *out)
 {
-    uint64_t d = 0, b = 0, f = 0, l = 0;
+    uint64_t d = 0, b = 0, f = 0, l = 0, m = 0, e = 0;
     for (size_t i = 0; i < set->n; i++) {
         d += set->socks[i].datagrams;
         b += set->socks[i].bytes;
         f += set->socks[i].frames;
         l += set->socks[i].lost;
+        m += set->socks[i].missed;
+        e += set->socks[i].expected;
     }
     double secs = set->last_rx > set->first_rx ? (double)(set->last_rx - set->first_rx) / 1e9 : 0;
     fprintf(out,
             "sockets=%zu subscribed=%zu datagrams=%llu bytes=%llu frames=%llu lost=%llu "
-            "seconds=%.6f challenges=%llu errors=%llu churned=%llu\n",
+            "seconds=%.6f challenges=%llu errors=%llu churned=%llu",
             set->n, rx_count_subscribed(set), (unsigned long long)d, (unsigned long long)b,
             (unsigned long long)f, (unsigned long long)l, secs, (unsigned long long)set->challenges,
             (unsigned long long)set->errors, (unsigned long long)set->churned);
+    if (set->to_daemon) {
+        /* by tick number: frames the window's ticks held, and those whose tick never came */
+        fprintf(out, " expected_frames=%llu missed_frames=%llu", (unsigned long long)e,
+                (unsigned long long)m);
+    }
+    fprintf(out, "\n");
     fflush(out);
 }
 

@@ -27,6 +27,11 @@ typedef struct {
     long long tick;
     int part_last, parts_n, seen;
     uint64_t datagrams, bytes, frames, lost;
+    /* frames by tick number (daemon only): a gap of more than tick_step between two frames is
+     * missed frames; expected is the frames the ticks from the first to the last held */
+    bool ticked;
+    long long first_tick;
+    uint64_t missed, expected;
 } rx_sock;
 
 typedef struct {

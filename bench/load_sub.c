@@ -52,7 +52,8 @@ static void sub_usage(FILE *out, const char *mode)
             "listen only:\n"
             "  --ports-file FILE  write the sockets' ports there, one a line\n"
             "  --idle S           end the window early after S without datagrams (default 0.5)\n"
-            "Prints: sockets= subscribed= datagrams= bytes= frames= lost= seconds= ...\n",
+            "Prints: sockets= subscribed= datagrams= bytes= frames= lost= seconds= ...\n"
+            "  (subscribe also expected_frames= missed_frames=, by tick number)\n",
             mode);
 }
 
