@@ -264,13 +264,20 @@ static void handle_list(struct handle_ctx *c)
         reply_error(c, MSG_ERR_BAD_VALUE, "a glob has too many elements"); /* the codec stops it */
         return;
     }
+    /* The scan's worst cost, taken before any of it: a proven address is bounded too. */
+    uint32_t count = store_count(store);
+    uint32_t end = count - start > HANDLE_LIST_SCAN_MAX ? start + HANDLE_LIST_SCAN_MAX : count;
+    double steps = filter.all ? 0 : (double)(end - start) * (double)r->n_filters * MSG_NAME_MAX;
+    if (!source_take_work(c->src, steps, c->now)) {
+        reply_error(c, MSG_ERR_RATE_LIMITED,
+                    "list: over this address's work budget; list more slowly or more simply");
+        return;
+    }
     struct msg_names_writer w;
     size_t payload = c->st->cfg.payload_size;
     msg_names_begin(&w, c->out->buf, payload < c->out->cap ? payload : c->out->cap, &r->id);
     bool more = false;
     const struct store_object *cursor = NULL; /* the last entry this page accounts for */
-    uint32_t count = store_count(store);
-    uint32_t end = count - start > HANDLE_LIST_SCAN_MAX ? start + HANDLE_LIST_SCAN_MAX : count;
     for (uint32_t i = start; i < end; i++) {
         const struct store_object *o = store_at(store, i);
         if (glob_set_run(&filter, o->name, o->name_len)) {

@@ -66,6 +66,8 @@ static void fill_new(const struct source_table *t, struct source *s, const struc
     queue_init(&s->lru);
     s->tokens = t->burst;
     s->refilled = now;
+    s->work = SOURCE_WORK_STEPS_PER_S;
+    s->work_refilled = now;
     s->rate_error_sent = -INFINITY;
     for (int i = 0; i < SOURCE_CLOCK_SLOTS; i++) {
         s->clock_sec[i] = INT64_MIN;
@@ -113,6 +115,19 @@ bool source_take_token(const struct source_table *t, struct source *src, double 
     if (src->tokens < 1.0)
         return false;
     src->tokens -= 1.0;
+    return true;
+}
+
+bool source_take_work(struct source *src, double steps, double now)
+{
+    double elapsed = now - src->work_refilled;
+    if (elapsed > 0) {
+        src->work = fmin(SOURCE_WORK_STEPS_PER_S, src->work + elapsed * SOURCE_WORK_STEPS_PER_S);
+        src->work_refilled = now;
+    }
+    if (!(steps <= src->work))
+        return false;
+    src->work -= steps;
     return true;
 }
 

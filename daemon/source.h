@@ -38,6 +38,12 @@
 #define SOURCE_CLOCK_BEHIND_S 1.0
 #define SOURCE_CLOCK_RESYNC   4
 
+/* The work a source may ask of the daemon beyond a datagram's fixed cost, in glob steps (one
+ * name byte through one compiled glob, about 2.6 ns): a list examines up to 1024 names through
+ * up to 16 globs, a million steps at worst. 4e6 a second, a burst of one second's worth, is a
+ * few worst lists a second (about 1% of a core) per source, and thousands of ordinary pages. */
+#define SOURCE_WORK_STEPS_PER_S 4000000.0
+
 /* Smallest hash index; it grows past a load of 3/4 (htab.h). */
 #define SOURCE_INDEX_MIN 64
 
@@ -49,6 +55,8 @@ struct source {
     struct htab_node node;  /* in the index */
     struct queue lru;       /* least recently seen first */
     double tokens;          /* token bucket, at most the table's burst */
+    double work;            /* glob steps it may still spend (SOURCE_WORK_STEPS_PER_S) */
+    double work_refilled;   /* daemon time the work was last refilled */
     double refilled;        /* daemon time the bucket was last refilled */
     double rate_error_sent; /* daemon time of the last rate_limited error; -inf never */
     double clock_min[SOURCE_CLOCK_SLOTS];  /* min of arrival - t per second slot */
@@ -87,6 +95,12 @@ uint32_t source_count(const struct source_table *t);
 /* Takes one token at now (refilled at the table's rate since the last call, up to the burst).
  * True if the datagram may be processed; false if the source is over its rate (drop, count). */
 bool source_take_token(const struct source_table *t, struct source *src, double now);
+
+/* Takes `steps` of work at now (refilled at SOURCE_WORK_STEPS_PER_S since the last call, up to
+ * one second's worth): true if the source may have it; false if it is over its budget (the
+ * request is refused before any of the work). A budget that is short of a whole second's worth
+ * refuses steps above what is left; a request larger than the burst is always refused. */
+bool source_take_work(struct source *src, double steps, double now);
 
 /* True at most once per second per source: the caller then sends one rate_limited error and
  * this records now. False otherwise (send nothing). */

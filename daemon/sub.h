@@ -40,10 +40,12 @@
 #include "queue.h"
 #include "store.h"
 
-/* Glob steps a second of ticks may spend on classification (sub_classify): at about 1 ns a step
- * that is under a tenth of a core, so no tick runs long because of it (a tick's budget is this
- * divided by the tick rate). Measured in bench/ (the classification row). */
-#define SUB_CLASSIFY_STEPS_PER_S 100000000.0
+/* Glob steps a second of ticks may spend on classification (sub_classify). Measured at about
+ * 2.6 ns a step on the 2-core bench machine (bench/run measure 7), so this is about a tenth of a
+ * core, and no tick runs long because of it (a tick's budget is this divided by the tick rate).
+ * A new group with the worst filter (16 globs) over 65,536 objects of 64-byte names is ready in
+ * 65,536 x 16 x 64 / 4e7 = 1.7 s. */
+#define SUB_CLASSIFY_STEPS_PER_S 40000000.0
 
 struct sub_group {
     uint32_t every;                          /* ticks between frames, >= 1 */

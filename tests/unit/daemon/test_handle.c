@@ -474,9 +474,49 @@ static void a_forged_sender_time_does_not_move_the_senders_clock(void **state)
     dt_free(t);
 }
 
+/* Even a proven address pays for a list's glob steps up front: a few of the worst a second,
+ * then rate_limited (before the scan), and the budget refills. */
+static void lists_spend_a_per_address_work_budget(void **state)
+{
+    (void)state;
+    struct dt *t = dt_new(NULL);
+    add_objects(t, HANDLE_LIST_SCAN_MAX + 100, "w/", 5);
+    struct netaddr a = dt_addr(9800);
+    char cookie[MSG_COOKIE_HEX_MAX + 1], req[4096], filter[3000] = "[";
+    dt_cookie(t, &a, 1.0, cookie);
+    for (int i = 0; i < MSG_FILTER_MAX; i++) {
+        char g[80];
+        snprintf(g, sizeof g, "%s\"*?*?*?*?*?*?*?*?*?*?*%c\"", i ? "," : "", 'a' + i);
+        strcat(filter, g);
+    }
+    strcat(filter, "]");
+    snprintf(req, sizeof req, "{\"op\":\"list\",\"filter\":%s,\"cookie\":\"%s\"}", filter, cookie);
+    double worst = (double)HANDLE_LIST_SCAN_MAX * MSG_FILTER_MAX * MSG_NAME_MAX;
+    int answered = 0;
+    for (int i = 0; i < 10; i++) {
+        assert_int_equal(dt_send(t, &a, req, 1.0), 1);
+        struct msg_reply r = dt_last(t);
+        if (r.op == MSG_REPLY_NAMES)
+            answered++;
+        else
+            assert_int_equal(r.code, MSG_ERR_RATE_LIMITED);
+    }
+    assert_int_equal(answered, (int)(SOURCE_WORK_STEPS_PER_S / worst));
+    assert_int_equal(dt_send(t, &a, req, 2.0), 1); /* a second later: the budget is back */
+    assert_int_equal(dt_last(t).op, MSG_REPLY_NAMES);
+    /* A list without a filter matches no glob and costs nothing. */
+    snprintf(req, sizeof req, "{\"op\":\"list\",\"cookie\":\"%s\"}", cookie);
+    for (int i = 0; i < 20; i++) {
+        assert_int_equal(dt_send(t, &a, req, 2.0), 1);
+        assert_int_equal(dt_last(t).op, MSG_REPLY_NAMES);
+    }
+    dt_free(t);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(lists_spend_a_per_address_work_budget),
         cmocka_unit_test(a_list_from_an_unproven_address_is_challenged_before_any_work),
         cmocka_unit_test(unsubscribe_without_a_cookie_is_challenged_and_ends_nothing),
         cmocka_unit_test(a_forged_seq_costs_a_sender_at_most_a_few_updates),
