@@ -7,6 +7,9 @@ add_library(orient_proto STATIC
   msg_encode.c
   msg_frame.c
   msg_reply.c
-  glob.c)
+  glob.c
+  auth.c
+  keyfile.c)
 target_include_directories(orient_proto PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(orient_proto PUBLIC PkgConfig::CJSON ${MATH_LIBRARY} PRIVATE orient_options)
+target_link_libraries(orient_proto PUBLIC PkgConfig::CJSON PkgConfig::SODIUM ${MATH_LIBRARY}
+  PRIVATE orient_options)

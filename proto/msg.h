@@ -81,6 +81,14 @@
  * 3 x 48 = 144 leaves room for ids of up to 40 characters. */
 #define MSG_PAD_MIN 48
 
+/* Authenticated requests (proto/auth.h): a key name is 1..32 of [A-Za-z0-9_.-]; the counter is
+ * an integer 1..2^53-1 (exact in every JSON library); the tag is 32 lower-case hex digits. */
+#define MSG_KEY_NAME_MAX 32
+#define MSG_CTR_MAX      9007199254740991
+#define MSG_TAG_HEX      32
+/* The one detail of every bad_auth, whatever failed: the reply says no more than its code. */
+#define MSG_AUTH_FAILED "authentication failed (key, ctr, cookie and the tag last: PROTOCOL.md)"
+
 /* A limit as a string literal, for details: MSG_STR(MSG_NAME_MAX) is "64". */
 #define MSG_STR(x)  MSG_STR_(x)
 #define MSG_STR_(x) #x
@@ -113,6 +121,11 @@
     X(TOO_MANY_SUBSCRIBERS, "too_many_subscribers", "the subscriber limit is reached")             \
     X(RATE_LIMITED, "rate_limited", "the source exceeds its update rate")                          \
     X(BAD_COOKIE, "bad_cookie", "the cookie is malformed, expired or for another address")         \
+    X(BAD_AUTH, "bad_auth",                                                                        \
+      "an authenticated request's key is unknown, its tag is wrong or misplaced, or a key is "     \
+      "needed")                                                                                    \
+    X(REPLAYED, "replayed", "an authenticated request's counter was used before, or is too old")   \
+    X(FORBIDDEN, "forbidden", "the key (or an anonymous request) may not do this to this name")    \
     X(INTERNAL, "internal", "the daemon could not complete the request (e.g. out of memory)")
 
 enum msg_err {
@@ -268,6 +281,12 @@ struct msg_request {
     double hz;                           /* in [MSG_HZ_MIN, MSG_HZ_MAX] */
     char cookie[MSG_COOKIE_HEX_MAX + 1]; /* lower- or upper-case hex digits, as sent */
     size_t cookie_len;                   /* 0: no cookie */
+
+    /* any op: authentication (proto/auth.h); the tag itself is read from the raw bytes */
+    bool has_auth; /* key, ctr and tag were all present and well-formed */
+    char key[MSG_KEY_NAME_MAX + 1];
+    size_t key_len;
+    uint64_t ctr; /* 1..MSG_CTR_MAX */
 };
 
 /* Parses one datagram of len bytes (NOT NUL-terminated; never read past len). A datagram longer
@@ -453,6 +472,11 @@ enum msg_err msg_parse_reply(const char *buf, size_t len, struct msg_reply *out,
                              const struct msg_reply_handlers *h, const char **detail);
 
 /* ---- Rules shared by both sides -------------------------------------------------------- */
+
+/* True if len bytes at s are a valid glob: 1..MSG_GLOB_MAX bytes of printable ASCII without
+ * spaces, with at most MSG_GLOB_ELEMENTS_MAX single-byte elements. Else false, and *why (when
+ * why is not NULL) a static reason. For the parser, and for the globs of key files. */
+bool msg_glob_valid(const char *s, size_t len, const char **why);
 
 /* True if len bytes at s are a valid name: 1..MSG_NAME_MAX of [A-Za-z0-9_.:/-]. */
 bool msg_name_valid(const char *s, size_t len);

@@ -42,6 +42,9 @@ enum field {
     F_AFTER,
     F_HZ,
     F_COOKIE,
+    F_KEY,
+    F_CTR,
+    F_TAG,
     F_COUNT
 };
 
@@ -56,6 +59,8 @@ static const char *const field_keys[F_COUNT] = {
     [F_MODE] = "mode",     [F_FRAME] = "frame",
     [F_FILTER] = "filter", [F_AFTER] = "after",
     [F_HZ] = "hz",         [F_COOKIE] = "cookie",
+    [F_KEY] = "key",       [F_CTR] = "ctr",
+    [F_TAG] = "tag",
 };
 
 struct parse {
@@ -406,6 +411,33 @@ static enum msg_err parse_orientation(struct parse *p, struct msg_request *out)
 
 /* ---- Fields of the ops ------------------------------------------------------------------ */
 
+bool msg_glob_valid(const char *s, size_t n, const char **why)
+{
+    static const char *ignored;
+    if (why == NULL)
+        why = &ignored;
+    if (n == 0 || n > MSG_GLOB_MAX) {
+        *why = "a glob must be 1 to " MSG_STR(MSG_GLOB_MAX) " bytes";
+        return false;
+    }
+    for (size_t i = 0; i < n; i++) {
+        unsigned char c = (unsigned char)s[i];
+        if (c <= 0x20 || c >= 0x7f) {
+            *why = "a glob must be printable ASCII without spaces";
+            return false;
+        }
+    }
+    char text[MSG_GLOB_MAX + 1];
+    memcpy(text, s, n);
+    text[n] = '\0';
+    if (glob_elements(text) > MSG_GLOB_ELEMENTS_MAX) {
+        *why = "a glob may have at most " MSG_STR(MSG_GLOB_ELEMENTS_MAX) " single-byte elements "
+                                                                         "(no name is longer)";
+        return false;
+    }
+    return true;
+}
+
 static enum msg_err parse_mode(struct parse *p, const cJSON *v, enum msg_mode *mode)
 {
     if (v == NULL)
@@ -458,17 +490,9 @@ static enum msg_err parse_glob(struct parse *p, const cJSON *v, struct msg_glob 
     if (!cJSON_IsString(v))
         return fail(p, MSG_ERR_BAD_TYPE, "filter must be a glob or an array of globs");
     size_t n = strlen(v->valuestring);
-    if (n == 0 || n > MSG_GLOB_MAX)
-        return fail(p, MSG_ERR_BAD_VALUE, "a glob must be 1 to " MSG_STR(MSG_GLOB_MAX) " bytes");
-    for (size_t i = 0; i < n; i++) {
-        unsigned char c = (unsigned char)v->valuestring[i];
-        if (c <= 0x20 || c >= 0x7f)
-            return fail(p, MSG_ERR_BAD_VALUE, "a glob must be printable ASCII without spaces");
-    }
-    if (glob_elements(v->valuestring) > MSG_GLOB_ELEMENTS_MAX)
-        return fail(p, MSG_ERR_BAD_VALUE,
-                    "a glob may have at most " MSG_STR(
-                        MSG_GLOB_ELEMENTS_MAX) " single-byte elements (no name is longer)");
+    const char *why;
+    if (!msg_glob_valid(v->valuestring, n, &why))
+        return fail(p, MSG_ERR_BAD_VALUE, why);
     memcpy(g->text, v->valuestring, n + 1);
     g->len = (uint8_t)n;
     return MSG_OK;
@@ -545,10 +569,43 @@ static enum msg_err parse_subscribe(struct parse *p, struct msg_request *out)
     return MSG_OK;
 }
 
+/* key, ctr and tag: all three or none. The tag's place (the last member) and its value are the
+ * daemon's to check, on the raw bytes (auth_find_tag); here only its form. */
+static enum msg_err parse_auth(struct parse *p, struct msg_request *out)
+{
+    const cJSON *key = p->f[F_KEY], *ctr = p->f[F_CTR], *tag = p->f[F_TAG];
+    if (key == NULL && ctr == NULL && tag == NULL)
+        return MSG_OK;
+    if (key == NULL || ctr == NULL || tag == NULL)
+        return fail(p, MSG_ERR_BAD_AUTH, MSG_AUTH_FAILED);
+    if (!cJSON_IsString(key) || !cJSON_IsString(tag))
+        return fail(p, MSG_ERR_BAD_TYPE, "key and tag must be strings");
+    size_t n = strlen(key->valuestring);
+    if (n == 0 || n > MSG_KEY_NAME_MAX ||
+        strspn(key->valuestring, "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz"
+                                 "0123456789_.-") != n)
+        return fail(p, MSG_ERR_BAD_VALUE,
+                    "key must be 1 to " MSG_STR(MSG_KEY_NAME_MAX) " of [A-Za-z0-9_.-]");
+    double c;
+    enum msg_err e = get_number(p, ctr, &c, "ctr must be a number");
+    if (e)
+        return e;
+    if (!(c >= 1 && c <= (double)MSG_CTR_MAX) || c != floor(c))
+        return fail(p, MSG_ERR_BAD_VALUE, "ctr must be an integer in 1.." MSG_STR(MSG_CTR_MAX));
+    size_t t = strlen(tag->valuestring);
+    if (t != MSG_TAG_HEX || strspn(tag->valuestring, "0123456789abcdef") != t)
+        return fail(p, MSG_ERR_BAD_AUTH, MSG_AUTH_FAILED);
+    memcpy(out->key, key->valuestring, n + 1);
+    out->key_len = n;
+    out->ctr = (uint64_t)c;
+    out->has_auth = true;
+    return MSG_OK;
+}
+
 static enum msg_err parse_fields(struct parse *p, struct msg_request *out)
 {
     enum msg_err e = parse_cookie(p, p->f[F_COOKIE], out);
-    if (e)
+    if (e || (e = parse_auth(p, out)))
         return e;
     switch (msg_op_shape(out->op)) {
     case MSG_SHAPE_SET:

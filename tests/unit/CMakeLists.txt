@@ -19,3 +19,10 @@ orient_unit_test(NAME test_numfmt SOURCES test_numfmt.c)
 orient_unit_test(NAME test_glob SOURCES test_glob.c)
 orient_unit_test(NAME test_msg_doc SOURCES test_msg_doc.c)
 target_compile_definitions(test_msg_doc PRIVATE PROTOCOL_DOC="${PROJECT_SOURCE_DIR}/docs/PROTOCOL.md")
+
+# proto/auth.c and proto/keyfile.c: authenticated requests and key files.
+orient_unit_test(NAME test_auth SOURCES test_auth.c)
+target_compile_definitions(test_auth PRIVATE
+  AUTH_VECTORS="${PROJECT_SOURCE_DIR}/tests/data/auth_vectors.txt"
+  PROTOCOL_DOC="${PROJECT_SOURCE_DIR}/docs/PROTOCOL.md")
+orient_unit_test(NAME test_keyfile SOURCES test_keyfile.c)
