@@ -12,7 +12,9 @@ add_library(orientd_state STATIC
   smooth.c
   interp.c
   source.c
+  clock.c
   cookie.c
+  keyring.c
   sub.c
   removed.c
   stats.c

@@ -4,6 +4,8 @@
  * help can never disagree. */
 #include "config.h"
 
+#include "keyfile.h"
+
 #include <arpa/inet.h>
 #include <sys/socket.h>
 #include <errno.h>
@@ -13,7 +15,19 @@
 #include <stdlib.h>
 #include <string.h>
 
-enum opt_kind { K_BIND, K_PORT, K_UINT, K_U32, K_DOUBLE, K_MODE, K_LEVEL, K_HELP, K_VERSION };
+enum opt_kind {
+    K_BIND,
+    K_PORT,
+    K_UINT,
+    K_U32,
+    K_DOUBLE,
+    K_MODE,
+    K_LEVEL,
+    K_PATH,
+    K_PERMS,
+    K_HELP,
+    K_VERSION
+};
 
 struct opt_spec {
     const char *name;
@@ -64,6 +78,9 @@ static const struct opt_spec specs[] = {
     {"rcvbuf", 0, K_U32, OFF(rcvbuf), 0, 1073741824, "BYTES",
      "SO_RCVBUF to ask for (0 = system's)"},
     {"log-level", 0, K_LEVEL, OFF(log_level), 0, 0, "LEVEL", "error|warn|info|debug"},
+    {"keys", 0, K_PATH, OFF(keys), 0, 0, "FILE", "authenticate clients with these keys"},
+    {"anonymous", 0, K_PERMS, OFF(anonymous), 0, 0, "PERMS",
+     "with --keys: what a request without a key may do"},
     {"help", 'h', K_HELP, 0, 0, 0, NULL, "print this help and exit"},
     {"version", 'V', K_VERSION, 0, 0, 0, NULL, "print the version and exit"},
 };
@@ -136,6 +153,10 @@ static void format_default(const struct opt_spec *s, const struct config *d, cha
     case K_LEVEL:
         snprintf(buf, cap, "%s", log_level_name(d->log_level));
         break;
+    case K_PATH:
+    case K_PERMS:
+        snprintf(buf, cap, "%s", "none");
+        break;
     default:
         buf[0] = '\0';
     }
@@ -165,8 +186,12 @@ void config_usage(FILE *out)
             fprintf(out, "  %-30s %s\n", flag, s->help);
         }
     }
-    fprintf(out, "\nSIGINT or SIGTERM stops it cleanly. Exit status: 0 ok, 1 runtime error, "
-                 "2 usage error.\n");
+    fprintf(out,
+            "\nWithout --keys anyone who can send it a datagram may change and read everything:\n"
+            "serve only a trusted network then. PERMS are read:GLOB, write:GLOB or admin,\n"
+            "separated by spaces or commas (the flag may be repeated).\n"
+            "SIGINT or SIGTERM stops it cleanly; SIGHUP rereads --keys. Exit status: 0 ok,\n"
+            "1 runtime error, 2 usage error.\n");
 }
 
 static bool parse_double(const char *s, double *out)
@@ -203,6 +228,33 @@ static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg,
             return false;
         }
         return true;
+    case K_PATH:
+        if (strlen(arg) == 0 || strlen(arg) > CONFIG_PATH_MAX) {
+            fprintf(err, "orientd: --%s: a path of 1 to %d bytes\n", s->name, CONFIG_PATH_MAX);
+            return false;
+        }
+        strcpy(base + s->offset, arg);
+        return true;
+    case K_PERMS: {
+        /* Repeated flags add up: "--anonymous read:x --anonymous read:y" is both. */
+        struct keyfile_perms perms = {0};
+        char why[KEYFILE_ERR_MAX];
+        char *dst = base + s->offset;
+        size_t have = strlen(dst);
+        if (have + 1 + strlen(arg) > CONFIG_PERMS_MAX) {
+            fprintf(err, "orientd: --%s: too long\n", s->name);
+            return false;
+        }
+        if (have > 0) {
+            dst[have++] = ' ';
+        }
+        strcpy(dst + have, arg);
+        if (!keyfile_parse_perms(dst, &perms, why, sizeof why)) {
+            fprintf(err, "orientd: --%s %s: %s\n", s->name, arg, why);
+            return false;
+        }
+        return true;
+    }
     case K_LEVEL:
         if (!log_level_parse(arg, &cfg->log_level)) {
             fprintf(err, "orientd: --log-level %s: expected error, warn, info or debug\n", arg);

@@ -15,6 +15,10 @@
 /* --bind takes a numeric IPv4 or IPv6 address (no name lookup at startup: a daemon binding to a
  * name that resolves differently on each start is a surprise); 45 is INET6_ADDRSTRLEN - 1. */
 #define CONFIG_BIND_MAX 45
+/* Paths given to flags (--keys): longer ones are refused at startup. */
+#define CONFIG_PATH_MAX 1024
+/* --anonymous: its permissions, space-separated as given (16 of 128-byte globs at most). */
+#define CONFIG_PERMS_MAX 2400
 
 struct config {
     char bind[CONFIG_BIND_MAX + 1]; /* --bind, default 127.0.0.1: safe by default */
@@ -37,6 +41,8 @@ struct config {
     uint32_t payload_size;          /* --payload-size: frame part bytes, default 1200 */
     uint32_t rcvbuf;                /* --rcvbuf: SO_RCVBUF asked for, 0 = the system's */
     enum log_level log_level;       /* --log-level, default info */
+    char keys[CONFIG_PATH_MAX + 1]; /* --keys: the key file; "" = no authentication */
+    char anonymous[CONFIG_PERMS_MAX + 1]; /* --anonymous: what a request without a key may do */
 };
 
 /* What main should do after config_parse. */

@@ -22,6 +22,8 @@ struct handle_ctx {
     double now;
     bool validated;  /* the address is proven: a valid cookie, or the transport's own proof */
     bool bad_cookie; /* carries a cookie that does not prove it */
+    struct keyring_key *key;         /* the request's key, checked; NULL anonymous */
+    const struct keyring_role *role; /* what it may do */
     struct msg_request req;
 };
 
@@ -75,7 +77,17 @@ static void send_error(struct handle_ctx *c, enum msg_err code, const char *deta
 static void reply_error(struct handle_ctx *c, enum msg_err code, const char *detail)
 {
     count_reject(c, code);
+    if (c->key != NULL) {
+        c->key->rejects++;
+    }
     send_error(c, code, detail);
+}
+
+/* The role may not do this to this name (or at all): forbidden, the same words whatever the
+ * missing permission, so the reply says no more than the code. */
+static void forbid(struct handle_ctx *c)
+{
+    reply_error(c, MSG_ERR_FORBIDDEN, "not permitted for this key (or without one)");
 }
 
 /* The answer to a source that has not proven its address and asked for more than the budget:
@@ -143,6 +155,18 @@ static void reject_stale(struct handle_ctx *c, const char *detail)
     }
 }
 
+/* The sender's identity for seq records and its clock: its key's when it has one, so that
+ * datagrams forged with its address cannot touch them; else its address's. */
+static uint64_t seq_id(const struct handle_ctx *c)
+{
+    return c->key != NULL ? c->key->seq_id : c->src->key;
+}
+
+static struct clock_offset *sender_clock(const struct handle_ctx *c)
+{
+    return c->key != NULL ? &c->key->clock : &c->src->clock;
+}
+
 /* Applies the update to o (found or just created): maps the sender's time, smooths, records
  * the seq. 0, or a negative error with o unchanged (state.h). */
 static int apply_update(struct handle_ctx *c, struct store_object *o)
@@ -151,10 +175,10 @@ static int apply_update(struct handle_ctx *c, struct store_object *o)
     const struct msg_request *r = &c->req;
     double sample_t = c->now;
     if (r->has_t) {
-        if (!source_observe_clock(c->src, r->t, c->now)) {
+        if (!clock_observe(sender_clock(c), r->t, c->now)) {
             st->stats.t_refused++; /* not learnt from; it still maps, clamped to its arrival */
         }
-        sample_t = source_to_daemon_time(c->src, r->t, c->now);
+        sample_t = clock_map(sender_clock(c), r->t, c->now);
     }
     struct smooth_update u;
     if (!smooth_update_from_request(r, sample_t, &u)) {
@@ -162,7 +186,7 @@ static int apply_update(struct handle_ctx *c, struct store_object *o)
     }
     int rc = smooth_apply(&st->smooth, &st->store, o, &u, c->now, st->tick + 1);
     if (rc == 0 && r->has_seq) { /* only now: an update that failed must not use up its seq */
-        store_seq_record(o, c->src->key, r->seq);
+        store_seq_record(o, seq_id(c), r->seq);
     }
     return rc;
 }
@@ -174,13 +198,17 @@ static void handle_update(struct handle_ctx *c)
     const struct msg_request *r = &c->req;
     struct store_object *o;
     bool created;
+    if (!keyring_may_write(c->role, r->name, r->name_len)) {
+        forbid(c);
+        return;
+    }
     int rc = state_get_or_create(st, r->name, r->name_len, c->now, &o, &created);
     if (rc != 0) {
         reply_failure(c, rc, MSG_ERR_TOO_MANY_OBJECTS, "--max-objects reached");
         return;
     }
-    if (r->has_seq && !store_seq_newer(o, c->src->key, r->seq)) {
-        if (!store_seq_resync(o, c->src->key, r->seq)) {
+    if (r->has_seq && !store_seq_newer(o, seq_id(c), r->seq)) {
+        if (!store_seq_resync(o, seq_id(c), r->seq)) {
             st->stats.stale++;
             reject_stale(c, "seq is not newer than the last applied one");
             return;
@@ -205,6 +233,9 @@ static void handle_update(struct handle_ctx *c)
     } else {
         st->stats.updates_rotate++;
     }
+    if (c->key != NULL) {
+        c->key->updates++;
+    }
     if (r->ack) {
         answer(c, msg_encode_ack(c->out->buf, c->out->cap, &r->id, r->has_seq, r->seq));
     }
@@ -212,6 +243,10 @@ static void handle_update(struct handle_ctx *c)
 
 static void handle_get(struct handle_ctx *c)
 {
+    if (!keyring_may_read(c->role, c->req.name, c->req.name_len)) {
+        forbid(c); /* before the lookup: whether it exists is not for this role to know */
+        return;
+    }
     const struct store_object *o = store_find(&c->st->store, c->req.name, c->req.name_len);
     if (o == NULL) {
         reply_error(c, MSG_ERR_UNKNOWN_NAME, "no object of that name");
@@ -243,6 +278,10 @@ static void handle_list(struct handle_ctx *c)
     const struct msg_request *r = &c->req;
     if (!c->validated) {
         challenge(c);
+        return;
+    }
+    if (!keyring_reads_anything(c->role)) {
+        forbid(c);
         return;
     }
     uint32_t start = 0;
@@ -280,7 +319,8 @@ static void handle_list(struct handle_ctx *c)
     const struct store_object *cursor = NULL; /* the last entry this page accounts for */
     for (uint32_t i = start; i < end; i++) {
         const struct store_object *o = store_at(store, i);
-        if (glob_set_run(&filter, o->name, o->name_len)) {
+        if (glob_set_run(&filter, o->name, o->name_len) &&
+            keyring_may_read(c->role, o->name, o->name_len)) {
             if (!msg_names_add(&w, o->name, o->name_len)) {
                 more = true;
                 break;
@@ -301,6 +341,10 @@ static void handle_list(struct handle_ctx *c)
 static void handle_delete(struct handle_ctx *c)
 {
     struct state *st = c->st;
+    if (!keyring_may_write(c->role, c->req.name, c->req.name_len)) {
+        forbid(c);
+        return;
+    }
     struct store_object *o = store_find(&st->store, c->req.name, c->req.name_len);
     if (o == NULL) {
         reply_error(c, MSG_ERR_UNKNOWN_NAME, "no object of that name");
@@ -314,6 +358,16 @@ static void handle_delete(struct handle_ctx *c)
 static void handle_stats(struct handle_ctx *c)
 {
     struct state *st = c->st;
+    if (!keyring_is_admin(c->role)) {
+        forbid(c);
+        return;
+    }
+    struct stats_key keys[STATS_KEYS_MAX];
+    size_t nk = st->keys.n < STATS_KEYS_MAX ? st->keys.n : STATS_KEYS_MAX;
+    for (size_t i = 0; i < nk; i++) {
+        const struct keyring_key *k = st->keys.keys[i];
+        keys[i] = (struct stats_key){k->name, k->updates, k->rejects, k->last_seen};
+    }
     struct stats_gauges g = {
         .objects = store_count(&st->store),
         .moving = store_moving_count(&st->store),
@@ -322,6 +376,10 @@ static void handle_stats(struct handle_ctx *c)
         .sources = source_count(&st->sources),
         .uptime_s = c->now,
         .rcvbuf = st->rcvbuf,
+        .keys = keys,
+        .n_keys = nk,
+        .keys_total = st->keys.n,
+        .auth = st->keys.enabled,
     };
     answer(c, stats_encode(&st->stats, &g, c->out->buf, c->out->cap, &c->req.id));
 }
@@ -357,11 +415,17 @@ static void handle_subscribe(struct handle_ctx *c)
         challenge(c);
         return;
     }
+    if (!keyring_reads_anything(c->role)) {
+        forbid(c);
+        return;
+    }
     uint32_t every = sub_every((double)st->cfg.tick_hz, r->has_hz ? r->hz : 0);
     struct subscriber *sub;
     bool created;
-    int rc = sub_subscribe(&st->subs, &st->store, c->from, r->filters, r->n_filters, every, c->now,
-                           st->cfg.sub_timeout_s, &sub, &created);
+    struct msg_glob allow[MSG_FILTER_MAX]; /* the frames carry only what the role may read */
+    size_t n_allow = keyring_read_globs(c->role, allow);
+    int rc = sub_subscribe(&st->subs, &st->store, c->from, r->filters, r->n_filters, allow, n_allow,
+                           every, c->now, st->cfg.sub_timeout_s, &sub, &created);
     if (rc != 0) {
         reply_failure(c, rc, MSG_ERR_TOO_MANY_SUBSCRIBERS, "--max-subscribers reached");
         return;
@@ -440,6 +504,39 @@ static bool within_rate(struct handle_ctx *c)
     return false;
 }
 
+/* With --keys: an authenticated request needs a proven address (its cookie is inside the tagged
+ * bytes, so a datagram recorded elsewhere or earlier cannot be replayed), then keyring_check;
+ * a request without a key is anonymous. False when the request ends here (answered). */
+static bool authenticate(struct handle_ctx *c, const char *buf)
+{
+    struct state *st = c->st;
+    c->key = NULL;
+    c->role = keyring_anonymous(&st->keys);
+    if (!st->keys.enabled || !c->req.has_auth) {
+        return true;
+    }
+    if (!c->validated) {
+        challenge(c); /* or bad_cookie */
+        return false;
+    }
+    struct keyring_key *k = keyring_find(&st->keys, c->req.key, c->req.key_len);
+    enum keyring_result r = keyring_check(k, c->req.ctr, buf, c->len, c->now);
+    if (r == KEYRING_OK) {
+        c->key = k;
+        c->role = &k->role;
+        return true;
+    }
+    if (k != NULL) {
+        k->rejects++;
+    }
+    if (r == KEYRING_REPLAYED) {
+        reply_error(c, MSG_ERR_REPLAYED, "this ctr was used before or is older than the window");
+    } else {
+        reply_error(c, MSG_ERR_BAD_AUTH, MSG_AUTH_FAILED);
+    }
+    return false;
+}
+
 void handle_datagram(struct state *st, const struct reply_sink *out, const struct netaddr *from,
                      const char *buf, size_t len, double now)
 {
@@ -451,6 +548,8 @@ void handle_datagram(struct state *st, const struct reply_sink *out, const struc
     c.now = now;
     c.validated = out->proven;
     c.bad_cookie = false;
+    c.key = NULL;
+    c.role = keyring_anonymous(&st->keys);
     c.req.id.len = 0; /* not parsed yet: no id to echo; the parser sets it even on error */
     st->stats.datagrams_in++;
     st->stats.bytes_in += len;
@@ -472,6 +571,9 @@ void handle_datagram(struct state *st, const struct reply_sink *out, const struc
     if (c.req.cookie_len > 0 && !c.validated) {
         c.validated = cookie_check(&st->cookie, from, c.req.cookie, c.req.cookie_len, now);
         c.bad_cookie = !c.validated;
+    }
+    if (!authenticate(&c, buf)) {
+        return;
     }
     if ((unsigned)c.req.op >= MSG_OP_COUNT || handlers[c.req.op] == NULL) {
         reply_error(&c, MSG_ERR_UNKNOWN_OP, "unknown op");

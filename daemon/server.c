@@ -87,7 +87,8 @@ static void on_signal(uv_signal_t *sig, int signum)
         server_stop(s);
         break;
     case SIG_RELOAD:
-        log_write(&s->st.log, LOG_INFO, "%s: nothing to reload (no configuration file)", name);
+        log_write(&s->st.log, LOG_INFO, "%s: reloading", name);
+        (void)state_reload(&s->st); /* it logs the outcome; a bad file leaves the old keys */
         break;
     case SIG_LOG_ONLY:
         log_write(&s->st.log, LOG_WARN, "%s: ignored", name);

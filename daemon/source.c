@@ -69,10 +69,7 @@ static void fill_new(const struct source_table *t, struct source *s, const struc
     s->work = SOURCE_WORK_STEPS_PER_S;
     s->work_refilled = now;
     s->rate_error_sent = -INFINITY;
-    for (int i = 0; i < SOURCE_CLOCK_SLOTS; i++) {
-        s->clock_sec[i] = INT64_MIN;
-        s->clock_min[i] = INFINITY;
-    }
+    clock_init(&s->clock);
 }
 
 struct source *source_lookup_or_add(struct source_table *t, const struct netaddr *a, double now)
@@ -137,96 +134,4 @@ bool source_may_send_rate_error(struct source *src, double now)
         return false;
     src->rate_error_sent = now;
     return true;
-}
-
-/* The one-second slot of daemon time `arrival`; false if it is beyond int64 seconds. */
-static bool second_of(double arrival, int64_t *sec)
-{
-    double f = floor(arrival);
-    if (!(f > -9.0e18 && f < 9.0e18))
-        return false;
-    *sec = (int64_t)f;
-    return true;
-}
-
-static int slot_of(int64_t sec)
-{
-    return (int)(((sec % SOURCE_CLOCK_SLOTS) + SOURCE_CLOCK_SLOTS) % SOURCE_CLOCK_SLOTS);
-}
-
-/* The smallest arrival - t held for the seconds up to sec (INFINITY when there is none). */
-static double window_min(const struct source *src, int64_t sec)
-{
-    double best = INFINITY;
-    for (int i = 0; i < SOURCE_CLOCK_SLOTS; i++) {
-        int64_t s = src->clock_sec[i];
-        if (s != INT64_MIN && s <= sec && s > sec - SOURCE_CLOCK_SLOTS && src->clock_min[i] < best)
-            best = src->clock_min[i];
-    }
-    return best;
-}
-
-/* Whether d = arrival - t fits the estimate best; a run of SOURCE_CLOCK_RESYNC that do not but
- * agree with each other forgets the estimate (the sender's clock jumped) and fits. */
-static bool clock_fits(struct source *src, double d, double best)
-{
-    if (best == INFINITY ||
-        (d >= best - SOURCE_CLOCK_AHEAD_S && d <= best + SOURCE_CLOCK_BEHIND_S)) {
-        src->jump_run = 0;
-        return true;
-    }
-    if (src->jump_run > 0 && fabs(d - src->jump_offset) <= SOURCE_CLOCK_BEHIND_S) {
-        src->jump_run++;
-        src->jump_offset = fmin(src->jump_offset, d);
-    } else {
-        src->jump_run = 1;
-        src->jump_offset = d;
-    }
-    if (src->jump_run < SOURCE_CLOCK_RESYNC)
-        return false;
-    for (int i = 0; i < SOURCE_CLOCK_SLOTS; i++) {
-        src->clock_sec[i] = INT64_MIN;
-        src->clock_min[i] = INFINITY;
-    }
-    src->jump_run = 0;
-    return true;
-}
-
-bool source_observe_clock(struct source *src, double sender_t, double arrival)
-{
-    int64_t sec;
-    double d = arrival - sender_t;
-
-    if (!isfinite(d) || !second_of(arrival, &sec))
-        return false;
-    if (!clock_fits(src, d, window_min(src, sec)))
-        return false;
-    /* arrival - t rounds, and t + d may land an ulp after arrival. Lowering d until it does not
-     * (by the excess, or by one ulp of d where that is bigger; twice at most in practice) keeps
-     * t + d <= arrival exactly; rounding is monotonic, so every later t mapped with this offset
-     * lands at or before its arrival too, without the clamp in source_to_daemon_time, and a
-     * repeated t keeps mapping to the same time. */
-    for (int k = 0; k < 4 && sender_t + d > arrival; k++)
-        d = fmin(nextafter(d, -INFINITY), d - ((sender_t + d) - arrival));
-    int i = slot_of(sec);
-    if (src->clock_sec[i] != sec) { /* a slot left over from an older second starts afresh */
-        src->clock_sec[i] = sec;
-        src->clock_min[i] = d;
-    } else if (d < src->clock_min[i]) {
-        src->clock_min[i] = d;
-    }
-    return true;
-}
-
-double source_to_daemon_time(const struct source *src, double sender_t, double arrival)
-{
-    int64_t sec;
-
-    if (!isfinite(sender_t) || !second_of(arrival, &sec))
-        return arrival;
-    double best = window_min(src, sec);
-    if (best == INFINITY)
-        return arrival;
-    double mapped = sender_t + best;
-    return mapped < arrival ? mapped : arrival;
 }

@@ -2,8 +2,8 @@
  * Owns the source table: an index keyed by the exact address (htab.h over netaddr.h's canonical
  * bytes), bounded by max_sources with the least recently seen source forgotten first (O(1), an
  * LRU list), and per source a token bucket for --rate-limit, the time of the last rate_limited
- * error, the sender-clock offset estimate for interp, and the 64-bit key that store_seq_accept
- * uses.
+ * error, the sender-clock offset estimate for interp (clock.h), and the 64-bit key that
+ * store_seq_accept uses.
  *
  * Time is the daemon clock in seconds, passed in. Single-threaded, no I/O. Entries are
  * allocated until max_sources is reached and then recycled: no allocation on the per-datagram
@@ -18,25 +18,10 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+#include "clock.h"
 #include "htab.h"
 #include "netaddr.h"
 #include "queue.h"
-
-/* The clock-offset window: per-second minima of arrival - t in this many one-second slots, so the
- * estimate follows a sender's clock within about this many seconds after it jumps back. */
-#define SOURCE_CLOCK_SLOTS 4
-
-/* How far a sender time may disagree with the source's offset estimate before it is refused
- * (not observed; it still maps, clamped to its arrival): a t that claims the datagram took
- * SOURCE_CLOCK_AHEAD_S less than the least-delayed one so far (no honest datagram beats the
- * fastest by more than clock drift), or SOURCE_CLOCK_BEHIND_S more (a clock that went back, or
- * a datagram that waited for over a second). SOURCE_CLOCK_RESYNC refused times in a row that
- * agree with each other within SOURCE_CLOCK_BEHIND_S are the sender's new clock: the estimate
- * restarts from them. So one forged t moves a sender's offset by at most 50 ms, for at most
- * SOURCE_CLOCK_SLOTS seconds. */
-#define SOURCE_CLOCK_AHEAD_S  0.05
-#define SOURCE_CLOCK_BEHIND_S 1.0
-#define SOURCE_CLOCK_RESYNC   4
 
 /* The work a source may ask of the daemon beyond a datagram's fixed cost, in glob steps (one
  * name byte through one compiled glob, about 2.6 ns): a list examines up to 1024 names through
@@ -59,10 +44,7 @@ struct source {
     double work_refilled;   /* daemon time the work was last refilled */
     double refilled;        /* daemon time the bucket was last refilled */
     double rate_error_sent; /* daemon time of the last rate_limited error; -inf never */
-    double clock_min[SOURCE_CLOCK_SLOTS];  /* min of arrival - t per second slot */
-    int64_t clock_sec[SOURCE_CLOCK_SLOTS]; /* which second each slot holds; INT64_MIN empty */
-    double jump_offset;                    /* the smallest arrival - t of a run of refused times */
-    uint32_t jump_run;                     /* refused times in a row that agree with each other */
+    struct clock_offset clock; /* its sender clock's offset, for interp (clock.h) */
 };
 
 /* The table. Embed it anywhere; it must not move after init (its list is circular through it).
@@ -105,17 +87,5 @@ bool source_take_work(struct source *src, double steps, double now);
 /* True at most once per second per source: the caller then sends one rate_limited error and
  * this records now. False otherwise (send nothing). */
 bool source_may_send_rate_error(struct source *src, double now);
-
-/* Records one datagram carrying sender time sender_t that arrived at daemon time arrival, unless
- * it disagrees with the offset estimate by more than the window above (a run of
- * SOURCE_CLOCK_RESYNC that agree restarts the estimate from the last of them). True if it was
- * recorded; false if refused, and for non-finite values (ignored). */
-bool source_observe_clock(struct source *src, double sender_t, double arrival);
-
-/* sender_t on the daemon clock: sender_t + the smallest arrival - t seen in the last
- * SOURCE_CLOCK_SLOTS seconds before arrival (the least delayed datagram best shows the offset),
- * and never after arrival (a sample cannot come from the future). Without an estimate in the
- * window, or for non-finite sender_t, returns arrival. Call source_observe_clock first. */
-double source_to_daemon_time(const struct source *src, double sender_t, double arrival);
 
 #endif /* ORIENTD_SOURCE_H */

@@ -42,6 +42,10 @@ int state_init(struct state *st, const struct config *cfg, FILE *log_out, uint64
     if ((rc = cookie_init(&st->cookie)) != 0)
         return failed(st, "cookie key", rc);
     st->cookie_ready = true;
+    st->keys_ready = true; /* keyring_close is due even after a failed keyring_init */
+    if ((rc = keyring_init(&st->keys, cfg->keys[0] ? cfg->keys : NULL, cfg->anonymous,
+                           &st->log)) != 0)
+        return rc; /* keyring_init said why, naming the file and the line */
     if ((rc = sub_table_init(&st->subs, cfg->max_subscribers)) != 0)
         return failed(st, "subscriber table", rc);
     st->subs_ready = true;
@@ -52,19 +56,31 @@ void state_close(struct state *st)
 {
     if (st->subs_ready)
         sub_table_close(&st->subs);
+    if (st->keys_ready)
+        keyring_close(&st->keys);
     if (st->cookie_ready)
         cookie_close(&st->cookie);
     if (st->sources_ready)
         source_table_close(&st->sources);
     if (st->store_ready)
         store_close(&st->store);
-    st->subs_ready = st->cookie_ready = st->sources_ready = st->store_ready = false;
+    st->subs_ready = st->keys_ready = st->cookie_ready = st->sources_ready = st->store_ready =
+        false;
     removed_close(&st->removed);
 }
 
 double state_clock(const struct state *st, uint64_t hrtime_ns)
 {
     return (double)(hrtime_ns - st->start_ns) / 1e9;
+}
+
+int state_reload(struct state *st)
+{
+    if (!st->keys.enabled) {
+        log_write(&st->log, LOG_INFO, "reload: nothing to reload (no --keys)");
+        return 0;
+    }
+    return keyring_reload(&st->keys, st->cfg.keys, &st->log);
 }
 
 int state_get_or_create(struct state *st, const char *name, size_t len, double now,

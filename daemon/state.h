@@ -27,6 +27,7 @@
 
 #include "config.h"
 #include "cookie.h"
+#include "keyring.h"
 #include "log.h"
 #include "removed.h"
 #include "smooth.h"
@@ -43,12 +44,13 @@ struct state {
     struct store store;
     struct source_table sources;
     struct cookie_key cookie;
+    struct keyring keys; /* --keys and --anonymous; without them everyone may do everything */
     struct sub_table subs;
     struct removed_log removed;
     uint64_t start_ns; /* the daemon clock's zero, on uv_hrtime's clock (ns) */
     uint64_t tick;     /* ticks run; changes between ticks go out in the frames of tick + 1 */
     uint32_t rcvbuf;   /* the socket's receive buffer (bytes) as the transport got it; 0 unknown */
-    bool store_ready, sources_ready, cookie_ready, subs_ready;
+    bool store_ready, sources_ready, cookie_ready, keys_ready, subs_ready;
 };
 
 /* Sets up st from cfg (copied), logging to log_out (borrowed; stderr in the daemon) and with the
@@ -61,6 +63,10 @@ void state_close(struct state *st);
 
 /* The daemon clock (seconds since start_ns) at an hrtime stamp in ns. */
 double state_clock(const struct state *st, uint64_t hrtime_ns);
+
+/* Rereads the key file (SIGHUP): keyring_reload. Without --keys, logs that there is nothing to
+ * reload. 0 or a negative error (the old keys stay). */
+int state_reload(struct state *st);
 
 /* store_get_or_create, and a new object is queued for the subscriber groups' classification
  * (sub_object_added). Same returns. */

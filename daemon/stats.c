@@ -103,7 +103,7 @@ uint64_t stats_hist_quantile(const struct stats_hist *h, double p)
 size_t stats_encode(const struct stats *st, const struct stats_gauges *g, char *buf, size_t cap,
                     const struct msg_id *id)
 {
-    struct msg_stat s[64 + MSG_OP_COUNT + MSG_ERR_COUNT];
+    struct msg_stat s[64 + MSG_OP_COUNT + MSG_ERR_COUNT + 5 * STATS_KEYS_MAX];
     size_t n = 0;
     s[n++] = F64("uptime", g->uptime_s);
     s[n++] = U64("datagrams_in", st->datagrams_in);
@@ -157,5 +157,17 @@ size_t stats_encode(const struct stats *st, const struct stats_gauges *g, char *
     s[n++] = U64("ticks", recent->count);
     s[n++] = END();
     s[n++] = U64("rcvbuf", g->rcvbuf);
+    if (g->auth) {
+        s[n++] = U64("keys_total", g->keys_total);
+        s[n++] = BEGIN("keys");
+        for (size_t i = 0; i < g->n_keys; i++) {
+            s[n++] = BEGIN(g->keys[i].name);
+            s[n++] = U64("updates", g->keys[i].updates);
+            s[n++] = U64("rejects", g->keys[i].rejects);
+            s[n++] = F64("last_seen", g->keys[i].last_seen);
+            s[n++] = END();
+        }
+        s[n++] = END();
+    }
     return msg_encode_stats(buf, cap, s, n, id);
 }

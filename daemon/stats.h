@@ -63,11 +63,25 @@ struct stats {
     struct stats_window tick_us_recent;
 };
 
+/* Keys listed in the stats reply: the first of the key file, so that the reply stays a
+ * datagram (about 70 bytes each); "keys_total" says how many there are. */
+#define STATS_KEYS_MAX 64
+
+/* What the stats reply says of one key (keyring.h). */
+struct stats_key {
+    const char *name;
+    uint64_t updates, rejects;
+    double last_seen; /* daemon clock; -1 never */
+};
+
 /* Current values the server reads at reply time. */
 struct stats_gauges {
     uint64_t objects, moving, subscribers, groups, sources;
     double uptime_s;
     uint32_t rcvbuf; /* the SO_RCVBUF the kernel gave us, bytes */
+    bool auth;       /* --keys is on: the keys are listed */
+    const struct stats_key *keys;
+    size_t n_keys, keys_total;
 };
 
 /* Zeroes every counter. */

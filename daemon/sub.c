@@ -93,38 +93,49 @@ static size_t normalize(const struct msg_glob *in, size_t n, struct msg_glob out
     return m;
 }
 
-/* What a group is keyed by: its normalized globs and its interval. */
+/* What a group is keyed by: its normalized filter, its permission and its interval. */
 struct group_key {
-    const struct msg_glob *globs;
-    size_t n;
+    const struct msg_glob *globs, *allow;
+    size_t n, n_allow;
     uint32_t every;
 };
 
+/* Appends n globs, each followed by a 0 byte, to key at *len. */
+static void put_globs(unsigned char *key, size_t *len, const struct msg_glob *g, size_t n)
+{
+    for (size_t i = 0; i < n; i++) {
+        memcpy(key + *len, g[i].text, g[i].len);
+        *len += g[i].len;
+        key[(*len)++] = 0;
+    }
+}
+
 static uint64_t group_hash(const struct sub_table *t, const struct group_key *k)
 {
-    unsigned char key[4 + MSG_FILTER_MAX * (MSG_GLOB_MAX + 1)];
+    unsigned char key[4 + 1 + 2 * MSG_FILTER_MAX * (MSG_GLOB_MAX + 1)];
     size_t len = 0;
     memcpy(key, &k->every, 4);
     len += 4;
-    for (size_t i = 0; i < k->n; i++) {
-        memcpy(key + len, k->globs[i].text, k->globs[i].len);
-        len += k->globs[i].len;
-        key[len++] = 0;
-    }
+    put_globs(key, &len, k->globs, k->n);
+    key[len++] = 0xff; /* never in a glob: the filter ends here */
+    put_globs(key, &len, k->allow, k->n_allow);
     return htab_hash(&t->groups, key, len);
 }
 
-static bool group_same(const struct sub_group *g, const struct group_key *k)
+static bool globs_same(const struct msg_glob *a, const struct msg_glob *b, size_t n)
 {
-    if (g->every != k->every || g->n_filters != k->n) {
-        return false;
-    }
-    for (size_t i = 0; i < k->n; i++) {
-        if (strcmp(g->filters[i].text, k->globs[i].text) != 0) {
+    for (size_t i = 0; i < n; i++) {
+        if (strcmp(a[i].text, b[i].text) != 0) {
             return false;
         }
     }
     return true;
+}
+
+static bool group_same(const struct sub_group *g, const struct group_key *k)
+{
+    return g->every == k->every && g->n_filters == k->n && g->n_allow == k->n_allow &&
+           globs_same(g->filters, k->globs, k->n) && globs_same(g->allow, k->allow, k->n_allow);
 }
 
 static bool group_equal(const struct htab_node *n, const void *key)
@@ -132,27 +143,39 @@ static bool group_equal(const struct htab_node *n, const void *key)
     return group_same(htab_data(n, struct sub_group, node), key);
 }
 
+/* Compiles n globs into progs; true if one of them matches every name. The codec refuses a glob
+ * that would not compile (MSG_GLOB_ELEMENTS_MAX); one that slipped through matches nothing. */
+static bool compile_globs(struct glob_prog *progs, const struct msg_glob *g, size_t n)
+{
+    bool all = false;
+    for (size_t i = 0; i < n; i++) {
+        if (glob_compile(&progs[i], g[i].text) != 0) {
+            progs[i].never = true;
+        }
+        all |= progs[i].all;
+    }
+    return all;
+}
+
 /* Compiles g's globs and sizes its bits for the objects of s; they are classified later
- * (sub_classify). A glob matching every name makes the group match_all: no bits at all. */
+ * (sub_classify). A group whose filter and permission both match every name is match_all: no
+ * bits at all. */
 static bool group_compile(struct sub_group *g, const struct store *s)
 {
-    g->match_all = g->n_filters == 0;
+    size_t n = g->n_filters + g->n_allow;
+    g->match_all = n == 0;
     if (g->match_all) {
         return true;
     }
-    g->progs = malloc(g->n_filters * sizeof *g->progs);
+    g->progs = malloc(n * sizeof *g->progs);
     if (g->progs == NULL) {
         return false;
     }
-    for (size_t i = 0; i < g->n_filters; i++) {
-        /* The codec refuses a glob that would not compile (MSG_GLOB_ELEMENTS_MAX); one that
-         * slipped through would match nothing rather than everything. */
-        if (glob_compile(&g->progs[i], g->filters[i].text) != 0) {
-            g->progs[i].never = true;
-        }
-        g->match_all |= g->progs[i].all;
-    }
-    if (g->match_all) {
+    bool want_all = g->n_filters == 0 || compile_globs(g->progs, g->filters, g->n_filters);
+    bool allow_all =
+        g->n_allow == 0 || compile_globs(g->progs + g->n_filters, g->allow, g->n_allow);
+    if (want_all && allow_all) {
+        g->match_all = true;
         free(g->progs);
         g->progs = NULL;
         return true;
@@ -187,6 +210,8 @@ static struct sub_group *group_get(struct sub_table *t, const struct store *s,
     g->every = k->every;
     g->n_filters = k->n;
     memcpy(g->filters, k->globs, k->n * sizeof *k->globs);
+    g->n_allow = k->n_allow;
+    memcpy(g->allow, k->allow, k->n_allow * sizeof *k->allow);
     if (!group_compile(g, s)) {
         g->node.next = (struct htab_node *)(void *)t->free_groups;
         t->free_groups = g;
@@ -236,17 +261,21 @@ static void group_leave(struct sub_table *t, struct subscriber *s)
     }
 }
 
-bool sub_group_matches(const struct sub_group *g, const char *name, size_t len)
+/* True if name matches one of the n programs, or n is 0 (nothing to restrict). */
+static bool any_prog(const struct glob_prog *p, size_t n, const char *name, size_t len)
 {
-    if (g->match_all) {
-        return true;
-    }
-    for (size_t i = 0; i < g->n_filters; i++) {
-        if (glob_run(&g->progs[i], name, len)) {
+    for (size_t i = 0; i < n; i++) {
+        if (glob_run(&p[i], name, len)) {
             return true;
         }
     }
-    return false;
+    return n == 0;
+}
+
+bool sub_group_matches(const struct sub_group *g, const char *name, size_t len)
+{
+    return g->match_all || (any_prog(g->progs, g->n_filters, name, len) &&
+                            any_prog(g->progs + g->n_filters, g->n_allow, name, len));
 }
 
 bool sub_group_has(const struct sub_group *g, const struct store_object *o)
@@ -293,7 +322,7 @@ static bool set_member(struct sub_group *g, uint32_t slot, bool in)
 /* The glob steps classifying a name of len bytes into g costs at most. */
 static uint64_t group_cost(const struct sub_group *g, size_t len)
 {
-    return (uint64_t)g->n_filters * (len ? len : 1);
+    return (uint64_t)(g->n_filters + g->n_allow) * (len ? len : 1);
 }
 
 /* Classifies o into g: *in tells whether it matches. False if g's bits cannot grow (o then
@@ -402,11 +431,13 @@ static struct subscriber *sub_new(struct sub_table *t, const struct netaddr *a)
 }
 
 int sub_subscribe(struct sub_table *t, const struct store *store, const struct netaddr *a,
-                  const struct msg_glob *globs, size_t n, uint32_t every, double now,
-                  double timeout_s, struct subscriber **out, bool *created)
+                  const struct msg_glob *globs, size_t n, const struct msg_glob *allow,
+                  size_t n_allow, uint32_t every, double now, double timeout_s,
+                  struct subscriber **out, bool *created)
 {
-    struct msg_glob norm[MSG_FILTER_MAX];
-    struct group_key k = {norm, normalize(globs, n, norm), every == 0 ? 1 : every};
+    struct msg_glob norm[MSG_FILTER_MAX], norm_allow[MSG_FILTER_MAX];
+    struct group_key k = {norm, norm_allow, normalize(globs, n, norm),
+                          normalize(allow, n_allow, norm_allow), every == 0 ? 1 : every};
     struct subscriber *s = sub_find(t, a);
     if (s == NULL && htab_count(&t->subs) >= t->max_subscribers) {
         return UV_ENOSPC;

@@ -51,8 +51,10 @@ struct sub_group {
     uint32_t every;                          /* ticks between frames, >= 1 */
     size_t n_filters;                        /* 0: everything */
     struct msg_glob filters[MSG_FILTER_MAX]; /* sorted, no duplicates */
-    bool match_all;          /* no filters, or one of them matches every name: no bits */
-    struct glob_prog *progs; /* n_filters compiled globs (NULL when match_all) */
+    size_t n_allow;                          /* 0: no restriction */
+    struct msg_glob allow[MSG_FILTER_MAX];   /* the members' read permission (keyring.h) */
+    bool match_all;          /* neither filter nor permission restricts it: no bits */
+    struct glob_prog *progs; /* n_filters, then n_allow compiled globs (NULL when match_all) */
     uint64_t *bits;          /* a bit per object slot: the object matches (filtered groups) */
     uint32_t bit_words;      /* words allocated in bits */
     uint32_t classify_next;  /* the next slot to classify; every one below is classified */
@@ -109,12 +111,15 @@ struct subscriber *sub_find(const struct sub_table *t, const struct netaddr *a);
 
 /* Subscribes a, or renews it: expires = now + timeout_s. The globs (n of them, 0 = all;
  * validated by the codec) and the interval `every` select its group; a subscriber whose globs or
- * interval changed moves to the matching group. A new filtered group compiles its globs and has
- * the objects of store to classify. *out and *created are set on 0. UV_ENOSPC when a new subscriber
+ * interval changed moves to the matching group. allow (n_allow globs, 0: none) restricts what
+ * the subscriber may see, its read permission (keyring.h): it is part of the group's key, and a
+ * name is in the group only if it matches the filter and the permission. A new filtered group
+ * compiles its globs and has the objects of store to classify. *out and *created are set on 0. UV_ENOSPC when a new subscriber
  * would be one too many; UV_ENOMEM if memory runs out (nothing changes then). */
 int sub_subscribe(struct sub_table *t, const struct store *store, const struct netaddr *a,
-                  const struct msg_glob *globs, size_t n, uint32_t every, double now,
-                  double timeout_s, struct subscriber **out, bool *created);
+                  const struct msg_glob *globs, size_t n, const struct msg_glob *allow,
+                  size_t n_allow, uint32_t every, double now, double timeout_s,
+                  struct subscriber **out, bool *created);
 
 /* Removes s (the pointer dies); its group goes with its last member. */
 void sub_unsubscribe(struct sub_table *t, struct subscriber *s);
@@ -124,8 +129,8 @@ uint32_t sub_expire(struct sub_table *t, double now);
 
 /* ---- Used by the tick ----------------------------------------------------------------- */
 
-/* True if a name of len bytes matches any of g's globs, through its compiled programs (for names
- * that no longer have an object: removed ones). */
+/* True if a name of len bytes matches any of g's filter globs and (when it has them) any of its
+ * permission globs, through the compiled programs (for names without an object: removed ones). */
 bool sub_group_matches(const struct sub_group *g, const char *name, size_t len);
 
 /* True if object o is in g: always for a match_all group, else o's bit (valid once g is ready

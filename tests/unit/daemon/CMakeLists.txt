@@ -7,7 +7,9 @@ orient_unit_test(NAME test_store SOURCES test_store.c LIBS orientd_state)
 orient_unit_test(NAME test_interp SOURCES test_interp.c LIBS orientd_state)
 orient_unit_test(NAME test_smooth SOURCES test_smooth.c LIBS orientd_state)
 orient_unit_test(NAME test_source SOURCES test_source.c LIBS orientd_state)
+orient_unit_test(NAME test_clock SOURCES test_clock.c LIBS orientd_state)
 orient_unit_test(NAME test_cookie SOURCES test_cookie.c LIBS orientd_state)
+orient_unit_test(NAME test_keyring SOURCES test_keyring.c LIBS orientd_state)
 # The cookie test counts cookie.c's calls to sodium_memcmp (both windows compared every time).
 target_link_options(test_cookie PRIVATE -Wl,--wrap=sodium_memcmp)
 
@@ -28,4 +30,5 @@ target_compile_definitions(test_handle PRIVATE
   MALFORMED_TABLE="${PROJECT_SOURCE_DIR}/tests/fuzz/malformed.txt")
 orient_unit_test(NAME test_tick SOURCES test_tick.c LIBS orientd_state)
 orient_unit_test(NAME test_membership SOURCES test_membership.c LIBS orientd_state)
+orient_unit_test(NAME test_auth_path SOURCES test_auth_path.c LIBS orientd_state)
 orient_unit_test(NAME test_removed SOURCES test_removed.c LIBS orientd_state)

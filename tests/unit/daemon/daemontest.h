@@ -137,7 +137,7 @@ static inline const struct dt_datagram *dt_last_raw(const struct dt *t)
 static inline void dt_cookie(struct dt *t, const struct netaddr *from, double now,
                              char out[MSG_COOKIE_HEX_MAX + 1])
 {
-    char req[128] = "{\"op\":\"stats\"}";
+    char req[128] = "{\"op\":\"subscribe\"}"; /* always challenged first */
     size_t n = msg_pad(req, strlen(req), sizeof req - 1, MSG_PAD_MIN);
     req[n] = '\0';
     assert_int_equal(dt_send(t, from, req, now), 1);

@@ -61,62 +61,49 @@ static void defaults_are_those_of_the_readme(void **state)
 static void every_flag_sets_its_field(void **state)
 {
     (void)state;
-    static const char *const args[] = {"--bind",
-                                       "::1",
-                                       "--port",
-                                       "0",
-                                       "--tick-hz",
-                                       "1000",
-                                       "--mode",
-                                       "interp",
-                                       "--smoothing-ms",
-                                       "50",
-                                       "--max-dps",
-                                       "90",
-                                       "--settle-rad",
-                                       "0.001",
-                                       "--interp-delay-ms",
-                                       "20",
-                                       "--max-extrapolate-ms",
-                                       "30",
-                                       "--max-objects",
-                                       "3",
-                                       "--object-ttl",
-                                       "2.5",
-                                       "--sub-timeout",
-                                       "4",
-                                       "--max-subscribers",
-                                       "5",
-                                       "--keyframe-ms",
-                                       "0",
-                                       "--rate-limit",
-                                       "0",
-                                       "--max-sources",
-                                       "99",
-                                       "--max-request",
-                                       "8192",
-                                       "--payload-size",
-                                       "512",
-                                       "--rcvbuf",
-                                       "0",
-                                       "--log-level",
-                                       "debug"};
+    static const char *const args[][2] = {
+        {"--bind", "::1"},
+        {"--port", "0"},
+        {"--tick-hz", "1000"},
+        {"--mode", "interp"},
+        {"--smoothing-ms", "50"},
+        {"--max-dps", "90"},
+        {"--settle-rad", "0.001"},
+        {"--interp-delay-ms", "20"},
+        {"--max-extrapolate-ms", "30"},
+        {"--max-objects", "3"},
+        {"--object-ttl", "2.5"},
+        {"--sub-timeout", "4"},
+        {"--max-subscribers", "5"},
+        {"--keyframe-ms", "0"},
+        {"--rate-limit", "0"},
+        {"--max-sources", "99"},
+        {"--max-request", "8192"},
+        {"--payload-size", "512"},
+        {"--rcvbuf", "0"},
+        {"--log-level", "debug"},
+        {"--keys", "/etc/orientd/keys"},
+        {"--anonymous", "read:public/*"},
+        {"--anonymous", "read:demo/*,admin"},
+    };
     enum { N = sizeof args / sizeof args[0] };
     /* This test names every flag of the one table that has a value (a new flag fails it until
      * it is added here, with the field it must set). */
     for (size_t i = 0; i < config_flag_count(); i++) {
         bool named = !config_flag_has_default(i);
-        for (size_t j = 0; j < N; j += 2)
-            named |= strcmp(args[j] + 2, config_flag_name(i)) == 0;
+        for (size_t j = 0; j < N; j++)
+            named |= strcmp(args[j][0] + 2, config_flag_name(i)) == 0;
         if (!named)
             fail_msg("--%s is not exercised here", config_flag_name(i));
     }
-    char *argv[N + 2] = {(char *)"orientd"};
-    for (size_t j = 0; j < N; j++)
-        argv[j + 1] = (char *)args[j];
+    char *argv[2 * N + 2] = {(char *)"orientd"};
+    for (size_t j = 0; j < N; j++) {
+        argv[2 * j + 1] = (char *)args[j][0];
+        argv[2 * j + 2] = (char *)args[j][1];
+    }
     struct config c;
     FILE *out = tmpfile(), *err = tmpfile();
-    assert_int_equal(config_parse(&c, N + 1, argv, out, err), CONFIG_RUN);
+    assert_int_equal(config_parse(&c, 2 * N + 1, argv, out, err), CONFIG_RUN);
     fclose(out);
     fclose(err);
     assert_string_equal(c.bind, "::1");
@@ -134,6 +121,8 @@ static void every_flag_sets_its_field(void **state)
     assert_int_equal(c.payload_size, 512);
     assert_int_equal(c.rcvbuf, 0);
     assert_int_equal(c.log_level, LOG_DEBUG);
+    assert_string_equal(c.keys, "/etc/orientd/keys");
+    assert_string_equal(c.anonymous, "read:public/* read:demo/*,admin"); /* repeats add up */
 }
 
 static void ranges_accept_their_limits_and_refuse_one_past(void **state)

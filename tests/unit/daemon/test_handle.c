@@ -449,7 +449,7 @@ static void a_forged_seq_costs_a_sender_at_most_a_few_updates(void **state)
 static double mapped(struct dt *t, const struct netaddr *a, double sender_t, double now)
 {
     struct source *src = source_lookup_or_add(&t->st.sources, a, now);
-    return source_to_daemon_time(src, sender_t, now);
+    return clock_map(&src->clock, sender_t, now);
 }
 
 /* "t":1e300 used to drive the offset to -1e300 and make the sender's interp samples drop for

@@ -201,132 +201,11 @@ static void the_rate_error_goes_out_at_most_once_a_second(void **state)
     source_table_close(&t);
 }
 
-static void without_a_clock_estimate_the_arrival_time_is_used(void **state)
-{
-    (void)state;
-    struct source_table t;
-    struct sockaddr_in a = v4("127.0.0.1", 9);
-    assert_int_equal(source_table_init(&t, 10, 10), 0);
-    struct source *s = source_lookup_or_add(&t, NA(a), 0);
-    assert_true(source_to_daemon_time(s, 123.0, 50.0) == 50.0);
-    source_observe_clock(s, NAN, 50.0); /* ignored */
-    source_observe_clock(s, 1.0, INFINITY);
-    assert_true(source_to_daemon_time(s, 123.0, 50.0) == 50.0);
-    source_observe_clock(s, 10.0, 50.0);
-    assert_true(source_to_daemon_time(s, NAN, 50.0) == 50.0);
-    source_table_close(&t);
-}
 
-static void the_least_delayed_datagram_sets_the_offset(void **state)
-{
-    (void)state;
-    struct source_table t;
-    struct sockaddr_in a = v4("127.0.0.1", 9);
-    assert_int_equal(source_table_init(&t, 10, 10), 0);
-    struct source *s = source_lookup_or_add(&t, NA(a), 0);
-    /* Sender clock = daemon clock - 1000; network delay 5, 2, 9 ms. */
-    source_observe_clock(s, 0.000, 1000.005);
-    source_observe_clock(s, 0.100, 1000.102);
-    source_observe_clock(s, 0.200, 1000.209);
-    assert_true(fabs(source_to_daemon_time(s, 0.200, 1000.209) - 1000.202) < 1e-9);
-    /* A sample is never placed after its arrival. */
-    assert_true(source_to_daemon_time(s, 0.5, 1000.3) <= 1000.3);
-    source_table_close(&t);
-}
 
-/* arrival - t rounds, so t + (arrival - t) can land one ulp after arrival; the mapping must still
- * give a repeated sender time the same daemon time, or interp's duplicate check misses it. */
-static void a_repeated_sender_time_maps_to_the_same_daemon_time(void **state)
-{
-    (void)state;
-    struct sockaddr_in a = v4("127.0.0.1", 9);
-    struct rng r = {20261214};
-    int found = 0;
-    for (int k = 0; k < 400000 && found < 100; k++) {
-        /* a sender clock far from the daemon's: near clocks subtract exactly (Sterbenz) */
-        double arrival = 1000.0 + 1e3 * rng_unit(&r);
-        double t = 1e6 * rng_unit(&r);
-        if (t + (arrival - t) <= arrival) {
-            continue; /* only the pairs that round upwards are of interest */
-        }
-        found++;
-        struct source_table tab;
-        assert_int_equal(source_table_init(&tab, 10, 10), 0);
-        struct source *s = source_lookup_or_add(&tab, NA(a), arrival);
-        source_observe_clock(s, t, arrival);
-        double first = source_to_daemon_time(s, t, arrival);
-        source_observe_clock(s, t, arrival + 0.01);
-        double again = source_to_daemon_time(s, t, arrival + 0.01);
-        assert_true(first <= arrival);
-        assert_true(first == again);
-        source_table_close(&tab);
-    }
-    assert_true(found == 100);
-}
 
-static void the_offset_window_forgets_old_minima(void **state)
-{
-    (void)state;
-    struct source_table t;
-    struct sockaddr_in a = v4("127.0.0.1", 9);
-    assert_int_equal(source_table_init(&t, 10, 10), 0);
-    struct source *s = source_lookup_or_add(&t, NA(a), 0);
-    source_observe_clock(s, 0.0, 100.0); /* offset 100 at second 100 */
-    /* The sender's clock jumps back by 50 s: offset 150 from now on. */
-    for (int i = 1; i <= 10; i++) {
-        double arrival = 100.0 + i;
-        source_observe_clock(s, arrival - 150.0, arrival);
-        double mapped = source_to_daemon_time(s, arrival - 150.0, arrival);
-        if (i < SOURCE_CLOCK_SLOTS)
-            assert_true(fabs(mapped - (arrival - 50.0)) < 1e-9); /* old minimum still held */
-        else
-            assert_true(fabs(mapped - arrival) < 1e-9); /* forgotten: the new offset rules */
-    }
-    source_table_close(&t);
-}
 
-/* A t that claims its datagram beat the fastest one by more than SOURCE_CLOCK_AHEAD_S is not
- * learnt from: one forged datagram cannot move the offset. */
-static void a_time_far_ahead_of_the_clock_is_refused(void **state)
-{
-    (void)state;
-    struct source_table t;
-    struct sockaddr_in a = v4("127.0.0.1", 9);
-    assert_int_equal(source_table_init(&t, 10, 10), 0);
-    struct source *s = source_lookup_or_add(&t, NA(a), 0);
-    assert_true(source_observe_clock(s, 0.0, 100.0)); /* offset 100 */
-    assert_false(source_observe_clock(s, 1e300, 100.1));
-    assert_false(source_observe_clock(s, 0.2, 100.1));                           /* 0.1 s ahead */
-    assert_true(source_observe_clock(s, 0.1 + SOURCE_CLOCK_AHEAD_S / 2, 100.1)); /* drift */
-    assert_true(fabs(source_to_daemon_time(s, 0.5, 100.6) - (100.5 - SOURCE_CLOCK_AHEAD_S / 2)) <
-                1e-9);                                 /* the new, smaller offset: 99.975 */
-    assert_true(source_observe_clock(s, 0.3, 100.4));  /* 0.15 s late: a slow datagram, fine */
-    assert_false(source_observe_clock(s, 0.3, 102.0)); /* 1.65 s late: a clock that went back? */
-    source_table_close(&t);
-}
 
-/* A forged first datagram (or a clock that jumped) is outvoted: SOURCE_CLOCK_RESYNC refused
- * times that agree restart the estimate. */
-static void refused_times_that_agree_restart_the_clock(void **state)
-{
-    (void)state;
-    struct source_table t;
-    struct sockaddr_in a = v4("127.0.0.1", 9);
-    assert_int_equal(source_table_init(&t, 10, 10), 0);
-    struct source *s = source_lookup_or_add(&t, NA(a), 0);
-    assert_true(source_observe_clock(s, 1e12, 100.0)); /* the forgery came first */
-    for (int i = 1; i < SOURCE_CLOCK_RESYNC; i++)
-        assert_false(source_observe_clock(s, 0.01 * i, 100.0 + 0.01 * i + 0.002 * (i % 2)));
-    assert_true(source_observe_clock(s, 0.04, 100.04)); /* the fourth that agrees */
-    assert_true(fabs(source_to_daemon_time(s, 0.05, 100.05) - 100.05) < 1e-9);
-    /* Refused times that do not agree with each other restart nothing. */
-    assert_false(source_observe_clock(s, 10.0, 100.06));
-    assert_false(source_observe_clock(s, 20.0, 100.07));
-    assert_false(source_observe_clock(s, 30.0, 100.08));
-    assert_false(source_observe_clock(s, 40.0, 100.09));
-    assert_true(fabs(source_to_daemon_time(s, 0.1, 100.1) - 100.1) < 1e-9);
-    source_table_close(&t);
-}
 
 static void close_accepts_null_and_a_closed_table(void **state)
 {
@@ -355,12 +234,6 @@ int main(void)
         cmocka_unit_test(a_rate_of_zero_means_no_limit),
         cmocka_unit_test(a_rate_below_one_still_allows_one_datagram),
         cmocka_unit_test(the_rate_error_goes_out_at_most_once_a_second),
-        cmocka_unit_test(without_a_clock_estimate_the_arrival_time_is_used),
-        cmocka_unit_test(a_repeated_sender_time_maps_to_the_same_daemon_time),
-        cmocka_unit_test(the_least_delayed_datagram_sets_the_offset),
-        cmocka_unit_test(the_offset_window_forgets_old_minima),
-        cmocka_unit_test(a_time_far_ahead_of_the_clock_is_refused),
-        cmocka_unit_test(refused_times_that_agree_restart_the_clock),
         cmocka_unit_test(close_accepts_null_and_a_closed_table),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
