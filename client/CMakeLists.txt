@@ -12,10 +12,11 @@ add_library(orientctl_lib STATIC
   cmd_query.c   # get, list, delete, stats, ping, send
   cmd_watch.c   # watch
   cmd_monitor.c # monitor
+  cmd_keygen.c  # keygen
 )
 target_include_directories(orientctl_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(orientctl_lib PUBLIC orient_proto PkgConfig::LIBUV PkgConfig::CJSON
-  PRIVATE orient_options)
+  PkgConfig::SODIUM PRIVATE orient_options)
 
 add_executable(orientctl main.c)
 target_link_libraries(orientctl PRIVATE orientctl_lib orient_options)

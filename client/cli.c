@@ -5,6 +5,11 @@
  * set/rotate but one sequence in get/watch. The help texts document every output format. */
 #include "cli.h"
 
+#include <sodium.h>
+
+#include "conn.h"
+#include "keyfile.h"
+
 #include <stdarg.h>
 #include <string.h>
 
@@ -16,6 +21,8 @@ enum cli_opt_id {
     OPT_HOST,
     OPT_PORT,
     OPT_TIMEOUT,
+    OPT_KEY,
+    OPT_KEY_FILE,
     OPT_JSON,
     OPT_VERBOSE,
     OPT_HELP,
@@ -54,6 +61,7 @@ struct cli_opt {
 static const struct cli_opt global_opts[] = {
     {"--host", 'H', 1, OPT_HOST},       {"--port", 'p', 1, OPT_PORT},
     {"--timeout", 0, 1, OPT_TIMEOUT},   {"--json", 0, 0, OPT_JSON},
+    {"--key", 0, 1, OPT_KEY},           {"--key-file", 0, 1, OPT_KEY_FILE},
     {"--verbose", 'v', 0, OPT_VERBOSE}, {"--help", 'h', 0, OPT_HELP},
     {"--version", 0, 0, OPT_VERSION},
 };
@@ -194,11 +202,23 @@ static const struct cli_command commands[] = {
      BIT(OPT_AXIS) | BIT(OPT_DPS) | BIT(OPT_HZ) | BIT(OPT_DURATION) | BIT(OPT_MODE), cmd_spin,
      true},
     {"send", 1, 1, "send JSON", "send one raw datagram and print the reply",
-     "Sends JSON as one datagram, as is, and prints the reply as received. No cookie handshake\n"
-     "is done: a challenge is printed like any reply. Exit 1 if the reply is an error. A set\n"
-     "or rotate without \"ack\":true gets no reply on success: orientctl then waits for the\n"
-     "timeout in case of an error and exits 0.\n",
+     "Sends JSON as one datagram and prints the reply as received. A request shorter than\n"
+     "48 bytes is padded (an ignored \"pad\" field), so that its challenge may be sent. No\n"
+     "cookie handshake is done: a challenge is printed like any reply. With --key, orientctl\n"
+     "first fetches a cookie, adds it, and signs the JSON (key, ctr and tag last). Exit 1 if\n"
+     "the reply is an error. A set or rotate without \"ack\":true gets no reply on success:\n"
+     "orientctl then waits for the timeout in case of an error and exits 0.\n",
      0, cmd_send, false},
+    {"keygen", 2, CLI_MAX_POS, "keygen NAME PERMISSION...", "print a new key line for a key file",
+     "Prints one line for an orientd key file (--keys) and orientctl's --key-file: NAME, a\n"
+     "fresh secret of 64 hex digits from the system's random source, and the permissions:\n"
+     "  read:GLOB    subscribe, get and list the names GLOB matches\n"
+     "  write:GLOB   set, rotate and delete them\n"
+     "  admin        stats, and the daemon's other operator requests\n"
+     "NAME is 1 to 32 of A-Z a-z 0-9 _ . -. Keep the file readable by its owner only\n"
+     "(chmod 600): orientd and orientctl refuse it otherwise. Example:\n"
+     "  orientctl keygen arm-controller 'write:arm/*' 'read:*' >> keys\n",
+     0, cmd_keygen, false},
 };
 
 static const struct cli_command *find_command(const char *name)
@@ -224,6 +244,10 @@ static void print_general_help(FILE *f)
         "  -p, --port PORT   daemon UDP port (default " MSG_STR(
             MSG_DEFAULT_PORT) ", or $ORIENT_PORT)\n"
                               "      --timeout MS  how long to wait for each reply (default 1000)\n"
+                              "      --key NAME    sign every request with this key (or "
+                              "$ORIENT_KEY)\n"
+                              "      --key-file F  the key file that holds it (or "
+                              "$ORIENT_KEY_FILE; mode 600)\n"
                               "      --json        machine-readable output\n"
                               "  -v, --verbose     say what was done\n"
                               "  -h, --help        this help; 'orientctl COMMAND --help' for a "
@@ -344,6 +368,17 @@ static int apply_global(struct parse *p, enum cli_opt_id id, const char *v)
         if (!args_parse_u64(v, 1, 3600000, &n))
             return usage(p, "--timeout: \"%.48s\" is not a number of milliseconds (1..3600000)", v);
         a->timeout_ms = (unsigned)n;
+        return CLI_OK;
+    case OPT_KEY:
+        if (!auth_name_valid(v, strlen(v)))
+            return usage(p, "--key: \"%.48s\" is not a key name (1 to %d of A-Z a-z 0-9 _ . -)", v,
+                         AUTH_NAME_MAX);
+        a->key_name = v;
+        return CLI_OK;
+    case OPT_KEY_FILE:
+        if (*v == '\0')
+            return usage(p, "--key-file: empty path");
+        a->key_file = v;
         return CLI_OK;
     case OPT_JSON:
         a->json = true;
@@ -540,13 +575,22 @@ static int check_complete(struct parse *p)
     return CLI_OK;
 }
 
-int cli_parse(int argc, char **argv, const char *env_host, const char *env_port,
-              struct cli_args *out, FILE *out_stream, FILE *err_stream)
+int cli_parse(int argc, char **argv, const struct cli_env *env, struct cli_args *out,
+              FILE *out_stream, FILE *err_stream)
 {
     struct parse p = {.a = out, .err = err_stream};
+    static const struct cli_env none;
+    const char *env_port;
+    if (env == NULL)
+        env = &none;
+    env_port = env->port;
     set_defaults(out);
-    if (env_host && *env_host) /* a default that -H replaces; resolving it checks it */
-        out->host = env_host;
+    if (env->host && *env->host) /* a default that -H replaces; resolving it checks it */
+        out->host = env->host;
+    if (env->key && *env->key) /* checked when used, like the others */
+        out->key_name = env->key;
+    if (env->key_file && *env->key_file)
+        out->key_file = env->key_file;
     int rc = CLI_OK;
     bool opts_done = false;
     for (int i = 1; rc == CLI_OK && i < argc; i++) {
@@ -596,4 +640,56 @@ int cli_parse(int argc, char **argv, const char *env_host, const char *env_port,
 int cli_run(const struct cli_args *args)
 {
     return args->cmd->run(args);
+}
+
+/* The key the options name, from its file: the line of that name, or the only line when no
+ * name is given. CLI_OK with *entry filled, or CLI_EUSAGE after saying why. */
+static int load_key(const struct cli_args *a, struct keyfile_entry *entry)
+{
+    struct keyfile_entry *e;
+    size_t n;
+    char err[KEYFILE_ERR_MAX];
+    if (a->key_file == NULL) {
+        fprintf(stderr, "orientctl: --key %s needs --key-file FILE (or $ORIENT_KEY_FILE)\n",
+                a->key_name);
+        return CLI_EUSAGE;
+    }
+    if (keyfile_load(a->key_file, &e, &n, err, sizeof err) != 0) {
+        fprintf(stderr, "orientctl: --key-file %s\n", err);
+        return CLI_EUSAGE;
+    }
+    int rc = CLI_EUSAGE;
+    for (size_t i = 0; i < n; i++) {
+        if (a->key_name ? strcmp(e[i].name, a->key_name) == 0 : n == 1) {
+            *entry = e[i];
+            rc = CLI_OK;
+        }
+    }
+    if (rc != CLI_OK)
+        fprintf(stderr, "orientctl: --key-file %s: %s\n", a->key_file,
+                a->key_name ? "no key of that name" : "holds several keys: name one with --key");
+    keyfile_free(e, n);
+    return rc;
+}
+
+int cli_connect(const struct cli_args *a, struct conn *c)
+{
+    struct keyfile_entry key;
+    bool keyed = a->key_name != NULL || a->key_file != NULL;
+    if (keyed) {
+        int rc = load_key(a, &key);
+        if (rc != CLI_OK) {
+            memset(c, 0, sizeof *c); /* conn_close has nothing to close */
+            return rc;
+        }
+    }
+    if (conn_open(c, a->host, a->port, a->timeout_ms, a->verbose) != 0) {
+        sodium_memzero(&key, sizeof key);
+        return CLI_ENOREPLY;
+    }
+    if (keyed) {
+        conn_set_key(c, key.name, key.secret);
+        sodium_memzero(&key, sizeof key);
+    }
+    return CLI_OK;
 }

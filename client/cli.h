@@ -29,6 +29,8 @@ enum cli_status {
 #define CLI_DEFAULT_TIMEOUT_MS 1000
 /* Globs a watch or monitor may name: the codec's filter limit. */
 #define CLI_MAX_GLOBS MSG_FILTER_MAX
+/* Positionals any command takes at most: keygen's NAME and 16 permissions. */
+#define CLI_MAX_POS (1 + MSG_FILTER_MAX)
 /* list's bounds: orientd examines up to 1024 objects a page and holds at most 16,777,216
  * (--max-objects), so no honest listing needs more than 16,384 pages, and at a page per round
  * trip that is well within the minute. */
@@ -45,11 +47,13 @@ struct cli_args {
     const char *host;
     uint16_t port;
     unsigned timeout_ms;
+    const char *key_name; /* --key or $ORIENT_KEY: sign every request; NULL unsigned */
+    const char *key_file; /* --key-file or $ORIENT_KEY_FILE */
     bool json;
     int verbose; /* -v count */
 
     const struct cli_command *cmd;
-    const char *pos[CLI_MAX_GLOBS]; /* positionals: NAME, GLOB..., JSON */
+    const char *pos[CLI_MAX_POS]; /* positionals: NAME, GLOB..., JSON, PERMISSION... */
     int npos;
 
     /* set, rotate */
@@ -84,16 +88,29 @@ struct cli_command {
     bool takes_name; /* the first positional is an object NAME, checked with msg_name_valid */
 };
 
+/* The environment's defaults (each NULL when unset): $ORIENT_HOST, $ORIENT_PORT, $ORIENT_KEY,
+ * $ORIENT_KEY_FILE. The options replace them. */
+struct cli_env {
+    const char *host, *port, *key, *key_file;
+};
+
 /* Parses argv (argc entries, argv[0] the program). Returns CLI_OK with *out filled and a
  * command to run; or, having printed help or the version to `out_stream`, CLI_OK with
  * out->cmd == NULL; or CLI_EUSAGE, having printed one line naming the problem to err_stream.
- * env_host and env_port are $ORIENT_HOST and $ORIENT_PORT (NULL when unset), defaults that -H
- * and -p replace; a bad env_port is a usage error only when it is used (a command runs, no -p). */
-int cli_parse(int argc, char **argv, const char *env_host, const char *env_port,
-              struct cli_args *out, FILE *out_stream, FILE *err_stream);
+ * env holds the environment's defaults (NULL: none), which the options replace; a bad $ORIENT_PORT
+ * is a usage error only when it is used (a command runs, no -p). */
+int cli_parse(int argc, char **argv, const struct cli_env *env, struct cli_args *out,
+              FILE *out_stream, FILE *err_stream);
 
 /* Runs the parsed command; returns its exit status. */
 int cli_run(const struct cli_args *args);
+
+struct conn;
+/* Opens the connection every command uses (conn_open) and, when a key is named (--key,
+ * --key-file), loads it from its file and signs every request with it (conn_set_key); the
+ * file must be readable by its owner only. CLI_OK; CLI_EUSAGE (the key cannot be used; said
+ * why); CLI_ENOREPLY (the host cannot be reached; said why). Call conn_close either way. */
+int cli_connect(const struct cli_args *args, struct conn *c);
 
 /* Prints "orientctl: <message>; see 'orientctl <cmd> --help'" to stderr and returns CLI_EUSAGE:
  * the one-line usage error every command gives, for checks a command makes after parsing. */

@@ -18,6 +18,9 @@ int cmd_stats(const struct cli_args *args);
 int cmd_ping(const struct cli_args *args);
 int cmd_send(const struct cli_args *args);
 
+/* cmd_keygen.c: a new key line with a random secret. */
+int cmd_keygen(const struct cli_args *args);
+
 /* cmd_watch.c: print every state frame. cmd_monitor.c: a per-second table of what arrives. */
 int cmd_watch(const struct cli_args *args);
 int cmd_monitor(const struct cli_args *args);

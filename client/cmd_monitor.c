@@ -376,8 +376,8 @@ int cmd_monitor(const struct cli_args *args)
     m->tty = isatty(STDOUT_FILENO) && !args->json;
     m->probes_left = MONITOR_PROBES_PER_S;
     objtab_init(&m->tab);
-    int rc = CLI_ENOREPLY;
-    if (conn_open(&c, args->host, args->port, args->timeout_ms, args->verbose) == 0) {
+    int rc = cli_connect(args, &c);
+    if (rc == CLI_OK) {
         uv_timer_init(&c.loop, &m->refresh);
         m->refresh.data = m;
         m->start_ns = m->window_ns = uv_hrtime();

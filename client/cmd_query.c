@@ -26,9 +26,7 @@ struct query {
 
 static int query_open(struct query *q, const struct cli_args *a)
 {
-    if (conn_open(&q->c, a->host, a->port, a->timeout_ms, a->verbose) != 0)
-        return CLI_ENOREPLY;
-    return CLI_OK;
+    return cli_connect(a, &q->c);
 }
 
 /* Sends req and checks the reply is `want`: the exit status, with its message printed. */
@@ -418,6 +416,31 @@ static bool expects_no_reply(const char *json, size_t len)
     return (req.op == MSG_OP_SET || req.op == MSG_OP_ROTATE) && !req.ack;
 }
 
+/* The user's JSON object with the connection's cookie added and signed (auth_sign) into the
+ * connection's send buffer; returns its length, or 0 if it is not an object ending in '}' or
+ * does not fit. A "cookie" the user wrote is replaced by the member added last: the daemon
+ * refuses duplicate keys, so the user should not write one. */
+static size_t sign_raw(struct conn *c, const char *json, size_t len)
+{
+    char *buf = c->send_buf;
+    size_t cap = sizeof c->send_buf;
+    while (len > 0 && (json[len - 1] == ' ' || json[len - 1] == '\n' || json[len - 1] == '\t' ||
+                       json[len - 1] == '\r'))
+        len--;
+    if (len < 2 || json[len - 1] != '}' || len + c->cookie_len + 16 > cap)
+        return 0;
+    size_t open = len - 1;
+    while (open > 0 && (json[open - 1] == ' ' || json[open - 1] == '\n'))
+        open--;
+    bool empty = json[open - 1] == '{';
+    memcpy(buf, json, len - 1);
+    int n = snprintf(buf + len - 1, cap - (len - 1), "%s\"cookie\":\"%s\"}", empty ? "" : ",",
+                     c->cookie);
+    if (n < 0 || (size_t)n >= cap - (len - 1))
+        return 0;
+    return auth_sign(buf, len - 1 + (size_t)n, cap, c->key_name, c->secret, conn_next_ctr(c));
+}
+
 int cmd_send(const struct cli_args *args)
 {
     const char *json = args->pos[0];
@@ -430,10 +453,26 @@ int cmd_send(const struct cli_args *args)
         query_free(q);
         return rc;
     }
-    /* Padded like every request orientctl sends without a cookie (msg_pad: unknown fields are
-     * ignored), so that a challenge or an error fits the daemon's 3x budget. */
-    memcpy(q->c.send_buf, json, len);
-    size_t padded = msg_pad(q->c.send_buf, len, sizeof q->c.send_buf, MSG_PAD_MIN);
+    size_t padded;
+    if (q->c.keyed) {
+        /* Signed: a fresh cookie goes in (a signed request needs one), then key, ctr and tag. */
+        enum conn_result got = conn_fetch_cookie(&q->c);
+        if (got != CONN_REPLY) {
+            conn_report_no_reply(&q->c, got, "send");
+            query_free(q);
+            return CLI_ENOREPLY;
+        }
+        padded = sign_raw(&q->c, json, len);
+        if (padded == 0) {
+            query_free(q);
+            return cli_usage_error(args, "JSON must be an object ending in '}' to be signed");
+        }
+    } else {
+        /* Padded like every request orientctl sends without a cookie (msg_pad: unknown fields
+         * are ignored), so that a challenge or an error fits the daemon's 3x budget. */
+        memcpy(q->c.send_buf, json, len);
+        padded = msg_pad(q->c.send_buf, len, sizeof q->c.send_buf, MSG_PAD_MIN);
+    }
     enum conn_result r =
         conn_call_raw(&q->c, q->c.send_buf, padded, q->reply, sizeof q->reply, &q->len, &q->rep);
     if (r == CONN_REPLY) {

@@ -51,9 +51,9 @@ static int run_update(const struct cli_args *a, enum msg_op op)
     if (rc != CLI_OK)
         return rc;
     struct conn c;
-    if (conn_open(&c, a->host, a->port, a->timeout_ms, a->verbose) != 0) {
+    if ((rc = cli_connect(a, &c)) != CLI_OK) {
         conn_close(&c);
-        return CLI_ENOREPLY;
+        return rc;
     }
     char reply[CONN_DATAGRAM_MAX];
     size_t len = 0;
@@ -242,11 +242,17 @@ int cmd_spin(const struct cli_args *args)
     memcpy(s.req.name, args->pos[0], n + 1);
     s.req.name_len = n;
     s.req.form = MSG_ORIENT_Q;
-    if (conn_open(&c, args->host, args->port, args->timeout_ms, args->verbose) != 0) {
+    int rc = cli_connect(args, &c);
+    if (rc != CLI_OK) {
+        conn_close(&c);
+        return rc;
+    }
+    if (c.keyed && conn_fetch_cookie(&c) != CONN_REPLY) { /* signed updates need one */
+        conn_report_no_reply(&c, CONN_TIMEOUT, "spin");
         conn_close(&c);
         return CLI_ENOREPLY;
     }
-    int rc = spin_start(&s);
+    rc = spin_start(&s);
     if (rc == CLI_OK) {
         while (!s.done)
             uv_run(&c.loop, UV_RUN_ONCE);

@@ -106,11 +106,12 @@ int cmd_watch(const struct cli_args *args)
     struct conn c;
     struct session s;
     struct watch w = {.a = args, .name_width = WATCH_NAME_WIDTH};
-    if (conn_open(&c, args->host, args->port, args->timeout_ms, args->verbose) != 0) {
+    int rc = cli_connect(args, &c);
+    if (rc != CLI_OK) {
         conn_close(&c);
-        return CLI_ENOREPLY;
+        return rc;
     }
-    int rc = session_run(&s, &c, args, watch_on_frame, &w);
+    rc = session_run(&s, &c, args, watch_on_frame, &w);
     if (args->verbose)
         fprintf(stderr, "orientctl: watch received %llu frames\n", (unsigned long long)w.frames);
     conn_close(&c);

@@ -3,8 +3,10 @@
 
 #include "output.h"
 
+#include <sodium.h>
 #include <stdio.h>
 #include <string.h>
+#include <time.h>
 
 /* ---- Replies and the pending request --------------------------------------------------- */
 
@@ -44,17 +46,57 @@ static int send_bytes(struct conn *c, const char *buf, size_t len)
     return rc < 0 ? rc : 0;
 }
 
-/* Encodes req with the connection's cookie (if any) and sends it. */
+uint64_t conn_next_ctr(struct conn *c)
+{
+    struct timespec now;
+    uint64_t us = 0;
+    if (clock_gettime(CLOCK_REALTIME, &now) == 0 && now.tv_sec > 0)
+        us = (uint64_t)now.tv_sec * 1000000u + (uint64_t)now.tv_nsec / 1000u;
+    c->last_ctr = us > c->last_ctr ? us : c->last_ctr + 1;
+    return c->last_ctr;
+}
+
+/* The cookie the connection holds is old: ask for a fresh one, at most once a second, with a
+ * padded subscribe (always challenged; its challenge arrives at on_datagram, which keeps it). */
+static void renew_cookie(struct conn *c)
+{
+    uint64_t now = uv_hrtime();
+    if (!c->keyed || c->cookie_len == 0 ||
+        (double)(now - c->cookie_ns) / 1e9 < CONN_COOKIE_RENEW_S ||
+        (double)(now - c->renew_asked_ns) / 1e9 < 1.0)
+        return;
+    c->renew_asked_ns = now;
+    char buf[128] = "{\"op\":\"subscribe\",\"id\":\"cookie\"}";
+    (void)send_bytes(c, buf, msg_pad(buf, strlen(buf), sizeof buf, MSG_PAD_MIN));
+}
+
+/* Encodes req with the connection's cookie (if any), signs it when the connection has a key,
+ * and sends it. */
 static int send_request(struct conn *c, struct msg_request *req)
 {
+    renew_cookie(c);
     memcpy(req->cookie, c->cookie, c->cookie_len + 1);
     req->cookie_len = c->cookie_len;
     size_t n = msg_encode_request(c->send_buf, sizeof c->send_buf, req);
     if (n == 0)
         return UV_ENOBUFS;
-    if (c->cookie_len == 0 && msg_op_may_be_challenged(req->op))
+    if (c->keyed)
+        n = auth_sign(c->send_buf, n, sizeof c->send_buf, c->key_name, c->secret,
+                      conn_next_ctr(c));
+    else if (c->cookie_len == 0 && msg_op_may_be_challenged(req->op))
         n = msg_pad(c->send_buf, n, sizeof c->send_buf, MSG_PAD_MIN);
+    if (n == 0)
+        return UV_ENOBUFS;
     return send_bytes(c, c->send_buf, n);
+}
+
+/* Keeps the cookie a challenge carries. */
+static void take_cookie(struct conn *c, const struct msg_reply *rep)
+{
+    memcpy(c->cookie, rep->cookie, rep->cookie_len);
+    c->cookie[rep->cookie_len] = '\0';
+    c->cookie_len = rep->cookie_len;
+    c->cookie_ns = uv_hrtime();
 }
 
 static int arm(struct conn *c)
@@ -89,9 +131,7 @@ static void on_typed_reply(struct conn *c, const char *buf, size_t len, const st
     if (rep->op == MSG_REPLY_CHALLENGE && p->challenges < CONN_MAX_CHALLENGES &&
         rep->cookie_len > 0) {
         p->challenges++;
-        memcpy(c->cookie, rep->cookie, rep->cookie_len);
-        c->cookie[rep->cookie_len] = '\0';
-        c->cookie_len = rep->cookie_len;
+        take_cookie(c, rep);
         if (c->verbose >= 2)
             fprintf(stderr, "orientctl: answering the challenge with its cookie\n");
         resend(c);
@@ -133,6 +173,14 @@ static void on_datagram(struct conn *c, const char *buf, size_t len)
             on_typed_reply(c, buf, len, &rep);
             return;
         }
+    }
+    if (rep.op == MSG_REPLY_CHALLENGE && rep.cookie_len > 0) {
+        take_cookie(c, &rep); /* a renewal's (renew_cookie), or a late one: the freshest */
+        return;
+    }
+    if (rep.op == MSG_REPLY_ERROR && rep.code == MSG_ERR_BAD_COOKIE && !c->pend.active) {
+        c->cookie_len = 0; /* a fire-and-forget update bounced: the next one gets a fresh one */
+        c->cookie[0] = '\0';
     }
     if (c->on_datagram)
         c->on_datagram(c, buf, len, &rep, c->datagram_ctx);
@@ -285,6 +333,29 @@ void conn_close(struct conn *c)
     if (uv_loop_close(&c->loop) != 0)
         fprintf(stderr, "orientctl: internal: the event loop did not close\n");
     c->loop_ok = false;
+    sodium_memzero(c->secret, sizeof c->secret);
+}
+
+void conn_set_key(struct conn *c, const char *name, const uint8_t secret[AUTH_SECRET_BYTES])
+{
+    c->keyed = true;
+    snprintf(c->key_name, sizeof c->key_name, "%s", name);
+    memcpy(c->secret, secret, sizeof c->secret);
+}
+
+enum conn_result conn_fetch_cookie(struct conn *c)
+{
+    char buf[128] = "{\"op\":\"subscribe\"}";
+    size_t n = msg_pad(buf, strlen(buf), sizeof buf, MSG_PAD_MIN);
+    char reply[512];
+    size_t len;
+    struct msg_reply rep;
+    enum conn_result r = conn_call_raw(c, buf, n, reply, sizeof reply, &len, &rep);
+    if (r == CONN_REPLY && (rep.op != MSG_REPLY_CHALLENGE || rep.cookie_len == 0))
+        r = CONN_FAILED; /* every unproven subscribe is challenged: something else answered */
+    if (r == CONN_REPLY)
+        take_cookie(c, &rep);
+    return r;
 }
 
 void conn_set_datagram_handler(struct conn *c, conn_datagram_cb cb, void *ctx)

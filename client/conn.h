@@ -23,6 +23,7 @@
 #include <sys/socket.h>
 #include <uv.h>
 
+#include "auth.h"
 #include "msg.h"
 
 /* The largest datagram the client receives: anything UDP can carry. */
@@ -30,6 +31,9 @@
 /* Challenges answered per request before giving up: one is normal, a second means the cookie
  * window turned over in between; more would be a loop. */
 #define CONN_MAX_CHALLENGES 2
+/* With a key, the cookie is renewed when it is this old (s): a cookie lives 15 to 30 s, and a
+ * signed request needs one, so a long spin or watch fetches a fresh one before the old expires. */
+#define CONN_COOKIE_RENEW_S 10.0
 /* Receive buffer asked of the kernel, so a burst of multi-part frames is not dropped. */
 #define CONN_RCVBUF_BYTES (4 * 1024 * 1024)
 
@@ -80,6 +84,14 @@ struct conn {
 
     char cookie[MSG_COOKIE_HEX_MAX + 1]; /* the last cookie a challenge gave; "" if none */
     size_t cookie_len;
+    uint64_t cookie_ns;       /* uv_hrtime when it came */
+    uint64_t renew_asked_ns;  /* uv_hrtime of the last renewal asked for; 0 none */
+
+    /* Authentication (conn_set_key): every request is signed (proto/auth.h). */
+    bool keyed;
+    char key_name[AUTH_NAME_MAX + 1];
+    uint8_t secret[AUTH_SECRET_BYTES];
+    uint64_t last_ctr; /* counters are microseconds since 1970, strictly increasing */
     uint32_t next_id;
     struct conn_pending pend;
     int last_error; /* libuv error of the last CONN_FAILED */
@@ -96,6 +108,18 @@ struct conn {
  * (host not found, no route), having printed a line naming host and port to stderr. c is
  * initialised in place and must not move until conn_close. */
 int conn_open(struct conn *c, const char *host, uint16_t port, unsigned timeout_ms, int verbose);
+
+/* Signs every request from now on with key `name` and its secret (copied; wiped by conn_close).
+ * A signed request needs a cookie, so the first one is challenged and resent, as any other. */
+void conn_set_key(struct conn *c, const char *name, const uint8_t secret[AUTH_SECRET_BYTES]);
+
+/* Blocks until the connection holds a fresh cookie (a padded subscribe, always challenged),
+ * for a command that signs its own bytes (send). CONN_REPLY with the cookie in c->cookie,
+ * CONN_TIMEOUT or CONN_FAILED. */
+enum conn_result conn_fetch_cookie(struct conn *c);
+
+/* The next counter for a signed request: microseconds since 1970, above the last one. */
+uint64_t conn_next_ctr(struct conn *c);
 
 /* Sets the handler for datagrams that are not replies (NULL: drop them). */
 void conn_set_datagram_handler(struct conn *c, conn_datagram_cb cb, void *ctx);

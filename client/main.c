@@ -10,8 +10,9 @@ int main(int argc, char **argv)
      * watch and monitor answer by unsubscribing, instead of a SIGPIPE that kills at once. */
     signal(SIGPIPE, SIG_IGN);
     struct cli_args args;
-    int rc =
-        cli_parse(argc, argv, getenv("ORIENT_HOST"), getenv("ORIENT_PORT"), &args, stdout, stderr);
+    struct cli_env env = {getenv("ORIENT_HOST"), getenv("ORIENT_PORT"), getenv("ORIENT_KEY"),
+                          getenv("ORIENT_KEY_FILE")};
+    int rc = cli_parse(argc, argv, &env, &args, stdout, stderr);
     if (rc != CLI_OK || args.cmd == NULL)
         return rc;
     return cli_run(&args);

@@ -159,7 +159,8 @@ static void parse(struct parsed *p, const char *env_host, const char *env_port, 
     FILE *err = fmemopen(p->err, sizeof p->err, "w");
     assert_non_null(out);
     assert_non_null(err);
-    p->rc = cli_parse(argc, argv, env_host, env_port, &p->a, out, err);
+    struct cli_env env = {env_host, env_port, NULL, NULL};
+    p->rc = cli_parse(argc, argv, &env, &p->a, out, err);
     fclose(out);
     fclose(err);
 }
