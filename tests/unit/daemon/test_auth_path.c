@@ -270,6 +270,33 @@ static void forged_datagrams_from_a_keys_address_cannot_touch_its_seq_or_clock(v
     dt_free(t);
 }
 
+/* The key's seq follows it to a new port (a restarted client, a NAT rebinding): an old seq from
+ * there is stale, a newer one applies, and the new address's own unsigned records start empty. */
+static void a_key_keeps_its_seq_when_its_client_changes_port(void **state)
+{
+    (void)state;
+    struct dt *t = keyed_daemon("");
+    struct netaddr a = dt_addr(2008), b = dt_addr(2009);
+    char cookie[MSG_COOKIE_HEX_MAX + 1], req[1024];
+    dt_cookie(t, &a, 100.0, cookie);
+    sign(req, sizeof req, "{\"op\":\"set\",\"name\":\"arm/p\",\"q\":[1,0,0,0],\"seq\":5}", cookie,
+         "arm", 1);
+    assert_int_equal(dt_send(t, &a, req, 100.0), 0);
+    dt_cookie(t, &b, 100.1, cookie);
+    sign(req, sizeof req,
+         "{\"op\":\"set\",\"name\":\"arm/p\",\"q\":[0,1,0,0],\"seq\":4,\"ack\":true}", cookie,
+         "arm", 2);
+    assert_int_equal(dt_send(t, &b, req, 100.1), 1);
+    assert_int_equal(dt_last(t).code, MSG_ERR_STALE);
+    sign(req, sizeof req,
+         "{\"op\":\"set\",\"name\":\"arm/p\",\"q\":[0,1,0,0],\"seq\":6,\"ack\":true}", cookie,
+         "arm", 3);
+    assert_int_equal(dt_send(t, &b, req, 100.2), 1);
+    assert_int_equal(dt_last(t).op, MSG_REPLY_ACK);
+    assert_int_equal(store_find(&t->st.store, "arm/p", 5)->updates, 2);
+    dt_free(t);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -278,6 +305,7 @@ int main(void)
         cmocka_unit_test(permissions_decide_by_name_for_every_op),
         cmocka_unit_test(a_subscriber_sees_only_what_its_key_may_read),
         cmocka_unit_test(forged_datagrams_from_a_keys_address_cannot_touch_its_seq_or_clock),
+        cmocka_unit_test(a_key_keeps_its_seq_when_its_client_changes_port),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
