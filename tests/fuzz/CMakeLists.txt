@@ -48,7 +48,8 @@ if(ORIENT_FUZZ)
     target_compile_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined
                            -fno-sanitize-recover=all -fno-omit-frame-pointer -g -O1)
     target_link_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
-    target_link_libraries(${target} PRIVATE PkgConfig::CJSON ${MATH_LIBRARY} orient_options)
+    target_link_libraries(${target} PRIVATE PkgConfig::CJSON PkgConfig::SODIUM ${MATH_LIBRARY}
+                          orient_options)
     # libFuzzer's own replay of the corpus (-runs=0 runs each input once)
     add_test(NAME ${target}_libfuzzer_corpus COMMAND ${target} -runs=0 ${FUZZ_CORPUS})
     set_tests_properties(${target}_libfuzzer_corpus PROPERTIES TIMEOUT 120)

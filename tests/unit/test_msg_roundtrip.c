@@ -460,8 +460,8 @@ static void out_of_range_integers_in_a_reply_are_bad_value(void **state)
         "{\"op\":\"ack\",\"seq\":4294967296}",
         "{\"op\":\"ack\",\"seq\":0.5}",
         "{\"op\":\"subscribed\",\"expires\":10,\"every\":1e20}",
-        "{\"op\":\"object\",\"name\":\"a\",\"q\":[1,0,0,0],\"target\":[1,0,0,0],"
-        "\"updates\":1e30}",
+        ("{\"op\":\"object\",\"name\":\"a\",\"q\":[1,0,0,0],\"target\":[1,0,0,0],"
+         "\"updates\":1e30}"),
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         struct msg_reply r;

@@ -54,8 +54,8 @@ static void every_reply_to_an_unproven_address_stays_within_three_times_its_requ
         "{\"op\":\"list\",\"filter\":\"obj/1*\"}",
         "{\"op\":\"stats\"}",
         "{\"op\":\"subscribe\"}",
-        "{\"op\":\"subscribe\",\"pad\":"
-        "\"xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx\"}",
+        ("{\"op\":\"subscribe\",\"pad\":"
+         "\"xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx\"}"),
         "{\"op\":\"unsubscribe\"}",
         "{\"op\":\"set\",\"name\":\"n\",\"q\":[1,0,0,0],\"ack\":true,\"seq\":4294967295,\"id\":1}",
         "{\"op\":\"set\",\"name\":\"obj/02\",\"q\":[1,0,0,0],\"ack\":true,\"seq\":0}",
