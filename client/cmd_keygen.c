@@ -10,14 +10,19 @@
 
 int cmd_keygen(const struct cli_args *args)
 {
-    char perms[CLI_MAX_POS * (MSG_GLOB_MAX + 8)] = "";
+    char perms[CLI_MAX_POS * (MSG_GLOB_MAX + 8)];
+    size_t used = 0;
+    perms[0] = '\0';
     for (int i = 1; i < args->npos; i++) {
         struct keyfile_perm p;
         const char *why = NULL;
-        if (!keyfile_parse_perm(args->pos[i], strlen(args->pos[i]), &p, &why))
+        size_t len = strlen(args->pos[i]);
+        if (!keyfile_parse_perm(args->pos[i], len, &p, &why))
             return cli_usage_error(args, "\"%.48s\": %s", args->pos[i], why);
-        strcat(perms, i > 1 ? " " : "");
-        strcat(perms, args->pos[i]);
+        if (used + 1 + len >= sizeof perms) /* cannot happen: each is at most a glob long */
+            return cli_usage_error(args, "too many permissions");
+        used += (size_t)snprintf(perms + used, sizeof perms - used, "%s%s", i > 1 ? " " : "",
+                                 args->pos[i]);
     }
     if (!auth_name_valid(args->pos[0], strlen(args->pos[0])))
         return cli_usage_error(args, "NAME \"%.48s\" is not 1 to %d of A-Z a-z 0-9 _ . -",

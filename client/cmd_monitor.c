@@ -101,7 +101,7 @@ static void monitor_on_object(void *ctx, const char *name, size_t len, quat q)
         return;
     }
     e->frames_sec++;
-    if (created || memcmp(&e->q, &q, sizeof q) != 0) {
+    if (created || e->q.w != q.w || e->q.x != q.x || e->q.y != q.y || e->q.z != q.z) {
         e->changes_sec++;
         e->changed_ns = uv_hrtime();
         e->age_known = !created; /* first sight: when it last changed is not known yet */

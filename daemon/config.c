@@ -219,7 +219,7 @@ static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg,
             fprintf(err, "orientd: --bind %s: not a numeric IPv4 or IPv6 address\n", arg);
             return false;
         }
-        strcpy(cfg->bind, arg);
+        memcpy(cfg->bind, arg, strlen(arg) + 1); /* fits: checked above */
         return true;
     }
     case K_MODE:
@@ -233,7 +233,7 @@ static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg,
             fprintf(err, "orientd: --%s: a path of 1 to %d bytes\n", s->name, CONFIG_PATH_MAX);
             return false;
         }
-        strcpy(base + s->offset, arg);
+        memcpy(base + s->offset, arg, strlen(arg) + 1); /* fits: checked above */
         return true;
     case K_PERMS: {
         /* Repeated flags add up: "--anonymous read:x --anonymous read:y" is both. */
@@ -248,7 +248,7 @@ static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg,
         if (have > 0) {
             dst[have++] = ' ';
         }
-        strcpy(dst + have, arg);
+        memcpy(dst + have, arg, strlen(arg) + 1); /* fits: checked above */
         if (!keyfile_parse_perms(dst, &perms, why, sizeof why)) {
             fprintf(err, "orientd: --%s %s: %s\n", s->name, arg, why);
             return false;

@@ -481,7 +481,7 @@ static void log_reject(struct handle_ctx *c, const char *buf, enum msg_err e, co
     size_t n = c->len < 48 ? c->len : 48;
     for (size_t i = 0; i < n; i++) {
         unsigned char ch = (unsigned char)buf[i];
-        sample[i] = ch >= 0x20 && ch < 0x7f ? (char)ch : '.';
+        sample[i] = (char)(ch >= 0x20 && ch < 0x7f ? ch : '.');
     }
     sample[n] = '\0';
     log_write(&c->st->log, LOG_DEBUG, "rejected %s from %s (%s): %zu bytes \"%s\"", msg_err_name(e),

@@ -172,8 +172,8 @@ static int load(struct keyring *fresh, const char *path, struct log *log)
 int keyring_init(struct keyring *t, const char *path, const char *anonymous, struct log *log)
 {
     memset(t, 0, sizeof *t);
-    struct keyfile_perms all = {.n = 3,
-                                .p = {{KEYFILE_READ, "*"}, {KEYFILE_WRITE, "*"}, {KEYFILE_ADMIN, ""}}};
+    struct keyfile_perms all = {
+        .n = 3, .p = {{KEYFILE_READ, "*"}, {KEYFILE_WRITE, "*"}, {KEYFILE_ADMIN, ""}}};
     int rc = role_compile(&t->everyone, &all);
     if (rc != 0 || path == NULL || path[0] == '\0')
         return rc;
@@ -208,6 +208,7 @@ int keyring_reload(struct keyring *t, const char *path, struct log *log)
     size_t kept = 0;
     for (size_t i = 0; i < fresh.n; i++) {
         struct keyring_key *k = fresh.keys[i];
+        /* NOLINTNEXTLINE(clang-analyzer-core.NonNullParamChecker): load() filled keys[0..n) */
         const struct keyring_key *old = keyring_find(t, k->name, strlen(k->name));
         if (old != NULL) { /* the sender goes on where it was */
             k->top = old->top;

@@ -34,10 +34,9 @@ void source_table_close(struct source_table *t)
 {
     if (t == NULL || t->index.size[0] == 0)
         return;
-    while (!queue_empty(&t->lru)) {
-        struct source *s = queue_data(queue_head(&t->lru), struct source, lru);
-        queue_remove(&s->lru);
-        free(s);
+    for (struct queue *q = queue_head(&t->lru), *next; q != &t->lru; q = next) {
+        next = queue_next(q); /* before the free; the list goes with the table */
+        free(queue_data(q, struct source, lru));
     }
     htab_close(&t->index);
     memset(t, 0, sizeof *t);

@@ -54,11 +54,11 @@ static inline void jw_str(struct jw *w, const char *s, size_t n)
             char e[2] = {'\\', (char)c};
             jw_raw(w, e, 2);
         } else if (c == '\n' || c == '\t' || c == '\r' || c == '\b' || c == '\f') {
-            char e[2] = {'\\', c == '\n'   ? 'n'
-                               : c == '\t' ? 't'
-                               : c == '\r' ? 'r'
-                               : c == '\b' ? 'b'
-                                           : 'f'};
+            char e[2] = {'\\', (char)(c == '\n'   ? 'n'
+                                      : c == '\t' ? 't'
+                                      : c == '\r' ? 'r'
+                                      : c == '\b' ? 'b'
+                                                  : 'f')};
             jw_raw(w, e, 2);
         } else if (c < 0x20) {
             char e[6] = {'\\', 'u', '0', '0', hex[c >> 4], hex[c & 15]};

@@ -121,9 +121,7 @@
     X(TOO_MANY_SUBSCRIBERS, "too_many_subscribers", "the subscriber limit is reached")             \
     X(RATE_LIMITED, "rate_limited", "the source exceeds its update rate")                          \
     X(BAD_COOKIE, "bad_cookie", "the cookie is malformed, expired or for another address")         \
-    X(BAD_AUTH, "bad_auth",                                                                        \
-      "an authenticated request's key is unknown, its tag is wrong or misplaced, or a key is "     \
-      "needed")                                                                                    \
+    X(BAD_AUTH, "bad_auth", "the key is unknown, or key, ctr and tag are incomplete or wrong")     \
     X(REPLAYED, "replayed", "an authenticated request's counter was used before, or is too old")   \
     X(FORBIDDEN, "forbidden", "the key (or an anonymous request) may not do this to this name")    \
     X(INTERNAL, "internal", "the daemon could not complete the request (e.g. out of memory)")

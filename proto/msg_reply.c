@@ -295,7 +295,7 @@ enum msg_err msg_parse_reply(const char *buf, size_t len, struct msg_reply *out,
         const cJSON *op = cJSON_IsObject(root) ? member(root, "op") : NULL;
         if (e == MSG_OK && !cJSON_IsObject(root))
             e = rfail(&p, MSG_ERR_NOT_OBJECT, "a reply must be a JSON object");
-        else if (e == MSG_OK && !cJSON_IsString(op))
+        else if (e == MSG_OK && (op == NULL || !cJSON_IsString(op)))
             e = rfail(&p, MSG_ERR_MISSING_FIELD, "op is required");
         if (e == MSG_OK) {
             for (unsigned i = 1; i < MSG_REPLY_COUNT; i++) {

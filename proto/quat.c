@@ -532,7 +532,7 @@ static bool euler_extrinsic(quat q, int i, int j, int k, bool zero_first, double
     if (proper) {
         k = 3 - i - j;
     }
-    double sign = (double)((i - j) * (j - k) * (k - i) / 2); /* +1 even, -1 odd permutation */
+    double sign = (i - j) * (j - k) * (k - i) > 0 ? 1.0 : -1.0; /* +1 even, -1 odd permutation */
     double qi = quat_component(q, i), qj = quat_component(q, j), qk = quat_component(q, k) * sign;
     double a, b, c, d;
     if (proper) {
