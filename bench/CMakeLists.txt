@@ -21,3 +21,9 @@ endif()
 # orientd's own tick_run, driven directly with one subscriber (links the daemon's library).
 add_executable(orient-tick-bench tick_bench.c)
 target_link_libraries(orient-tick-bench PRIVATE orientd_server ${MATH_LIBRARY} orient_options)
+
+# What authentication costs a request: handle_datagram open, with --keys unsigned, and signed,
+# against libsodium's BLAKE2b alone over the same bytes.
+add_executable(orient-auth-bench auth_bench.c)
+target_link_libraries(orient-auth-bench PRIVATE orientd_state PkgConfig::SODIUM ${MATH_LIBRARY}
+  orient_options)
