@@ -46,5 +46,13 @@ add_subdirectory(client)
 include(CTest)
 if(BUILD_TESTING)
   add_subdirectory(tests)
+  # Every C file is as clang-format (with the checked-in .clang-format) would write it.
+  find_program(CLANG_FORMAT clang-format REQUIRED)
+  file(GLOB_RECURSE ORIENT_C_FILES CONFIGURE_DEPENDS
+    ${PROJECT_SOURCE_DIR}/proto/*.[ch] ${PROJECT_SOURCE_DIR}/daemon/*.[ch]
+    ${PROJECT_SOURCE_DIR}/client/*.[ch] ${PROJECT_SOURCE_DIR}/tests/*.[ch]
+    ${PROJECT_SOURCE_DIR}/bench/*.[ch])
+  add_test(NAME clang_format_clean
+    COMMAND ${CLANG_FORMAT} --dry-run --Werror ${ORIENT_C_FILES})
 endif()
 add_subdirectory(bench)

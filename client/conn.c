@@ -81,8 +81,7 @@ static int send_request(struct conn *c, struct msg_request *req)
     if (n == 0)
         return UV_ENOBUFS;
     if (c->keyed)
-        n = auth_sign(c->send_buf, n, sizeof c->send_buf, c->key_name, c->secret,
-                      conn_next_ctr(c));
+        n = auth_sign(c->send_buf, n, sizeof c->send_buf, c->key_name, c->secret, conn_next_ctr(c));
     else if (c->cookie_len == 0 && msg_op_may_be_challenged(req->op))
         n = msg_pad(c->send_buf, n, sizeof c->send_buf, MSG_PAD_MIN);
     if (n == 0)

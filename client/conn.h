@@ -84,8 +84,8 @@ struct conn {
 
     char cookie[MSG_COOKIE_HEX_MAX + 1]; /* the last cookie a challenge gave; "" if none */
     size_t cookie_len;
-    uint64_t cookie_ns;       /* uv_hrtime when it came */
-    uint64_t renew_asked_ns;  /* uv_hrtime of the last renewal asked for; 0 none */
+    uint64_t cookie_ns;      /* uv_hrtime when it came */
+    uint64_t renew_asked_ns; /* uv_hrtime of the last renewal asked for; 0 none */
 
     /* Authentication (conn_set_key): every request is signed (proto/auth.h). */
     bool keyed;

@@ -44,8 +44,7 @@ static double window_min(const struct clock_offset *c, int64_t sec)
  * agree with each other forgets the estimate (the sender's clock jumped) and fits. */
 static bool fits(struct clock_offset *c, double d, double best)
 {
-    if (best == INFINITY ||
-        (d >= best - CLOCK_AHEAD_S && d <= best + CLOCK_BEHIND_S)) {
+    if (best == INFINITY || (d >= best - CLOCK_AHEAD_S && d <= best + CLOCK_BEHIND_S)) {
         c->jump_run = 0;
         return true;
     }

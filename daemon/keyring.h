@@ -1,6 +1,6 @@
-/* daemon/keyring.h: who may do what. Owns the keys orientd loaded from --keys (each with its secret,
- * its compiled permissions, its replay window, its own seq identity and sender clock, and its
- * counters), the anonymous role (--anonymous), and the check of an authenticated request.
+/* daemon/keyring.h: who may do what. Owns the keys orientd loaded from --keys (each with its
+ * secret, its compiled permissions, its replay window, its own seq identity and sender clock, and
+ * its counters), the anonymous role (--anonymous), and the check of an authenticated request.
  *
  * Without --keys there is no table: every request may do everything, as on a trusted network.
  * With it, a request carrying key, ctr and tag (proto/auth.h) is checked in this order, each
@@ -89,7 +89,7 @@ enum keyring_result { KEYRING_OK = 0, KEYRING_BAD, KEYRING_REPLAYED };
  * ctr, at now: the order and codes above; on KEYRING_OK the window has moved and last_seen is now.
  * Costs at most one hash. */
 enum keyring_result keyring_check(struct keyring_key *k, uint64_t ctr, const char *buf, size_t len,
-                            double now);
+                                  double now);
 
 /* Whether role may see, or change, the object named by len bytes; whether it is an admin; and
  * whether it may see anything at all (a subscribe or list without read is forbidden). */

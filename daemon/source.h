@@ -36,14 +36,14 @@
  * source_lookup_or_add (which may recycle the least recent entry) or source_table_close. */
 struct source {
     struct netaddr_key addr;
-    uint64_t key;           /* non-zero: for store_seq_accept (the index's hash of addr) */
-    struct htab_node node;  /* in the index */
-    struct queue lru;       /* least recently seen first */
-    double tokens;          /* token bucket, at most the table's burst */
-    double work;            /* glob steps it may still spend (SOURCE_WORK_STEPS_PER_S) */
-    double work_refilled;   /* daemon time the work was last refilled */
-    double refilled;        /* daemon time the bucket was last refilled */
-    double rate_error_sent; /* daemon time of the last rate_limited error; -inf never */
+    uint64_t key;              /* non-zero: for store_seq_accept (the index's hash of addr) */
+    struct htab_node node;     /* in the index */
+    struct queue lru;          /* least recently seen first */
+    double tokens;             /* token bucket, at most the table's burst */
+    double work;               /* glob steps it may still spend (SOURCE_WORK_STEPS_PER_S) */
+    double work_refilled;      /* daemon time the work was last refilled */
+    double refilled;           /* daemon time the bucket was last refilled */
+    double rate_error_sent;    /* daemon time of the last rate_limited error; -inf never */
     struct clock_offset clock; /* its sender clock's offset, for interp (clock.h) */
 };
 

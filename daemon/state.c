@@ -43,8 +43,8 @@ int state_init(struct state *st, const struct config *cfg, FILE *log_out, uint64
         return failed(st, "cookie key", rc);
     st->cookie_ready = true;
     st->keys_ready = true; /* keyring_close is due even after a failed keyring_init */
-    if ((rc = keyring_init(&st->keys, cfg->keys[0] ? cfg->keys : NULL, cfg->anonymous,
-                           &st->log)) != 0)
+    if ((rc = keyring_init(&st->keys, cfg->keys[0] ? cfg->keys : NULL, cfg->anonymous, &st->log)) !=
+        0)
         return rc; /* keyring_init said why, naming the file and the line */
     if ((rc = sub_table_init(&st->subs, cfg->max_subscribers)) != 0)
         return failed(st, "subscriber table", rc);

@@ -114,8 +114,9 @@ struct subscriber *sub_find(const struct sub_table *t, const struct netaddr *a);
  * interval changed moves to the matching group. allow (n_allow globs, 0: none) restricts what
  * the subscriber may see, its read permission (keyring.h): it is part of the group's key, and a
  * name is in the group only if it matches the filter and the permission. A new filtered group
- * compiles its globs and has the objects of store to classify. *out and *created are set on 0. UV_ENOSPC when a new subscriber
- * would be one too many; UV_ENOMEM if memory runs out (nothing changes then). */
+ * compiles its globs and has the objects of store to classify. *out and *created are set on 0.
+ * UV_ENOSPC when a new subscriber would be one too many; UV_ENOMEM if memory runs out (nothing
+ * changes then). */
 int sub_subscribe(struct sub_table *t, const struct store *store, const struct netaddr *a,
                   const struct msg_glob *globs, size_t n, const struct msg_glob *allow,
                   size_t n_allow, uint32_t every, double now, double timeout_s,

@@ -50,8 +50,8 @@ bool auth_find_tag(const char *buf, size_t len, struct auth_tagged *out)
     return true;
 }
 
-void auth_compute(const uint8_t secret[AUTH_SECRET_BYTES], const char *buf, size_t len,
-                  size_t hex, uint8_t out[AUTH_TAG_BYTES])
+void auth_compute(const uint8_t secret[AUTH_SECRET_BYTES], const char *buf, size_t len, size_t hex,
+                  uint8_t out[AUTH_TAG_BYTES])
 {
     crypto_generichash_state st;
     crypto_generichash_init(&st, secret, AUTH_SECRET_BYTES, AUTH_TAG_BYTES);

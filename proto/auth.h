@@ -32,8 +32,8 @@
 
 /* Where the tag of a datagram is: its 32 hex digits start at offset `hex` of the datagram. */
 struct auth_tagged {
-    size_t hex;                         /* offset of the first hex digit */
-    uint8_t tag[AUTH_TAG_BYTES];        /* the digits, decoded */
+    size_t hex;                  /* offset of the first hex digit */
+    uint8_t tag[AUTH_TAG_BYTES]; /* the digits, decoded */
 };
 
 /* Finds the tag at the end of the len bytes at buf: the object must end with
@@ -44,8 +44,8 @@ bool auth_find_tag(const char *buf, size_t len, struct auth_tagged *out);
 
 /* The tag of the len bytes at buf whose tag digits start at offset hex (auth_find_tag), under
  * secret: the keyed BLAKE2b-128 of buf with those 32 digits taken out. */
-void auth_compute(const uint8_t secret[AUTH_SECRET_BYTES], const char *buf, size_t len,
-                  size_t hex, uint8_t out[AUTH_TAG_BYTES]);
+void auth_compute(const uint8_t secret[AUTH_SECRET_BYTES], const char *buf, size_t len, size_t hex,
+                  uint8_t out[AUTH_TAG_BYTES]);
 
 /* True if the datagram's tag is right for secret: one hash and a constant-time comparison. */
 bool auth_verify(const uint8_t secret[AUTH_SECRET_BYTES], const char *buf, size_t len,

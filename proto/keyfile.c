@@ -191,8 +191,7 @@ static int read_entries(FILE *f, const char *path, struct keyfile_entry **out, s
     return 0;
 }
 
-int keyfile_load(const char *path, struct keyfile_entry **out, size_t *n, char *err,
-                 size_t errcap)
+int keyfile_load(const char *path, struct keyfile_entry **out, size_t *n, char *err, size_t errcap)
 {
     *out = NULL;
     *n = 0;
@@ -233,7 +232,7 @@ size_t keyfile_generate(char *buf, size_t cap, const char *name, const char *per
     for (size_t i = 0; m > 0 && (size_t)m < cap && i < perms.n; i++) {
         const struct keyfile_perm *p = &perms.p[i];
         m += snprintf(buf + m, cap - (size_t)m, " %s%s",
-                      p->kind == KEYFILE_ADMIN ? "admin"
+                      p->kind == KEYFILE_ADMIN  ? "admin"
                       : p->kind == KEYFILE_READ ? "read:"
                                                 : "write:",
                       p->glob);

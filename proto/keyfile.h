@@ -61,15 +61,15 @@ bool keyfile_parse_perms(const char *s, struct keyfile_perms *perms, char *err, 
  * opened, is readable or writable by group or others, has a malformed line (a bad name, a secret
  * that is not 64 hex digits, a bad permission, no permission at all), a duplicate name, or more
  * than KEYFILE_KEYS_MAX keys. Nothing to free after an error. */
-int keyfile_load(const char *path, struct keyfile_entry **out, size_t *n, char *err,
-                 size_t errcap);
+int keyfile_load(const char *path, struct keyfile_entry **out, size_t *n, char *err, size_t errcap);
 
 /* Frees what keyfile_load returned, wiping the secrets. Accepts NULL. */
 void keyfile_free(struct keyfile_entry *entries, size_t n);
 
-/* Writes a fresh key line for name with permissions text (as given, e.g. "read:ALL write:GLOB", with globs)
- * and a random secret (libsodium randombytes) into buf, NUL-terminated: what orientctl keygen
- * prints. Returns its length, or 0 if name is not valid, text does not parse, or cap is short. */
+/* Writes a fresh key line for name with permissions text (as given, e.g. "read:ALL write:GLOB",
+ * with globs) and a random secret (libsodium randombytes) into buf, NUL-terminated: what orientctl
+ * keygen prints. Returns its length, or 0 if name is not valid, text does not parse, or cap is
+ * short. */
 size_t keyfile_generate(char *buf, size_t cap, const char *name, const char *perms_text);
 
 #endif /* ORIENT_KEYFILE_H */

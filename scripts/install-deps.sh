@@ -3,7 +3,8 @@
 # Usage: scripts/install-deps.sh [extra-package ...]   (apt-get as root, else through sudo)
 set -euo pipefail
 
-packages=(cmake make gcc pkg-config libuv1-dev libcjson-dev libsodium-dev libcmocka-dev python3 "$@")
+packages=(cmake make gcc pkg-config libuv1-dev libcjson-dev libsodium-dev libcmocka-dev python3
+  clang-format "$@")
 
 missing=()
 for p in "${packages[@]}"; do

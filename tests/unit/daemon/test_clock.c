@@ -87,10 +87,10 @@ static void a_time_far_ahead_of_the_clock_is_refused(void **state)
     clock_init(s);
     assert_true(clock_observe(s, 0.0, 100.0)); /* offset 100 */
     assert_false(clock_observe(s, 1e300, 100.1));
-    assert_false(clock_observe(s, 0.2, 100.1));                           /* 0.1 s ahead */
+    assert_false(clock_observe(s, 0.2, 100.1));                    /* 0.1 s ahead */
     assert_true(clock_observe(s, 0.1 + CLOCK_AHEAD_S / 2, 100.1)); /* drift */
     assert_true(fabs(clock_map(s, 0.5, 100.6) - (100.5 - CLOCK_AHEAD_S / 2)) <
-                1e-9);                                 /* the new, smaller offset: 99.975 */
+                1e-9);                          /* the new, smaller offset: 99.975 */
     assert_true(clock_observe(s, 0.3, 100.4));  /* 0.15 s late: a slow datagram, fine */
     assert_false(clock_observe(s, 0.3, 102.0)); /* 1.65 s late: a clock that went back? */
 }

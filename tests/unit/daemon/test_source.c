@@ -201,12 +201,6 @@ static void the_rate_error_goes_out_at_most_once_a_second(void **state)
     source_table_close(&t);
 }
 
-
-
-
-
-
-
 static void close_accepts_null_and_a_closed_table(void **state)
 {
     (void)state;

@@ -72,7 +72,8 @@ static struct subscriber *subscribe(struct sub_table *t, struct netaddr a, const
     }
     struct subscriber *s = NULL;
     bool c;
-    assert_int_equal(sub_subscribe(t, empty_store(), &a, gs, n, NULL, 0, every, now, 10.0, &s, &c), 0);
+    assert_int_equal(sub_subscribe(t, empty_store(), &a, gs, n, NULL, 0, every, now, 10.0, &s, &c),
+                     0);
     if (created) {
         *created = c;
     }
