@@ -91,8 +91,11 @@ static void new_frame(struct monitor *m, uint64_t tick)
     m->frames_total++;
 }
 
-static void monitor_on_object(void *ctx, const char *name, size_t len, quat q)
+static void monitor_on_object(void *ctx, const struct msg_frame_entry *fe)
 {
+    const char *name = fe->name;
+    size_t len = fe->name_len;
+    quat q = fe->q;
     struct monitor *m = ctx;
     bool created;
     struct objtab_entry *e = objtab_get(&m->tab, name, len, &created);
@@ -220,8 +223,8 @@ static void ask_age(struct monitor *m)
     struct objtab_entry *e = next_unknown_age(m);
     if (!e)
         return;
-    struct msg_request req = {.op = MSG_OP_GET, .name_len = e->name_len};
-    memcpy(req.name, e->name, e->name_len + 1);
+    struct msg_request req = {.op = MSG_OP_GET, .u = {.op = MSG_OP_GET, .name_len = e->name_len}};
+    memcpy(req.u.name, e->name, e->name_len + 1);
     e->age_asked = true;
     m->probes_left--;
     (void)conn_start(m->c, &req, on_age, m);

@@ -64,8 +64,8 @@ static void query_free(struct query *q)
 static void set_name(struct msg_request *req, const char *name)
 {
     size_t n = strlen(name);
-    memcpy(req->name, name, n + 1);
-    req->name_len = n;
+    memcpy(req->u.name, name, n + 1);
+    req->u.name_len = n;
 }
 
 /* Runs one request whose reply is `want`; on success the reply is in q. *qp is to be freed. */
@@ -293,7 +293,7 @@ int cmd_delete(const struct cli_args *args)
     if (rc == CLI_OK && args->json)
         out_raw_line(stdout, q->reply, q->len);
     if (rc == CLI_OK && args->verbose)
-        fprintf(stderr, "orientctl: deleted %s\n", req.name);
+        fprintf(stderr, "orientctl: deleted %s\n", req.u.name);
     query_free(q);
     return rc;
 }

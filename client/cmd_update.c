@@ -30,17 +30,17 @@ static int build_update(const struct cli_args *a, enum msg_op op, struct msg_req
     memset(req, 0, sizeof *req);
     req->op = op;
     size_t n = strlen(a->pos[0]); /* a valid name: cli_parse checked it */
-    memcpy(req->name, a->pos[0], n + 1);
-    req->name_len = n;
-    if (!args_orient_to_quat(&a->orient, &req->q, err, sizeof err))
+    memcpy(req->u.name, a->pos[0], n + 1);
+    req->u.name_len = n;
+    if (!args_orient_to_quat(&a->orient, &req->u.q, err, sizeof err))
         return cli_usage_error(a, "%s", err);
-    req->form = MSG_ORIENT_Q;
-    req->has_seq = a->has_seq;
-    req->seq = a->seq;
+    req->u.form = MSG_ORIENT_Q;
+    req->u.has_seq = a->has_seq;
+    req->u.seq = a->seq;
     req->ack = true;
-    req->teleport = a->teleport;
-    req->mode = a->mode;
-    req->space = a->local ? MSG_SPACE_LOCAL : MSG_SPACE_WORLD;
+    req->u.teleport = a->teleport;
+    req->u.mode = a->mode;
+    req->u.space = a->local ? MSG_SPACE_LOCAL : MSG_SPACE_WORLD;
     return CLI_OK;
 }
 
@@ -63,8 +63,8 @@ static int run_update(const struct cli_args *a, enum msg_op op)
     if (rc == CLI_OK && a->json)
         out_raw_line(stdout, reply, len);
     if (rc == CLI_OK && a->verbose) {
-        fprintf(stderr, "orientctl: %s %s q ", msg_op_name(op), req.name);
-        out_quat(stderr, req.q, 0);
+        fprintf(stderr, "orientctl: %s %s q ", msg_op_name(op), req.u.name);
+        out_quat(stderr, req.u.q, 0);
         fprintf(stderr, "%s: acknowledged\n", op == MSG_OP_ROTATE && a->local ? " (local)" : "");
     }
     conn_close(&c);
@@ -113,11 +113,11 @@ static void spin_stop(struct spin *s, int status)
 static void spin_fill(struct spin *s, double t)
 {
     double angle = args_deg_to_rad(s->a->dps * t);
-    s->req.q = quat_from_axis_angle(s->a->axis, angle);
-    s->req.has_t = true;
-    s->req.t = t;
-    s->req.has_seq = true;
-    s->req.seq = (uint32_t)s->sent + 1;
+    s->req.u.q = quat_from_axis_angle(s->a->axis, angle);
+    s->req.u.has_t = true;
+    s->req.u.t = t;
+    s->req.u.has_seq = true;
+    s->req.u.seq = (uint32_t)s->sent + 1;
 }
 
 static void spin_tick(uv_timer_t *t);
@@ -126,9 +126,9 @@ static void spin_log(const struct spin *s)
 {
     if (!s->a->verbose)
         return;
-    fprintf(stderr, "orientctl: spin %s seq %u t %.6f q ", s->req.name, (unsigned)s->req.seq,
-            s->req.t);
-    out_quat(stderr, s->req.q, 0);
+    fprintf(stderr, "orientctl: spin %s seq %u t %.6f q ", s->req.u.name, (unsigned)s->req.u.seq,
+            s->req.u.t);
+    out_quat(stderr, s->req.u.q, 0);
     fputc('\n', stderr);
 }
 
@@ -153,7 +153,7 @@ static void spin_send(struct spin *s)
     if (rc == UV_EAGAIN) { /* the socket buffer is full: skip this one, like a lost datagram */
         if (s->a->verbose)
             fprintf(stderr, "orientctl: spin: socket buffer full, update %u skipped\n",
-                    (unsigned)s->req.seq);
+                    (unsigned)s->req.u.seq);
         s->sent++;
         spin_schedule(s);
         return;
@@ -237,11 +237,11 @@ int cmd_spin(const struct cli_args *args)
     struct conn c;
     struct spin s = {.c = &c, .a = args, .status = CLI_OK};
     s.req.op = MSG_OP_SET;
-    s.req.mode = args->mode;
+    s.req.u.mode = args->mode;
     size_t n = strlen(args->pos[0]); /* a valid name: cli_parse checked it */
-    memcpy(s.req.name, args->pos[0], n + 1);
-    s.req.name_len = n;
-    s.req.form = MSG_ORIENT_Q;
+    memcpy(s.req.u.name, args->pos[0], n + 1);
+    s.req.u.name_len = n;
+    s.req.u.form = MSG_ORIENT_Q;
     int rc = cli_connect(args, &c);
     if (rc != CLI_OK) {
         conn_close(&c);

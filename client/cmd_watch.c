@@ -23,8 +23,11 @@ struct watch {
     const struct msg_reply *hdr;
 };
 
-static void watch_on_object(void *ctx, const char *name, size_t len, quat q)
+static void watch_on_object(void *ctx, const struct msg_frame_entry *fe)
 {
+    const char *name = fe->name;
+    size_t len = fe->name_len;
+    quat q = fe->q;
     struct watch *w = ctx;
     double v[7] = {q.w, q.x, q.y, q.z};
     size_t n = 4;
@@ -47,17 +50,17 @@ static void watch_on_removed(void *ctx, const char *name, size_t len)
            name);
 }
 
-static void watch_measure_object(void *ctx, const char *name, size_t len, quat q)
+static void watch_measure_object(void *ctx, const struct msg_frame_entry *fe)
 {
     struct watch *w = ctx;
-    (void)name, (void)q;
-    if ((int)len > w->name_width)
-        w->name_width = (int)len;
+    if ((int)fe->name_len > w->name_width)
+        w->name_width = (int)fe->name_len;
 }
 
 static void watch_measure_removed(void *ctx, const char *name, size_t len)
 {
-    watch_measure_object(ctx, name, len, quat_identity());
+    struct msg_frame_entry fe = {.name = name, .name_len = len, .q = {1, 0, 0, 0}};
+    watch_measure_object(ctx, &fe);
 }
 
 static void watch_print(struct watch *w, const char *buf, size_t len, const struct msg_reply *hdr)

@@ -54,6 +54,10 @@ static const struct opt_spec specs[] = {
      "follow: angular speed cap, deg/s (0 = off)"},
     {"settle-rad", 0, K_DOUBLE, OFF(settle_rad), 0, QUAT_PI, "RAD",
      "follow: snap to the target within this angle"},
+    {"max-mps", 0, K_DOUBLE, OFF(max_mps), 0, 1e9, "MPS",
+     "follow: linear speed cap, m/s (0 = off)"},
+    {"settle-m", 0, K_DOUBLE, OFF(settle_m), 0, 1e6, "M",
+     "follow: snap to the target within this distance"},
     {"interp-delay-ms", 0, K_DOUBLE, OFF(interp_delay_ms), 0, 60e3, "MS",
      "interp: render at now minus this delay"},
     {"max-extrapolate-ms", 0, K_DOUBLE, OFF(max_extrapolate_ms), 0, 60e3, "MS",
@@ -111,6 +115,7 @@ void config_defaults(struct config *cfg)
     cfg->smoothing_ms = 100;
     cfg->max_dps = 0;
     cfg->settle_rad = 1e-6;
+    cfg->settle_m = 1e-6;
     cfg->interp_delay_ms = 100;
     cfg->max_extrapolate_ms = 0;
     cfg->max_objects = 65536;

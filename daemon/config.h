@@ -28,6 +28,8 @@ struct config {
     double smoothing_ms;            /* --smoothing-ms: follow's time constant tau, default 100 */
     double max_dps;                 /* --max-dps: angular speed cap in degrees/s, 0 = off */
     double settle_rad;              /* --settle-rad, default 1e-6 */
+    double max_mps;                 /* --max-mps: linear speed cap in m/s, 0 = off */
+    double settle_m;                /* --settle-m, default 1e-6 */
     double interp_delay_ms;         /* --interp-delay-ms, default 100 */
     double max_extrapolate_ms;      /* --max-extrapolate-ms, default 0 (hold) */
     uint32_t max_objects;           /* --max-objects, default 65536 */

@@ -83,11 +83,14 @@ static void reply_error(struct handle_ctx *c, enum msg_err code, const char *det
     send_error(c, code, detail);
 }
 
+/* The one detail of every forbidden: it says no more than the code. */
+static const char forbidden_detail[] = "not permitted for this key (or without one)";
+
 /* The role may not do this to this name (or at all): forbidden, the same words whatever the
  * missing permission, so the reply says no more than the code. */
 static void forbid(struct handle_ctx *c)
 {
-    reply_error(c, MSG_ERR_FORBIDDEN, "not permitted for this key (or without one)");
+    reply_error(c, MSG_ERR_FORBIDDEN, forbidden_detail);
 }
 
 /* The answer to a source that has not proven its address and asked for more than the budget:
@@ -145,16 +148,6 @@ static void reply_failure(struct handle_ctx *c, int err, enum msg_err limit, con
 
 /* ---- Handlers ------------------------------------------------------------------------ */
 
-/* An update that is not applied because it is out of date: counted as a stale rejection, and
- * answered only to a sender that asked for replies. */
-static void reject_stale(struct handle_ctx *c, const char *detail)
-{
-    count_reject(c, MSG_ERR_STALE);
-    if (c->req.ack) {
-        send_error(c, MSG_ERR_STALE, detail);
-    }
-}
-
 /* The sender's identity for seq records and its clock: its key's when it has one, so that
  * datagrams forged with its address cannot touch them; else its address's. */
 static uint64_t seq_id(const struct handle_ctx *c)
@@ -167,68 +160,153 @@ static struct clock_offset *sender_clock(const struct handle_ctx *c)
     return c->key != NULL ? &c->key->clock : &c->src->clock;
 }
 
-/* Applies the update to o (found or just created): maps the sender's time, smooths, records
- * the seq. 0, or a negative error with o unchanged (state.h). */
-static int apply_update(struct handle_ctx *c, struct store_object *o)
+/* ---- Updates: set, rotate and delete, alone or as the items of a batch ----------------- */
+
+/* An update that is not applied: counted by its code (and against its key), *detail = why. */
+static enum msg_err refuse(struct handle_ctx *c, enum msg_err code, const char *why,
+                           const char **detail)
+{
+    count_reject(c, code);
+    if (c->key != NULL) {
+        c->key->rejects++;
+    }
+    *detail = why;
+    return code;
+}
+
+/* Applies update u to o (found or just created): maps the sender's time, smooths, records the
+ * seq. 0, or a negative error with o unchanged (state.h). */
+static int apply_update(struct handle_ctx *c, struct store_object *o, const struct msg_update *u)
 {
     struct state *st = c->st;
-    const struct msg_request *r = &c->req;
     double sample_t = c->now;
-    if (r->has_t) {
-        if (!clock_observe(sender_clock(c), r->t, c->now)) {
+    if (u->has_t) {
+        if (!clock_observe(sender_clock(c), u->t, c->now)) {
             st->stats.t_refused++; /* not learnt from; it still maps, clamped to its arrival */
         }
-        sample_t = clock_map(sender_clock(c), r->t, c->now);
+        sample_t = clock_map(sender_clock(c), u->t, c->now);
     }
-    struct smooth_update u;
-    if (!smooth_update_from_request(r, sample_t, &u)) {
-        return UV_EINVAL; /* not a set or rotate: the dispatch table cannot send one here */
+    struct smooth_update su;
+    if (!smooth_update_from_msg(u, sample_t, &su)) {
+        return UV_EINVAL; /* not a set or rotate: the callers never pass one */
     }
-    int rc = smooth_apply(&st->smooth, &st->store, o, &u, c->now, st->tick + 1);
-    if (rc == 0 && r->has_seq) { /* only now: an update that failed must not use up its seq */
-        store_seq_record(o, seq_id(c), r->seq);
+    int rc = smooth_apply(&st->smooth, &st->store, o, &su, c->now, st->tick + 1);
+    if (rc == 0 && u->has_seq) { /* only now: an update that failed must not use up its seq */
+        store_seq_record(o, seq_id(c), u->seq);
     }
     return rc;
 }
 
-/* set and rotate: create or find, stale check, apply, ack if asked. */
-static void handle_update(struct handle_ctx *c)
+/* Makes parent o's parent (tree.h), after charging the walk of o's subtree to the address: at
+ * most HANDLE_MOVE_UNPROVEN_MAX objects for an address that has not proven itself, its work
+ * budget for one that has. A new object keeps the local pose its update gives; any other keeps
+ * its world pose. */
+static enum msg_err move(struct handle_ctx *c, struct store_object *o, struct store_object *parent,
+                         bool created, const char **detail)
 {
     struct state *st = c->st;
-    const struct msg_request *r = &c->req;
-    struct store_object *o;
-    bool created;
-    if (!keyring_may_write(c->role, r->name, r->name_len)) {
-        forbid(c);
-        return;
+    if (parent != NULL && tree_children(o) > 0) {
+        uint64_t limit = c->validated ? UINT64_MAX - 1 : HANDLE_MOVE_UNPROVEN_MAX;
+        uint64_t n = tree_subtree_size(o, limit);
+        if (n > limit) {
+            return refuse(
+                c, MSG_ERR_RATE_LIMITED,
+                "moving more than " MSG_STR(
+                    HANDLE_MOVE_UNPROVEN_MAX) " objects at once needs a proven address (a cookie)",
+                detail);
+        }
+        if (!source_take_work(c->src, (double)n * HANDLE_TREE_STEPS, c->now)) {
+            return refuse(c, MSG_ERR_RATE_LIMITED,
+                          "over this address's work budget; move subtrees more slowly", detail);
+        }
     }
-    int rc = state_get_or_create(st, r->name, r->name_len, c->now, &o, &created);
+    int rc = tree_set_parent(&st->store, o, parent, !created, st->tick + 1, NULL);
+    if (rc == UV_ELOOP) {
+        return refuse(c, MSG_ERR_CYCLE, "the parent is the object itself or one of its descendants",
+                      detail);
+    }
+    if (rc == UV_EMLINK) {
+        return refuse(c, MSG_ERR_TOO_DEEP,
+                      "an object would have more than " MSG_STR(MSG_DEPTH_MAX) " ancestors",
+                      detail);
+    }
     if (rc != 0) {
-        reply_failure(c, rc, MSG_ERR_TOO_MANY_OBJECTS, "--max-objects reached");
-        return;
+        return refuse(c, MSG_ERR_INTERNAL, "out of memory", detail);
     }
-    if (r->has_seq && !store_seq_newer(o, seq_id(c), r->seq)) {
-        if (!store_seq_resync(o, seq_id(c), r->seq)) {
+    st->stats.reparents++;
+    return MSG_OK;
+}
+
+/* The parent an update names, checked: readable by the role, and existing. */
+static enum msg_err find_parent(struct handle_ctx *c, const struct msg_update *u,
+                                struct store_object **parent, const char **detail)
+{
+    *parent = NULL;
+    if (u->parent != MSG_PARENT_NAME) {
+        return MSG_OK;
+    }
+    if (!keyring_may_read(c->role, u->parent_name, u->parent_len)) {
+        return refuse(c, MSG_ERR_FORBIDDEN, forbidden_detail, detail);
+    }
+    *parent = store_find(&c->st->store, u->parent_name, u->parent_len);
+    if (*parent == NULL) {
+        return refuse(c, MSG_ERR_UNKNOWN_NAME, "parent: no object of that name", detail);
+    }
+    return MSG_OK;
+}
+
+/* set and rotate: permission, parent, create or find, stale check, move in the tree, apply.
+ * Nothing changes unless the whole update applies (a move is undone if smoothing refuses). */
+static enum msg_err apply_set_rotate(struct handle_ctx *c, const struct msg_update *u,
+                                     const char **detail)
+{
+    struct state *st = c->st;
+    struct store_object *o, *parent;
+    bool created;
+    if (!keyring_may_write(c->role, u->name, u->name_len)) {
+        return refuse(c, MSG_ERR_FORBIDDEN, forbidden_detail, detail);
+    }
+    enum msg_err e = find_parent(c, u, &parent, detail);
+    if (e != MSG_OK) {
+        return e;
+    }
+    int rc = state_get_or_create(st, u->name, u->name_len, c->now, &o, &created);
+    if (rc != 0) {
+        return rc == UV_ENOSPC
+                   ? refuse(c, MSG_ERR_TOO_MANY_OBJECTS, "--max-objects reached", detail)
+                   : refuse(c, MSG_ERR_INTERNAL, "out of memory", detail);
+    }
+    if (u->has_seq && !store_seq_newer(o, seq_id(c), u->seq)) {
+        if (!store_seq_resync(o, seq_id(c), u->seq)) {
             st->stats.stale++;
-            reject_stale(c, "seq is not newer than the last applied one");
-            return;
+            return refuse(c, MSG_ERR_STALE, "seq is not newer than the last applied one", detail);
         }
         st->stats.seq_resyncs++; /* the sender's counter restarted (or a forgery pushed ours) */
     }
-    rc = apply_update(c, o);
-    if (rc != 0) { /* o is unchanged; a new object must not stay behind at identity */
+    struct store_object *old_parent = o->parent;
+    if (u->parent != MSG_PARENT_KEEP && parent != o->parent &&
+        (e = move(c, o, parent, created, detail)) != MSG_OK) {
         if (created) {
             state_discard_object(st, o);
         }
+        return e;
+    }
+    rc = apply_update(c, o, u);
+    if (rc != 0) { /* o is unchanged; a new object must not stay behind at identity */
+        if (created) {
+            state_discard_object(st, o);
+        } else if (o->parent != old_parent) {
+            (void)tree_set_parent(&st->store, o, old_parent, true, st->tick + 1, NULL);
+        }
         if (rc == UV_EALREADY) {
             st->stats.interp_dropped++;
-            reject_stale(c, "interp: a sample at this t is held, or it is older than the window");
-        } else {
-            reply_failure(c, rc, MSG_ERR_INTERNAL, NULL);
+            return refuse(c, MSG_ERR_STALE,
+                          "interp: a sample at this t is held, or it is older than the window",
+                          detail);
         }
-        return;
+        return refuse(c, MSG_ERR_INTERNAL, rc == UV_ENOMEM ? "out of memory" : NULL, detail);
     }
-    if (r->op == MSG_OP_SET) {
+    if (u->op == MSG_OP_SET) {
         st->stats.updates_set++;
     } else {
         st->stats.updates_rotate++;
@@ -236,18 +314,109 @@ static void handle_update(struct handle_ctx *c)
     if (c->key != NULL) {
         c->key->updates++;
     }
-    if (r->ack) {
-        answer(c, msg_encode_ack(c->out->buf, c->out->cap, &r->id, r->has_seq, r->seq));
+    return MSG_OK;
+}
+
+static enum msg_err apply_delete(struct handle_ctx *c, const struct msg_update *u,
+                                 const char **detail)
+{
+    struct state *st = c->st;
+    if (!keyring_may_write(c->role, u->name, u->name_len)) {
+        return refuse(c, MSG_ERR_FORBIDDEN, forbidden_detail, detail);
+    }
+    struct store_object *o = store_find(&st->store, u->name, u->name_len);
+    if (o == NULL) {
+        return refuse(c, MSG_ERR_UNKNOWN_NAME, "no object of that name", detail);
+    }
+    state_remove_object(st, o, st->tick + 1);
+    st->stats.deletes++;
+    return MSG_OK;
+}
+
+/* One update as the request path applies it, alone or as an item of a batch: MSG_OK, or the
+ * code it was refused with (counted; *detail says why). The caller answers. */
+static enum msg_err apply_item(struct handle_ctx *c, const struct msg_update *u,
+                               const char **detail)
+{
+    *detail = NULL;
+    return u->op == MSG_OP_DELETE ? apply_delete(c, u, detail) : apply_set_rotate(c, u, detail);
+}
+
+/* set and rotate: an ack if asked; an error, but for stale only if asked. */
+static void handle_update(struct handle_ctx *c)
+{
+    const struct msg_request *r = &c->req;
+    const char *detail;
+    enum msg_err e = apply_item(c, &r->u, &detail);
+    if (e == MSG_OK) {
+        if (r->ack) {
+            answer(c, msg_encode_ack(c->out->buf, c->out->cap, &r->id, r->u.has_seq, r->u.seq));
+        }
+    } else if (e != MSG_ERR_STALE || r->ack) {
+        send_error(c, e, detail);
     }
 }
 
+static void handle_delete(struct handle_ctx *c)
+{
+    const char *detail;
+    enum msg_err e = apply_item(c, &c->req.u, &detail);
+    if (e == MSG_OK) {
+        answer(c, msg_encode_ack(c->out->buf, c->out->cap, &c->req.id, false, 0));
+    } else {
+        send_error(c, e, detail);
+    }
+}
+
+/* batch: each item in order, exactly as if it came alone from this source (one datagram for the
+ * rate limit). The ack lists the failures by index and code, trimmed to what the reply may
+ * carry; without ack, a batch is answered only when an item failed for a reason other than
+ * stale, as a single update would be. */
+static void handle_batch(struct handle_ctx *c)
+{
+    struct state *st = c->st;
+    const struct msg_request *r = &c->req;
+    struct msg_batch_failure failed[MSG_BATCH_MAX];
+    size_t n_failed = 0;
+    uint32_t applied = 0;
+    bool worth_telling = r->ack;
+    for (size_t i = 0; i < r->n_items; i++) {
+        const struct msg_update *u = &r->items[i];
+        const char *detail;
+        enum msg_err e = u->err;
+        if (e != MSG_OK) {
+            (void)refuse(c, e, u->err_detail, &detail);
+        } else {
+            e = apply_item(c, u, &detail);
+        }
+        st->stats.batch_items++;
+        if (e == MSG_OK) {
+            applied++;
+            continue;
+        }
+        failed[n_failed++] = (struct msg_batch_failure){(uint32_t)i, e};
+        worth_telling = worth_telling || e != MSG_ERR_STALE;
+    }
+    if (!worth_telling) {
+        return;
+    }
+    size_t cap = c->out->cap;
+    if (!c->validated && budget(c) < cap) {
+        cap = budget(c);
+    }
+    answer(c, msg_encode_batch_ack(c->out->buf, cap, &r->id, applied, failed, n_failed));
+}
+
+/* ---- Reads: get, lookup -------------------------------------------------------------- */
+
 static void handle_get(struct handle_ctx *c)
 {
-    if (!keyring_may_read(c->role, c->req.name, c->req.name_len)) {
+    const struct msg_update *u = &c->req.u;
+    if (!keyring_may_read(c->role, u->name, u->name_len)) {
         forbid(c); /* before the lookup: whether it exists is not for this role to know */
         return;
     }
-    const struct store_object *o = store_find(&c->st->store, c->req.name, c->req.name_len);
+    const struct store_object *o = store_find(&c->st->store, u->name, u->name_len);
     if (o == NULL) {
         reply_error(c, MSG_ERR_UNKNOWN_NAME, "no object of that name");
         return;
@@ -256,12 +425,53 @@ static void handle_get(struct handle_ctx *c)
         .name = o->name,
         .name_len = o->name_len,
         .q = o->shown,
+        .p = o->shown_p,
         .target = o->target,
+        .target_p = o->target_p,
+        .parent = o->parent != NULL ? o->parent->name : NULL,
+        .parent_len = o->parent != NULL ? o->parent->name_len : 0,
+        .children = tree_children(o),
         .age = c->now - o->updated,
         .updates = o->updates,
         .mode = o->mode,
     };
+    tree_world_pose(o, &info.world_q, &info.world_p);
+    tree_world_velocity(o, &info.omega, &info.vel);
     answer(c, msg_encode_object(c->out->buf, c->out->cap, &info, &c->req.id));
+}
+
+/* lookup: the pose of `to` in the frame of `from`, inv(from_world) * to_world, from the
+ * broadcast poses (tf2's lookupTransform at the latest time). Both names must be readable. */
+static void handle_lookup(struct handle_ctx *c)
+{
+    const struct msg_request *r = &c->req;
+    if (!keyring_may_read(c->role, r->from, r->from_len) ||
+        !keyring_may_read(c->role, r->to, r->to_len)) {
+        forbid(c);
+        return;
+    }
+    const struct store_object *from = store_find(&c->st->store, r->from, r->from_len);
+    const struct store_object *to = store_find(&c->st->store, r->to, r->to_len);
+    if (from == NULL || to == NULL) {
+        reply_error(c, MSG_ERR_UNKNOWN_NAME,
+                    from == NULL ? "from: no object of that name" : "to: no object of that name");
+        return;
+    }
+    quat qa, qb;
+    vec3 pa, pb;
+    tree_world_pose(from, &qa, &pa);
+    tree_world_pose(to, &qb, &pb);
+    quat inv = quat_conj(qa);
+    struct msg_transform_info tf = {
+        .from = from->name,
+        .from_len = from->name_len,
+        .to = to->name,
+        .to_len = to->name_len,
+        .q = quat_canonical(quat_mul(inv, qb)),
+        .p = quat_rotate(inv, vec3_sub(pb, pa)),
+        .t = c->now,
+    };
+    answer(c, msg_encode_transform(c->out->buf, c->out->cap, &tf, &c->req.id));
 }
 
 /* list: names in the store's dense order, from the one after "after", as many as fit one
@@ -338,23 +548,6 @@ static void handle_list(struct handle_ctx *c)
     }
 }
 
-static void handle_delete(struct handle_ctx *c)
-{
-    struct state *st = c->st;
-    if (!keyring_may_write(c->role, c->req.name, c->req.name_len)) {
-        forbid(c);
-        return;
-    }
-    struct store_object *o = store_find(&st->store, c->req.name, c->req.name_len);
-    if (o == NULL) {
-        reply_error(c, MSG_ERR_UNKNOWN_NAME, "no object of that name");
-        return;
-    }
-    state_remove_object(st, o, st->tick + 1);
-    st->stats.deletes++;
-    answer(c, msg_encode_ack(c->out->buf, c->out->cap, &c->req.id, false, 0));
-}
-
 static void handle_stats(struct handle_ctx *c)
 {
     struct state *st = c->st;
@@ -425,7 +618,8 @@ static void handle_subscribe(struct handle_ctx *c)
     struct msg_glob allow[MSG_FILTER_MAX]; /* the frames carry only what the role may read */
     size_t n_allow = keyring_read_globs(c->role, allow);
     int rc = sub_subscribe(&st->subs, &st->store, c->from, r->filters, r->n_filters, allow, n_allow,
-                           every, c->now, st->cfg.sub_timeout_s, &sub, &created);
+                           every, r->sub_space, r->velocity, c->now, st->cfg.sub_timeout_s, &sub,
+                           &created);
     if (rc != 0) {
         reply_failure(c, rc, MSG_ERR_TOO_MANY_SUBSCRIBERS, "--max-subscribers reached");
         return;
@@ -465,6 +659,8 @@ static const handle_fn handlers[MSG_OP_COUNT] = {
     [MSG_OP_PING] = handle_ping,
     [MSG_OP_SUBSCRIBE] = handle_subscribe,
     [MSG_OP_UNSUBSCRIBE] = handle_unsubscribe,
+    [MSG_OP_LOOKUP] = handle_lookup,
+    [MSG_OP_BATCH] = handle_batch,
 };
 
 /* ---- The request path ---------------------------------------------------------------- */
@@ -551,6 +747,8 @@ void handle_datagram(struct state *st, const struct reply_sink *out, const struc
     c.key = NULL;
     c.role = keyring_anonymous(&st->keys);
     c.req.id.len = 0; /* not parsed yet: no id to echo; the parser sets it even on error */
+    c.req.items = st->items;
+    c.req.items_cap = st->items_cap;
     st->stats.datagrams_in++;
     st->stats.bytes_in += len;
 

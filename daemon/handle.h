@@ -29,6 +29,14 @@
  * cursor to continue from (docs/PROTOCOL.md). */
 #define HANDLE_LIST_SCAN_MAX 1024
 
+/* Moving an object that has children to another parent walks its subtree (its height, for the
+ * depth limit; tree.h). An address that has not proven itself may move at most this many
+ * objects in one update, the same bound as a list's scan; a proven one is bounded by its work
+ * budget (source.h), at HANDLE_TREE_STEPS glob steps per object visited, about what a visit
+ * costs next to a glob step. Beyond either, the update is rate_limited. */
+#define HANDLE_MOVE_UNPROVEN_MAX 1024
+#define HANDLE_TREE_STEPS        4
+
 /* The reply interface: where a handler's answer goes. A transport (UDP today; a stream later;
  * a buffer in a unit test) provides one, and the request path never touches a socket. */
 struct reply_sink {

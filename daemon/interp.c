@@ -14,10 +14,10 @@ void interp_reset(struct interp_history *r)
     r->floor = -INFINITY;
 }
 
-void interp_restart(struct interp_history *r, double t, quat q)
+void interp_restart(struct interp_history *r, double t, quat q, vec3 p)
 {
     interp_reset(r);
-    if (interp_add(r, t, q) == INTERP_ADDED)
+    if (interp_add(r, t, q, p) == INTERP_ADDED)
         r->floor = t;
 }
 
@@ -42,7 +42,8 @@ static uint32_t victim(const struct interp_sample *v, uint32_t added, double rt)
     return best;
 }
 
-enum interp_add_result interp_add_rendering(struct interp_history *r, double t, quat q, double rt)
+enum interp_add_result interp_add_rendering(struct interp_history *r, double t, quat q, vec3 p,
+                                            double rt)
 {
     uint32_t i = r->n;
 
@@ -56,7 +57,7 @@ enum interp_add_result interp_add_rendering(struct interp_history *r, double t, 
         return INTERP_DUPLICATE;
     if (r->n < INTERP_CAP) {
         memmove(&r->s[i + 1], &r->s[i], (size_t)(r->n - i) * sizeof r->s[0]);
-        r->s[i] = (struct interp_sample){t, q};
+        r->s[i] = (struct interp_sample){t, q, p};
         r->n++;
         return INTERP_ADDED;
     }
@@ -64,7 +65,7 @@ enum interp_add_result interp_add_rendering(struct interp_history *r, double t, 
         return INTERP_TOO_OLD; /* older than every sample of a full history */
     struct interp_sample v[INTERP_CAP + 1];
     memcpy(v, r->s, i * sizeof v[0]);
-    v[i] = (struct interp_sample){t, q};
+    v[i] = (struct interp_sample){t, q, p};
     memcpy(&v[i + 1], &r->s[i], (INTERP_CAP - i) * sizeof v[0]);
     uint32_t drop = victim(v, i, rt);
     memcpy(r->s, v, drop * sizeof v[0]);
@@ -72,9 +73,9 @@ enum interp_add_result interp_add_rendering(struct interp_history *r, double t, 
     return INTERP_ADDED;
 }
 
-enum interp_add_result interp_add(struct interp_history *r, double t, quat q)
+enum interp_add_result interp_add(struct interp_history *r, double t, quat q, vec3 p)
 {
-    return interp_add_rendering(r, t, q, INFINITY);
+    return interp_add_rendering(r, t, q, p, INFINITY);
 }
 
 static bool extrapolates(const struct interp_history *r, double max_extrapolate_s)
@@ -82,42 +83,100 @@ static bool extrapolates(const struct interp_history *r, double max_extrapolate_
     return r->n >= 2 && isfinite(max_extrapolate_s) && max_extrapolate_s > 0;
 }
 
-/* The newest sample carried on for e seconds along the world-frame angular velocity of the
- * last two samples (the rotation from the second newest to the newest, over their interval). */
-static quat extrapolate(const struct interp_history *r, double e)
+/* The velocity from sample a to sample b: the rotation from a to b in the samples' frame (the
+ * shorter arc) over their interval, and the displacement over it. */
+static void segment_velocity(const struct interp_sample *a, const struct interp_sample *b,
+                             vec3 *omega, vec3 *vel)
 {
-    const struct interp_sample *a = &r->s[r->n - 2], *b = &r->s[r->n - 1];
-    vec3 rv = quat_to_rotvec(quat_mul(b->q, quat_conj(a->q)));
-    vec3 omega = vec3_scale(rv, 1.0 / (b->t - a->t));
-    return quat_integrate(b->q, omega, e);
+    double dt = b->t - a->t;
+    *omega = vec3_scale(quat_to_rotvec(quat_mul(b->q, quat_conj(a->q))), 1.0 / dt);
+    *vel = vec3_scale(vec3_sub(b->p, a->p), 1.0 / dt);
 }
 
-bool interp_sample(const struct interp_history *r, double rt, double max_extrapolate_s, quat *out)
+/* Where rt falls: HOLD (one sample's pose, s[*i]), EXTRAPOLATE (the newest carried on for *e
+ * seconds) or BETWEEN (s[*i - 1] <= rt < s[*i]). The history is not empty. */
+enum place { HOLD, EXTRAPOLATE, BETWEEN };
+
+static enum place place_of(const struct interp_history *r, double rt, double max_extrapolate_s,
+                           uint32_t *i, double *e)
+{
+    const struct interp_sample *newest = &r->s[r->n - 1];
+    *i = r->n - 1;
+    if (!(rt < newest->t)) { /* past the newest, or NaN: hold or extrapolate */
+        *e = rt - newest->t;
+        if (!extrapolates(r, max_extrapolate_s) || !(*e > 0))
+            return HOLD;
+        if (*e > max_extrapolate_s)
+            *e = max_extrapolate_s;
+        return EXTRAPOLATE;
+    }
+    if (rt <= r->s[0].t) {
+        *i = 0;
+        return HOLD;
+    }
+    while (r->s[*i - 1].t > rt)
+        (*i)--;
+    if (rt == r->s[*i - 1].t) {
+        (*i)--;
+        return HOLD;
+    }
+    return BETWEEN;
+}
+
+bool interp_sample(const struct interp_history *r, double rt, double max_extrapolate_s, quat *q,
+                   vec3 *p)
 {
     if (r->n == 0)
         return false;
-    const struct interp_sample *newest = &r->s[r->n - 1];
-    if (!(rt < newest->t)) { /* past the newest, or NaN: hold or extrapolate */
-        double e = rt - newest->t;
-        if (!extrapolates(r, max_extrapolate_s) || !(e > 0))
-            *out = newest->q;
-        else
-            *out = extrapolate(r, e < max_extrapolate_s ? e : max_extrapolate_s);
-        return true;
+    uint32_t i;
+    double e;
+    vec3 pos;
+    switch (place_of(r, rt, max_extrapolate_s, &i, &e)) {
+    case HOLD:
+        *q = r->s[i].q;
+        pos = r->s[i].p;
+        break;
+    case EXTRAPOLATE: {
+        vec3 omega, vel;
+        segment_velocity(&r->s[i - 1], &r->s[i], &omega, &vel);
+        *q = quat_integrate(r->s[i].q, omega, e);
+        pos = vec3_add(r->s[i].p, vec3_scale(vel, e));
+        break;
     }
-    if (rt <= r->s[0].t) {
-        *out = r->s[0].q;
-        return true;
+    case BETWEEN:
+    default: {
+        const struct interp_sample *a = &r->s[i - 1], *b = &r->s[i];
+        double f = (rt - a->t) / (b->t - a->t);
+        *q = quat_slerp(a->q, b->q, f);
+        pos = vec3_add(a->p, vec3_scale(vec3_sub(b->p, a->p), f));
+        break;
     }
-    uint32_t i = r->n - 1; /* find s[i-1].t <= rt < s[i].t */
-    while (r->s[i - 1].t > rt)
-        i--;
-    const struct interp_sample *a = &r->s[i - 1], *b = &r->s[i];
-    if (rt == a->t)
-        *out = a->q;
-    else
-        *out = quat_slerp(a->q, b->q, (rt - a->t) / (b->t - a->t));
+    }
+    if (p != NULL)
+        *p = pos;
     return true;
+}
+
+void interp_velocity(const struct interp_history *r, double rt, double max_extrapolate_s,
+                     vec3 *omega, vec3 *vel)
+{
+    uint32_t i;
+    double e;
+    *omega = *vel = (vec3){0, 0, 0};
+    if (r->n == 0)
+        return;
+    enum place at = place_of(r, rt, max_extrapolate_s, &i, &e);
+    /* extrapolation stops at its cap: held there, the velocity is zero again */
+    if (at == BETWEEN || (at == EXTRAPOLATE && rt - r->s[i].t < max_extrapolate_s))
+        segment_velocity(&r->s[i - 1], &r->s[i], omega, vel);
+}
+
+void interp_transform(struct interp_history *r, quat q, vec3 p)
+{
+    for (uint32_t i = 0; i < r->n; i++) {
+        r->s[i].q = quat_mul(q, r->s[i].q);
+        r->s[i].p = vec3_add(quat_rotate(q, r->s[i].p), p);
+    }
 }
 
 bool interp_in_motion(const struct interp_history *r, double rt, double max_extrapolate_s)

@@ -1,6 +1,7 @@
 /* daemon/interp.h: snapshot interpolation for objects in interp mode. Owns struct interp_history, a
- * small fixed array of timestamped orientations kept in time order, and the rule that turns it
- * into the orientation at a render time (now - interp delay).
+ * small fixed array of timestamped local poses (orientation and position) kept in time order,
+ * and the rule that turns it into the pose, and the velocity, at a render time (now - interp
+ * delay).
  *
  * Times are the daemon clock in seconds: a sample's time is the sender's t mapped through
  * source_to_daemon_time, or its arrival time. No allocation, no I/O; every operation is bounded
@@ -11,10 +12,12 @@
  * oldest sample gives way (or, while rendering still needs it, a sample in the densest part of
  * the history: interp_add_rendering), and a sample older than every held one is then dropped
  * (outside the window), as is one older than a teleport (interp_restart). Sampling at render time
- * r: before the oldest sample, the oldest; between two, the slerp of the two bracketing samples;
- * exactly on one, that one; past the newest, the newest (hold), or with max_extrapolate_s > 0 the
- * newest carried on along the angular velocity of the last two samples for at most
- * max_extrapolate_s seconds, then held there. */
+ * r: before the oldest sample, the oldest; between two, the slerp (orientation) and the linear
+ * interpolation (position) of the two bracketing samples; exactly on one, that one; past the
+ * newest, the newest (hold), or with max_extrapolate_s > 0 the newest carried on along the
+ * angular and linear velocity of the last two samples for at most max_extrapolate_s seconds,
+ * then held there. The velocity at r is that of the segment r falls in (between two samples, or
+ * the extrapolated last one), and zero where the pose holds. */
 #ifndef ORIENTD_INTERP_H
 #define ORIENTD_INTERP_H
 
@@ -26,13 +29,14 @@
 /* Samples per history. The render time lags the newest sample by the interp delay, so the history
  * must reach back delay x sender rate samples: 8 hold every sample of 100 ms at up to 70 Hz; a
  * faster sender's samples are thinned (interp_add_rendering) so that the history still spans the
- * delay, interpolating over gaps of about delay / 7. The history is 8 * 40 + 16 = 336 bytes,
+ * delay, interpolating over gaps of about delay / 7. The history is 8 * 64 + 16 = 528 bytes,
  * allocated only for objects that use interp. */
 #define INTERP_CAP 8
 
 struct interp_sample {
     double t; /* daemon clock, seconds */
     quat q;   /* unit */
+    vec3 p;   /* metres */
 };
 
 /* Samples s[0..n-1], strictly increasing in t. The caller owns the memory (store_history). */
@@ -53,25 +57,37 @@ enum interp_add_result {
 /* Empties the history (and clears its floor). */
 void interp_reset(struct interp_history *r);
 
-/* Empties the history and holds (t, q) as its only sample, and from now on drops samples older than
- * t (INTERP_TOO_OLD), so a teleport is not undone by a reordered datagram sent before it. A
+/* Empties the history and holds (t, q, p) as its only sample, and from now on drops samples older
+ * than t (INTERP_TOO_OLD), so a teleport is not undone by a reordered datagram sent before it. A
  * non-finite t gives an empty history without a floor. */
-void interp_restart(struct interp_history *r, double t, quat q);
+void interp_restart(struct interp_history *r, double t, quat q, vec3 p);
 
-/* Adds sample (t, q) by the rules above; q must be unit (the codec normalizes). A full history
+/* Adds sample (t, q, p) by the rules above; q must be unit (the codec normalizes). A full history
  * gives up its oldest sample. */
-enum interp_add_result interp_add(struct interp_history *r, double t, quat q);
+enum interp_add_result interp_add(struct interp_history *r, double t, quat q, vec3 p);
 
 /* As interp_add, for a history rendered at rt and later: a full history gives up its oldest sample
  * only once the next one is at or before rt (rendering never needs it again); before that (a
  * sender faster than INTERP_CAP samples per delay) it drops the sample between the closest pair
  * of neighbours, so the history keeps spanning back to rt and the render time stays bracketed.
  * smooth_apply uses this with rt = now - interp_delay_s. */
-enum interp_add_result interp_add_rendering(struct interp_history *r, double t, quat q, double rt);
+enum interp_add_result interp_add_rendering(struct interp_history *r, double t, quat q, vec3 p,
+                                            double rt);
 
-/* The orientation at render time rt into *out by the rules above; false (and *out untouched) if
- * the history is empty. max_extrapolate_s <= 0 (or not finite) holds the newest sample. */
-bool interp_sample(const struct interp_history *r, double rt, double max_extrapolate_s, quat *out);
+/* The pose at render time rt into *q and *p (p may be NULL) by the rules above; false (and both
+ * untouched) if the history is empty. max_extrapolate_s <= 0 (or not finite) holds the newest
+ * sample. */
+bool interp_sample(const struct interp_history *r, double rt, double max_extrapolate_s, quat *q,
+                   vec3 *p);
+
+/* The velocity at render time rt (angular, rad/s, in the frame the samples are in, and linear,
+ * m/s) by the rules above: zero for an empty history and wherever the pose holds. */
+void interp_velocity(const struct interp_history *r, double rt, double max_extrapolate_s,
+                     vec3 *omega, vec3 *vel);
+
+/* Re-expresses every sample in another frame: q' = q * q_s, p' = rotate(q, p_s) + p (for an
+ * object that changes parent and keeps its world pose). q must be unit. */
+void interp_transform(struct interp_history *r, quat q, vec3 p);
 
 /* True while sampling at render times after rt can still give a different orientation: rt is
  * before the newest sample, or extrapolation (max_extrapolate_s > 0, at least two samples) has

@@ -1,8 +1,9 @@
 /* daemon/smooth.c: applying updates to objects and stepping moving objects (see smooth.h).
  *
- * Follow decays the angle to the target by exactly exp(-dt / tau) per step: moving a fraction f
- * of the way along the geodesic (slerp, at constant angular speed) leaves (1 - f) of the angle,
- * and f = -expm1(-dt / tau) keeps full precision for dt much smaller than tau. */
+ * Follow decays the angle and the distance to the target by exactly exp(-dt / tau) per step:
+ * moving a fraction f of the way along the geodesic (slerp, at constant angular speed) and the
+ * straight line leaves (1 - f) of each, and f = -expm1(-dt / tau) keeps full precision for dt
+ * much smaller than tau. */
 #include "smooth.h"
 
 #include <math.h>
@@ -15,23 +16,27 @@ void smooth_config_default(struct smooth_config *c)
     c->tau_s = SMOOTH_TAU_DEFAULT_S;
     c->max_rad_per_s = 0;
     c->settle_rad = SMOOTH_SETTLE_DEFAULT_RAD;
+    c->max_m_per_s = 0;
+    c->settle_m = SMOOTH_SETTLE_DEFAULT_M;
     c->interp_delay_s = SMOOTH_INTERP_DELAY_DEFAULT;
     c->max_extrapolate_s = 0;
     c->default_mode = MSG_MODE_FOLLOW;
 }
 
-bool smooth_update_from_request(const struct msg_request *req, double sample_t,
-                                struct smooth_update *u)
+bool smooth_update_from_msg(const struct msg_update *m, double sample_t, struct smooth_update *u)
 {
-    if (req->op == MSG_OP_SET)
+    if (m->op == MSG_OP_SET)
         u->op = SMOOTH_SET;
-    else if (req->op == MSG_OP_ROTATE)
-        u->op = req->space == MSG_SPACE_LOCAL ? SMOOTH_ROTATE_LOCAL : SMOOTH_ROTATE_WORLD;
+    else if (m->op == MSG_OP_ROTATE)
+        u->op = m->space == MSG_SPACE_LOCAL ? SMOOTH_ROTATE_LOCAL : SMOOTH_ROTATE_WORLD;
     else
         return false;
-    u->q = req->q;
-    u->mode = req->mode;
-    u->teleport = req->teleport;
+    u->has_q = m->form != MSG_ORIENT_NONE;
+    u->q = u->has_q ? m->q : quat_identity();
+    u->has_p = m->has_p;
+    u->p = m->has_p ? m->p : (vec3){0, 0, 0};
+    u->mode = m->mode;
+    u->teleport = m->teleport;
     u->sample_t = sample_t;
     return true;
 }
@@ -41,13 +46,44 @@ static bool same_quat(quat a, quat b)
     return a.w == b.w && a.x == b.x && a.y == b.y && a.z == b.z;
 }
 
-/* Sets shown to q and records the change, if it is one (or always, when force). */
-static void show(struct store *s, struct store_object *o, quat q, uint64_t tick, bool force)
+static bool same_vec3(vec3 a, vec3 b)
 {
-    if (!force && same_quat(o->shown, q))
+    return a.x == b.x && a.y == b.y && a.z == b.z;
+}
+
+static bool is_zero(vec3 v)
+{
+    return v.x == 0 && v.y == 0 && v.z == 0;
+}
+
+static const vec3 zero3 = {0, 0, 0};
+
+/* Sets the broadcast pose to (q, p) and records the change, if it is one (or always, when
+ * force). */
+static void show(struct store *s, struct store_object *o, quat q, vec3 p, uint64_t tick, bool force)
+{
+    if (!force && same_quat(o->shown, q) && same_vec3(o->shown_p, p))
         return;
     o->shown = q;
+    o->shown_p = p;
     store_mark_changed(s, o, tick);
+}
+
+/* Sets the velocity; one that drops to zero is a change too (the subscribers see it stop, and
+ * the object's subtree is composed again without it). */
+static void set_velocity(struct store *s, struct store_object *o, vec3 omega, vec3 vel,
+                         uint64_t tick)
+{
+    if (is_zero(omega) && is_zero(vel) && !(is_zero(o->omega) && is_zero(o->vel)))
+        store_mark_changed(s, o, tick);
+    o->omega = omega;
+    o->vel = vel;
+}
+
+static void show_target(struct store *s, struct store_object *o, uint64_t tick, bool force)
+{
+    show(s, o, o->target, o->target_p, tick, force);
+    set_velocity(s, o, zero3, zero3, tick);
 }
 
 static bool valid_mode(enum msg_mode m)
@@ -65,17 +101,31 @@ static enum msg_mode resolve_mode(const struct smooth_config *c, const struct st
     return valid_mode(c->default_mode) ? c->default_mode : MSG_MODE_FOLLOW;
 }
 
+struct target {
+    quat q;
+    vec3 p;
+};
+
 /* The composed target, renormalized so that long chains of rotates do not drift off unit. */
-static quat compose(quat target, const struct smooth_update *u)
+static struct target compose(const struct store_object *o, const struct smooth_update *u)
 {
-    quat q = u->q, out;
-    if (u->op == SMOOTH_ROTATE_WORLD)
-        q = quat_mul(u->q, target);
-    else if (u->op == SMOOTH_ROTATE_LOCAL)
-        q = quat_mul(target, u->q);
-    if (!quat_normalize(q, &out))
-        return target; /* only for non-unit garbage, which the codec never passes */
-    return out;
+    struct target t = {o->target, o->target_p};
+    quat q = t.q, out;
+    if (u->op == SMOOTH_SET) {
+        if (u->has_q)
+            q = u->q;
+        if (u->has_p)
+            t.p = u->p;
+    } else if (u->op == SMOOTH_ROTATE_WORLD) {
+        q = quat_mul(u->q, t.q);
+        t.p = vec3_add(t.p, u->p);
+    } else {
+        t.p = vec3_add(t.p, quat_rotate(t.q, u->p)); /* along its axes before the turn */
+        q = quat_mul(t.q, u->q);
+    }
+    if (quat_normalize(q, &out)) /* only non-unit garbage fails, which the codec never passes */
+        t.q = out;
+    return t;
 }
 
 /* Interp: puts the new sample in o's history; the target becomes the newest sample. A teleport
@@ -87,25 +137,27 @@ static quat compose(quat target, const struct smooth_update *u)
  * when it drops), and a fresh history only matters once o->mode becomes interp, which the caller
  * then does not do. */
 static int add_sample(const struct smooth_config *c, struct store *s, struct store_object *o,
-                      const struct smooth_update *u, quat q, double now, bool first)
+                      const struct smooth_update *u, struct target t, double now, bool first)
 {
     struct interp_history *history = store_history(s, o);
     if (history == NULL)
         return UV_ENOMEM;
     double rt = now - c->interp_delay_s;
     if (u->teleport) {
-        interp_restart(history, u->sample_t, q);
+        interp_restart(history, u->sample_t, t.q, t.p);
     } else {
         if (first || o->mode != MSG_MODE_INTERP) {
             interp_reset(history);
             if (!first && rt < u->sample_t) /* into an empty history: only a NaN rt is dropped */
-                (void)interp_add(history, rt, o->shown);
+                (void)interp_add(history, rt, o->shown, o->shown_p);
         }
-        if (interp_add_rendering(history, u->sample_t, q, rt) != INTERP_ADDED)
+        if (interp_add_rendering(history, u->sample_t, t.q, t.p, rt) != INTERP_ADDED)
             return UV_EALREADY;
     }
     uint32_t n = interp_count(history);
-    o->target = n > 0 ? history->s[n - 1].q : q; /* empty only if sample_t was not finite */
+    /* empty only if sample_t was not finite */
+    o->target = n > 0 ? history->s[n - 1].q : t.q;
+    o->target_p = n > 0 ? history->s[n - 1].p : t.p;
     return 0;
 }
 
@@ -114,23 +166,27 @@ int smooth_apply(const struct smooth_config *c, struct store *s, struct store_ob
 {
     bool first = o->updates == 0;
     enum msg_mode mode = resolve_mode(c, o, u->mode);
-    quat target = compose(o->target, u);
+    struct target target = compose(o, u);
 
     if (mode == MSG_MODE_INTERP) {
         int err = add_sample(c, s, o, u, target, now, first);
         if (err != 0)
             return err;
     } else {
-        o->target = target;
+        o->target = target.q;
+        o->target_p = target.p;
     }
     o->mode = mode;
+    if (u->has_p)
+        o->has_p = true;
     if (first || u->teleport) {
-        show(s, o, o->target, tick, true);
+        show_target(s, o, tick, true);
         store_set_moving(s, o, false);
     } else if (mode == MSG_MODE_SNAP) {
-        show(s, o, o->target, tick, false);
+        show_target(s, o, tick, false);
         store_set_moving(s, o, false);
-    } else if (mode == MSG_MODE_INTERP || !same_quat(o->shown, o->target)) {
+    } else if (mode == MSG_MODE_INTERP || !same_quat(o->shown, o->target) ||
+               !same_vec3(o->shown_p, o->target_p)) {
         store_set_moving(s, o, true);
     }
     store_touch(s, o, now);
@@ -142,17 +198,21 @@ int smooth_apply(const struct smooth_config *c, struct store *s, struct store_ob
  * this step (0: off). Computed once per tick by smooth_tick, so expm1 is not paid per object. */
 struct follow_step {
     double f;
-    double cap_rad;
+    double cap_rad, cap_m;
+    double dt; /* for the velocity */
 };
 
 static struct follow_step follow_step_for(const struct smooth_config *c, double dt)
 {
-    struct follow_step fs = {0, 0};
+    struct follow_step fs = {0, 0, 0, 0};
     if (!(dt > 0) || !isfinite(dt))
         return fs;
     fs.f = c->tau_s > 0 ? -expm1(-dt / c->tau_s) : 1.0;
     if (c->max_rad_per_s > 0)
         fs.cap_rad = c->max_rad_per_s * dt;
+    if (c->max_m_per_s > 0)
+        fs.cap_m = c->max_m_per_s * dt;
+    fs.dt = dt;
     return fs;
 }
 
@@ -221,10 +281,25 @@ static inline quat conj_mul(quat a, quat b)
     return mul((quat){a.w, -a.x, -a.y, -a.z}, b);
 }
 
+static inline vec3 rotate(quat q, vec3 v)
+{
+    quat r = mul(mul(q, (quat){0, v.x, v.y, v.z}), (quat){q.w, -q.x, -q.y, -q.z});
+    return (vec3){r.x, r.y, r.z};
+}
+
+/* The fraction of a remaining amount (an angle or a distance) one step covers: f, or less under
+ * the cap (0: none) for this step. */
+static double capped(double f, double amount, double cap)
+{
+    return cap > 0 && f * amount > cap ? cap / amount : f;
+}
+
 /* Follow: one exponential step toward the target; false once settled on it. The relative
  * rotation r = shown^-1 target gives the angle (accurate at any size: atan2, no acos) and the
  * axis, and shown * r^f moves exactly f of the way along the shorter arc: the same as
- * quat_slerp(shown, target, f), with one atan and one sincos instead of acos and three sines. */
+ * quat_slerp(shown, target, f), with one atan and one sincos instead of acos and three sines.
+ * The position moves f of the straight way. The velocity is the step over dt: the rotation's
+ * axis taken to the parent's frame (rotate(shown, axis)) times its angle, and the displacement. */
 static bool step_follow(const struct smooth_config *c, struct store *s, struct store_object *o,
                         struct follow_step fs, uint64_t tick)
 {
@@ -232,41 +307,61 @@ static bool step_follow(const struct smooth_config *c, struct store *s, struct s
     double sign = r.w < 0 ? -1.0 : 1.0; /* the shorter arc: r or -r, whichever has w >= 0 */
     double w = sign * r.w, sv = sqrt(r.x * r.x + r.y * r.y + r.z * r.z);
     double angle = 2.0 * half_angle(sv, w);
+    vec3 d = {o->target_p.x - o->shown_p.x, o->target_p.y - o->shown_p.y,
+              o->target_p.z - o->shown_p.z};
+    double dist = sqrt(d.x * d.x + d.y * d.y + d.z * d.z);
 
-    if (!(angle > c->settle_rad)) { /* NaN too: never leave an object stuck on garbage */
-        show(s, o, o->target, tick, false);
+    /* NaN too: never leave an object stuck on garbage */
+    bool turned = !(angle > c->settle_rad), moved = !(dist > c->settle_m);
+    if (turned && moved) {
+        show_target(s, o, tick, false);
         return false;
     }
-    double f = fs.f;
-    if (!(f > 0))
+    if (!(fs.f > 0))
         return true;
-    if (fs.cap_rad > 0 && f * angle > fs.cap_rad)
-        f = fs.cap_rad / angle;
-    if ((1.0 - f) * angle <= c->settle_rad) {
-        show(s, o, o->target, tick, false);
+    double fq = turned ? 1.0 : capped(fs.f, angle, fs.cap_rad);
+    double fp = moved ? 1.0 : capped(fs.f, dist, fs.cap_m);
+    if ((1.0 - fq) * angle <= c->settle_rad && (1.0 - fp) * dist <= c->settle_m) {
+        show_target(s, o, tick, false);
         return false;
     }
-    double sn, cs;
-    half_sincos(0.5 * f * angle, &sn, &cs);
-    double k = sign * sn / sv;
-    quat q = mul(o->shown, (quat){cs, r.x * k, r.y * k, r.z * k});
-    double n = 1.0 / sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
-    show(s, o, (quat){q.w * n, q.x * n, q.y * n, q.z * n}, tick, false);
+    quat q = o->target;
+    vec3 omega = {0, 0, 0};
+    if (fq < 1.0) {
+        double sn, cs, step = fq * angle;
+        half_sincos(0.5 * step, &sn, &cs);
+        double k = sign * sn / sv;
+        q = mul(o->shown, (quat){cs, r.x * k, r.y * k, r.z * k});
+        double n = 1.0 / sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
+        q = (quat){q.w * n, q.x * n, q.y * n, q.z * n};
+        double a = sign * step / (sv * fs.dt);
+        omega = rotate(o->shown, (vec3){r.x * a, r.y * a, r.z * a});
+    }
+    vec3 p = fp < 1.0
+                 ? (vec3){o->shown_p.x + fp * d.x, o->shown_p.y + fp * d.y, o->shown_p.z + fp * d.z}
+                 : o->target_p;
+    vec3 vel = {(p.x - o->shown_p.x) / fs.dt, (p.y - o->shown_p.y) / fs.dt,
+                (p.z - o->shown_p.z) / fs.dt};
+    show(s, o, q, p, tick, false);
+    set_velocity(s, o, omega, vel, tick);
     return true;
 }
 
-/* Interp: shown = the history at render time; moving while later render times can differ. */
+/* Interp: the history's pose at render time; moving while later render times can differ. */
 static bool step_interp(const struct smooth_config *c, struct store *s, struct store_object *o,
                         double now, uint64_t tick)
 {
     double rt = now - c->interp_delay_s;
     quat q;
+    vec3 p, omega, vel;
 
-    if (o->history == NULL || !interp_sample(o->history, rt, c->max_extrapolate_s, &q)) {
-        show(s, o, o->target, tick, false);
+    if (o->history == NULL || !interp_sample(o->history, rt, c->max_extrapolate_s, &q, &p)) {
+        show_target(s, o, tick, false);
         return false;
     }
-    show(s, o, q, tick, false);
+    show(s, o, q, p, tick, false);
+    interp_velocity(o->history, rt, c->max_extrapolate_s, &omega, &vel);
+    set_velocity(s, o, omega, vel, tick);
     return interp_in_motion(o->history, rt, c->max_extrapolate_s);
 }
 
@@ -278,7 +373,7 @@ static bool step(const struct smooth_config *c, struct store *s, struct store_ob
     if (o->mode == MSG_MODE_INTERP) {
         moving = step_interp(c, s, o, now, tick);
     } else if (o->mode == MSG_MODE_SNAP) {
-        show(s, o, o->target, tick, false);
+        show_target(s, o, tick, false);
         moving = false;
     } else {
         moving = step_follow(c, s, o, fs, tick);

@@ -1,22 +1,27 @@
-/* daemon/smooth.h: how an object's broadcast orientation (shown) follows its target. Owns the
- * smoothing configuration, the application of one set/rotate to an object (composition, mode,
- * teleport, interp samples) and the per-tick step of one moving object or of all of them.
+/* daemon/smooth.h: how an object's broadcast local pose (shown, shown_p) follows its target.
+ * Owns the smoothing configuration, the application of one set/rotate to an object (composition,
+ * mode, teleport, interp samples) and the per-tick step of one moving object or of all of them,
+ * with the velocity of that step. Smoothing acts on local poses (in the parent's frame); the
+ * world poses are tree.h's, composed after it.
  *
  * Modes (enum msg_mode):
  * - SNAP: shown = target as soon as the update is applied.
- * - FOLLOW: each tick shown = slerp(shown, target, 1 - exp(-dt / tau_s)), frame-rate independent;
- *   the step angle is capped at max_rad_per_s * dt when that is > 0; within settle_rad of the
- *   target shown snaps to it and the object is settled (off the MOVING list). Slerp with a
- *   fraction in [0, 1] along the shorter arc never overshoots.
- * - INTERP: shown = the interp history sampled at render time now - interp_delay_s (interp.h); the
- *   target is the newest sample. The object is moving while the render time has not passed the
- *   newest sample (plus the extrapolation cap).
+ * - FOLLOW: each tick shown = slerp(shown, target, f) and shown_p = shown_p + f (target_p -
+ *   shown_p), f = 1 - exp(-dt / tau_s), frame-rate independent; the step is capped at
+ *   max_rad_per_s * dt (angle) and max_m_per_s * dt (distance) when those are > 0; within
+ *   settle_rad and settle_m of the target shown snaps to it and the object is settled (off the
+ *   MOVING list). Slerp and lerp with a fraction in [0, 1] never overshoot.
+ * - INTERP: the pose of the interp history at render time now - interp_delay_s (interp.h: slerp
+ *   for q, linear for p); the target is the newest sample. The object is moving while the render
+ *   time has not passed the newest sample (plus the extrapolation cap).
  * A new object (updates == 0) starts at its first target: no swing from identity. A teleport
  * sets shown = target at once in every mode (and restarts an interp history from that sample).
  *
- * Every change of shown is recorded with store_mark_changed(tick), so it goes out in the frame
- * of that tick. Time: daemon clock seconds. No allocation except an object's first interp history.
- */
+ * Velocity (store.h: omega, vel, in the parent's frame): follow, the step just taken over its dt;
+ * interp, the segment of samples around the render time; zero for snap, a teleport and a settled
+ * object. Every change of shown, and a velocity that drops to zero, is recorded with
+ * store_mark_changed(tick), so it goes out in the frame of that tick. Time: daemon clock seconds.
+ * No allocation except an object's first interp history. */
 #ifndef ORIENTD_SMOOTH_H
 #define ORIENTD_SMOOTH_H
 
@@ -32,6 +37,7 @@
 /* Defaults of the daemon's flags, in the units used here. */
 #define SMOOTH_TAU_DEFAULT_S        0.100 /* --smoothing-ms 100 */
 #define SMOOTH_SETTLE_DEFAULT_RAD   1e-6  /* --settle-rad */
+#define SMOOTH_SETTLE_DEFAULT_M     1e-6  /* --settle-m */
 #define SMOOTH_INTERP_DELAY_DEFAULT 0.100 /* --interp-delay-ms 100 */
 
 /* Smoothing parameters; set once from the flags, read-only afterwards. */
@@ -39,35 +45,39 @@ struct smooth_config {
     double tau_s;               /* follow time constant (s); <= 0 follows like snap */
     double max_rad_per_s;       /* follow angular speed cap (rad/s); <= 0 = off */
     double settle_rad;          /* follow: within this angle of the target, snap and settle */
+    double max_m_per_s;         /* follow linear speed cap (m/s); <= 0 = off */
+    double settle_m;            /* follow: ...and within this distance */
     double interp_delay_s;      /* interp: render time = now - this */
     double max_extrapolate_s;   /* interp: extrapolate past the newest sample at most this long */
     enum msg_mode default_mode; /* for a new object whose update names no mode; never DEFAULT */
 };
 
-/* Fills c with the daemon's defaults: tau 0.1 s, no speed cap, settle 1e-6 rad, interp delay
- * 0.1 s, no extrapolation, FOLLOW. */
+/* Fills c with the daemon's defaults: tau 0.1 s, no speed caps, settle 1e-6 rad and 1e-6 m,
+ * interp delay 0.1 s, no extrapolation, FOLLOW. */
 void smooth_config_default(struct smooth_config *c);
 
-/* What one set or rotate does to an object. */
+/* What one set or rotate does to an object's target. */
 enum smooth_op {
-    SMOOTH_SET = 0,          /* target = q */
-    SMOOTH_ROTATE_WORLD = 1, /* target = q * target (delta in the world frame) */
-    SMOOTH_ROTATE_LOCAL = 2  /* target = target * q (delta in the object's frame) */
+    SMOOTH_SET = 0,          /* target = q (if has_q), target_p = p (if has_p) */
+    SMOOTH_ROTATE_WORLD = 1, /* target = q * target, target_p += p (in the parent's frame) */
+    SMOOTH_ROTATE_LOCAL = 2  /* target_p += rotate(target, p), then target = target * q */
 };
 
 struct smooth_update {
     enum smooth_op op;
-    quat q;             /* unit: the new target (set) or the delta (rotate) */
+    bool has_q; /* set: false keeps the target orientation (rotate: q is the identity) */
+    quat q;     /* unit: the new target (set) or the delta (rotate) */
+    bool has_p; /* a position (set) or translation (rotate) is given */
+    vec3 p;
     enum msg_mode mode; /* MSG_MODE_DEFAULT keeps the object's mode (new object: default_mode) */
     bool teleport;      /* shown = target at once, whatever the mode */
     double sample_t;    /* interp: the sample's time on the daemon clock (mapped sender t, or
                            the arrival time when the request has no t) */
 };
 
-/* Fills *u from a parsed set or rotate (op, q, mode, teleport, frame) and sample_t. False (u
- * untouched) if req is not a set or rotate. */
-bool smooth_update_from_request(const struct msg_request *req, double sample_t,
-                                struct smooth_update *u);
+/* Fills *u from a parsed set or rotate (op, orientation, p or dp, mode, teleport, frame) and
+ * sample_t. False (u untouched) if m is not a set or rotate. */
+bool smooth_update_from_msg(const struct msg_update *m, double sample_t, struct smooth_update *u);
 
 /* Applies u to o at now: sets the mode if given, composes the target, starts a new object at
  * its target, teleports, or adds an interp sample; puts o on the MOVING list if it must move;

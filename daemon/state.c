@@ -1,6 +1,7 @@
 /* daemon/state.c: the daemon's state, its lifecycle and the removal of objects (see state.h). */
 #include "state.h"
 
+#include <stdlib.h>
 #include <string.h>
 #include <uv.h>
 
@@ -10,6 +11,8 @@ static void smoothing_from_config(struct smooth_config *sc, const struct config 
     sc->tau_s = cfg->smoothing_ms / 1000.0;
     sc->max_rad_per_s = cfg->max_dps * QUAT_DEG_TO_RAD;
     sc->settle_rad = cfg->settle_rad;
+    sc->max_m_per_s = cfg->max_mps;
+    sc->settle_m = cfg->settle_m;
     sc->interp_delay_s = cfg->interp_delay_ms / 1000.0;
     sc->max_extrapolate_s = cfg->max_extrapolate_ms / 1000.0;
     sc->default_mode = cfg->mode;
@@ -49,11 +52,20 @@ int state_init(struct state *st, const struct config *cfg, FILE *log_out, uint64
     if ((rc = sub_table_init(&st->subs, cfg->max_subscribers)) != 0)
         return failed(st, "subscriber table", rc);
     st->subs_ready = true;
+    st->items_cap = cfg->max_request / MSG_BATCH_ITEM_MIN + 1;
+    if (st->items_cap > MSG_BATCH_MAX)
+        st->items_cap = MSG_BATCH_MAX;
+    if ((st->items = calloc(st->items_cap, sizeof *st->items)) == NULL)
+        return failed(st, "batch items", UV_ENOMEM);
     return 0;
 }
 
 void state_close(struct state *st)
 {
+    free(st->items);
+    st->items = NULL;
+    st->items_cap = 0;
+    tree_work_close(&st->tree_work);
     if (st->subs_ready)
         sub_table_close(&st->subs);
     if (st->keys_ready)
@@ -94,6 +106,7 @@ int state_get_or_create(struct state *st, const char *name, size_t len, double n
 
 void state_discard_object(struct state *st, struct store_object *o)
 {
+    tree_remove(&st->store, o, st->tick + 1); /* it may have joined a parent already */
     sub_object_removed(&st->subs, o);
     store_remove(&st->store, o);
 }
@@ -106,6 +119,7 @@ void state_remove_object(struct state *st, struct store_object *o, uint64_t tick
     if (sub_group_count(&st->subs) > 0 && !removed_add(&st->removed, tick, o->name, o->name_len))
         log_write(&st->log, LOG_WARN, "removed %s: not recorded (no memory); full frames follow",
                   o->name);
+    tree_remove(&st->store, o, tick);
     sub_object_removed(&st->subs, o);
     store_remove(&st->store, o);
 }

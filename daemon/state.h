@@ -35,6 +35,7 @@
 #include "stats.h"
 #include "store.h"
 #include "sub.h"
+#include "tree.h"
 
 struct state {
     struct config cfg; /* copied at init; read-only after */
@@ -42,6 +43,9 @@ struct state {
     struct stats stats;
     struct smooth_config smooth; /* from cfg */
     struct store store;
+    struct tree_work tree_work; /* tree_compose's scratch */
+    struct msg_update *items;   /* room for a batch's items: as many as cfg.max_request holds */
+    size_t items_cap;
     struct source_table sources;
     struct cookie_key cookie;
     struct keyring keys; /* --keys and --anonymous; without them everyone may do everything */
@@ -74,7 +78,8 @@ int state_get_or_create(struct state *st, const char *name, size_t len, double n
                         struct store_object **out, bool *created);
 
 /* Removes object o (deleted, or expired) and announces its name in the frames of `tick` to the
- * groups that may have it. o's pointer dies here. */
+ * groups that may have it; its children become roots that keep their world poses (tree_remove),
+ * in the same frame. o's pointer dies here. */
 void state_remove_object(struct state *st, struct store_object *o, uint64_t tick);
 
 /* Removes an object created for an update that then failed: nobody has seen it, so nothing is

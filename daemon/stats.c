@@ -120,6 +120,8 @@ size_t stats_encode(const struct stats *st, const struct stats_gauges *g, char *
     s[n++] = U64("rotate", st->updates_rotate);
     s[n++] = U64("delete", st->deletes);
     s[n++] = U64("expired", st->expired);
+    s[n++] = U64("batch_items", st->batch_items);
+    s[n++] = U64("reparents", st->reparents);
     s[n++] = END();
     s[n++] = BEGIN("rejected");
     for (int c = 1; c < MSG_ERR_COUNT; c++) {

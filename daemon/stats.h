@@ -45,6 +45,8 @@ struct stats {
     uint64_t datagrams_out, bytes_out;
     uint64_t requests[MSG_OP_COUNT]; /* valid requests by op (index MSG_OP_*) */
     uint64_t updates_set, updates_rotate, deletes, expired;
+    uint64_t batch_items;             /* items of batches, applied or not */
+    uint64_t reparents;               /* changes of parent (set/rotate with "parent") */
     uint64_t rejected[MSG_ERR_COUNT]; /* rejections by code (index MSG_ERR_*) */
     uint64_t stale;                   /* updates dropped as stale by seq (also in rejected) */
     uint64_t interp_dropped;          /* interp samples dropped by time (also rejected stale) */

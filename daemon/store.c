@@ -11,6 +11,7 @@
 #include <uv.h>
 
 #include "interp.h"
+#include "tree.h"
 
 int store_init(struct store *s, uint32_t max_objects)
 {
@@ -30,6 +31,7 @@ int store_init(struct store *s, uint32_t max_objects)
 static void free_object(struct store_object *o)
 {
     free(o->history);
+    free(o->tree);
     free(o);
 }
 
@@ -120,12 +122,16 @@ static struct store_object *take_object(struct store *s)
         s->free_list = (struct store_object *)(void *)o->node.next;
         s->free_count--;
         struct interp_history *history = o->history;
+        struct tree_node *tree = o->tree;
         uint32_t slot = o->slot;
         memset(o, 0, sizeof *o);
         o->history = history;
+        o->tree = tree;
         o->slot = slot;
         if (history != NULL)
             interp_reset(history);
+        if (tree != NULL)
+            tree_node_reset(tree);
         return o;
     }
     o = calloc(1, sizeof *o);

@@ -46,6 +46,7 @@
 #define STORE_INDEX_MIN 64
 
 struct interp_history;
+struct tree_node;
 
 /* A seq more than this far behind the last applied one from its source is not a reordered
  * datagram (those come within a few seqs) but a counter that restarted, or a record pushed
@@ -68,8 +69,16 @@ struct store_seq {
 /* A named object. The caller may READ every field; it changes them only through store_ and
  * smooth_ functions. A pointer stays valid until store_remove or store_close of its object. */
 struct store_object {
-    quat target;         /* target orientation after composition (unit) */
-    quat shown;          /* broadcast (smoothed) orientation (unit) */
+    /* The local pose, in the parent's frame (the world for a root): its target and what is
+     * broadcast (smoothed toward it), and the velocity of the broadcast pose over the last tick
+     * (omega: angular, rad/s, in the parent's frame; vel: m/s), zero once settled. */
+    quat target;   /* target orientation after composition (unit) */
+    quat shown;    /* broadcast (smoothed) orientation (unit) */
+    vec3 target_p; /* target position (m) */
+    vec3 shown_p;  /* broadcast position (m) */
+    vec3 omega, vel;
+    struct store_object *parent; /* NULL for a root (tree.h) */
+    struct tree_node *tree;      /* world pose and children (tree.h); NULL until it is in a tree */
     double updated;      /* daemon clock (s) of the last applied update (creation if none) */
     uint64_t updates;    /* updates applied; 0 until the first smooth_apply */
     uint64_t shown_tick; /* tick whose frame carries the latest change of shown; 0 = never */
@@ -82,6 +91,7 @@ struct store_object {
     uint32_t index;                           /* position in the dense array */
     uint32_t slot;      /* stable id of this memory, 0..store_slot_count-1, kept when recycled */
     enum msg_mode mode; /* SNAP, FOLLOW or INTERP (never DEFAULT) */
+    bool has_p;         /* it has a position (one was given, or it is or was in a tree) */
     uint8_t name_len;   /* 1..STORE_NAME_MAX */
     char name[STORE_NAME_MAX + 1]; /* NUL-terminated */
 };
@@ -121,16 +131,17 @@ void store_close(struct store *s);
 struct store_object *store_find(const struct store *s, const char *name, size_t len);
 
 /* Finds the named object or creates it: *out set, *created true for a new one. A new object has
- * target = shown = identity, updated = now, updates = 0, mode FOLLOW, no seq records, is on no
- * list but LRU (as the newest); smooth_apply gives it its first target. Returns 0; UV_ENOSPC
- * when it would be object max_objects + 1; UV_EINVAL for len 0 or above STORE_NAME_MAX;
- * UV_ENOMEM if growing fails (the store is unchanged then). */
+ * target = shown = identity at the origin, no parent, updated = now, updates = 0, mode FOLLOW,
+ * no seq records, is on no list but LRU (as the newest); smooth_apply gives it its first target.
+ * Returns 0; UV_ENOSPC when it would be object max_objects + 1; UV_EINVAL for len 0 or above
+ * STORE_NAME_MAX; UV_ENOMEM if growing fails (the store is unchanged then). */
 int store_get_or_create(struct store *s, const char *name, size_t len, double now,
                         struct store_object **out, bool *created);
 
 /* Removes o from every list and the index and recycles it (the pointer dies here: copy the name
- * first if it goes into a frame's "removed"). The last object of the dense array takes o's
- * index, so a loop over store_at must not assume indexes are stable across a remove. */
+ * first if it goes into a frame's "removed"). o must be out of the tree already (tree_remove). The
+ * last object of the dense array takes o's index, so a loop over store_at must not assume indexes
+ * are stable across a remove. */
 void store_remove(struct store *s, struct store_object *o);
 
 /* Records an update at now: updated = now, updates += 1, o becomes the newest of the LRU list.

@@ -98,6 +98,8 @@ struct group_key {
     const struct msg_glob *globs, *allow;
     size_t n, n_allow;
     uint32_t every;
+    enum msg_space space;
+    bool velocity;
 };
 
 /* Appends n globs, each followed by a 0 byte, to key at *len. */
@@ -112,10 +114,12 @@ static void put_globs(unsigned char *key, size_t *len, const struct msg_glob *g,
 
 static uint64_t group_hash(const struct sub_table *t, const struct group_key *k)
 {
-    unsigned char key[4 + 1 + 2 * MSG_FILTER_MAX * (MSG_GLOB_MAX + 1)];
+    unsigned char key[6 + 1 + 2 * MSG_FILTER_MAX * (MSG_GLOB_MAX + 1)];
     size_t len = 0;
     memcpy(key, &k->every, 4);
     len += 4;
+    key[len++] = (unsigned char)k->space;
+    key[len++] = k->velocity;
     put_globs(key, &len, k->globs, k->n);
     key[len++] = 0xff; /* never in a glob: the filter ends here */
     put_globs(key, &len, k->allow, k->n_allow);
@@ -134,7 +138,8 @@ static bool globs_same(const struct msg_glob *a, const struct msg_glob *b, size_
 
 static bool group_same(const struct sub_group *g, const struct group_key *k)
 {
-    return g->every == k->every && g->n_filters == k->n && g->n_allow == k->n_allow &&
+    return g->every == k->every && g->space == k->space && g->velocity == k->velocity &&
+           g->n_filters == k->n && g->n_allow == k->n_allow &&
            globs_same(g->filters, k->globs, k->n) && globs_same(g->allow, k->allow, k->n_allow);
 }
 
@@ -208,6 +213,8 @@ static struct sub_group *group_get(struct sub_table *t, const struct store *s,
     }
     memset(g, 0, sizeof *g);
     g->every = k->every;
+    g->space = k->space;
+    g->velocity = k->velocity;
     g->n_filters = k->n;
     memcpy(g->filters, k->globs, k->n * sizeof *k->globs);
     g->n_allow = k->n_allow;
@@ -432,12 +439,17 @@ static struct subscriber *sub_new(struct sub_table *t, const struct netaddr *a)
 
 int sub_subscribe(struct sub_table *t, const struct store *store, const struct netaddr *a,
                   const struct msg_glob *globs, size_t n, const struct msg_glob *allow,
-                  size_t n_allow, uint32_t every, double now, double timeout_s,
-                  struct subscriber **out, bool *created)
+                  size_t n_allow, uint32_t every, enum msg_space space, bool velocity, double now,
+                  double timeout_s, struct subscriber **out, bool *created)
 {
     struct msg_glob norm[MSG_FILTER_MAX], norm_allow[MSG_FILTER_MAX];
-    struct group_key k = {norm, norm_allow, normalize(globs, n, norm),
-                          normalize(allow, n_allow, norm_allow), every == 0 ? 1 : every};
+    struct group_key k = {norm,
+                          norm_allow,
+                          normalize(globs, n, norm),
+                          normalize(allow, n_allow, norm_allow),
+                          every == 0 ? 1 : every,
+                          space,
+                          velocity};
     struct subscriber *s = sub_find(t, a);
     if (s == NULL && htab_count(&t->subs) >= t->max_subscribers) {
         return UV_ENOSPC;

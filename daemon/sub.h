@@ -1,9 +1,10 @@
 /* daemon/sub.h: subscribers and their groups. Owns every struct subscriber and struct
  * sub_group, the hash index of subscribers by exact source address, the hash index of groups by
- * (filter set, frame interval), and the expiry order.
+ * what their frames hold, and the expiry order.
  *
  * A group gathers the subscribers that want the same frames: the same set of globs (order and
- * duplicates do not matter) and the same interval `every` (a frame every `every` ticks). The
+ * duplicates do not matter), the same read permission, the same interval `every` (a frame every
+ * `every` ticks), the same space (world or local poses) and the same choice of velocities. The
  * tick encodes one frame per group and sends that buffer to each member, so encoding cost grows
  * with groups, not subscribers. Groups are created and freed with their first and last member.
  * A member that joins an existing group is marked need_full: the tick sends it its own full frame
@@ -49,6 +50,8 @@
 
 struct sub_group {
     uint32_t every;                          /* ticks between frames, >= 1 */
+    enum msg_space space;                    /* world poses, or local poses with parents */
+    bool velocity;                           /* entries carry omega and vel while moving */
     size_t n_filters;                        /* 0: everything */
     struct msg_glob filters[MSG_FILTER_MAX]; /* sorted, no duplicates */
     size_t n_allow;                          /* 0: no restriction */
@@ -110,17 +113,17 @@ void sub_table_close(struct sub_table *t);
 struct subscriber *sub_find(const struct sub_table *t, const struct netaddr *a);
 
 /* Subscribes a, or renews it: expires = now + timeout_s. The globs (n of them, 0 = all;
- * validated by the codec) and the interval `every` select its group; a subscriber whose globs or
- * interval changed moves to the matching group. allow (n_allow globs, 0: none) restricts what
- * the subscriber may see, its read permission (keyring.h): it is part of the group's key, and a
- * name is in the group only if it matches the filter and the permission. A new filtered group
- * compiles its globs and has the objects of store to classify. *out and *created are set on 0.
- * UV_ENOSPC when a new subscriber would be one too many; UV_ENOMEM if memory runs out (nothing
+ * validated by the codec), the interval `every`, the space and velocity select its group; a
+ * subscriber that asks for other frames moves to the matching group. allow (n_allow globs, 0: none)
+ * restricts what the subscriber may see, its read permission (keyring.h): it is part of the group's
+ * key, and a name is in the group only if it matches the filter and the permission. A new filtered
+ * group compiles its globs and has the objects of store to classify. *out and *created are set on
+ * 0. UV_ENOSPC when a new subscriber would be one too many; UV_ENOMEM if memory runs out (nothing
  * changes then). */
 int sub_subscribe(struct sub_table *t, const struct store *store, const struct netaddr *a,
                   const struct msg_glob *globs, size_t n, const struct msg_glob *allow,
-                  size_t n_allow, uint32_t every, double now, double timeout_s,
-                  struct subscriber **out, bool *created);
+                  size_t n_allow, uint32_t every, enum msg_space space, bool velocity, double now,
+                  double timeout_s, struct subscriber **out, bool *created);
 
 /* Removes s (the pointer dies); its group goes with its last member. */
 void sub_unsubscribe(struct sub_table *t, struct subscriber *s);

@@ -75,6 +75,46 @@ static void expire_subscriptions(struct state *st, double now)
 
 /* ---- Frames --------------------------------------------------------------------------- */
 
+static bool moving(vec3 omega, vec3 vel)
+{
+    return omega.x != 0 || omega.y != 0 || omega.z != 0 || vel.x != 0 || vel.y != 0 || vel.z != 0;
+}
+
+/* o as g's frame carries it: its world pose (tree.h's cache), or its local pose with its parent
+ * for a local space; p when it has a position or a parent; its parent in every full frame, and
+ * in a delta when it changed since g's last frame ("parent":null for one detached since); the
+ * velocities, in the same space, when g asks for them and o moves. */
+static void entry_of(const struct sub_group *g, const struct store_object *o, bool full,
+                     struct msg_frame_entry *e)
+{
+    bool local = g->space == MSG_SPACE_LOCAL;
+    bool news = o->tree != NULL && o->tree->parent_tick > g->last_frame_tick;
+    e->name = o->name;
+    e->name_len = o->name_len;
+    e->q = local ? o->shown : tree_frame_q(o);
+    e->has_p = o->has_p || o->parent != NULL;
+    e->p = local ? o->shown_p : tree_frame_p(o);
+    e->parent = MSG_PARENT_KEEP;
+    if (o->parent != NULL && (local || full || news)) {
+        e->parent = MSG_PARENT_NAME;
+        e->parent_name = o->parent->name;
+        e->parent_len = o->parent->name_len;
+    } else if (o->parent == NULL && news && !full) {
+        e->parent = MSG_PARENT_NONE;
+    }
+    e->omega = local ? o->omega : tree_frame_omega(o);
+    e->vel = local ? o->vel : tree_frame_vel(o);
+    e->has_velocity = g->velocity && moving(e->omega, e->vel);
+}
+
+static bool add_entry(const struct sub_group *g, const struct store_object *o, bool full,
+                      struct msg_frame_writer *w)
+{
+    struct msg_frame_entry e;
+    entry_of(g, o, full, &e);
+    return msg_frame_add(w, &e);
+}
+
 /* Writes every object of g into w: the dense array for a group without a filter, the set bits
  * of a filtered group (no glob is matched here: sub.h keeps the membership). False if the arena
  * filled up. */
@@ -84,8 +124,7 @@ static bool fill_full(const struct state *st, const struct sub_group *g, struct 
     if (g->match_all) {
         uint32_t n = store_count(store);
         for (uint32_t i = 0; i < n; i++) {
-            const struct store_object *o = store_at(store, i);
-            if (!msg_frame_add_object(w, o->name, o->name_len, o->shown)) {
+            if (!add_entry(g, store_at(store, i), true, w)) {
                 return false;
             }
         }
@@ -95,7 +134,7 @@ static bool fill_full(const struct state *st, const struct sub_group *g, struct 
         for (uint64_t bits = g->bits[wi]; bits != 0; bits &= bits - 1) {
             uint32_t slot = wi * 64 + (uint32_t)__builtin_ctzll(bits);
             const struct store_object *o = store_at_slot(store, slot);
-            if (o != NULL && !msg_frame_add_object(w, o->name, o->name_len, o->shown)) {
+            if (o != NULL && !add_entry(g, o, true, w)) {
                 return false;
             }
         }
@@ -115,7 +154,7 @@ static bool fill_frame(const struct state *st, const struct sub_group *g,
     } else {
         for (const struct store_object *o = store_changed_newest(store);
              o != NULL && o->shown_tick > g->last_frame_tick; o = store_changed_older(store, o)) {
-            if (sub_group_has(g, o) && !msg_frame_add_object(w, o->name, o->name_len, o->shown)) {
+            if (sub_group_has(g, o) && !add_entry(g, o, false, w)) {
                 return false;
             }
         }
@@ -234,6 +273,7 @@ void tick_run(struct state *st, struct tick_arena *arena, const struct frame_sin
     st->stats.ticks++;
     smooth_tick(&st->smooth, &st->store, now, dt, st->tick);
     expire_objects(st, now);
+    tree_compose(&st->store, &st->tree_work, st->tick); /* after both: they change local poses */
     expire_subscriptions(st, now);
     sub_classify(&st->subs, &st->store, st->tick,
                  (uint64_t)(SUB_CLASSIFY_STEPS_PER_S / st->cfg.tick_hz));

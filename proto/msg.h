@@ -53,9 +53,10 @@
  * default-size (4096-byte) datagram cannot hold more than 682 ("\"a\":0,"). */
 #define MSG_MEMBERS_MAX 1024
 /* Frame payload: 1200 bytes fits every path's MTU (QUIC's assumption, RFC 9000 14.1). The
- * minimum leaves room for one part header plus one entry with a 64-byte name. */
+ * minimum leaves room for one part header plus the largest entry: a 64-byte name and parent, a
+ * position and both velocities with the widest numbers (msg_frame.c checks it). */
 #define MSG_PAYLOAD_DEFAULT 1200
-#define MSG_PAYLOAD_MIN     512
+#define MSG_PAYLOAD_MIN     1024
 /* Parts of one frame: "part":[i,n] reserves 5 digits for n so it can be patched in place. */
 #define MSG_PARTS_MAX 65535
 /* seq is an unsigned 32-bit serial number (RFC 1982): 0..MSG_SEQ_MAX. */
@@ -68,6 +69,18 @@
 /* The longest subscription a daemon grants (--sub-timeout's ceiling, s); a client renews a
  * longer "expires" from the network as if it were this long. */
 #define MSG_SUB_TIMEOUT_MAX_S 86400
+/* The transform tree: an object has at most this many ancestors (a root has none), so that
+ * composing a world pose is bounded and a chain of parents is never a cycle in disguise. */
+#define MSG_DEPTH_MAX 32
+/* Items of one batch: the array the daemon parses them into holds this many; the request size
+ * limit binds first (a 65,507-byte datagram holds at most 2,426 of the smallest items). */
+#define MSG_BATCH_MAX 4096
+/* The bytes of the smallest batch item with its comma, {"op":"delete","name":"a"}, : a request
+ * of n bytes holds at most n / MSG_BATCH_ITEM_MIN items. */
+#define MSG_BATCH_ITEM_MIN 27
+/* Positions and velocities in frames are written with this many decimals (an error below
+ * 5e-10 m, m/s or rad/s); numbers too large for fixed point keep 17 significant digits. */
+#define MSG_POS_DECIMALS 9
 /* A quaternion whose norm is below this is zero_quaternion; an axis this short with a non-zero
  * angle is bad_orientation (its direction would be noise). */
 #define MSG_ZERO_NORM 1e-9
@@ -116,7 +129,9 @@
     X(DUPLICATE_KEY, "duplicate_key", "an object has the same key twice")                          \
     X(TOO_LARGE, "too_large", "the datagram exceeds the request size limit")                       \
     X(STALE, "stale", "seq is not newer than the last applied one (RFC 1982)")                     \
-    X(UNKNOWN_NAME, "unknown_name", "get or delete of a name that does not exist")                 \
+    X(UNKNOWN_NAME, "unknown_name", "a name (or parent, from, to) that does not exist")            \
+    X(CYCLE, "cycle", "the parent is the object itself or one of its descendants")                 \
+    X(TOO_DEEP, "too_deep", "the object would have more than 32 ancestors")                        \
     X(TOO_MANY_OBJECTS, "too_many_objects", "a set would exceed the daemon's object limit")        \
     X(TOO_MANY_SUBSCRIBERS, "too_many_subscribers", "the subscriber limit is reached")             \
     X(RATE_LIMITED, "rate_limited", "the source exceeds its update rate")                          \
@@ -147,12 +162,14 @@ bool msg_err_from_name(const char *s, size_t len, enum msg_err *out);
  * encoder writes. An op declares its shape in MSG_OPS, so a new op of an existing shape needs no
  * change to either. */
 enum msg_shape {
-    MSG_SHAPE_NONE = 0, /* nothing else: stats, ping, unsubscribe */
-    MSG_SHAPE_NAME,     /* name: get, delete */
-    MSG_SHAPE_SET,      /* name, an orientation, seq, t, ack, teleport, mode */
-    MSG_SHAPE_ROTATE,   /* as SET, plus the space of the delta ("frame") */
-    MSG_SHAPE_LIST,     /* filter, after */
-    MSG_SHAPE_SUBSCRIBE /* filter, hz */
+    MSG_SHAPE_NONE = 0,  /* nothing else: stats, ping, unsubscribe */
+    MSG_SHAPE_NAME,      /* name: get, delete */
+    MSG_SHAPE_SET,       /* name, an orientation, p, parent, seq, t, teleport, mode */
+    MSG_SHAPE_ROTATE,    /* as SET with a delta and dp, plus the space of both ("frame") */
+    MSG_SHAPE_LIST,      /* filter, after */
+    MSG_SHAPE_SUBSCRIBE, /* filter, hz, space, velocity */
+    MSG_SHAPE_LOOKUP,    /* from, to */
+    MSG_SHAPE_BATCH      /* items: set, rotate and delete requests without their envelope */
 };
 
 /* Request ops, X(ENUM, "wire name", SHAPE, may be challenged): the one table of ops (the
@@ -168,7 +185,9 @@ enum msg_shape {
     X(STATS, "stats", NONE, true)                                                                  \
     X(PING, "ping", NONE, false)                                                                   \
     X(SUBSCRIBE, "subscribe", SUBSCRIBE, true)                                                     \
-    X(UNSUBSCRIBE, "unsubscribe", NONE, true)
+    X(UNSUBSCRIBE, "unsubscribe", NONE, true)                                                      \
+    X(LOOKUP, "lookup", LOOKUP, true)                                                              \
+    X(BATCH, "batch", BATCH, false)
 
 enum msg_op {
     MSG_OP_NONE = 0,
@@ -192,7 +211,8 @@ enum msg_shape msg_op_shape(enum msg_op op);
     X(PONG, "pong")                                                                                \
     X(SUBSCRIBED, "subscribed")                                                                    \
     X(CHALLENGE, "challenge")                                                                      \
-    X(STATE, "state")
+    X(STATE, "state")                                                                              \
+    X(TRANSFORM, "transform")
 
 enum msg_reply_op {
     MSG_REPLY_NONE = 0,
@@ -211,15 +231,19 @@ const char *msg_mode_name(enum msg_mode mode);
  * daemon's --mode, the parser and orientctl alike. False (out untouched) for anything else. */
 bool msg_mode_from_name(const char *s, size_t len, enum msg_mode *out);
 
-/* The space a rotate's delta is expressed in (the wire field "frame"). world: target = delta *
- * target; local: target = target * delta (quat_mul order). */
+/* The space a rotate's delta is expressed in (the wire field "frame"): world, the frame the
+ * object's pose is in (its parent's; the world for a root): target = delta * target, p += dp;
+ * local, the object's own axes: target = target * delta, p += rotate(target, dp) (quat_mul
+ * order). Also the space of a subscription's frames (the wire field "space"): world poses, or
+ * local poses with their parents. */
 enum msg_space { MSG_SPACE_WORLD = 0, MSG_SPACE_LOCAL };
 /* "world" or "local". */
 const char *msg_space_name(enum msg_space space);
 /* The space named by len bytes at s; false (out untouched) for anything but world and local. */
 bool msg_space_from_name(const char *s, size_t len, enum msg_space *out);
 
-/* Which ORIENTATION form a request used (informational; q is always filled). */
+/* Which ORIENTATION form a request used (informational; q is always filled: the identity for
+ * NONE, a set or rotate that gives only a position, a translation or a parent). */
 enum msg_orient_form {
     MSG_ORIENT_NONE = 0,
     MSG_ORIENT_Q,       /* "q":[w,x,y,z] */
@@ -247,29 +271,63 @@ struct msg_glob {
 
 /* ---- Requests -------------------------------------------------------------------------- */
 
-/* A parsed request. Fields not used by op are zero, except filters[] past n_filters (not
- * cleared, to keep the per-datagram cost down). Every string is NUL-terminated. */
-struct msg_request {
-    enum msg_op op;
-    struct msg_id id;
+/* What an update does to its object's place in the transform tree (the wire field "parent"). */
+enum msg_parent {
+    MSG_PARENT_KEEP = 0, /* absent: the parent stays (a new object is a root) */
+    MSG_PARENT_NONE,     /* null: detach; the object becomes a root and keeps its world pose */
+    MSG_PARENT_NAME      /* a name: attach under that object, keeping the world pose */
+};
 
-    /* set, rotate, get, delete; also the "after" of list */
+/* One set, rotate or delete: the fields of such a request, or one item of a batch. For get only
+ * name is used. Every string is NUL-terminated. */
+struct msg_update {
+    enum msg_op op;         /* SET, ROTATE or DELETE (GET for a get's name) */
+    enum msg_err err;       /* a batch item that did not parse: its code; MSG_OK otherwise */
+    const char *err_detail; /* ...and its static detail */
     char name[MSG_NAME_MAX + 1];
     size_t name_len;
-
-    /* set, rotate: the orientation (rotate: the delta), already normalized, w-first */
+    /* the orientation (rotate: the delta), normalized, w-first; identity if form is NONE */
     enum msg_orient_form form;
     quat q;
+    bool has_p; /* set: "p", the position in the parent's frame; rotate: "dp", a translation */
+    vec3 p;
+    enum msg_parent parent;
+    char parent_name[MSG_NAME_MAX + 1]; /* MSG_PARENT_NAME */
+    size_t parent_len;
     bool has_seq;
     uint32_t seq;
     bool has_t;
     double t; /* sender's clock, seconds, finite */
-    bool ack;
     bool teleport;
     enum msg_mode mode;
     enum msg_space space; /* rotate only (the wire field "frame") */
+};
 
-    /* list (filter, after) and subscribe (filter, hz, cookie) */
+/* A parsed request. Fields not used by op are zero, except filters[] past n_filters (not
+ * cleared, to keep the per-datagram cost down) and the caller's items array. */
+struct msg_request {
+    enum msg_op op;
+    struct msg_id id;
+    bool ack; /* set, rotate, batch: answer with an ack */
+
+    /* set, rotate, delete: the update; get: u.name */
+    struct msg_update u;
+
+    /* lookup: the pose of `to` in the frame of `from` */
+    char from[MSG_NAME_MAX + 1];
+    size_t from_len;
+    char to[MSG_NAME_MAX + 1];
+    size_t to_len;
+
+    /* batch: the items, parsed into the caller's array, which it sets BEFORE parsing (items,
+     * items_cap; kept by the parser). An item that does not parse has its err set; the batch
+     * is still MSG_OK, so that the valid items apply. Without an array (items_cap 0) a batch
+     * is too_large. */
+    struct msg_update *items;
+    size_t items_cap;
+    size_t n_items;
+
+    /* list (filter, after) and subscribe (filter, hz, space, velocity, cookie) */
     size_t n_filters; /* 0: everything */
     struct msg_glob filters[MSG_FILTER_MAX];
     bool has_after;
@@ -277,6 +335,8 @@ struct msg_request {
     size_t after_len;
     bool has_hz;
     double hz;                           /* in [MSG_HZ_MIN, MSG_HZ_MAX] */
+    enum msg_space sub_space;            /* the wire field "space" */
+    bool velocity;                       /* frames carry omega and vel */
     char cookie[MSG_COOKIE_HEX_MAX + 1]; /* lower- or upper-case hex digits, as sent */
     size_t cookie_len;                   /* 0: no cookie */
 
@@ -296,8 +356,9 @@ enum msg_err msg_parse_request(const char *buf, size_t len, size_t max_len, stru
                                const char **detail);
 
 /* Encodes a request (the client's side): op, id, and the fields that op uses; a set/rotate
- * carries its orientation as "q":[w,x,y,z]. mode DEFAULT, space WORLD, n_filters 0 and absent
- * flags are left out. Returns the bytes written, or 0 if it does not fit. */
+ * carries its orientation as "q":[w,x,y,z] unless its form is NONE, a batch its items[0..n_items)
+ * (each item's op and fields, no envelope). mode DEFAULT, space WORLD, parent KEEP, n_filters 0
+ * and absent flags are left out. Returns the bytes written, or 0 if it does not fit. */
 size_t msg_encode_request(char *buf, size_t cap, const struct msg_request *req);
 
 /* Grows the JSON object of n bytes in buf (it may end in whitespace) to at least min bytes with
@@ -317,22 +378,45 @@ bool msg_op_may_be_challenged(enum msg_op op);
 /* {"op":"ack","id":..,"seq":..}; seq only when has_seq. */
 size_t msg_encode_ack(char *buf, size_t cap, const struct msg_id *id, bool has_seq, uint32_t seq);
 
+/* A batch item that was not applied: its index in "items" and why. */
+struct msg_batch_failure {
+    uint32_t index;
+    enum msg_err code;
+};
+/* The ack of a batch: {"op":"ack","applied":A,"failures":N,"failed":[[i,"code"],..],"id":..},
+ * "failed" listing the first of the n failures (in item order) that fit cap, "failures"
+ * counting them all; so the reply never exceeds cap, however many failed. 0 if not even the
+ * reply without failures fits. */
+size_t msg_encode_batch_ack(char *buf, size_t cap, const struct msg_id *id, uint32_t applied,
+                            const struct msg_batch_failure *failed, size_t n);
+
 /* {"op":"error","code":"..","detail":"..","id":..}; detail may be NULL (then left out); it is
  * JSON-escaped. */
 size_t msg_encode_error(char *buf, size_t cap, enum msg_err code, const char *detail,
                         const struct msg_id *id);
 
-/* The get reply. name must be a valid name (it is copied unescaped). */
+/* The get reply. Names must be valid names (they are copied unescaped). Local poses are in the
+ * parent's frame (the world for a root); velocities are world velocities. */
 struct msg_object_info {
     const char *name;
     size_t name_len;
-    quat q;           /* broadcast (smoothed) orientation */
-    quat target;      /* target orientation */
-    double age;       /* seconds since the last update */
-    uint64_t updates; /* updates applied */
+    quat q;        /* broadcast (smoothed) local orientation */
+    vec3 p;        /* broadcast local position */
+    quat target;   /* target local orientation */
+    vec3 target_p; /* target local position */
+    quat world_q;  /* broadcast world pose */
+    vec3 world_p;
+    const char *parent; /* NULL for a root */
+    size_t parent_len;
+    uint32_t children; /* objects whose parent this is */
+    vec3 omega, vel;   /* world angular (rad/s) and linear (m/s) velocity; 0 when settled */
+    double age;        /* seconds since the last update */
+    uint64_t updates;  /* updates applied */
     enum msg_mode mode;
 };
-/* {"op":"object","name":N,"q":[..],"target":[..],"age":s,"updates":n,"mode":"..","id":..} */
+/* {"op":"object","name":N,"q":[..],"p":[..],"target":[..],"target_p":[..],"world_q":[..],
+ *  "world_p":[..],"parent":P|null,"children":c,"omega":[..],"vel":[..],"age":s,"updates":n,
+ *  "mode":"..","id":..} */
 size_t msg_encode_object(char *buf, size_t cap, const struct msg_object_info *obj,
                          const struct msg_id *id);
 
@@ -386,13 +470,45 @@ size_t msg_encode_subscribed(char *buf, size_t cap, double expires, double hz, u
 size_t msg_encode_challenge(char *buf, size_t cap, const char *cookie, size_t cookie_len,
                             const struct msg_id *id);
 
+/* The lookup reply: the pose of `to` in the frame of `from` at the daemon's time t (the
+ * broadcast poses of its last tick). */
+struct msg_transform_info {
+    const char *from, *to; /* valid names */
+    size_t from_len, to_len;
+    quat q;
+    vec3 p;
+    double t;
+};
+/* {"op":"transform","from":F,"to":T,"q":[..],"p":[..],"t":t,"id":..} */
+size_t msg_encode_transform(char *buf, size_t cap, const struct msg_transform_info *tf,
+                            const struct msg_id *id);
+
 /* ---- State frames (hot path) ----------------------------------------------------------- */
 /* A frame is split into parts, each a complete JSON object of at most `payload` bytes:
- *   {"op":"state","tick":K,"t":T,"full":B,"part":[i,n],"objects":[{"name":N,"q":[w,x,y,z]},..],
- *    "removed":[N,..]}
+ *   {"op":"state","tick":K,"t":T,"full":B,"part":[i,n],"objects":[ENTRY,..],"removed":[N,..]}
+ *   ENTRY = {"name":N,"q":[w,x,y,z]} with, when present, "p":[x,y,z], "parent":P or null,
+ *           "omega":[x,y,z] and "vel":[x,y,z], in that order
  * Part i is written at arena + i * payload, its length in part_len[i]. Add every object first,
- * then every removed name. Quaternion components are written with 10 decimals (error < 1e-10).
- * No allocation, no printf: one frame is encoded per tick per subscriber group. */
+ * then every removed name. Quaternion components are written with 10 decimals (error < 1e-10),
+ * positions and velocities with MSG_POS_DECIMALS. No allocation, no printf: one frame is encoded
+ * per tick per subscriber group. */
+
+/* One object of a frame: what it carries beyond name and q is the caller's choice (the daemon:
+ * p for objects with a position or a parent, parent as the subscription's space asks, the
+ * velocities when asked for and moving). */
+struct msg_frame_entry {
+    const char *name; /* valid name, copied unescaped */
+    size_t name_len;
+    quat q; /* written as given, w-first */
+    bool has_p;
+    vec3 p;
+    enum msg_parent parent; /* KEEP: no "parent" member; NONE: "parent":null; NAME */
+    const char *parent_name;
+    size_t parent_len;
+    bool has_velocity;
+    vec3 omega, vel;
+};
+
 struct msg_frame_writer {
     char *arena;
     size_t payload;
@@ -414,8 +530,10 @@ struct msg_frame_writer {
  * 1..MSG_PARTS_MAX. t is the daemon's clock in seconds. */
 void msg_frame_begin(struct msg_frame_writer *w, char *arena, size_t payload, size_t max_parts,
                      size_t *part_len, uint64_t tick, double t, bool full);
-/* Adds one object (name valid, copied unescaped; q is written as given, w-first). False when
- * the arena is full (max_parts used); the frame so far stays valid. */
+/* Adds one object. False when the arena is full (max_parts used), or an entry is invalid (a
+ * name of 0 or more than MSG_NAME_MAX bytes); the frame so far stays valid. */
+bool msg_frame_add(struct msg_frame_writer *w, const struct msg_frame_entry *e);
+/* msg_frame_add of {"name":N,"q":[..]} alone. */
 bool msg_frame_add_object(struct msg_frame_writer *w, const char *name, size_t len, quat q);
 /* Adds one removed name, after all objects. False when the arena is full. */
 bool msg_frame_add_removed(struct msg_frame_writer *w, const char *name, size_t len);
@@ -435,11 +553,23 @@ struct msg_reply {
     char detail[MSG_DETAIL_MAX + 1]; /* error (truncated if longer) */
     char name[MSG_NAME_MAX + 1];     /* object */
     size_t name_len;
-    quat q, target; /* object; not normalized */
+    quat q, target;   /* object, transform; not normalized */
+    vec3 p, target_p; /* object, transform */
+    quat world_q;     /* object */
+    vec3 world_p;
+    bool has_parent;
+    char parent[MSG_NAME_MAX + 1]; /* object; empty for a root */
+    size_t parent_len;
+    uint32_t children;
+    vec3 omega, vel;
     double age;
     uint64_t updates;
     enum msg_mode mode;
-    double t; /* pong, state */
+    char from[MSG_NAME_MAX + 1], to[MSG_NAME_MAX + 1]; /* transform */
+    bool has_applied;                                  /* the ack of a batch */
+    uint32_t applied, failures; /* ...its items applied, and failed (all, listed or not) */
+    size_t n_failed;            /* ...failures listed in "failed" */
+    double t;                   /* pong, state, transform */
     double expires, hz;
     uint32_t every;                      /* subscribed */
     char cookie[MSG_COOKIE_HEX_MAX + 1]; /* challenge */
@@ -457,9 +587,10 @@ struct msg_reply {
 /* Callbacks for the arrays of a reply (each may be NULL). Strings are valid during the call. */
 struct msg_reply_handlers {
     void *ctx;
-    void (*name)(void *ctx, const char *name, size_t len);           /* names reply */
-    void (*object)(void *ctx, const char *name, size_t len, quat q); /* state frame */
-    void (*removed)(void *ctx, const char *name, size_t len);        /* state frame */
+    void (*name)(void *ctx, const char *name, size_t len);         /* names reply */
+    void (*object)(void *ctx, const struct msg_frame_entry *e);    /* state frame */
+    void (*removed)(void *ctx, const char *name, size_t len);      /* state frame */
+    void (*failure)(void *ctx, uint32_t index, enum msg_err code); /* batch ack */
     /* stats reply; nested objects give keys joined with '.', e.g. "rejected.bad_json" */
     void (*stat)(void *ctx, const char *key, double value);
 };

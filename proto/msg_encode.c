@@ -23,6 +23,57 @@ static void put_quat(struct jw *w, quat q)
     jw_quat4(w, q.w, q.x, q.y, q.z);
 }
 
+/* [x,y,z], each number exact (17 significant digits where needed): not for the frame path. */
+static void put_vec3(struct jw *w, vec3 v)
+{
+    jw_raw(w, "[", 1);
+    jw_double(w, v.x);
+    jw_raw(w, ",", 1);
+    jw_double(w, v.y);
+    jw_raw(w, ",", 1);
+    jw_double(w, v.z);
+    jw_raw(w, "]", 1);
+}
+
+static void put_name(struct jw *w, const char *key, const char *name, size_t len)
+{
+    jw_lit(w, key);
+    jw_raw(w, "\"", 1);
+    jw_raw(w, name, len);
+    jw_raw(w, "\"", 1);
+}
+
+size_t msg_encode_batch_ack(char *buf, size_t cap, const struct msg_id *id, uint32_t applied,
+                            const struct msg_batch_failure *failed, size_t n)
+{
+    struct jw w;
+    jw_init(&w, buf, cap);
+    jw_lit(&w, "{\"op\":\"ack\",\"applied\":");
+    jw_u64(&w, applied);
+    jw_lit(&w, ",\"failures\":");
+    jw_u64(&w, n);
+    put_id(&w, id);
+    jw_lit(&w, ",\"failed\":[");
+    for (size_t i = 0; i < n && w.ok; i++) {
+        /* one failure, kept only if it leaves room for the closing "]}" */
+        size_t before = w.len;
+        if (i > 0)
+            jw_raw(&w, ",", 1);
+        jw_raw(&w, "[", 1);
+        jw_u64(&w, failed[i].index);
+        jw_lit(&w, ",\"");
+        jw_lit(&w, msg_err_name(failed[i].code));
+        jw_lit(&w, "\"]");
+        if (!w.ok || w.len + 2 > cap) {
+            w.ok = before + 2 <= cap;
+            w.len = before;
+            break;
+        }
+    }
+    jw_raw(&w, "]}", 2);
+    return jw_done(&w);
+}
+
 size_t msg_encode_ack(char *buf, size_t cap, const struct msg_id *id, bool has_seq, uint32_t seq)
 {
     struct jw w;
@@ -63,8 +114,26 @@ size_t msg_encode_object(char *buf, size_t cap, const struct msg_object_info *ob
     jw_raw(&w, obj->name, obj->name_len);
     jw_lit(&w, "\",\"q\":");
     put_quat(&w, obj->q);
+    jw_lit(&w, ",\"p\":");
+    put_vec3(&w, obj->p);
     jw_lit(&w, ",\"target\":");
     put_quat(&w, obj->target);
+    jw_lit(&w, ",\"target_p\":");
+    put_vec3(&w, obj->target_p);
+    jw_lit(&w, ",\"world_q\":");
+    put_quat(&w, obj->world_q);
+    jw_lit(&w, ",\"world_p\":");
+    put_vec3(&w, obj->world_p);
+    if (obj->parent != NULL)
+        put_name(&w, ",\"parent\":", obj->parent, obj->parent_len);
+    else
+        jw_lit(&w, ",\"parent\":null");
+    jw_lit(&w, ",\"children\":");
+    jw_u64(&w, obj->children);
+    jw_lit(&w, ",\"omega\":");
+    put_vec3(&w, obj->omega);
+    jw_lit(&w, ",\"vel\":");
+    put_vec3(&w, obj->vel);
     jw_lit(&w, ",\"age\":");
     jw_fixed(&w, obj->age, 6);
     jw_lit(&w, ",\"updates\":");
@@ -227,6 +296,25 @@ size_t msg_encode_challenge(char *buf, size_t cap, const char *cookie, size_t co
     return jw_done(&w);
 }
 
+size_t msg_encode_transform(char *buf, size_t cap, const struct msg_transform_info *tf,
+                            const struct msg_id *id)
+{
+    struct jw w;
+    jw_init(&w, buf, cap);
+    jw_lit(&w, "{\"op\":\"transform\"");
+    put_name(&w, ",\"from\":", tf->from, tf->from_len);
+    put_name(&w, ",\"to\":", tf->to, tf->to_len);
+    jw_lit(&w, ",\"q\":");
+    put_quat(&w, tf->q);
+    jw_lit(&w, ",\"p\":");
+    put_vec3(&w, tf->p);
+    jw_lit(&w, ",\"t\":");
+    jw_fixed(&w, tf->t, 9);
+    put_id(&w, id);
+    jw_raw(&w, "}", 1);
+    return jw_done(&w);
+}
+
 /* ---- requests (client side) ------------------------------------------------------------- */
 
 static void put_filter(struct jw *w, const struct msg_request *req)
@@ -242,27 +330,60 @@ static void put_filter(struct jw *w, const struct msg_request *req)
     jw_raw(w, "]", 1);
 }
 
-static void put_update(struct jw *w, const struct msg_request *req)
+/* An update's fields after its op: name, orientation, p or dp, parent, seq, t, teleport, mode,
+ * frame. */
+static void put_update(struct jw *w, const struct msg_update *u)
 {
-    jw_lit(w, ",\"q\":");
-    put_quat(w, req->q);
-    if (req->has_seq) {
+    bool rotate = msg_op_shape(u->op) == MSG_SHAPE_ROTATE;
+    jw_lit(w, ",\"name\":");
+    jw_str(w, u->name, u->name_len);
+    if (u->op == MSG_OP_DELETE || u->op == MSG_OP_GET)
+        return;
+    if (u->form != MSG_ORIENT_NONE) {
+        jw_lit(w, ",\"q\":");
+        put_quat(w, u->q);
+    }
+    if (u->has_p) {
+        jw_lit(w, rotate ? ",\"dp\":" : ",\"p\":");
+        put_vec3(w, u->p);
+    }
+    if (u->parent == MSG_PARENT_NONE)
+        jw_lit(w, ",\"parent\":null");
+    else if (u->parent == MSG_PARENT_NAME)
+        put_name(w, ",\"parent\":", u->parent_name, u->parent_len);
+    if (u->has_seq) {
         jw_lit(w, ",\"seq\":");
-        jw_u64(w, req->seq);
+        jw_u64(w, u->seq);
     }
-    if (req->has_t) {
+    if (u->has_t) {
         jw_lit(w, ",\"t\":");
-        jw_double(w, req->t);
+        jw_double(w, u->t);
     }
-    if (req->ack)
-        jw_lit(w, ",\"ack\":true");
-    if (req->teleport)
+    if (u->teleport)
         jw_lit(w, ",\"teleport\":true");
-    if (req->mode != MSG_MODE_DEFAULT) {
+    if (u->mode != MSG_MODE_DEFAULT) {
         jw_lit(w, ",\"mode\":\"");
-        jw_lit(w, msg_mode_name(req->mode));
+        jw_lit(w, msg_mode_name(u->mode));
         jw_raw(w, "\"", 1);
     }
+    if (rotate && u->space == MSG_SPACE_LOCAL)
+        jw_lit(w, ",\"frame\":\"local\"");
+}
+
+static void put_items(struct jw *w, const struct msg_request *req)
+{
+    jw_lit(w, ",\"items\":[");
+    for (size_t i = 0; i < req->n_items; i++) {
+        const struct msg_update *u = &req->items[i];
+        if (i > 0)
+            jw_raw(w, ",", 1);
+        jw_lit(w, "{\"op\":\"");
+        jw_lit(w, msg_op_name(u->op));
+        jw_raw(w, "\"", 1);
+        put_update(w, u);
+        jw_raw(w, "}", 1);
+    }
+    jw_raw(w, "]", 1);
 }
 
 size_t msg_encode_request(char *buf, size_t cap, const struct msg_request *req)
@@ -279,14 +400,12 @@ size_t msg_encode_request(char *buf, size_t cap, const struct msg_request *req)
     switch (shape) {
     case MSG_SHAPE_NAME:
     case MSG_SHAPE_SET:
-    case MSG_SHAPE_ROTATE:
-        jw_lit(&w, ",\"name\":");
-        jw_str(&w, req->name, req->name_len);
-        if (shape != MSG_SHAPE_NAME)
-            put_update(&w, req);
-        if (shape == MSG_SHAPE_ROTATE && req->space == MSG_SPACE_LOCAL)
-            jw_lit(&w, ",\"frame\":\"local\"");
+    case MSG_SHAPE_ROTATE: {
+        struct msg_update u = req->u;
+        u.op = req->op; /* put_update writes by the request's op */
+        put_update(&w, &u);
         break;
+    }
     case MSG_SHAPE_LIST:
         put_filter(&w, req);
         if (req->has_after) {
@@ -300,10 +419,26 @@ size_t msg_encode_request(char *buf, size_t cap, const struct msg_request *req)
             jw_lit(&w, ",\"hz\":");
             jw_double(&w, req->hz);
         }
+        if (req->sub_space == MSG_SPACE_LOCAL)
+            jw_lit(&w, ",\"space\":\"local\"");
+        if (req->velocity)
+            jw_lit(&w, ",\"velocity\":true");
+        break;
+    case MSG_SHAPE_LOOKUP:
+        jw_lit(&w, ",\"from\":");
+        jw_str(&w, req->from, req->from_len);
+        jw_lit(&w, ",\"to\":");
+        jw_str(&w, req->to, req->to_len);
+        break;
+    case MSG_SHAPE_BATCH:
+        put_items(&w, req);
         break;
     case MSG_SHAPE_NONE:
         break;
     }
+    if (req->ack &&
+        (shape == MSG_SHAPE_SET || shape == MSG_SHAPE_ROTATE || shape == MSG_SHAPE_BATCH))
+        jw_lit(&w, ",\"ack\":true");
     if (req->cookie_len > 0) {
         jw_lit(&w, ",\"cookie\":");
         jw_str(&w, req->cookie, req->cookie_len);

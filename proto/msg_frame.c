@@ -17,9 +17,20 @@ static const char objects_open[] = "],\"objects\":[";
 static const char tail_objects[] = "],\"removed\":[]}"; /* closing a part inside objects */
 static const char tail_removed[] = "]}";                /* closing a part inside removed */
 static const char removed_open[] = "],\"removed\":[";
-/* An object entry: {"name":"N","q":[w,x,y,z]}, with the widest numbers numfmt writes. */
-#define ENTRY_FIXED    (sizeof "{\"name\":\"\",\"q\":[,,,]}" - 1)
-#define ENTRY_MAX(len) ((len) + ENTRY_FIXED + 4 * NUMFMT_MAX)
+/* An object entry: {"name":"N","q":[w,x,y,z],"p":[x,y,z],"parent":"P","omega":[x,y,z],
+ * "vel":[x,y,z]}, with the widest numbers numfmt writes and the longest parent. */
+#define ENTRY_FIXED                                                                                \
+    (sizeof "{\"name\":\"\",\"q\":[,,,],\"p\":[,,],\"parent\":\"\",\"omega\":[,,],\"vel\":[,,]}" - \
+     1)
+#define ENTRY_MAX(len) ((len) + ENTRY_FIXED + MSG_NAME_MAX + 13 * NUMFMT_MAX)
+
+/* The longest part header: {"op":"state","tick":<u64>,"t":<number>,"full":false,"part":[<i>,
+ * <n reserved>],"objects":[ ; and the longest closing. */
+#define HEAD_MAX                                                                                   \
+    (sizeof "{\"op\":\"state\",\"tick\":,\"t\":,\"full\":false,\"part\":[," - 1 + 2 * NUMFMT_MAX + \
+     NUMFMT_MAX + PART_N_WIDTH + sizeof objects_open - 1)
+_Static_assert(HEAD_MAX + ENTRY_MAX(MSG_NAME_MAX) + sizeof tail_objects - 1 <= MSG_PAYLOAD_MIN,
+               "the largest entry fits an empty part of the smallest payload");
 
 static size_t tail_len(const struct msg_frame_writer *w)
 {
@@ -94,24 +105,52 @@ void msg_frame_begin(struct msg_frame_writer *w, char *arena, size_t payload, si
         w->ok = start_part(w);
 }
 
-/* Writes one object entry at dst; returns its length (at most ENTRY_MAX(len)). */
-static size_t write_entry(char *dst, const char *name, size_t len, quat q)
+static char *put_lit(char *p, const char *s, size_t n)
 {
-    char *p = dst;
-    memcpy(p, "{\"name\":\"", 9);
-    p += 9;
-    memcpy(p, name, len);
-    p += len;
-    memcpy(p, "\",\"q\":[", 7);
-    p += 7;
-    p += numfmt_unit(p, q.w);
+    memcpy(p, s, n);
+    return p + n;
+}
+
+/* [x,y,z] in fixed point with MSG_POS_DECIMALS. */
+static char *put_vec3(char *p, vec3 v)
+{
+    *p++ = '[';
+    p += numfmt_fixed(p, v.x, MSG_POS_DECIMALS);
     *p++ = ',';
-    p += numfmt_unit(p, q.x);
+    p += numfmt_fixed(p, v.y, MSG_POS_DECIMALS);
     *p++ = ',';
-    p += numfmt_unit(p, q.y);
-    *p++ = ',';
-    p += numfmt_unit(p, q.z);
+    p += numfmt_fixed(p, v.z, MSG_POS_DECIMALS);
     *p++ = ']';
+    return p;
+}
+
+/* Writes one object entry at dst; returns its length (at most ENTRY_MAX(e->name_len)). */
+static size_t write_entry(char *dst, const struct msg_frame_entry *e)
+{
+    char *p = put_lit(dst, "{\"name\":\"", 9);
+    p = put_lit(p, e->name, e->name_len);
+    p = put_lit(p, "\",\"q\":[", 7);
+    p += numfmt_unit(p, e->q.w);
+    *p++ = ',';
+    p += numfmt_unit(p, e->q.x);
+    *p++ = ',';
+    p += numfmt_unit(p, e->q.y);
+    *p++ = ',';
+    p += numfmt_unit(p, e->q.z);
+    *p++ = ']';
+    if (e->has_p)
+        p = put_vec3(put_lit(p, ",\"p\":", 5), e->p);
+    if (e->parent == MSG_PARENT_NONE) {
+        p = put_lit(p, ",\"parent\":null", 14);
+    } else if (e->parent == MSG_PARENT_NAME) {
+        p = put_lit(p, ",\"parent\":\"", 11);
+        p = put_lit(p, e->parent_name, e->parent_len);
+        *p++ = '"';
+    }
+    if (e->has_velocity) {
+        p = put_vec3(put_lit(p, ",\"omega\":", 9), e->omega);
+        p = put_vec3(put_lit(p, ",\"vel\":", 7), e->vel);
+    }
     *p++ = '}';
     return (size_t)(p - dst);
 }
@@ -134,14 +173,21 @@ static bool room(struct msg_frame_writer *w, size_t need)
 
 bool msg_frame_add_object(struct msg_frame_writer *w, const char *name, size_t len, quat q)
 {
-    if (!w->ok || w->in_removed || len > MSG_NAME_MAX)
+    struct msg_frame_entry e = {.name = name, .name_len = len, .q = q};
+    return msg_frame_add(w, &e);
+}
+
+bool msg_frame_add(struct msg_frame_writer *w, const struct msg_frame_entry *e)
+{
+    if (!w->ok || w->in_removed || e->name_len == 0 || e->name_len > MSG_NAME_MAX ||
+        (e->parent == MSG_PARENT_NAME && (e->parent_len == 0 || e->parent_len > MSG_NAME_MAX)))
         return false;
     char tmp[ENTRY_MAX(MSG_NAME_MAX)];
-    size_t need = ENTRY_MAX(len);
+    size_t need = ENTRY_MAX(e->name_len);
     char *p = part_base(w, w->nparts - 1) + w->len + (w->count > 0);
     bool direct = w->len + (w->count > 0) + need + tail_len(w) <= w->payload;
     /* near the end of a part the exact length decides, so write it aside first */
-    size_t n = write_entry(direct ? p : tmp, name, len, q);
+    size_t n = write_entry(direct ? p : tmp, e);
     if (!direct) {
         if (!room(w, n))
             return false;

@@ -45,22 +45,49 @@ enum field {
     F_KEY,
     F_CTR,
     F_TAG,
+    F_P,
+    F_DP,
+    F_PARENT,
+    F_FROM,
+    F_TO,
+    F_ITEMS,
+    F_SPACE,
+    F_VELOCITY,
     F_COUNT
 };
 
 static const char *const field_keys[F_COUNT] = {
-    [F_OP] = "op",         [F_ID] = "id",
-    [F_NAME] = "name",     [F_Q] = "q",
-    [F_AXIS] = "axis",     [F_ANGLE] = "angle",
-    [F_ROTVEC] = "rotvec", [F_EULER] = "euler",
-    [F_ORDER] = "order",   [F_DEG] = "deg",
-    [F_SEQ] = "seq",       [F_T] = "t",
-    [F_ACK] = "ack",       [F_TELEPORT] = "teleport",
-    [F_MODE] = "mode",     [F_FRAME] = "frame",
-    [F_FILTER] = "filter", [F_AFTER] = "after",
-    [F_HZ] = "hz",         [F_COOKIE] = "cookie",
-    [F_KEY] = "key",       [F_CTR] = "ctr",
+    [F_OP] = "op",
+    [F_ID] = "id",
+    [F_NAME] = "name",
+    [F_Q] = "q",
+    [F_AXIS] = "axis",
+    [F_ANGLE] = "angle",
+    [F_ROTVEC] = "rotvec",
+    [F_EULER] = "euler",
+    [F_ORDER] = "order",
+    [F_DEG] = "deg",
+    [F_SEQ] = "seq",
+    [F_T] = "t",
+    [F_ACK] = "ack",
+    [F_TELEPORT] = "teleport",
+    [F_MODE] = "mode",
+    [F_FRAME] = "frame",
+    [F_FILTER] = "filter",
+    [F_AFTER] = "after",
+    [F_HZ] = "hz",
+    [F_COOKIE] = "cookie",
+    [F_KEY] = "key",
+    [F_CTR] = "ctr",
     [F_TAG] = "tag",
+    [F_P] = "p",
+    [F_DP] = "dp",
+    [F_PARENT] = "parent",
+    [F_FROM] = "from",
+    [F_TO] = "to",
+    [F_ITEMS] = "items",
+    [F_SPACE] = "space",
+    [F_VELOCITY] = "velocity",
 };
 
 struct parse {
@@ -220,20 +247,21 @@ static enum msg_err get_bool(struct parse *p, const cJSON *v, bool *out, const c
     return MSG_OK;
 }
 
-/* n finite numbers from an array of exactly n. */
-static enum msg_err get_vector(struct parse *p, const cJSON *v, double *out, int n,
-                               const char *type, const char *arity)
+/* n finite numbers from an array of exactly n; another count is the error `arity_code` (an
+ * orientation's is bad_orientation, a position's bad_value). */
+static enum msg_err get_numbers(struct parse *p, const cJSON *v, double *out, int n,
+                                const char *type, enum msg_err arity_code, const char *arity)
 {
     if (!cJSON_IsArray(v))
         return fail(p, MSG_ERR_BAD_TYPE, type);
     int i = 0;
     for (const cJSON *c = v->child; c; c = c->next) {
         if (i == n)
-            return fail(p, MSG_ERR_BAD_ORIENTATION, arity);
+            return fail(p, arity_code, arity);
         i++;
     }
     if (i != n)
-        return fail(p, MSG_ERR_BAD_ORIENTATION, arity);
+        return fail(p, arity_code, arity);
     i = 0;
     for (const cJSON *c = v->child; c; c = c->next) {
         enum msg_err e = get_number(p, c, &out[i++], type);
@@ -241,6 +269,23 @@ static enum msg_err get_vector(struct parse *p, const cJSON *v, double *out, int
             return e;
     }
     return MSG_OK;
+}
+
+static enum msg_err get_vector(struct parse *p, const cJSON *v, double *out, int n,
+                               const char *type, const char *arity)
+{
+    return get_numbers(p, v, out, n, type, MSG_ERR_BAD_ORIENTATION, arity);
+}
+
+/* A position or translation: 3 finite numbers. */
+static enum msg_err get_vec3(struct parse *p, const cJSON *v, vec3 *out, const char *type,
+                             const char *arity)
+{
+    double c[3];
+    enum msg_err e = get_numbers(p, v, c, 3, type, MSG_ERR_BAD_VALUE, arity);
+    if (e == MSG_OK)
+        *out = (vec3){c[0], c[1], c[2]};
+    return e;
 }
 
 static enum msg_err parse_id(struct parse *p, const cJSON *v, struct msg_id *id)
@@ -298,7 +343,7 @@ static enum msg_err get_name(struct parse *p, const cJSON *v, char *dst, size_t 
 
 /* ---- Orientation ------------------------------------------------------------------------ */
 
-static enum msg_err finish_quat(struct parse *p, quat q, struct msg_request *out)
+static enum msg_err finish_quat(struct parse *p, quat q, struct msg_update *out)
 {
     if (!quat_is_finite(q))
         return fail(p, MSG_ERR_NON_FINITE, "the orientation is not finite");
@@ -331,14 +376,20 @@ static enum msg_err parse_q_named(struct parse *p, const cJSON *v, quat *q)
     return MSG_OK;
 }
 
-static enum msg_err parse_orientation(struct parse *p, struct msg_request *out)
+/* The orientation, if any: none leaves out->form NONE and q the identity; `required` says the
+ * update has nothing else (no position, translation or parent) and so needs one. */
+static enum msg_err parse_orientation(struct parse *p, struct msg_update *out, bool required)
 {
     const cJSON *const *f = p->f;
     int forms = (f[F_Q] != NULL) + (f[F_AXIS] || f[F_ANGLE]) + (f[F_ROTVEC] != NULL) +
                 (f[F_EULER] || f[F_ORDER]);
+    out->q = quat_identity();
+    if (forms == 0 && !required)
+        return MSG_OK;
     if (forms == 0)
         return fail(p, MSG_ERR_MISSING_FIELD,
-                    "an orientation is required: q, axis+angle, rotvec or euler+order");
+                    "an orientation is required (q, axis+angle, rotvec or euler+order), or p, dp "
+                    "or parent");
     if (forms > 1)
         return fail(p, MSG_ERR_BAD_ORIENTATION,
                     "exactly one of q, axis+angle, rotvec, euler+order is allowed");
@@ -449,13 +500,43 @@ static enum msg_err parse_mode(struct parse *p, const cJSON *v, enum msg_mode *m
     return MSG_OK;
 }
 
-static enum msg_err parse_update(struct parse *p, struct msg_request *out)
+static const char name_rule[] = "name must be 1 to " MSG_STR(MSG_NAME_MAX) " of [A-Za-z0-9_.:/-]";
+
+/* "parent": absent (keep), null (detach) or a valid name. */
+static enum msg_err parse_parent(struct parse *p, const cJSON *v, struct msg_update *out)
+{
+    if (v == NULL)
+        return MSG_OK;
+    if (cJSON_IsNull(v)) {
+        out->parent = MSG_PARENT_NONE;
+        return MSG_OK;
+    }
+    out->parent = MSG_PARENT_NAME;
+    return get_name(p, v, out->parent_name, &out->parent_len, "", "parent must be a name or null",
+                    "parent must be 1 to " MSG_STR(MSG_NAME_MAX) " of [A-Za-z0-9_.:/-]");
+}
+
+/* set and rotate: name, then the orientation (optional when a position, translation or parent
+ * is given), p (set) or dp (rotate), parent, seq, t, teleport, mode and, for rotate, frame. */
+static enum msg_err parse_update(struct parse *p, enum msg_op op, struct msg_update *out)
 {
     const cJSON *const *f = p->f;
+    bool rotate = msg_op_shape(op) == MSG_SHAPE_ROTATE;
+    const cJSON *pos = rotate ? f[F_DP] : f[F_P];
+    out->op = op;
     enum msg_err e = get_name(p, f[F_NAME], out->name, &out->name_len, "name is required",
-                              "name must be a string",
-                              "name must be 1 to " MSG_STR(MSG_NAME_MAX) " of [A-Za-z0-9_.:/-]");
-    if (e || (e = parse_orientation(p, out)))
+                              "name must be a string", name_rule);
+    if (e || (e = parse_orientation(p, out, pos == NULL && f[F_PARENT] == NULL)))
+        return e;
+    if (pos != NULL) {
+        if ((e = rotate ? get_vec3(p, pos, &out->p, "dp must be an array of 3 numbers",
+                                   "dp needs 3 numbers")
+                        : get_vec3(p, pos, &out->p, "p must be an array of 3 numbers",
+                                   "p needs 3 numbers")))
+            return e;
+        out->has_p = true;
+    }
+    if ((e = parse_parent(p, f[F_PARENT], out)))
         return e;
     if (f[F_SEQ]) {
         double s;
@@ -471,11 +552,10 @@ static enum msg_err parse_update(struct parse *p, struct msg_request *out)
             return e;
         out->has_t = true;
     }
-    if ((e = get_bool(p, f[F_ACK], &out->ack, "ack must be true or false")) ||
-        (e = get_bool(p, f[F_TELEPORT], &out->teleport, "teleport must be true or false")) ||
+    if ((e = get_bool(p, f[F_TELEPORT], &out->teleport, "teleport must be true or false")) ||
         (e = parse_mode(p, f[F_MODE], &out->mode)))
         return e;
-    if (msg_op_shape(out->op) == MSG_SHAPE_ROTATE && f[F_FRAME]) {
+    if (rotate && f[F_FRAME]) {
         const cJSON *v = f[F_FRAME];
         if (!cJSON_IsString(v))
             return fail(p, MSG_ERR_BAD_TYPE, "frame must be a string");
@@ -558,8 +638,16 @@ static enum msg_err parse_list(struct parse *p, struct msg_request *out)
 static enum msg_err parse_subscribe(struct parse *p, struct msg_request *out)
 {
     enum msg_err e = parse_filter(p, p->f[F_FILTER], out);
-    if (e || p->f[F_HZ] == NULL)
+    if (e || (e = get_bool(p, p->f[F_VELOCITY], &out->velocity, "velocity must be true or false")))
         return e;
+    const cJSON *sp = p->f[F_SPACE];
+    if (sp != NULL && !cJSON_IsString(sp))
+        return fail(p, MSG_ERR_BAD_TYPE, "space must be a string");
+    if (sp != NULL &&
+        !msg_space_from_name(sp->valuestring, strlen(sp->valuestring), &out->sub_space))
+        return fail(p, MSG_ERR_BAD_VALUE, "space must be world or local");
+    if (p->f[F_HZ] == NULL)
+        return MSG_OK;
     if ((e = get_number(p, p->f[F_HZ], &out->hz, "hz must be a number")))
         return e;
     if (!(out->hz >= MSG_HZ_MIN && out->hz <= MSG_HZ_MAX))
@@ -602,23 +690,117 @@ static enum msg_err parse_auth(struct parse *p, struct msg_request *out)
     return MSG_OK;
 }
 
+/* lookup: the two frames, both required. */
+static enum msg_err parse_lookup(struct parse *p, struct msg_request *out)
+{
+    enum msg_err e = get_name(p, p->f[F_FROM], out->from, &out->from_len, "from is required",
+                              "from must be a string", "from must be a valid name");
+    if (e)
+        return e;
+    return get_name(p, p->f[F_TO], out->to, &out->to_len, "to is required", "to must be a string",
+                    "to must be a valid name");
+}
+
+/* The members of obj into p's slots (the first of a repeated key; has_duplicate refuses the
+ * object anyway). False if it has more than MSG_MEMBERS_MAX, counted into *n. */
+static bool slot_members(struct parse *p, const cJSON *obj, size_t *n)
+{
+    *n = count_members(obj);
+    if (*n > MSG_MEMBERS_MAX)
+        return false;
+    for (const cJSON *m = obj->child; m; m = m->next) {
+        int i = field_of(m->string);
+        if (i >= 0 && p->f[i] == NULL)
+            p->f[i] = m;
+    }
+    return true;
+}
+
+/* One batch item: a set, rotate or delete as it would be sent alone, without the envelope that
+ * is the batch's (id, ack, cookie, authentication, and no batch inside a batch). */
+static enum msg_err parse_item(struct parse *p, const cJSON *v, struct msg_update *out)
+{
+    static const int envelope[] = {F_ID, F_ACK, F_COOKIE, F_KEY, F_CTR, F_TAG, F_ITEMS};
+    size_t n;
+    if (!cJSON_IsObject(v))
+        return fail(p, MSG_ERR_NOT_OBJECT, "a batch item must be an object");
+    if (!slot_members(p, v, &n))
+        return fail(p, MSG_ERR_TOO_LARGE,
+                    "more than " MSG_STR(MSG_MEMBERS_MAX) " members in one object");
+    if (has_duplicate(v, n))
+        return fail(p, MSG_ERR_DUPLICATE_KEY, "a key appears twice");
+    enum msg_op op;
+    enum msg_err e = parse_op(p, p->f[F_OP], &op);
+    if (e)
+        return e;
+    if (op != MSG_OP_SET && op != MSG_OP_ROTATE && op != MSG_OP_DELETE)
+        return fail(p, MSG_ERR_BAD_VALUE, "a batch item is a set, rotate or delete");
+    for (size_t i = 0; i < sizeof envelope / sizeof envelope[0]; i++) {
+        if (p->f[envelope[i]] != NULL)
+            return fail(p, MSG_ERR_BAD_VALUE,
+                        "id, ack, cookie, key, ctr, tag and items belong to the batch, not items");
+    }
+    if (op == MSG_OP_DELETE) {
+        out->op = op;
+        return get_name(p, p->f[F_NAME], out->name, &out->name_len, "name is required",
+                        "name must be a string", name_rule);
+    }
+    return parse_update(p, op, out);
+}
+
+/* batch: each item into the caller's array, its own error kept with it (the batch is still
+ * MSG_OK, so the valid items apply). */
+static enum msg_err parse_batch(struct parse *p, struct msg_request *out)
+{
+    const cJSON *v = p->f[F_ITEMS];
+    if (v == NULL)
+        return fail(p, MSG_ERR_MISSING_FIELD, "items is required");
+    if (!cJSON_IsArray(v))
+        return fail(p, MSG_ERR_BAD_TYPE, "items must be an array of requests");
+    size_t n = 0;
+    for (const cJSON *c = v->child; c; c = c->next)
+        n++;
+    if (n == 0)
+        return fail(p, MSG_ERR_BAD_VALUE, "items needs at least one request");
+    if (n > out->items_cap || n > MSG_BATCH_MAX)
+        return fail(p, MSG_ERR_TOO_LARGE, "more items than one batch may have");
+    size_t i = 0;
+    for (const cJSON *c = v->child; c; c = c->next) {
+        struct parse ip = {.detail = ""};
+        struct msg_update *u = &out->items[i++];
+        memset(u, 0, sizeof *u);
+        u->err = parse_item(&ip, c, u);
+        u->err_detail = u->err != MSG_OK ? ip.detail : NULL;
+    }
+    out->n_items = n;
+    return MSG_OK;
+}
+
 static enum msg_err parse_fields(struct parse *p, struct msg_request *out)
 {
     enum msg_err e = parse_cookie(p, p->f[F_COOKIE], out);
     if (e || (e = parse_auth(p, out)))
         return e;
-    switch (msg_op_shape(out->op)) {
+    enum msg_shape shape = msg_op_shape(out->op);
+    if ((shape == MSG_SHAPE_SET || shape == MSG_SHAPE_ROTATE || shape == MSG_SHAPE_BATCH) &&
+        (e = get_bool(p, p->f[F_ACK], &out->ack, "ack must be true or false")))
+        return e;
+    switch (shape) {
     case MSG_SHAPE_SET:
     case MSG_SHAPE_ROTATE:
-        return parse_update(p, out);
+        return parse_update(p, out->op, &out->u);
     case MSG_SHAPE_NAME:
-        return get_name(p, p->f[F_NAME], out->name, &out->name_len, "name is required",
-                        "name must be a string",
-                        "name must be 1 to " MSG_STR(MSG_NAME_MAX) " of [A-Za-z0-9_.:/-]");
+        out->u.op = out->op;
+        return get_name(p, p->f[F_NAME], out->u.name, &out->u.name_len, "name is required",
+                        "name must be a string", name_rule);
     case MSG_SHAPE_LIST:
         return parse_list(p, out);
     case MSG_SHAPE_SUBSCRIBE:
         return parse_subscribe(p, out);
+    case MSG_SHAPE_LOOKUP:
+        return parse_lookup(p, out);
+    case MSG_SHAPE_BATCH:
+        return parse_batch(p, out);
     case MSG_SHAPE_NONE:
         break;
     }
@@ -628,15 +810,10 @@ static enum msg_err parse_fields(struct parse *p, struct msg_request *out)
 /* The object's members: slots, duplicates, then id, op and the op's fields. */
 static enum msg_err parse_object(struct parse *p, const cJSON *root, struct msg_request *out)
 {
-    size_t n = count_members(root);
-    if (n > MSG_MEMBERS_MAX)
+    size_t n;
+    if (!slot_members(p, root, &n))
         return fail(p, MSG_ERR_TOO_LARGE,
                     "more than " MSG_STR(MSG_MEMBERS_MAX) " members in one object");
-    for (const cJSON *m = root->child; m; m = m->next) {
-        int i = field_of(m->string);
-        if (i >= 0 && p->f[i] == NULL)
-            p->f[i] = m;
-    }
     enum msg_err e;
     if (p->f[F_ID] && (e = parse_id(p, p->f[F_ID], &out->id)))
         return e;
@@ -654,10 +831,15 @@ enum msg_err msg_parse_request(const char *buf, size_t len, size_t max_len, stru
 {
     struct parse p = {.detail = ""};
     enum msg_err e;
-    /* everything but the 2 KiB of globs, which n_filters guards: this runs per datagram */
+    /* everything but the 2 KiB of globs, which n_filters guards (this runs per datagram), and
+     * the caller's items array */
+    struct msg_update *items = out->items;
+    size_t items_cap = out->items_cap;
     memset(out, 0, offsetof(struct msg_request, filters));
     memset((char *)out + offsetof(struct msg_request, has_after), 0,
            sizeof *out - offsetof(struct msg_request, has_after));
+    out->items = items;
+    out->items_cap = items_cap;
 
     if (len > max_len) {
         e = fail(&p, MSG_ERR_TOO_LARGE, "the datagram exceeds the request size limit");

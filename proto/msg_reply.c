@@ -82,6 +82,46 @@ static enum msg_err quat4(struct rparse *p, const cJSON *v, quat *q)
     return MSG_OK;
 }
 
+/* An optional [x,y,z] member into *out (untouched when absent); *has says whether it was there. */
+static enum msg_err vec3_member(struct rparse *p, const cJSON *obj, const char *key, vec3 *out,
+                                bool *has)
+{
+    const cJSON *v = member(obj, key);
+    double c[3];
+    int i = 0;
+    if (has)
+        *has = v != NULL;
+    if (v == NULL)
+        return MSG_OK;
+    if (!cJSON_IsArray(v))
+        return rfail(p, MSG_ERR_BAD_TYPE, "a vector must be an array of 3 numbers");
+    for (const cJSON *e = v->child; e; e = e->next) {
+        if (i == 3 || !cJSON_IsNumber(e))
+            return rfail(p, MSG_ERR_BAD_VALUE, "a vector needs 3 numbers");
+        c[i++] = e->valuedouble;
+    }
+    if (i != 3)
+        return rfail(p, MSG_ERR_BAD_VALUE, "a vector needs 3 numbers");
+    *out = (vec3){c[0], c[1], c[2]};
+    return MSG_OK;
+}
+
+/* A member that must be a valid name, into dst (MSG_NAME_MAX + 1 bytes). */
+static enum msg_err name_member(struct rparse *p, const cJSON *obj, const char *key, char *dst,
+                                size_t *len, bool required)
+{
+    const cJSON *v = member(obj, key);
+    if (v == NULL && !required)
+        return MSG_OK;
+    size_t n = cJSON_IsString(v) ? strlen(v->valuestring) : 0;
+    if (!msg_name_valid(n > 0 ? v->valuestring : "", n))
+        return rfail(p, MSG_ERR_BAD_NAME, "a name field must be a valid name");
+    memcpy(dst, v->valuestring, n + 1);
+    if (len)
+        *len = n;
+    return MSG_OK;
+}
+
 /* Copies a string member into dst (cap bytes with the NUL), truncating. */
 static enum msg_err str(struct rparse *p, const cJSON *obj, const char *key, char *dst, size_t cap,
                         size_t *len)
@@ -126,15 +166,55 @@ static enum msg_err state_objects(struct rparse *p, const cJSON *v, struct msg_r
         return rfail(p, MSG_ERR_BAD_TYPE, "objects must be an array");
     for (const cJSON *e = v->child; e; e = e->next) {
         const cJSON *n = member(e, "name");
-        quat q;
         if (!cJSON_IsObject(e) || !cJSON_IsString(n))
             return rfail(p, MSG_ERR_BAD_TYPE, "an object entry needs name and q");
-        enum msg_err err = quat4(p, member(e, "q"), &q);
+        struct msg_frame_entry fe = {.name = n->valuestring, .name_len = strlen(n->valuestring)};
+        bool has_omega, has_vel;
+        enum msg_err err = quat4(p, member(e, "q"), &fe.q);
+        if (err || (err = vec3_member(p, e, "p", &fe.p, &fe.has_p)) ||
+            (err = vec3_member(p, e, "omega", &fe.omega, &has_omega)) ||
+            (err = vec3_member(p, e, "vel", &fe.vel, &has_vel)))
+            return err;
+        fe.has_velocity = has_omega || has_vel;
+        const cJSON *parent = member(e, "parent");
+        if (cJSON_IsNull(parent)) {
+            fe.parent = MSG_PARENT_NONE;
+        } else if (parent != NULL) {
+            if (!cJSON_IsString(parent) ||
+                !msg_name_valid(parent->valuestring, strlen(parent->valuestring)))
+                return rfail(p, MSG_ERR_BAD_NAME, "parent must be a valid name or null");
+            fe.parent = MSG_PARENT_NAME;
+            fe.parent_name = parent->valuestring;
+            fe.parent_len = strlen(parent->valuestring);
+        }
+        if (p->h && p->h->object)
+            p->h->object(p->h->ctx, &fe);
+        out->n_objects++;
+    }
+    return MSG_OK;
+}
+
+/* A batch ack's "failed": [[index, "code"], ...]. */
+static enum msg_err batch_failures(struct rparse *p, const cJSON *v, struct msg_reply *out)
+{
+    if (v == NULL)
+        return MSG_OK;
+    if (!cJSON_IsArray(v))
+        return rfail(p, MSG_ERR_BAD_TYPE, "failed must be an array of [index, code]");
+    for (const cJSON *e = v->child; e; e = e->next) {
+        uint64_t i;
+        enum msg_err code;
+        if (!cJSON_IsArray(e) || cJSON_GetArraySize(e) != 2 || !cJSON_IsString(e->child->next))
+            return rfail(p, MSG_ERR_BAD_TYPE, "failed must be an array of [index, code]");
+        enum msg_err err = uint_of(p, e->child, UINT32_MAX, &i);
         if (err)
             return err;
-        if (p->h && p->h->object)
-            p->h->object(p->h->ctx, n->valuestring, strlen(n->valuestring), q);
-        out->n_objects++;
+        const char *s = e->child->next->valuestring;
+        if (!msg_err_from_name(s, strlen(s), &code))
+            code = MSG_ERR_INTERNAL;
+        if (p->h && p->h->failure)
+            p->h->failure(p->h->ctx, (uint32_t)i, code);
+        out->n_failed++;
     }
     return MSG_OK;
 }
@@ -192,6 +272,16 @@ static enum msg_err reply_fields(struct rparse *p, const cJSON *root, struct msg
             out->has_seq = true;
             out->seq = (uint32_t)u;
         }
+        if ((v = member(root, "applied")) != NULL) {
+            uint64_t f = 0;
+            if ((e = uint_of(p, v, UINT32_MAX, &u)) ||
+                (e = uint_member(p, root, "failures", UINT32_MAX, &f, true)))
+                return e;
+            out->has_applied = true;
+            out->applied = (uint32_t)u;
+            out->failures = (uint32_t)f;
+            e = batch_failures(p, member(root, "failed"), out);
+        }
         break;
     case MSG_REPLY_ERROR:
         v = member(root, "code");
@@ -207,9 +297,24 @@ static enum msg_err reply_fields(struct rparse *p, const cJSON *root, struct msg
              (e = rfail(p, MSG_ERR_BAD_NAME, "name must be a valid name"))) ||
             (e = quat4(p, member(root, "q"), &out->q)) ||
             (e = quat4(p, member(root, "target"), &out->target)) ||
+            (e = vec3_member(p, root, "p", &out->p, NULL)) ||
+            (e = vec3_member(p, root, "target_p", &out->target_p, NULL)) ||
+            (e = vec3_member(p, root, "world_p", &out->world_p, NULL)) ||
+            (e = vec3_member(p, root, "omega", &out->omega, NULL)) ||
+            (e = vec3_member(p, root, "vel", &out->vel, NULL)) ||
             (e = num(p, root, "age", &out->age, false)) ||
-            (e = uint_member(p, root, "updates", UINT64_MAX, &out->updates, false)))
+            (e = uint_member(p, root, "updates", UINT64_MAX, &out->updates, false)) ||
+            (e = uint_member(p, root, "children", UINT32_MAX, &u, false)))
             return e;
+        out->children = (uint32_t)u;
+        out->world_q = out->q;
+        if ((v = member(root, "world_q")) != NULL && (e = quat4(p, v, &out->world_q)))
+            return e;
+        if ((v = member(root, "parent")) != NULL && !cJSON_IsNull(v)) {
+            if ((e = name_member(p, root, "parent", out->parent, &out->parent_len, true)))
+                return e;
+            out->has_parent = true;
+        }
         if ((v = member(root, "mode")) && cJSON_IsString(v)) {
             for (enum msg_mode m = MSG_MODE_SNAP; m <= MSG_MODE_INTERP; m++) {
                 if (strcmp(v->valuestring, msg_mode_name(m)) == 0)
@@ -236,6 +341,14 @@ static enum msg_err reply_fields(struct rparse *p, const cJSON *root, struct msg
         break;
     case MSG_REPLY_PONG:
         e = num(p, root, "t", &out->t, true);
+        break;
+    case MSG_REPLY_TRANSFORM:
+        if ((e = name_member(p, root, "from", out->from, NULL, true)) ||
+            (e = name_member(p, root, "to", out->to, NULL, true)) ||
+            (e = quat4(p, member(root, "q"), &out->q)) ||
+            (e = vec3_member(p, root, "p", &out->p, NULL)))
+            return e;
+        e = num(p, root, "t", &out->t, false);
         break;
     case MSG_REPLY_SUBSCRIBED:
         if ((e = num(p, root, "expires", &out->expires, true)) ||

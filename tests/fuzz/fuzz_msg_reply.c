@@ -18,10 +18,17 @@ static void on_name(void *ctx, const char *name, size_t len)
     s->bytes += len + (name[0] != 0);
 }
 
-static void on_object(void *ctx, const char *name, size_t len, quat q)
+static void on_object(void *ctx, const struct msg_frame_entry *e)
 {
-    (void)q;
-    on_name(ctx, name, len);
+    on_name(ctx, e->name, e->name_len);
+    if (e->parent == MSG_PARENT_NAME)
+        on_name(ctx, e->parent_name, e->parent_len);
+}
+
+static void on_failure(void *ctx, uint32_t index, enum msg_err code)
+{
+    struct sink *s = ctx;
+    s->bytes += index + (size_t)code;
 }
 
 static void on_stat(void *ctx, const char *key, double v)
@@ -37,7 +44,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         return 0;
     memcpy(buf, data, size);
     struct sink s = {0};
-    struct msg_reply_handlers h = {&s, on_name, on_object, on_name, on_stat};
+    struct msg_reply_handlers h = {&s, on_name, on_object, on_name, on_failure, on_stat};
     struct msg_reply r;
     const char *detail;
     if (msg_parse_reply(buf, size, &r, &h, &detail) != MSG_OK && (detail == NULL || !detail[0]))

@@ -146,7 +146,7 @@ class Streams(unittest.TestCase):
             self.assertEqual(c.stats()["subscribers"], 0)
 
     def test_every_frame_fits_the_payload_size_and_parts_rebuild_the_frame(self):
-        with Daemon("--tick-hz", "100", "--payload-size", "512", "--mode", "snap") as d, \
+        with Daemon("--tick-hz", "100", "--payload-size", "1024", "--mode", "snap") as d, \
                 d.client() as c:
             names = ["payload/object-with-a-long-name-%04d" % i for i in range(200)]
             for i, n in enumerate(names):
@@ -163,7 +163,7 @@ class Streams(unittest.TestCase):
                     spin(c, n, i + 1000 + k)
                 frames = c.frames(n=3)
                 for f in [full] + frames:
-                    self.assertTrue(all(len(dg) <= 512 for dg in f.datagrams))
+                    self.assertTrue(all(len(dg) <= 1024 for dg in f.datagrams))
 
     def test_a_full_frame_repairs_a_dropped_delta(self):
         with Daemon("--tick-hz", "100", "--keyframe-ms", "200", "--mode", "snap") as d, \

@@ -43,8 +43,11 @@ struct expect {
     bool mismatch;
 };
 
-static void on_object(void *ctx, const char *name, size_t len, quat q)
+static void on_object(void *ctx, const struct msg_frame_entry *fe)
 {
+    const char *name = fe->name;
+    size_t len = fe->name_len;
+    quat q = fe->q;
     struct expect *e = ctx;
     size_t i = e->seen_objects++;
     if (i >= e->n_objects || len != e->lens[i] || memcmp(name, e->names[i], len) != 0 ||

@@ -17,6 +17,9 @@
 #define PI 3.14159265358979323846
 
 /* Parses a NUL-terminated literal from an exact-size heap copy; expects `want`. */
+/* Batch items parse into the caller's array, as the daemon's (state.h). */
+static struct msg_update items[MSG_BATCH_MAX];
+
 static struct msg_request parse_as(const char *s, enum msg_err want)
 {
     size_t len = strlen(s);
@@ -25,6 +28,8 @@ static struct msg_request parse_as(const char *s, enum msg_err want)
     memcpy(copy, s, len);
     struct msg_request req;
     const char *detail = NULL;
+    req.items = items;
+    req.items_cap = MSG_BATCH_MAX;
     enum msg_err got = msg_parse_request(copy, len, MSG_REQUEST_MAX_DEFAULT, &req, &detail);
     free(copy);
     if (got != want)
@@ -64,14 +69,14 @@ static void a_set_with_a_q_array_is_normalized(void **state)
     (void)state;
     struct msg_request r = parse_ok("{\"op\":\"set\",\"name\":\"arm/wrist\",\"q\":[2,0,0,2]}");
     assert_int_equal(r.op, MSG_OP_SET);
-    assert_string_equal(r.name, "arm/wrist");
-    assert_int_equal(r.name_len, 9);
-    assert_int_equal(r.form, MSG_ORIENT_Q);
-    assert_true(fabs(r.q.w - sqrt(0.5)) < 1e-15 && fabs(r.q.z - sqrt(0.5)) < 1e-15);
-    assert_false(r.has_seq);
-    assert_false(r.has_t);
+    assert_string_equal(r.u.name, "arm/wrist");
+    assert_int_equal(r.u.name_len, 9);
+    assert_int_equal(r.u.form, MSG_ORIENT_Q);
+    assert_true(fabs(r.u.q.w - sqrt(0.5)) < 1e-15 && fabs(r.u.q.z - sqrt(0.5)) < 1e-15);
+    assert_false(r.u.has_seq);
+    assert_false(r.u.has_t);
     assert_false(r.ack);
-    assert_int_equal(r.mode, MSG_MODE_DEFAULT);
+    assert_int_equal(r.u.mode, MSG_MODE_DEFAULT);
     assert_int_equal(r.id.len, 0);
 }
 
@@ -80,11 +85,11 @@ static void a_named_q_is_read_whatever_the_key_order(void **state)
     (void)state;
     struct msg_request r =
         parse_ok("{\"op\":\"set\",\"name\":\"a\",\"q\":{\"x\":0.1,\"y\":0.2,\"z\":0.3,\"w\":0.9}}");
-    assert_int_equal(r.form, MSG_ORIENT_Q_NAMED);
+    assert_int_equal(r.u.form, MSG_ORIENT_Q_NAMED);
     quat want;
     assert_true(quat_normalize((quat){0.9, 0.1, 0.2, 0.3}, &want));
-    assert_rot(r.q, want, 1e-15);
-    assert_true(r.q.w > 0.9); /* w really is the scalar, not the last value */
+    assert_rot(r.u.q, want, 1e-15);
+    assert_true(r.u.q.w > 0.9); /* w really is the scalar, not the last value */
 }
 
 static void axis_angle_in_degrees_equals_radians(void **state)
@@ -94,27 +99,27 @@ static void axis_angle_in_degrees_equals_radians(void **state)
         parse_ok("{\"op\":\"set\",\"name\":\"a\",\"axis\":[1,2,3],\"angle\":90,\"deg\":true}");
     struct msg_request r =
         parse_ok("{\"op\":\"set\",\"name\":\"a\",\"axis\":[1,2,3],\"angle\":1.5707963267948966}");
-    assert_int_equal(d.form, MSG_ORIENT_AXIS_ANGLE);
-    assert_rot(d.q, r.q, 1e-15);
-    assert_rot(r.q, quat_from_axis_angle((vec3){1, 2, 3}, PI / 2), 1e-15);
+    assert_int_equal(d.u.form, MSG_ORIENT_AXIS_ANGLE);
+    assert_rot(d.u.q, r.u.q, 1e-15);
+    assert_rot(r.u.q, quat_from_axis_angle((vec3){1, 2, 3}, PI / 2), 1e-15);
 }
 
 static void a_zero_axis_with_a_zero_angle_is_the_identity(void **state)
 {
     (void)state;
     struct msg_request r = parse_ok("{\"op\":\"set\",\"name\":\"a\",\"axis\":[0,0,0],\"angle\":0}");
-    assert_rot(r.q, quat_identity(), 0);
+    assert_rot(r.u.q, quat_identity(), 0);
 }
 
 static void a_rotvec_matches_the_exponential_map(void **state)
 {
     (void)state;
     struct msg_request r = parse_ok("{\"op\":\"set\",\"name\":\"a\",\"rotvec\":[0.3,-0.2,1.1]}");
-    assert_int_equal(r.form, MSG_ORIENT_ROTVEC);
-    assert_rot(r.q, quat_from_rotvec((vec3){0.3, -0.2, 1.1}), 1e-15);
+    assert_int_equal(r.u.form, MSG_ORIENT_ROTVEC);
+    assert_rot(r.u.q, quat_from_rotvec((vec3){0.3, -0.2, 1.1}), 1e-15);
     struct msg_request d =
         parse_ok("{\"op\":\"set\",\"name\":\"a\",\"rotvec\":[0,0,180],\"deg\":true}");
-    assert_rot(d.q, (quat){0, 0, 0, 1}, 1e-15);
+    assert_rot(d.u.q, (quat){0, 0, 0, 1}, 1e-15);
 }
 
 static void all_24_euler_orders_match_quat_from_euler(void **state)
@@ -134,13 +139,13 @@ static void all_24_euler_orders_match_quat_from_euler(void **state)
             struct msg_request r = parse_ok(dg);
             quat want;
             assert_true(quat_from_euler(seqs[i], a, &want));
-            assert_int_equal(r.form, MSG_ORIENT_EULER);
-            assert_rot(r.q, want, 1e-15);
+            assert_int_equal(r.u.form, MSG_ORIENT_EULER);
+            assert_rot(r.u.q, want, 1e-15);
         }
     }
     struct msg_request d = parse_ok(
         "{\"op\":\"set\",\"name\":\"a\",\"euler\":[90,0,0],\"order\":\"ZYX\",\"deg\":true}");
-    assert_rot(d.q, quat_from_axis_angle((vec3){0, 0, 1}, PI / 2), 1e-15);
+    assert_rot(d.u.q, quat_from_axis_angle((vec3){0, 0, 1}, PI / 2), 1e-15);
 }
 
 static void update_fields_are_read(void **state)
@@ -151,20 +156,20 @@ static void update_fields_are_read(void **state)
                  "\"t\":-12.5,\"ack\":true,\"teleport\":true,\"mode\":\"interp\","
                  "\"frame\":\"local\",\"id\":\"x\"}");
     assert_int_equal(r.op, MSG_OP_ROTATE);
-    assert_true(r.has_seq);
-    assert_int_equal(r.seq, 4294967295u);
-    assert_true(r.has_t);
-    assert_true(r.t == -12.5);
+    assert_true(r.u.has_seq);
+    assert_int_equal(r.u.seq, 4294967295u);
+    assert_true(r.u.has_t);
+    assert_true(r.u.t == -12.5);
     assert_true(r.ack);
-    assert_true(r.teleport);
-    assert_int_equal(r.mode, MSG_MODE_INTERP);
-    assert_int_equal(r.space, MSG_SPACE_LOCAL);
+    assert_true(r.u.teleport);
+    assert_int_equal(r.u.mode, MSG_MODE_INTERP);
+    assert_int_equal(r.u.space, MSG_SPACE_LOCAL);
     struct msg_request s =
         parse_ok("{\"op\":\"set\",\"name\":\"a\",\"q\":[1,0,0,0],\"seq\":0,\"mode\":\"snap\"}");
-    assert_true(s.has_seq);
-    assert_int_equal(s.seq, 0);
-    assert_int_equal(s.mode, MSG_MODE_SNAP);
-    assert_int_equal(s.space, MSG_SPACE_WORLD);
+    assert_true(s.u.has_seq);
+    assert_int_equal(s.u.seq, 0);
+    assert_int_equal(s.u.mode, MSG_MODE_SNAP);
+    assert_int_equal(s.u.space, MSG_SPACE_WORLD);
     /* frame means nothing to a set and is ignored there */
     parse_ok("{\"op\":\"set\",\"name\":\"a\",\"q\":[1,0,0,0],\"frame\":\"up\"}");
 }
@@ -178,9 +183,9 @@ static void a_64_byte_name_and_every_allowed_byte_are_accepted(void **state)
     name[MSG_NAME_MAX] = '\0';
     snprintf(dg, sizeof dg, "{\"op\":\"get\",\"name\":\"%s\"}", name);
     struct msg_request r = parse_ok(dg);
-    assert_int_equal(r.name_len, 64);
+    assert_int_equal(r.u.name_len, 64);
     r = parse_ok("{\"op\":\"delete\",\"name\":\"AZaz09_.:/-\"}");
-    assert_string_equal(r.name, "AZaz09_.:/-");
+    assert_string_equal(r.u.name, "AZaz09_.:/-");
     assert_true(msg_name_valid("a", 1));
     assert_false(msg_name_valid("", 0));
     assert_false(msg_name_valid(name, 65));
@@ -217,7 +222,7 @@ static void unknown_fields_are_ignored_and_keys_are_case_sensitive(void **state)
     (void)state;
     struct msg_request r = parse_ok("{\"op\":\"set\",\"name\":\"a\",\"q\":[1,0,0,0],"
                                     "\"future\":{\"x\":[1,2,{\"y\":null}]},\"Name\":\"b\"}");
-    assert_string_equal(r.name, "a");
+    assert_string_equal(r.u.name, "a");
     parse_as("{\"op\":\"set\",\"Name\":\"a\",\"q\":[1,0,0,0]}", MSG_ERR_MISSING_FIELD);
     /* fields another op uses are not validated */
     parse_ok("{\"op\":\"ping\",\"name\":\"not a name\",\"q\":true,\"hz\":-1}");
@@ -268,8 +273,10 @@ static void every_op_is_recognized(void **state)
 {
     (void)state;
     for (unsigned i = 1; i < MSG_OP_COUNT; i++) {
-        char dg[160];
-        snprintf(dg, sizeof dg, "{\"op\":\"%s\",\"name\":\"a\",\"q\":[1,0,0,0]}",
+        char dg[200];
+        snprintf(dg, sizeof dg,
+                 "{\"op\":\"%s\",\"name\":\"a\",\"q\":[1,0,0,0],\"from\":\"a\",\"to\":\"b\","
+                 "\"items\":[{\"op\":\"delete\",\"name\":\"a\"}]}",
                  msg_op_name((enum msg_op)i));
         assert_int_equal(parse_ok(dg).op, i);
     }

@@ -97,34 +97,45 @@ static void updates_round_trip_with_orientation_within_1e_8_rad(void **state)
         memset(&r, 0, sizeof r);
         r.op = (i & 1) ? MSG_OP_ROTATE : MSG_OP_SET;
         random_id(&r.id);
-        r.name_len = random_name(r.name);
-        r.q = random_unit();
-        r.has_seq = next_u64() & 1;
-        r.seq = (uint32_t)next_u64();
-        r.has_t = next_u64() & 1;
-        r.t = uniform(-1e9, 1e9);
+        r.u.name_len = random_name(r.u.name);
+        r.u.form = MSG_ORIENT_Q;
+        r.u.q = random_unit();
+        r.u.has_p = next_u64() & 1;
+        r.u.p = (vec3){uniform(-1e6, 1e6), uniform(-1, 1), uniform(-1e-6, 1e-6)};
+        r.u.parent = (enum msg_parent)(next_u64() % 3);
+        r.u.parent_len = random_name(r.u.parent_name);
+        r.u.has_seq = next_u64() & 1;
+        r.u.seq = (uint32_t)next_u64();
+        r.u.has_t = next_u64() & 1;
+        r.u.t = uniform(-1e9, 1e9);
         r.ack = next_u64() & 1;
-        r.teleport = next_u64() & 1;
-        r.mode = (enum msg_mode)(next_u64() % 4);
-        r.space = (enum msg_space)(next_u64() % 2);
+        r.u.teleport = next_u64() & 1;
+        r.u.mode = (enum msg_mode)(next_u64() % 4);
+        r.u.space = (enum msg_space)(next_u64() % 2);
         struct msg_request got = through_the_wire(&r);
         assert_int_equal(got.op, r.op);
         assert_int_equal(got.id.len, r.id.len);
         assert_memory_equal(got.id.text, r.id.text, r.id.len);
-        assert_string_equal(got.name, r.name);
-        double a = quat_angle(got.q, r.q);
+        assert_string_equal(got.u.name, r.u.name);
+        double a = quat_angle(got.u.q, r.u.q);
         worst = a > worst ? a : worst;
         assert_true(a <= ANGLE_EPS);
-        assert_int_equal(got.has_seq, r.has_seq);
-        if (r.has_seq)
-            assert_int_equal(got.seq, r.seq);
-        assert_int_equal(got.has_t, r.has_t);
-        if (r.has_t)
-            assert_true(got.t == r.t);
+        assert_int_equal(got.u.has_p, r.u.has_p);
+        if (r.u.has_p) /* positions travel exactly: 17 significant digits */
+            assert_true(got.u.p.x == r.u.p.x && got.u.p.y == r.u.p.y && got.u.p.z == r.u.p.z);
+        assert_int_equal(got.u.parent, r.u.parent);
+        if (r.u.parent == MSG_PARENT_NAME)
+            assert_string_equal(got.u.parent_name, r.u.parent_name);
+        assert_int_equal(got.u.has_seq, r.u.has_seq);
+        if (r.u.has_seq)
+            assert_int_equal(got.u.seq, r.u.seq);
+        assert_int_equal(got.u.has_t, r.u.has_t);
+        if (r.u.has_t)
+            assert_true(got.u.t == r.u.t);
         assert_int_equal(got.ack, r.ack);
-        assert_int_equal(got.teleport, r.teleport);
-        assert_int_equal(got.mode, r.mode);
-        assert_int_equal(got.space, r.op == MSG_OP_ROTATE ? r.space : MSG_SPACE_WORLD);
+        assert_int_equal(got.u.teleport, r.u.teleport);
+        assert_int_equal(got.u.mode, r.u.mode);
+        assert_int_equal(got.u.space, r.op == MSG_OP_ROTATE ? r.u.space : MSG_SPACE_WORLD);
     }
     print_message("worst orientation error after a round trip: %.3g rad\n", worst);
 }
@@ -140,7 +151,7 @@ static void queries_round_trip(void **state)
         memset(&r, 0, sizeof r);
         r.op = ops[next_u64() % (sizeof ops / sizeof ops[0])];
         random_id(&r.id);
-        r.name_len = random_name(r.name);
+        r.u.name_len = random_name(r.u.name);
         r.n_filters = next_u64() % (MSG_FILTER_MAX + 1);
         for (size_t k = 0; k < r.n_filters; k++) {
             size_t n = random_name(r.filters[k].text);
@@ -161,7 +172,7 @@ static void queries_round_trip(void **state)
         assert_int_equal(got.cookie_len, r.cookie_len);
         assert_memory_equal(got.cookie, r.cookie, r.cookie_len);
         if (r.op == MSG_OP_GET || r.op == MSG_OP_DELETE)
-            assert_string_equal(got.name, r.name);
+            assert_string_equal(got.u.name, r.u.name);
         if (r.op == MSG_OP_LIST || r.op == MSG_OP_SUBSCRIBE) {
             assert_int_equal(got.n_filters, r.n_filters);
             for (size_t k = 0; k < r.n_filters; k++)

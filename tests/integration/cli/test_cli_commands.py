@@ -19,7 +19,7 @@ EPS = 1e-8  # the daemon writes quaternions with 10 decimals
 class Commands(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        cls.d = Daemon("--mode", "snap", "--payload-size", "512")
+        cls.d = Daemon("--mode", "snap", "--payload-size", "1024")
         cls.c = cls.d.client()
 
     @classmethod

@@ -69,6 +69,8 @@ static void every_flag_sets_its_field(void **state)
         {"--smoothing-ms", "50"},
         {"--max-dps", "90"},
         {"--settle-rad", "0.001"},
+        {"--max-mps", "2.5"},
+        {"--settle-m", "0.01"},
         {"--interp-delay-ms", "20"},
         {"--max-extrapolate-ms", "30"},
         {"--max-objects", "3"},
@@ -79,7 +81,7 @@ static void every_flag_sets_its_field(void **state)
         {"--rate-limit", "0"},
         {"--max-sources", "99"},
         {"--max-request", "8192"},
-        {"--payload-size", "512"},
+        {"--payload-size", "1024"},
         {"--rcvbuf", "0"},
         {"--log-level", "debug"},
         {"--keys", "/etc/orientd/keys"},
@@ -111,6 +113,7 @@ static void every_flag_sets_its_field(void **state)
     assert_int_equal(c.tick_hz, 1000);
     assert_int_equal(c.mode, MSG_MODE_INTERP);
     assert_true(c.smoothing_ms == 50 && c.max_dps == 90 && c.settle_rad == 0.001);
+    assert_true(c.max_mps == 2.5 && c.settle_m == 0.01);
     assert_true(c.interp_delay_ms == 20 && c.max_extrapolate_ms == 30);
     assert_int_equal(c.max_objects, 3);
     assert_true(c.object_ttl_s == 2.5 && c.sub_timeout_s == 4 && c.keyframe_ms == 0);
@@ -118,7 +121,7 @@ static void every_flag_sets_its_field(void **state)
     assert_true(c.rate_limit == 0);
     assert_int_equal(c.max_sources, 99);
     assert_int_equal(c.max_request, 8192);
-    assert_int_equal(c.payload_size, 512);
+    assert_int_equal(c.payload_size, 1024);
     assert_int_equal(c.rcvbuf, 0);
     assert_int_equal(c.log_level, LOG_DEBUG);
     assert_string_equal(c.keys, "/etc/orientd/keys");
@@ -131,8 +134,8 @@ static void ranges_accept_their_limits_and_refuse_one_past(void **state)
     struct config c;
     int lines;
     static const char *const ok[][2] = {
-        {"--tick-hz", "1"},        {"--tick-hz", "1000"},       {"--port", "65535"},
-        {"--payload-size", "512"}, {"--payload-size", "65507"}, {"--max-objects", "1"},
+        {"--tick-hz", "1"},         {"--tick-hz", "1000"},       {"--port", "65535"},
+        {"--payload-size", "1024"}, {"--payload-size", "65507"}, {"--max-objects", "1"},
     };
     static const char *const bad[][2] = {
         {"--tick-hz", "0"},
@@ -144,7 +147,7 @@ static void ranges_accept_their_limits_and_refuse_one_past(void **state)
         {"--port", "1e3"},
         {"--max-objects", "+5"},
         {"--tick-hz", " 60"},
-        {"--payload-size", "511"},
+        {"--payload-size", "1023"},
         {"--payload-size", "65508"},
         {"--max-objects", "0"},
         {"--smoothing-ms", "0"},

@@ -13,9 +13,10 @@ struct seen {
     char (*names)[MSG_NAME_MAX + 1];
 };
 
-static void on_object(void *ctx, const char *name, size_t len, quat q)
+static void on_object(void *ctx, const struct msg_frame_entry *fe)
 {
-    (void)q;
+    const char *name = fe->name;
+    size_t len = fe->name_len;
     struct seen *s = ctx;
     memcpy(s->names[s->n], name, len);
     s->names[s->n++][len] = '\0';

@@ -47,7 +47,7 @@ static void apply(struct fixture *f, struct store_object *o, enum smooth_op op, 
                   enum msg_mode mode, bool teleport, double now, uint64_t tick)
 {
     struct smooth_update u = {
-        .op = op, .q = q, .mode = mode, .teleport = teleport, .sample_t = now};
+        .op = op, .has_q = true, .q = q, .mode = mode, .teleport = teleport, .sample_t = now};
     assert_int_equal(smooth_apply(&f->c, &f->s, o, &u, now, tick), 0);
 }
 
@@ -73,29 +73,36 @@ static void the_defaults_are_the_daemons_flags(void **state)
 static void a_request_becomes_an_update(void **state)
 {
     (void)state;
-    struct msg_request req;
+    struct msg_update req;
     struct smooth_update u;
     memset(&req, 0, sizeof req);
     req.op = MSG_OP_ROTATE;
     req.space = MSG_SPACE_LOCAL;
+    req.form = MSG_ORIENT_Q;
     req.q = quat_z(1);
+    req.has_p = true;
+    req.p = (vec3){1, 2, 3};
     req.mode = MSG_MODE_SNAP;
     req.teleport = true;
-    assert_true(smooth_update_from_request(&req, 7.5, &u));
+    assert_true(smooth_update_from_msg(&req, 7.5, &u));
     assert_int_equal(u.op, SMOOTH_ROTATE_LOCAL);
-    assert_true(same_components(u.q, quat_z(1)));
+    assert_true(u.has_q && same_components(u.q, quat_z(1)));
+    assert_true(u.has_p && u.p.x == 1 && u.p.y == 2 && u.p.z == 3);
     assert_int_equal(u.mode, MSG_MODE_SNAP);
     assert_true(u.teleport);
     assert_true(u.sample_t == 7.5);
     req.space = MSG_SPACE_WORLD;
-    assert_true(smooth_update_from_request(&req, 0, &u));
+    assert_true(smooth_update_from_msg(&req, 0, &u));
     assert_int_equal(u.op, SMOOTH_ROTATE_WORLD);
     req.op = MSG_OP_SET;
-    assert_true(smooth_update_from_request(&req, 0, &u));
+    req.form = MSG_ORIENT_NONE; /* a set of a position alone keeps the orientation */
+    req.q = quat_identity();
+    assert_true(smooth_update_from_msg(&req, 0, &u));
     assert_int_equal(u.op, SMOOTH_SET);
+    assert_false(u.has_q);
     req.op = MSG_OP_GET;
     u.op = SMOOTH_ROTATE_WORLD;
-    assert_false(smooth_update_from_request(&req, 0, &u));
+    assert_false(smooth_update_from_msg(&req, 0, &u));
     assert_int_equal(u.op, SMOOTH_ROTATE_WORLD); /* untouched */
 }
 
@@ -421,7 +428,7 @@ static void interp_renders_a_fast_sender_at_the_configured_delay(void **state)
 {
     struct fixture *f = *state;
     struct store_object *o = object(f, "a");
-    struct smooth_update u = {.op = SMOOTH_SET, .mode = MSG_MODE_INTERP};
+    struct smooth_update u = {.op = SMOOTH_SET, .has_q = true, .mode = MSG_MODE_INTERP};
     uint64_t tick = 1;
     double next_tick = 1.0 / 60;
     for (int i = 0; i < 2000; i++) { /* 1 kHz, 1 rad/s about z, ticks at 60 Hz */
@@ -442,7 +449,7 @@ static void interp_uses_the_samples_time_not_the_arrival_order(void **state)
 {
     struct fixture *f = *state;
     struct store_object *o = object(f, "a");
-    struct smooth_update u = {.op = SMOOTH_SET, .mode = MSG_MODE_INTERP};
+    struct smooth_update u = {.op = SMOOTH_SET, .has_q = true, .mode = MSG_MODE_INTERP};
     const double t[] = {1.0, 3.0, 2.0}; /* the third arrives late */
     for (int i = 0; i < 3; i++) {
         u.q = quat_z(t[i]);
@@ -500,7 +507,8 @@ static void a_teleport_in_interp_is_not_undone_by_a_reordered_older_sample(void 
     struct store_object *o = object(f, "a");
     apply(f, o, SMOOTH_SET, quat_z(0), MSG_MODE_INTERP, false, 1.0, 1);
     apply(f, o, SMOOTH_SET, quat_z(3), MSG_MODE_DEFAULT, true, 2.0, 2); /* respawn at t = 2 */
-    struct smooth_update late = {.op = SMOOTH_SET, .q = quat_z(0.5), .sample_t = 1.9};
+    struct smooth_update late = {
+        .op = SMOOTH_SET, .has_q = true, .q = quat_z(0.5), .sample_t = 1.9};
     assert_int_equal(smooth_apply(&f->c, &f->s, o, &late, 2.01, 2), UV_EALREADY);
     assert_int_equal(interp_count(o->history), 1);
     smooth_step(&f->c, &f->s, o, 2.02, 0.01, 3); /* render time 1.92: before the teleport */
@@ -553,12 +561,13 @@ static void a_duplicate_time_interp_sample_is_stale_and_does_not_touch_the_objec
     set(f, b, quat_z(2), 2.0, 3);
     assert_ptr_equal(store_oldest(&f->s), a);
     struct snapshot before = snapshot_of(a);
-    struct smooth_update dup = {.op = SMOOTH_SET, .q = quat_z(-1), .sample_t = 1.5};
+    struct smooth_update dup = {.op = SMOOTH_SET, .has_q = true, .q = quat_z(-1), .sample_t = 1.5};
     assert_int_equal(smooth_apply(&f->c, &f->s, a, &dup, 3.0, 4), UV_EALREADY);
     assert_same_snapshot(snapshot_of(a), before);
     assert_ptr_equal(store_oldest(&f->s), a); /* not moved to the LRU's newest end: no TTL reset */
     /* a rotate at a held time composes nothing either */
-    struct smooth_update rot = {.op = SMOOTH_ROTATE_WORLD, .q = quat_z(0.5), .sample_t = 1.0};
+    struct smooth_update rot = {
+        .op = SMOOTH_ROTATE_WORLD, .has_q = true, .q = quat_z(0.5), .sample_t = 1.0};
     assert_int_equal(smooth_apply(&f->c, &f->s, a, &rot, 3.0, 4), UV_EALREADY);
     assert_same_snapshot(snapshot_of(a), before);
 }
@@ -568,7 +577,7 @@ a_sample_older_than_a_full_interp_history_is_stale_and_does_not_touch_the_object
 {
     struct fixture *f = *state;
     struct store_object *o = object(f, "a");
-    struct smooth_update u = {.op = SMOOTH_SET, .mode = MSG_MODE_INTERP};
+    struct smooth_update u = {.op = SMOOTH_SET, .has_q = true, .mode = MSG_MODE_INTERP};
     for (int i = 0; i < INTERP_CAP; i++) { /* render time 0.9: every sample is still needed */
         u.q = quat_z(i);
         u.sample_t = 1.0 + 0.01 * i;
@@ -660,6 +669,7 @@ static void random_updates_and_ticks_keep_every_invariant(void **state)
         }
         struct smooth_update u = {
             .op = (enum smooth_op)rng_below(&g, 3),
+            .has_q = true,
             .q = rng_quat(&g),
             .mode = modes[rng_below(&g, 4)],
             .teleport = rng_below(&g, 10) == 0,

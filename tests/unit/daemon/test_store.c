@@ -242,7 +242,7 @@ static void a_removed_object_is_recycled_and_comes_back_clean(void **state)
     store_mark_changed(&s, a, 3);
     struct interp_history *history = store_history(&s, a);
     assert_non_null(history);
-    interp_add(history, 1.0, quat_identity());
+    interp_add(history, 1.0, quat_identity(), (vec3){0, 0, 0});
     store_remove(&s, a);
     assert_int_equal(s.free_count, 1);
     assert_int_equal(store_moving_count(&s), 0);
@@ -608,7 +608,7 @@ static void the_interp_history_is_allocated_once_and_empty(void **state)
     struct interp_history *r = store_history(&s, a);
     assert_non_null(r);
     assert_int_equal(interp_count(r), 0);
-    interp_add(r, 1, quat_identity());
+    interp_add(r, 1, quat_identity(), (vec3){0, 0, 0});
     assert_ptr_equal(store_history(&s, a), r);
     assert_int_equal(interp_count(r), 1); /* a second call does not reset it */
     store_close(&s);

@@ -72,7 +72,8 @@ static struct subscriber *subscribe(struct sub_table *t, struct netaddr a, const
     }
     struct subscriber *s = NULL;
     bool c;
-    assert_int_equal(sub_subscribe(t, empty_store(), &a, gs, n, NULL, 0, every, now, 10.0, &s, &c),
+    assert_int_equal(sub_subscribe(t, empty_store(), &a, gs, n, NULL, 0, every, MSG_SPACE_WORLD,
+                                   false, now, 10.0, &s, &c),
                      0);
     if (created) {
         *created = c;
@@ -139,7 +140,8 @@ static void the_limit_is_exact_and_renewal_at_the_limit_works(void **state)
     struct netaddr a = v4(4);
     struct subscriber *s;
     bool created;
-    assert_int_equal(sub_subscribe(&t, empty_store(), &a, NULL, 0, NULL, 0, 1, 0, 10, &s, &created),
+    assert_int_equal(sub_subscribe(&t, empty_store(), &a, NULL, 0, NULL, 0, 1, MSG_SPACE_WORLD,
+                                   false, 0, 10, &s, &created),
                      UV_ENOSPC);
     subscribe(&t, v4(2), NULL, NULL, 1, 1, &created);
     assert_false(created);

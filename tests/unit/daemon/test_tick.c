@@ -16,9 +16,10 @@ struct frame {
     char removed[64][MSG_NAME_MAX + 1];
 };
 
-static void on_object(void *ctx, const char *name, size_t len, quat q)
+static void on_object(void *ctx, const struct msg_frame_entry *fe)
 {
-    (void)q;
+    const char *name = fe->name;
+    size_t len = fe->name_len;
     struct frame *f = ctx;
     assert_true(f->n_objects < 256);
     memcpy(f->objects[f->n_objects], name, len);
@@ -267,8 +268,8 @@ static void a_frame_bigger_than_a_payload_is_split_into_parts_that_each_fit(void
     cfg.payload_size = MSG_PAYLOAD_MIN;
     struct dt *t = dt_new(&cfg);
     for (int i = 0; i < 200; i++) {
-        char name[32];
-        snprintf(name, sizeof name, "obj/%03d-with-a-long-name", i);
+        char name[64];
+        snprintf(name, sizeof name, "obj/%03d-with-a-name-long-enough-to-fill-parts", i);
         set(t, name, 0.001 * i, 0);
     }
     struct netaddr s = subscribe(t, 100, "", 0);
