@@ -39,7 +39,7 @@ struct config {
     double keyframe_ms;             /* --keyframe-ms, default 1000; 0 = every frame full */
     double rate_limit;              /* --rate-limit, datagrams/s per source, 0 = off */
     uint32_t max_sources;           /* --max-sources: source addresses remembered, LRU */
-    uint32_t max_request;           /* --max-request: bytes, default 4096 */
+    uint32_t max_request;           /* --max-request: bytes, default 65507 */
     uint32_t payload_size;          /* --payload-size: frame part bytes, default 1200 */
     uint32_t rcvbuf;                /* --rcvbuf: SO_RCVBUF asked for, 0 = the system's */
     enum log_level log_level;       /* --log-level, default info */

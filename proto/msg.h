@@ -46,11 +46,13 @@
 #define MSG_COOKIE_HEX_MAX 64
 /* Error details are short static strings; a parsed reply keeps at most this many bytes. */
 #define MSG_DETAIL_MAX 120
-/* Request size: default limit, and the largest a UDP datagram over IPv4 can carry. */
-#define MSG_REQUEST_MAX_DEFAULT 4096
+/* Request size: default limit, and the largest a UDP datagram over IPv4 can carry. The default
+ * is that largest datagram, so that a batch with a game's whole tick fits (200 set items with a
+ * position are about 25,000 bytes); work per request still grows only with its bytes. */
+#define MSG_REQUEST_MAX_DEFAULT 65507
 #define MSG_DATAGRAM_MAX        65507
-/* Members of one object the parser checks for duplicates; a request needs about 12, and a
- * default-size (4096-byte) datagram cannot hold more than 682 ("\"a\":0,"). */
+/* Members of one object the parser checks for duplicates; a request needs about 12 (a 4096-byte
+ * datagram could hold 682 of "\"a\":0,"); more is too_large. */
 #define MSG_MEMBERS_MAX 1024
 /* Frame payload: 1200 bytes fits every path's MTU (QUIC's assumption, RFC 9000 14.1). The
  * minimum leaves room for one part header plus the largest entry: a 64-byte name and parent, a

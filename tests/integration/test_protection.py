@@ -20,7 +20,7 @@ class Malformed(unittest.TestCase):
     def test_each_malformed_datagram_gets_its_error_code_and_ping_still_answers(self):
         cases = harness.load_malformed()
         self.assertGreaterEqual(len(cases), 60)
-        with Daemon() as d, d.client() as c:
+        with Daemon("--max-request", "4096") as d, d.client() as c:
             before = c.stats()["rejected"]
             want = collections.Counter()
             answered = 0
@@ -31,7 +31,10 @@ class Malformed(unittest.TestCase):
                 if min_error_len(code) <= harness.AMPLIFICATION * sent:
                     r = c.recv_json(2.0)
                     self.assertIsNotNone(r, desc)
-                    self.assertEqual((r["op"], r["code"]), ("error", code), desc)
+                    if r["op"] == "ack" and "failed" in r:  # a batch of one bad item
+                        self.assertEqual((r["applied"], r["failed"]), (0, [[0, code]]), desc)
+                    else:
+                        self.assertEqual((r["op"], r["code"]), ("error", code), desc)
                     answered += 1
                 else:
                     got = c.recv(0.05)

@@ -14,6 +14,10 @@
 #error "MALFORMED_TABLE must name tests/fuzz/malformed.txt"
 #endif
 
+/* The request size limit the table is written for (its too_large cases): the daemon's replays
+ * run with --max-request 4096, the codec's parse with it. */
+#define MALFORMED_MAX_REQUEST 4096
+
 #define TABLE_LINE_MAX 20000
 #define DATAGRAM_MAX   200000
 

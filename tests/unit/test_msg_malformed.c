@@ -18,6 +18,9 @@
 
 #include "malformed_table.h"
 
+/* Batch items parse into the caller's array, as the daemon's (state.h). */
+static struct msg_update items[MSG_BATCH_MAX];
+
 static void every_malformed_datagram_gets_its_error_code(void **state)
 {
     (void)state;
@@ -34,9 +37,15 @@ static void every_malformed_datagram_gets_its_error_code(void **state)
         memcpy(copy, cases[i].bytes, cases[i].len);
         struct msg_request req;
         const char *detail = NULL;
+        req.items = items;
+        req.items_cap = MSG_BATCH_MAX;
         enum msg_err got =
-            msg_parse_request(copy, cases[i].len, MSG_REQUEST_MAX_DEFAULT, &req, &detail);
+            msg_parse_request(copy, cases[i].len, MALFORMED_MAX_REQUEST, &req, &detail);
         free(copy);
+        if (got == MSG_OK && req.op == MSG_OP_BATCH && req.n_items == 1) {
+            got = req.items[0].err; /* a batch of one bad item: the item's code (the table) */
+            detail = req.items[0].err_detail;
+        }
         if (got != want) {
             print_error("case %zu (%s): want %s, got %s (%s)\n", i + 1, cases[i].label,
                         msg_err_name(want), msg_err_name(got), detail ? detail : "");

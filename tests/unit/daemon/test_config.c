@@ -53,7 +53,7 @@ static void defaults_are_those_of_the_readme(void **state)
     assert_true(c.object_ttl_s == 0 && c.sub_timeout_s == 10 && c.keyframe_ms == 1000);
     assert_int_equal(c.max_subscribers, 1024);
     assert_true(c.rate_limit == 10000);
-    assert_int_equal(c.max_request, 4096);
+    assert_int_equal(c.max_request, 65507);
     assert_int_equal(c.payload_size, 1200);
     assert_int_equal(c.log_level, LOG_INFO);
 }
