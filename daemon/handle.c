@@ -369,9 +369,9 @@ static void handle_delete(struct handle_ctx *c)
 }
 
 /* batch: each item in order, exactly as if it came alone from this source (one datagram for the
- * rate limit). The ack lists the failures by index and code, trimmed to what the reply may
- * carry; without ack, a batch is answered only when an item failed for a reason other than
- * stale, as a single update would be. */
+ * rate limit). The ack lists the failures by index and code, trimmed to one payload and the
+ * amplification budget; without ack, a batch is answered only when an item failed for a reason
+ * other than stale, as a single update would be. */
 static void handle_batch(struct handle_ctx *c)
 {
     struct state *st = c->st;
@@ -400,7 +400,8 @@ static void handle_batch(struct handle_ctx *c)
     if (!worth_telling) {
         return;
     }
-    size_t cap = c->out->cap;
+    /* one payload at most, like every reply that lists (list's pages), and the budget */
+    size_t cap = c->out->cap < st->cfg.payload_size ? c->out->cap : st->cfg.payload_size;
     if (!c->validated && budget(c) < cap) {
         cap = budget(c);
     }

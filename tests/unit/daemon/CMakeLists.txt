@@ -32,3 +32,7 @@ orient_unit_test(NAME test_tick SOURCES test_tick.c LIBS orientd_state)
 orient_unit_test(NAME test_membership SOURCES test_membership.c LIBS orientd_state)
 orient_unit_test(NAME test_auth_path SOURCES test_auth_path.c LIBS orientd_state)
 orient_unit_test(NAME test_removed SOURCES test_removed.c LIBS orientd_state)
+
+# Poses: positions and velocities through the request path and the tick, and batches.
+orient_unit_test(NAME test_velocity SOURCES test_velocity.c LIBS orientd_state)
+orient_unit_test(NAME test_batch SOURCES test_batch.c LIBS orientd_state)

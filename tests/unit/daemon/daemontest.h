@@ -146,6 +146,88 @@ static inline void dt_cookie(struct dt *t, const struct netaddr *from, double no
     memcpy(out, r.cookie, r.cookie_len + 1);
 }
 
+/* One entry of a frame as a test reads it back: a copy, names included. */
+struct dt_entry {
+    char name[MSG_NAME_MAX + 1];
+    quat q;
+    bool has_p;
+    vec3 p;
+    enum msg_parent parent;
+    char parent_name[MSG_NAME_MAX + 1];
+    bool has_velocity;
+    vec3 omega, vel;
+};
+
+/* A frame to one subscriber, its parts put together (at most DT_ENTRIES entries). */
+#define DT_ENTRIES 512
+struct dt_frame {
+    bool found, full;
+    uint64_t tick;
+    uint32_t parts;
+    size_t n, n_removed;
+    struct dt_entry e[DT_ENTRIES];
+};
+
+static inline void dt_on_entry(void *ctx, const struct msg_frame_entry *fe)
+{
+    struct dt_frame *f = ctx;
+    assert_true(f->n < DT_ENTRIES);
+    struct dt_entry *e = &f->e[f->n++];
+    memset(e, 0, sizeof *e);
+    memcpy(e->name, fe->name, fe->name_len);
+    e->q = fe->q;
+    e->has_p = fe->has_p;
+    e->p = fe->p;
+    e->parent = fe->parent;
+    if (fe->parent == MSG_PARENT_NAME)
+        memcpy(e->parent_name, fe->parent_name, fe->parent_len);
+    e->has_velocity = fe->has_velocity;
+    e->omega = fe->omega;
+    e->vel = fe->vel;
+}
+
+static inline void dt_on_removed(void *ctx, const char *name, size_t len)
+{
+    (void)name, (void)len;
+    ((struct dt_frame *)ctx)->n_removed++;
+}
+
+/* The last frame sent to `to` among the frame datagrams from index `from` on (f->found false
+ * if none): its parts, each within the payload, read back and put together. */
+static inline void dt_frame_to(const struct dt *t, size_t from, const struct netaddr *to,
+                               struct dt_frame *f)
+{
+    memset(f, 0, sizeof *f);
+    struct msg_reply_handlers h = {.ctx = f, .object = dt_on_entry, .removed = dt_on_removed};
+    for (size_t i = from; i < t->sent.n; i++) {
+        const struct dt_datagram *d = &t->sent.d[i];
+        if (!netaddr_equal(&d->to, to))
+            continue;
+        assert_true(d->len <= t->st.cfg.payload_size);
+        struct msg_reply r;
+        if (f->found && msg_parse_reply(d->data, d->len, &r, NULL, NULL) == MSG_OK &&
+            r.tick != f->tick) {
+            memset(f, 0, sizeof *f); /* a later frame: keep only the last */
+        }
+        assert_int_equal(msg_parse_reply(d->data, d->len, &r, &h, NULL), MSG_OK);
+        assert_int_equal(r.op, MSG_REPLY_STATE);
+        f->found = true;
+        f->full = r.full;
+        f->tick = r.tick;
+        f->parts = r.parts;
+    }
+}
+
+/* The entry named name in f, or NULL. */
+static inline const struct dt_entry *dt_entry_of(const struct dt_frame *f, const char *name)
+{
+    for (size_t i = 0; i < f->n; i++) {
+        if (strcmp(f->e[i].name, name) == 0)
+            return &f->e[i];
+    }
+    return NULL;
+}
+
 /* Runs one tick at now, dt after the previous one; returns the frame datagrams it sent. */
 static inline size_t dt_tick(struct dt *t, double now, double dt)
 {

@@ -340,9 +340,99 @@ static void a_filter_selects_what_its_group_receives(void **state)
     dt_free(t);
 }
 
+/* Sends text from port 1 and expects no reply. */
+static void quiet(struct dt *t, const char *text, double now)
+{
+    struct netaddr a = dt_addr(1);
+    if (dt_send(t, &a, text, now) != 0)
+        fail_msg("%s: %s", text, dt_last_raw(t)->data);
+}
+
+/* World frames: world poses, p only for objects with a position or a parent, the parent in full
+ * frames, and in deltas only when it changed ("parent":null once detached). */
+static void world_frames_carry_world_poses_and_parents_when_needed(void **state)
+{
+    (void)state;
+    struct dt *t = dt_new(NULL);
+    quiet(t, "{\"op\":\"set\",\"name\":\"plain\",\"q\":[1,0,0,0],\"mode\":\"snap\"}", 0);
+    quiet(t,
+          "{\"op\":\"set\",\"name\":\"base\",\"rotvec\":[0,0,1.5707963267948966],"
+          "\"p\":[1,0,0],\"mode\":\"snap\"}",
+          0);
+    quiet(t,
+          "{\"op\":\"set\",\"name\":\"arm\",\"p\":[2,0,0],\"parent\":\"base\",\"mode\":\"snap\"}",
+          0);
+    struct netaddr s = subscribe(t, 300, "", 0);
+    size_t from = t->sent.n;
+    dt_tick(t, 0.01, 0.01);
+    struct dt_frame f;
+    dt_frame_to(t, from, &s, &f);
+    assert_true(f.full);
+    const struct dt_entry *plain = dt_entry_of(&f, "plain"), *base = dt_entry_of(&f, "base"),
+                          *arm = dt_entry_of(&f, "arm");
+    assert_true(plain && base && arm);
+    assert_false(plain->has_p);
+    assert_int_equal(plain->parent, MSG_PARENT_KEEP);
+    assert_true(base->has_p && base->parent == MSG_PARENT_KEEP);
+    assert_true(arm->has_p && arm->parent == MSG_PARENT_NAME);
+    assert_string_equal(arm->parent_name, "base");
+    /* world: base at (1,0,0) turned 90 degrees about z, arm 2 along base's x: (1,2,0) */
+    assert_true(fabs(arm->p.x - 1) < 1e-9 && fabs(arm->p.y - 2) < 1e-9 && fabs(arm->p.z) < 1e-9);
+    assert_rot_near(arm->q, quat_z(QUAT_PI / 2), 1e-9);
+    /* a delta after moving the base carries the arm (its world pose changed), without parent */
+    quiet(t, "{\"op\":\"set\",\"name\":\"base\",\"p\":[0,0,5]}", 0.02);
+    from = t->sent.n;
+    dt_tick(t, 0.03, 0.02);
+    dt_frame_to(t, from, &s, &f);
+    assert_false(f.full);
+    arm = dt_entry_of(&f, "arm");
+    assert_non_null(arm);
+    assert_int_equal(arm->parent, MSG_PARENT_KEEP);
+    assert_true(fabs(arm->p.z - 5) < 1e-9);
+    assert_null(dt_entry_of(&f, "plain"));
+    /* detached: the next delta says so, and keeps the world pose */
+    quiet(t, "{\"op\":\"set\",\"name\":\"arm\",\"parent\":null}", 0.04);
+    from = t->sent.n;
+    dt_tick(t, 0.05, 0.02);
+    dt_frame_to(t, from, &s, &f);
+    arm = dt_entry_of(&f, "arm");
+    assert_non_null(arm);
+    assert_int_equal(arm->parent, MSG_PARENT_NONE);
+    assert_true(fabs(arm->p.x - 0) < 1e-9 && fabs(arm->p.y - 2) < 1e-9 &&
+                fabs(arm->p.z - 5) < 1e-9);
+    dt_free(t);
+}
+
+/* Local frames: local poses, and the parent of every object that has one, in deltas too. */
+static void local_frames_carry_local_poses_and_every_parent(void **state)
+{
+    (void)state;
+    struct dt *t = dt_new(NULL);
+    quiet(t, "{\"op\":\"set\",\"name\":\"base\",\"p\":[1,0,0],\"mode\":\"snap\"}", 0);
+    quiet(t,
+          "{\"op\":\"set\",\"name\":\"arm\",\"p\":[2,0,0],\"parent\":\"base\",\"mode\":\"snap\"}",
+          0);
+    struct netaddr s = subscribe(t, 301, "\"space\":\"local\"", 0);
+    dt_tick(t, 0.01, 0.01);
+    quiet(t, "{\"op\":\"set\",\"name\":\"arm\",\"p\":[3,0,0]}", 0.02);
+    size_t from = t->sent.n;
+    dt_tick(t, 0.03, 0.02);
+    struct dt_frame f;
+    dt_frame_to(t, from, &s, &f);
+    assert_false(f.full);
+    const struct dt_entry *arm = dt_entry_of(&f, "arm");
+    assert_non_null(arm);
+    assert_int_equal(arm->parent, MSG_PARENT_NAME);
+    assert_string_equal(arm->parent_name, "base");
+    assert_true(fabs(arm->p.x - 3) < 1e-9); /* local, not 4 */
+    dt_free(t);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(world_frames_carry_world_poses_and_parents_when_needed),
+        cmocka_unit_test(local_frames_carry_local_poses_and_every_parent),
         cmocka_unit_test(a_first_frame_is_full_then_deltas_carry_only_changes),
         cmocka_unit_test(a_removal_is_announced_once_and_a_recreated_name_is_not_removed),
         cmocka_unit_test(a_joining_member_gets_its_own_full_frame_and_the_others_the_delta),
