@@ -216,7 +216,8 @@ class Frame:
 
     def __init__(self, tick, t, full, parts):
         self.tick, self.t, self.full, self.parts = tick, t, full, parts
-        self.objects = {}
+        self.objects = {}  # name -> q
+        self.entries = {}  # name -> the whole entry (q, and p, parent, omega, vel when sent)
         self.removed = []
         self.datagrams = []
 
@@ -244,6 +245,7 @@ class FrameAssembler:
         frame.datagrams.append(raw)
         for o in reply.get("objects", []):
             frame.objects[o["name"]] = o["q"]
+            frame.entries[o["name"]] = o
         frame.removed.extend(reply.get("removed", []))
         if len(seen) == n:
             del self._pending[tick]
@@ -466,6 +468,22 @@ def qangle(a, b):
     r = qmul(qconj(qnormalize(a)), qnormalize(b))
     v = math.sqrt(r[1] * r[1] + r[2] * r[2] + r[3] * r[3])
     return 2.0 * math.atan2(v, abs(r[0]))
+
+
+def qrotate(q, v):
+    """v rotated by unit q: the vector part of q (0, v) q*."""
+    r = qmul(qmul(q, [0.0] + list(v)), qconj(q))
+    return r[1:]
+
+
+def pose_mul(a, b):
+    """Pose a then b in a's frame, poses as (q, p): (qa qb, pa + rotate(qa, pb))."""
+    return qmul(a[0], b[0]), [x + y for x, y in zip(a[1], qrotate(a[0], b[1]))]
+
+
+def pose_inv(a):
+    c = qconj(a[0])
+    return c, [-x for x in qrotate(c, a[1])]
 
 
 def axis_angle(axis, angle):
