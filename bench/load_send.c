@@ -1,6 +1,7 @@
 /* load_send: `orient-load send`, one process playing many senders. It builds a pool of set or
  * rotate datagrams up front (so the timed loop only calls sendmmsg), then sends them round-robin
- * from several source sockets, as fast as it can or at a given rate, bounded by count and time. */
+ * from several source sockets, as fast as it can or at a given rate, bounded by count and time.
+ * With --batch K each datagram is a batch of K set items, a game server's tick. */
 #define _GNU_SOURCE
 #include "load_modes.h"
 #include "load_net.h"
@@ -20,6 +21,11 @@
 /* Pool entries at least, so that even one name cycles through many distinct orientations. */
 #define SEND_MIN_POOL  4096
 #define SEND_MAX_NAMES 1000000
+/* Items of one batch at most (--batch): 400 set items of ~150 bytes fill a UDP datagram. */
+#define SEND_MAX_BATCH 400
+/* Bytes of one item at most, and of a whole batch's envelope. */
+#define SEND_ITEM_MAX    320
+#define SEND_BATCH_EXTRA 64
 
 typedef enum { SEND_SET, SEND_ROTATE, SEND_MIXED } send_op;
 
@@ -35,6 +41,7 @@ typedef struct {
     const char *prefix;
     const char *extra; /* appended inside every valid datagram, e.g. ,"mode":"snap" */
     int digits;        /* significant digits of every number (17: exact doubles) */
+    long batch;        /* set items per datagram; 0: plain requests */
     uint64_t seed;
 } send_opts;
 
@@ -75,19 +82,27 @@ static void send_usage(FILE *out)
             "  --extra JSON       text added to every valid request, e.g. ',\"mode\":\"snap\"'\n"
             "  --seed N           generator seed (default 1)\n"
             "  --digits D         significant digits per number, 1..17 (default 17)\n"
-            "Prints: sent=N malformed=M seconds=T rate=R\n");
+            "  --batch K          send batches of K set items with a position (default 0: plain)\n"
+            "Prints: sent=N malformed=M seconds=T rate=R (datagrams; items=I with --batch)\n");
 }
 
 static int send_parse(int argc, char **argv, send_opts *o)
 {
-    static const struct option longs[] = {
-        {"to", required_argument, 0, 't'},      {"names", required_argument, 0, 'n'},
-        {"op", required_argument, 0, 'o'},      {"count", required_argument, 0, 'c'},
-        {"seconds", required_argument, 0, 's'}, {"rate", required_argument, 0, 'r'},
-        {"sockets", required_argument, 0, 'k'}, {"malformed-pct", required_argument, 0, 'm'},
-        {"prefix", required_argument, 0, 'p'},  {"extra", required_argument, 0, 'e'},
-        {"seed", required_argument, 0, 'S'},    {"digits", required_argument, 0, 'd'},
-        {"help", no_argument, 0, 'h'},          {0, 0, 0, 0}};
+    static const struct option longs[] = {{"to", required_argument, 0, 't'},
+                                          {"names", required_argument, 0, 'n'},
+                                          {"op", required_argument, 0, 'o'},
+                                          {"count", required_argument, 0, 'c'},
+                                          {"seconds", required_argument, 0, 's'},
+                                          {"rate", required_argument, 0, 'r'},
+                                          {"sockets", required_argument, 0, 'k'},
+                                          {"malformed-pct", required_argument, 0, 'm'},
+                                          {"prefix", required_argument, 0, 'p'},
+                                          {"extra", required_argument, 0, 'e'},
+                                          {"seed", required_argument, 0, 'S'},
+                                          {"digits", required_argument, 0, 'd'},
+                                          {"batch", required_argument, 0, 'b'},
+                                          {"help", no_argument, 0, 'h'},
+                                          {0, 0, 0, 0}};
     *o = (send_opts){.names = 100,
                      .op = SEND_SET,
                      .count = 1000000,
@@ -145,6 +160,9 @@ static int send_parse(int argc, char **argv, send_opts *o)
         case 'd':
             o->digits = (int)load_arg_long("--digits", optarg, 1, 17);
             break;
+        case 'b':
+            o->batch = load_arg_long("--batch", optarg, 0, SEND_MAX_BATCH);
+            break;
         case 'h':
             send_usage(stdout);
             exit(0);
@@ -201,6 +219,32 @@ static int send_format(const send_opts *o, load_rng *rng, size_t i, char *buf, s
                     o->extra);
 }
 
+/* A batch of o->batch set items, names cycling from i * batch, each with a position: the shape
+ * of a game server's tick. */
+static int send_format_batch(const send_opts *o, load_rng *rng, size_t i, char *buf, size_t cap)
+{
+    size_t n = (size_t)snprintf(buf, cap, "{\"op\":\"batch\",\"items\":[");
+    for (long k = 0; k < o->batch && n < cap; k++) {
+        double q[4];
+        send_random_quat(rng, q);
+        long name = (long)((i * (size_t)o->batch + (size_t)k) % (size_t)o->names);
+        int d = o->digits;
+        int m = snprintf(buf + n, cap - n,
+                         "%s{\"op\":\"set\",\"name\":\"%s%06ld\",\"q\":[%.*g,%.*g,%.*g,%.*g],"
+                         "\"p\":[%.6g,%.6g,%.6g]%s}",
+                         k ? "," : "", o->prefix, name, d, q[0], d, q[1], d, q[2], d, q[3],
+                         100 * load_rng_unit(rng), 100 * load_rng_unit(rng), 2 * load_rng_unit(rng),
+                         o->extra);
+        if (m < 0)
+            return -1;
+        n += (size_t)m;
+    }
+    if (n + 3 > cap)
+        return (int)cap; /* does not fit: the caller reports it */
+    memcpy(buf + n, "]}", 3);
+    return (int)n + 2;
+}
+
 static void send_pool_free(send_pool *p)
 {
     free(p->bytes);
@@ -211,7 +255,13 @@ static void send_pool_free(send_pool *p)
 static int send_pool_build(const send_opts *o, send_pool *p)
 {
     size_t n = (size_t)(o->names > SEND_MIN_POOL ? o->names : SEND_MIN_POOL);
-    size_t stride = 320; /* longest valid request: prefix up to ~150 bytes plus extra */
+    size_t stride = SEND_ITEM_MAX; /* longest valid request: prefix up to ~150 bytes plus extra */
+    if (o->batch > 0) { /* enough batches to cycle every name a few times, at most 64 MiB */
+        stride = (size_t)o->batch * SEND_ITEM_MAX + SEND_BATCH_EXTRA;
+        n = (size_t)o->names / (size_t)o->batch * 4 + 16;
+        if (n * stride > (64u << 20))
+            n = (64u << 20) / stride;
+    }
     if (strlen(o->prefix) > 100 || strlen(o->extra) > 100) {
         fprintf(stderr, "orient-load send: --prefix and --extra are at most 100 bytes\n");
         return -1;
@@ -231,6 +281,8 @@ static int send_pool_build(const send_opts *o, send_pool *p)
             const char *bad = send_malformed[load_rng_next(&rng) % SEND_N_MALFORMED];
             len = snprintf(buf, stride, "%s", bad);
             p->bad[i] = 1;
+        } else if (o->batch > 0) {
+            len = send_format_batch(o, &rng, i, buf, stride);
         } else {
             len = send_format(o, &rng, i, buf, stride);
         }
@@ -303,8 +355,8 @@ static int send_loop(const send_opts *o, const send_pool *p, const int *fds)
         now = load_now_ns();
     }
     double secs = (double)(now - start) / 1e9;
-    printf("sent=%ld malformed=%ld seconds=%.6f rate=%.0f\n", sent, malformed, secs,
-           secs > 0 ? (double)sent / secs : 0.0);
+    printf("sent=%ld malformed=%ld seconds=%.6f rate=%.0f items=%ld\n", sent, malformed, secs,
+           secs > 0 ? (double)sent / secs : 0.0, o->batch > 0 ? sent * o->batch : sent);
     fflush(stdout);
     return 0;
 }

@@ -1,9 +1,10 @@
 /* tick_bench: orientd's own tick (ticker_tick of daemon/ticker.h, which runs tick_run; linked
- * from orientd_server) driven directly at a fixed rate with N objects, moving or settled, and one
- * real subscriber socket on loopback. Each tick is timed on its own, so the figures are exact
- * per-tick distributions with no load phase mixed in: smoothing + encoding + sending to one
- * subscriber. It injects requests through handle_datagram with the server's own UDP reply sink,
- * the daemon's entry point for a received datagram. */
+ * from orientd_server) driven directly at a fixed rate with N objects, moving or settled, or as a
+ * transform tree (N / 11 settled roots, each with 10 moving children at an offset) against the
+ * same objects flat (no parents), and one real subscriber socket on loopback. Each tick is timed on
+ * its own, so the figures are exact per-tick distributions with no load phase mixed in: smoothing +
+ * encoding + sending to one subscriber. It injects requests through handle_datagram with the
+ * server's own UDP reply sink, the daemon's entry point for a received datagram. */
 #define _GNU_SOURCE
 #include "config.h"
 #include "handle.h"
@@ -24,12 +25,17 @@
 /* Ticks run before timing starts: the first frame is full and caches are cold. */
 #define TB_WARMUP_TICKS 10
 
+typedef enum { TB_SETTLED, TB_MOVING, TB_TREE, TB_FLAT } tb_shape;
+
 typedef struct {
     long objects;
-    int moving;
+    tb_shape shape;
     long ticks;
     double hz;
 } tb_opts;
+
+/* Children per root in the tree shapes. */
+#define TB_CHILDREN 10
 
 static uint64_t tb_now_ns(void)
 {
@@ -90,6 +96,39 @@ static void tb_load(struct server *s, long n, unsigned long long *seed)
                      "{\"op\":\"set\",\"name\":\"obj/%06ld\",\"q\":[%.17g,%.17g,%.17g,%.17g]}", i,
                      q[0], q[1], q[2], q[3]);
         tb_inject(s, (const struct sockaddr *)&src, buf, (size_t)len);
+    }
+}
+
+/* The tree shapes: n / (TB_CHILDREN + 1) roots obj/R, set once (settled), and under each
+ * TB_CHILDREN children obj/R/C at an offset, given two targets (moving, with tau = 1 hour): in
+ * a tree (tree) or as roots of their own (flat), the same names, poses and motion otherwise. */
+static void tb_load_tree(struct server *s, long n, bool tree, unsigned long long *seed)
+{
+    struct sockaddr_in src = {.sin_family = AF_INET, .sin_port = htons(9)};
+    src.sin_addr.s_addr = htonl(0x7f000002);
+    long roots = n / (TB_CHILDREN + 1);
+    char buf[256];
+    for (long r = 0; r < roots; r++) {
+        int len = snprintf(
+            buf, sizeof buf,
+            "{\"op\":\"set\",\"name\":\"obj/%06ld\",\"q\":[1,0,0,0],\"p\":[%ld,0,0]}", r, r);
+        tb_inject(s, (const struct sockaddr *)&src, buf, (size_t)len);
+    }
+    for (int round = 0; round < 2; round++) {
+        for (long r = 0; r < roots; r++) {
+            for (int c = 0; c < TB_CHILDREN; c++) {
+                double q[4];
+                tb_quat(seed, q);
+                char parent[48] = "";
+                if (tree)
+                    snprintf(parent, sizeof parent, ",\"parent\":\"obj/%06ld\"", r);
+                int len = snprintf(buf, sizeof buf,
+                                   "{\"op\":\"set\",\"name\":\"obj/%06ld/%02d\",\"q\":[%.17g,%.17g,"
+                                   "%.17g,%.17g],\"p\":[0,%d,1]%s}",
+                                   r, c, q[0], q[1], q[2], q[3], c, parent);
+                tb_inject(s, (const struct sockaddr *)&src, buf, (size_t)len);
+            }
+        }
     }
 }
 
@@ -185,12 +224,17 @@ static int tb_run(struct server *s, const tb_opts *o, int fd)
 
 static int tb_parse(int argc, char **argv, tb_opts *o)
 {
-    *o = (tb_opts){.objects = 1000, .moving = 1, .ticks = 300, .hz = 60};
+    static const char *const shapes[] = {"settled", "moving", "tree", "flat"};
+    *o = (tb_opts){.objects = 1000, .shape = TB_MOVING, .ticks = 300, .hz = 60};
     if (argc > 1) {
         o->objects = strtol(argv[1], NULL, 10);
     }
-    if (argc > 2) {
-        o->moving = strcmp(argv[2], "moving") == 0;
+    bool known = argc <= 2;
+    for (int i = 0; i < 4 && argc > 2; i++) {
+        if (strcmp(argv[2], shapes[i]) == 0) {
+            o->shape = (tb_shape)i;
+            known = true;
+        }
     }
     if (argc > 3) {
         o->ticks = strtol(argv[3], NULL, 10);
@@ -199,10 +243,10 @@ static int tb_parse(int argc, char **argv, tb_opts *o)
         o->hz = strtod(argv[4], NULL);
     }
     if (argc > 5 || o->objects < 0 || o->objects > 1000000 || o->ticks < 1 || o->ticks > 1000000 ||
-        !(o->hz >= 1 && o->hz <= 1000) ||
-        (argc > 2 && !o->moving && strcmp(argv[2], "settled") != 0)) {
-        fprintf(stderr, "usage: orient-tick-bench [OBJECTS [moving|settled [TICKS [HZ]]]]\n"
-                        "  defaults: 1000 moving 300 60\n");
+        !(o->hz >= 1 && o->hz <= 1000) || !known) {
+        fprintf(stderr,
+                "usage: orient-tick-bench [OBJECTS [moving|settled|tree|flat [TICKS [HZ]]]]\n"
+                "  defaults: 1000 moving 300 60\n");
         return -1;
     }
     return 0;
@@ -233,9 +277,13 @@ int main(int argc, char **argv)
         setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &big, sizeof big) == 0 &&
         server_init(&srv, &cfg, stderr) == 0) {
         unsigned long long seed = 42;
-        tb_load(&srv, o.objects, &seed);
-        if (o.moving) {
+        if (o.shape == TB_TREE || o.shape == TB_FLAT) {
+            tb_load_tree(&srv, o.objects, o.shape == TB_TREE, &seed);
+        } else {
             tb_load(&srv, o.objects, &seed);
+            if (o.shape == TB_MOVING) {
+                tb_load(&srv, o.objects, &seed);
+            }
         }
         if (tb_subscribe(&srv, fd) != 0) {
             fprintf(stderr, "orient-tick-bench: subscribe failed\n");

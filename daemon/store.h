@@ -16,11 +16,12 @@
  * its peak size. The index is the daemon's keyed hash table (htab.h), so crafted names cannot
  * force collisions.
  *
- * Memory: sizeof(struct store_object) (304 bytes on x86-64, name inline) plus one to two
- * pointers in the dense array and 1.3 to 2.7 pointers of index per object (both double): about
- * 354 bytes of resident memory per object at 100,000 objects, measured. An object in interp mode
- * also holds one struct interp_history (336 bytes), allocated on its first interp sample and
- * kept while the object's memory lives (recycled with it): about 700 bytes for such an object. */
+ * Memory: sizeof(struct store_object) (448 bytes on x86-64, name inline, the local pose with
+ * its position and velocity) plus one to two pointers in the dense array and 1.3 to 2.7 pointers
+ * of index per object (both double): about 494 bytes of resident memory per object at 100,000
+ * objects, measured (bench/run --only 5). An object in interp mode also holds one struct
+ * interp_history (528 bytes), and an object in a tree one struct tree_node (160 bytes), each
+ * allocated on first use and kept while the object's memory lives (recycled with it). */
 #ifndef ORIENTD_STORE_H
 #define ORIENTD_STORE_H
 

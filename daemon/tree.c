@@ -123,14 +123,45 @@ void tree_world_pose(const struct store_object *o, quat *q, vec3 *p)
     *p = w.p;
 }
 
-/* World pose and velocity of child, from its parent's (pq, pp, pomega, pvel). */
+/* The arithmetic of a tick's composition, written out here rather than called from quat.c: it
+ * runs per object of every changed subtree per tick, where passing quaternions by value through
+ * calls costs more than the arithmetic (as in smooth.c). */
+static inline quat mul(quat a, quat b)
+{
+    return (quat){a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z,
+                  a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
+                  a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x,
+                  a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w};
+}
+
+static inline vec3 cross(vec3 a, vec3 b)
+{
+    return (vec3){a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+
+static inline vec3 add(vec3 a, vec3 b)
+{
+    return (vec3){a.x + b.x, a.y + b.y, a.z + b.z};
+}
+
+/* rotate(q, v) for unit q: v + 2w (u x v) + 2 u x (u x v), u the vector part. */
+static inline vec3 rotate(quat q, vec3 v)
+{
+    vec3 u = {q.x, q.y, q.z}, t = cross(u, v);
+    t = (vec3){2 * t.x, 2 * t.y, 2 * t.z};
+    return add(add(v, (vec3){q.w * t.x, q.w * t.y, q.w * t.z}), cross(u, t));
+}
+
+/* World pose and velocity of child, from its parent's (pq, pp, pomega, pvel). The product of
+ * unit quaternions is not renormalized: it drifts by rounding only (an ulp or two per level,
+ * at most 32 levels), and a tick composes from the local poses afresh, so nothing accumulates. */
 static void child_motion(const struct store_object *c, quat pq, vec3 pp, vec3 pomega, vec3 pvel,
                          struct pose *w, vec3 *omega, vec3 *vel)
 {
-    vec3 r = quat_rotate(pq, c->shown_p);
-    *omega = vec3_add(pomega, quat_rotate(pq, c->omega));
-    *vel = vec3_add(vec3_add(pvel, vec3_cross(pomega, r)), quat_rotate(pq, c->vel));
-    *w = (struct pose){unit(quat_mul(pq, c->shown)), vec3_add(pp, r)};
+    vec3 r = rotate(pq, c->shown_p);
+    *omega = add(pomega, rotate(pq, c->omega));
+    *vel = add(add(pvel, cross(pomega, r)), rotate(pq, c->vel));
+    *w = (struct pose){mul(pq, c->shown), add(pp, r)};
 }
 
 void tree_world_velocity(const struct store_object *o, vec3 *omega, vec3 *vel)
