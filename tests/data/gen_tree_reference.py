@@ -39,13 +39,24 @@ printed with 17 significant digits (exact round trip). Every quaternion is writt
         Objects come parents first: creating them in file order never names a missing parent.
   lookup FROM TO  qw qx qy qz  px py pz
         the pose of TO in FROM's frame: what {"op":"lookup","from":FROM,"to":TO} answers.
+  motion NAME  aw ax ay az  apx apy apz  f  Qw Qx Qy Qz  Px Py Pz  Wx Wy Wz  Vx Vy Vz
+        every object in motion between two interp samples of its local pose: sample A (the
+        pose given here) at daemon time 0 and sample B (its obj pose) at time 1; at fraction f
+        of the way (render time f s; test_tree renders at 1.05 - 0.1 s, the default interp
+        delay) its local pose is Slerp([0, 1], [A, B])(f) and p_A + f (p_B - p_A), its local
+        velocity (parent's frame) (B A^-1).as_rotvec() rad/s and p_B - p_A m/s, and its world
+        pose Q, P and world velocity W (rad/s), V (m/s) follow from its ancestors':
+            W = W_parent + R_parent_world.apply(omega_local),
+            V = V_parent + W_parent x R_parent_world.apply(p_local) + R_parent_world.apply(vel_local)
+        (checked here against central differences of the world pose, so the formula is not
+        only the daemon's).
 """
 import os
 import sys
 
 import numpy as np
 import scipy
-from scipy.spatial.transform import Rotation
+from scipy.spatial.transform import Rotation, Slerp
 
 SEED = 20261215
 DEPTH_MAX = 32  # MSG_DEPTH_MAX (proto/msg.h): ancestors an object may have
@@ -126,6 +137,52 @@ def random_tree(rng, objs, prefix, n, lo_exp, hi_exp):
     objs.extend(mine)
 
 
+RENDER_F = 1.05 - 0.1  # test_tree: samples at 0 and 1 s, a tick at 1.05 s, interp delay 0.1 s
+
+
+def local_at(a_rot, a_p, b_rot, b_p, f):
+    rot = Slerp([0.0, 1.0], Rotation.concatenate([a_rot, b_rot]))([f])[0]
+    return rot, a_p + f * (b_p - a_p)
+
+
+def motions(rng, objs, out):
+    """Each object's world pose and velocity between two interp samples (see the docstring)."""
+    state = {}  # name -> (world rot, world p, world omega, world vel) at RENDER_F, and at f +- h
+    h = 1e-6
+    for o in objs:
+        a_rot = o.rot * Rotation.from_rotvec(random_direction(rng) * rng.uniform(0, 1))
+        a_p = o.p + random_direction(rng) * (0.1 + 0.1 * np.linalg.norm(o.p))
+        o.sample_a = (a_rot, a_p)
+        omega_l = (o.rot * a_rot.inv()).as_rotvec()
+        vel_l = o.p - a_p
+        poses = []
+        for f in (RENDER_F, RENDER_F - h, RENDER_F + h):
+            rot, p = local_at(a_rot, a_p, o.rot, o.p, f)
+            if o.parent is None:
+                poses.append((rot, p))
+            else:
+                prot, pp = state[o.parent.name][1][len(poses)]
+                poses.append((prot * rot, pp + prot.apply(p)))
+        if o.parent is None:
+            w, v = omega_l, vel_l
+        else:
+            (pw, pv), ppose = state[o.parent.name][0], state[o.parent.name][1][0]
+            prot = ppose[0]
+            r = prot.apply(local_at(a_rot, a_p, o.rot, o.p, RENDER_F)[1])
+            w = pw + prot.apply(omega_l)
+            v = pv + np.cross(pw, r) + prot.apply(vel_l)
+        state[o.name] = ((w, v), poses)
+        # the formula against central differences of the world pose
+        w_fd = (poses[2][0] * poses[1][0].inv()).as_rotvec() / (2 * h)
+        v_fd = (poses[2][1] - poses[1][1]) / (2 * h)
+        assert np.linalg.norm(w_fd - w) <= 1e-5 * max(1.0, np.linalg.norm(w)), o.name
+        assert np.linalg.norm(v_fd - v) <= 1e-5 * max(1.0, np.linalg.norm(v)), o.name
+        rot, p = poses[0]
+        out.append("motion %s  %s  %s  %s  %s  %s  %s  %s" % (
+            o.name, fmt(wxyz(a_rot)), fmt(a_p), fmt([RENDER_F]), fmt(wxyz(rot)), fmt(p), fmt(w),
+            fmt(v)))
+
+
 def lookups(rng, objs, out):
     pairs = []
     names = {o.name: o for o in objs}
@@ -163,6 +220,7 @@ def main():
         % (scipy.__version__, np.__version__, SEED),
         "#   obj NAME PARENT|-  q(wxyz) p(xyz)  world_q(wxyz) world_p(xyz)   (parents first)",
         "#   lookup FROM TO  q(wxyz) p(xyz)   (the pose of TO in FROM's frame)",
+        "#   motion NAME  sample_a_q(wxyz) sample_a_p(xyz)  f  world_q world_p world_omega world_vel",
         "# Quaternions scalar first.",
     ]
     for o in objs:
@@ -170,6 +228,7 @@ def main():
             o.name, o.parent.name if o.parent else "-", fmt(wxyz(o.rot)), fmt(o.p),
             fmt(wxyz(o.world_rot)), fmt(o.world_p)))
     lookups(rng, objs, out)
+    motions(rng, objs, out)
     path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "tree_reference.txt")
     with open(path, "w") as f:
         f.write("\n".join(out) + "\n")
