@@ -32,3 +32,8 @@ orient_unit_test(NAME test_tick SOURCES test_tick.c LIBS orientd_state)
 orient_unit_test(NAME test_membership SOURCES test_membership.c LIBS orientd_state)
 orient_unit_test(NAME test_auth_path SOURCES test_auth_path.c LIBS orientd_state)
 orient_unit_test(NAME test_removed SOURCES test_removed.c LIBS orientd_state)
+# The transform tree through the request path, against scipy's world poses and lookups
+# (tests/data/gen_tree_reference.py), read at run time: no scipy needed.
+orient_unit_test(NAME test_tree SOURCES test_tree.c LIBS orientd_state)
+target_compile_definitions(test_tree PRIVATE
+  TREE_REFERENCE="${PROJECT_SOURCE_DIR}/tests/data/tree_reference.txt")
