@@ -167,8 +167,14 @@ int smooth_apply(const struct smooth_config *c, struct store *s, struct store_ob
     bool first = o->updates == 0;
     enum msg_mode mode = resolve_mode(c, o, u->mode);
     struct target target = compose(o, u);
+    /* An update that gives neither an orientation nor a position (a change of parent alone)
+     * leaves the target where it is, and is no interp sample: one stamped with its arrival
+     * time would outrank a sender's later-arriving sample stamped earlier. */
+    bool no_sample = !u->has_q && !u->has_p && !first && !u->teleport && o->mode == mode;
 
-    if (mode == MSG_MODE_INTERP) {
+    if (no_sample) {
+        /* the target is unchanged: nothing to add */
+    } else if (mode == MSG_MODE_INTERP) {
         int err = add_sample(c, s, o, u, target, now, first);
         if (err != 0)
             return err;

@@ -80,8 +80,9 @@ struct smooth_update {
 bool smooth_update_from_msg(const struct msg_update *m, double sample_t, struct smooth_update *u);
 
 /* Applies u to o at now: sets the mode if given, composes the target, starts a new object at
- * its target, teleports, or adds an interp sample; puts o on the MOVING list if it must move;
- * records a change of shown for tick (the tick whose frame carries it: the next tick when
+ * its target, teleports, or adds an interp sample (not for an update with neither an orientation
+ * nor a position, in the object's own mode: its target stays); puts o on the MOVING list if it must
+ * move; records a change of shown for tick (the tick whose frame carries it: the next tick when
  * called between ticks); then store_touch(s, o, now). The seq check comes before and the seq
  * is recorded after, only if this succeeds (store_seq_newer, store_seq_record).
  * 0; UV_EALREADY if the interp history drops the sample (its time is held already, it is older

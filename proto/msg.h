@@ -473,7 +473,8 @@ size_t msg_encode_challenge(char *buf, size_t cap, const char *cookie, size_t co
                             const struct msg_id *id);
 
 /* The lookup reply: the pose of `to` in the frame of `from` at the daemon's time t (the
- * broadcast poses of its last tick). */
+ * broadcast local poses composed at the moment of the reply: a snap update since the last tick
+ * shows here before any frame carries it). */
 struct msg_transform_info {
     const char *from, *to; /* valid names */
     size_t from_len, to_len;

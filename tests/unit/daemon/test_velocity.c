@@ -223,6 +223,33 @@ static void positions_compose_as_the_protocol_says(void **state)
     dt_free(t);
 }
 
+/* A set that only changes the parent adds no interp sample: a sample of the old target at the
+ * arrival time would be sorted after a sender's later-arriving sample stamped earlier, and leave
+ * the object on the old pose for good (found by test_tree's author). */
+static void a_change_of_parent_alone_adds_no_interp_sample(void **state)
+{
+    (void)state;
+    struct dt *t = dt_new(NULL);
+    send_from(t, "{\"op\":\"set\",\"name\":\"P\",\"q\":[1,0,0,0],\"p\":[0,0,0],\"mode\":\"snap\"}",
+              0.0);
+    send_from(t, "{\"op\":\"set\",\"name\":\"a\",\"p\":[0,0,0],\"t\":0,\"mode\":\"interp\"}", 0.0);
+    double now = 0;
+    for (; now < 1.0; now += 0.025)
+        dt_tick(t, now, 0.025);
+    send_from(t, "{\"op\":\"set\",\"name\":\"a\",\"p\":[1,0,0],\"t\":1}", 1.0);
+    for (; now < 1.5; now += 0.025)
+        dt_tick(t, now, 0.025);
+    assert_int_equal(send_from(t, "{\"op\":\"set\",\"name\":\"a\",\"parent\":\"P\"}", 1.5), 0);
+    for (; now < 1.6; now += 0.025)
+        dt_tick(t, now, 0.025);
+    send_from(t, "{\"op\":\"set\",\"name\":\"a\",\"p\":[2,0,0],\"t\":1.4}", 1.6);
+    for (; now < 3.0; now += 0.025)
+        dt_tick(t, now, 0.025);
+    struct msg_reply r = get(t, "a", now);
+    assert_true(fabs(r.p.x - 2) < 1e-12 && fabs(r.target_p.x - 2) < 1e-12);
+    dt_free(t);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -232,6 +259,7 @@ int main(void)
         cmocka_unit_test(a_settled_object_has_no_velocity_and_frames_leave_it_out),
         cmocka_unit_test(follow_moves_a_position_by_the_fraction_of_the_step_within_the_speed_cap),
         cmocka_unit_test(positions_compose_as_the_protocol_says),
+        cmocka_unit_test(a_change_of_parent_alone_adds_no_interp_sample),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
