@@ -44,12 +44,17 @@ enum cli_opt_id {
     OPT_DURATION,
     OPT_AXIS,
     OPT_DPS,
+    OPT_POS,
+    OPT_TRANSLATE,
+    OPT_PARENT,
+    OPT_DETACH,
 };
 
-#define BIT(o) (1u << (o))
+#define BIT(o) (UINT64_C(1) << (o))
 #define ORIENT_OPTS                                                                                \
     (BIT(OPT_QUAT) | BIT(OPT_AXIS_ANGLE) | BIT(OPT_ROTVEC) | BIT(OPT_EULER3) | BIT(OPT_ORDER) |    \
-     BIT(OPT_DEG) | BIT(OPT_MODE) | BIT(OPT_SEQ) | BIT(OPT_TELEPORT))
+     BIT(OPT_DEG) | BIT(OPT_MODE) | BIT(OPT_SEQ) | BIT(OPT_TELEPORT) | BIT(OPT_PARENT) |           \
+     BIT(OPT_DETACH))
 
 struct cli_opt {
     const char *long_name;
@@ -75,6 +80,8 @@ static const struct cli_opt command_opts[] = {
     {"--euler", 0, 1, OPT_SHOW_EULER}, {"--hz", 0, 1, OPT_HZ},
     {"--count", 'c', 1, OPT_COUNT},    {"--duration", 'd', 1, OPT_DURATION},
     {"--axis", 0, 3, OPT_AXIS},        {"--dps", 0, 1, OPT_DPS},
+    {"--pos", 0, 3, OPT_POS},          {"--translate", 0, 3, OPT_TRANSLATE},
+    {"--parent", 0, 1, OPT_PARENT},    {"--detach", 0, 0, OPT_DETACH},
 };
 
 #define N_ELEMS(a) (sizeof(a) / sizeof((a)[0]))
@@ -82,7 +89,8 @@ static const struct cli_opt command_opts[] = {
 /* ---- Commands and their help ----------------------------------------------------------- */
 
 #define ORIENT_HELP                                                                                \
-    "ORIENTATION is exactly one of:\n"                                                             \
+    "ORIENTATION is one of the following; it may be left out when a position, a translation,\n"    \
+    "--parent or --detach is given (the orientation then stays as it is):\n"                       \
     "  --quat W X Y Z           a quaternion, scalar first (normalized by the daemon)\n"           \
     "  --axis-angle X Y Z A     rotation by angle A about axis (X, Y, Z)\n"                        \
     "  --rotvec X Y Z           rotation vector: axis times angle\n"                               \
@@ -91,23 +99,37 @@ static const struct cli_opt command_opts[] = {
     "  --deg                    angles in degrees (default radians)\n"                             \
     "The client converts it to a quaternion and sends \"q\":[w,x,y,z].\n"                          \
     "Options:\n"                                                                                   \
+    "  --parent NAME            attach under NAME, keeping the world pose; the rest of the\n"      \
+    "                           update is then in NAME's frame (a cycle is the daemon's error)\n"  \
+    "  --detach                 become a root (\"parent\":null), keeping the world pose\n"         \
     "  --mode snap|follow|interp  smoothing of this object (default: the daemon's --mode)\n"       \
     "  --seq N                  sequence number (0..4294967295); older ones are stale\n"           \
-    "  --teleport               jump: the broadcast orientation is set at once\n"
+    "  --teleport               jump: the broadcast pose is set at once\n"
 
 static const struct cli_command commands[] = {
-    {"set", 1, 1, "set NAME ORIENTATION [--mode M] [--seq N] [--teleport]",
-     "replace an object's target orientation",
-     "Replaces NAME's target orientation and waits for the daemon's ack. Prints nothing on\n"
-     "success (-v: a confirmation line; --json: the ack as received).\n" ORIENT_HELP,
-     ORIENT_OPTS, cmd_set, true},
-    {"rotate", 1, 1, "rotate NAME ORIENTATION [--local] [--mode M] [--seq N]",
-     "compose a rotation onto an object's target",
-     "Composes ORIENTATION onto NAME's target and waits for the ack: in the world frame,\n"
-     "target = delta * target; with --local, target = target * delta. An unknown NAME starts\n"
-     "from the identity. Prints nothing on success (-v: a confirmation; --json: the ack).\n"
+    {"set", 1, 1,
+     "set NAME [ORIENTATION] [--pos X Y Z] [--parent P|--detach] [--mode M] [--seq N] "
+     "[--teleport]",
+     "replace an object's target pose",
+     "Replaces NAME's target orientation, position or both and waits for the daemon's ack.\n"
+     "Both are local: in the frame of NAME's parent (the world's for a root); an unknown NAME\n"
+     "starts at the identity at the origin. Prints nothing on success (-v: a confirmation\n"
+     "line; --json: the ack as received).\n"
+     "  --pos X Y Z              the position, in metres (sent as \"p\":[x,y,z])\n" ORIENT_HELP,
+     ORIENT_OPTS | BIT(OPT_POS), cmd_set, 1},
+    {"rotate", 1, 1,
+     "rotate NAME [ORIENTATION] [--translate X Y Z] [--local] [--parent P|--detach] [--mode M] "
+     "[--seq N]",
+     "compose a rotation and a translation onto an object's target",
+     "Composes ORIENTATION (delta) and the translation (dp) onto NAME's target pose and waits\n"
+     "for the ack. By default both are in the frame NAME's pose is in (its parent's, the\n"
+     "world's for a root): target = delta * target, p = p + dp. With --local, along NAME's\n"
+     "own axes: target = target * delta, p = p + rotate(target, dp), the axes before the\n"
+     "turn. An unknown NAME starts from the identity at the origin. Prints nothing on\n"
+     "success (-v: a confirmation; --json: the ack).\n"
+     "  --translate X Y Z        move by (X, Y, Z) metres (sent as \"dp\":[x,y,z])\n"
      "  --local                  compose in the object's own frame\n" ORIENT_HELP,
-     ORIENT_OPTS | BIT(OPT_LOCAL), cmd_rotate, true},
+     ORIENT_OPTS | BIT(OPT_TRANSLATE) | BIT(OPT_LOCAL), cmd_rotate, 1},
     {"get", 1, 1, "get NAME [--euler ORDER] [--deg]", "show one object",
      "Shows NAME, one 'key value...' line each, keys padded to 16 columns:\n"
      "  name      NAME\n"
@@ -122,7 +144,7 @@ static const struct cli_command commands[] = {
      "Numbers have enough digits to round-trip. --json prints the daemon's reply as received.\n"
      "  --euler ORDER            also show Euler angles in ORDER (e.g. ZYX, xyz)\n"
      "  --deg                    angles in degrees\n",
-     BIT(OPT_SHOW_EULER) | BIT(OPT_DEG), cmd_get, true},
+     BIT(OPT_SHOW_EULER) | BIT(OPT_DEG), cmd_get, 1},
     {"list", 0, 1, "list [GLOB]", "list object names",
      "Prints every object name (matching the fnmatch GLOB, e.g. 'arm/*'), one per line,\n"
      "in the daemon's order (not sorted). --json: {\"names\":[...]}.\n"
@@ -131,21 +153,21 @@ static const struct cli_command commands[] = {
      "daemon's unknown_name), list starts again from the first page, once, and prints\n"
      "each name only once (-v says so); a second time is exit 1. Names created or deleted\n"
      "while it pages may be missing or shown: a state frame is the consistent view.\n",
-     0, cmd_list, false},
+     0, cmd_list, 0},
     {"delete", 1, 1, "delete NAME", "delete an object",
      "Deletes NAME and waits for the ack. Prints nothing on success (-v: a confirmation;\n"
      "--json: the ack). An unknown NAME is the daemon's error unknown_name (exit 1).\n",
-     0, cmd_delete, true},
+     0, cmd_delete, 1},
     {"stats", 0, 0, "stats", "show the daemon's counters",
      "Prints the daemon's counters as a table, one 'key value' line each, nested counters as\n"
      "'group.key' (e.g. rejected.bad_json). --json prints the daemon's reply as received.\n",
-     0, cmd_stats, false},
+     0, cmd_stats, 0},
     {"ping", 0, 0, "ping [--count N]", "measure the round-trip time",
      "Sends ping and prints one line per pong:\n"
      "  pong HOST PORT rtt_ms=MS t=DAEMON_CLOCK_SECONDS\n"
      "--json: one {\"op\":\"pong\",\"host\":..,\"port\":..,\"rtt_ms\":..,\"t\":..} per line.\n"
      "  -c, --count N            send N pings, one after the other (default 1)\n",
-     BIT(OPT_COUNT), cmd_ping, false},
+     BIT(OPT_COUNT), cmd_ping, 0},
     {"watch", 0, CLI_MAX_GLOBS,
      "watch [GLOB...] [--hz N] [--count N] [--duration S] [--euler ORDER] [--deg]",
      "print the state frames of a subscription",
@@ -162,7 +184,7 @@ static const struct cli_command commands[] = {
      "  --euler ORDER, --deg     add Euler angles (radians, or degrees; human form only)\n"
      "The name column is at least 16 wide and grows to the longest name seen so far.\n",
      BIT(OPT_HZ) | BIT(OPT_COUNT) | BIT(OPT_DURATION) | BIT(OPT_SHOW_EULER) | BIT(OPT_DEG),
-     cmd_watch, false},
+     cmd_watch, 0},
     {"monitor", 0, CLI_MAX_GLOBS, "monitor [GLOB...] [--hz N] [--duration S]",
      "a live per-object table, refreshed every second",
      "Subscribes and, once a second, shows one row per object:\n"
@@ -186,7 +208,7 @@ static const struct cli_command commands[] = {
      "Ends, unsubscribing, on Ctrl-C or after S seconds.\n"
      "  --hz N                   frames per second to subscribe at\n"
      "  -d, --duration S         stop after S seconds\n",
-     BIT(OPT_HZ) | BIT(OPT_DURATION), cmd_monitor, false},
+     BIT(OPT_HZ) | BIT(OPT_DURATION), cmd_monitor, 0},
     {"spin", 1, 1, "spin NAME --axis X Y Z --dps RATE [--hz 30] [--duration S] [--mode M]",
      "send a steadily rotating orientation",
      "Sends NAME a rotation about the axis at RATE degrees per second, --hz times a second,\n"
@@ -199,8 +221,7 @@ static const struct cli_command commands[] = {
      "  --hz N                   updates per second (default 30)\n"
      "  -d, --duration S         stop after S seconds\n"
      "  --mode snap|follow|interp  smoothing mode sent with each update\n",
-     BIT(OPT_AXIS) | BIT(OPT_DPS) | BIT(OPT_HZ) | BIT(OPT_DURATION) | BIT(OPT_MODE), cmd_spin,
-     true},
+     BIT(OPT_AXIS) | BIT(OPT_DPS) | BIT(OPT_HZ) | BIT(OPT_DURATION) | BIT(OPT_MODE), cmd_spin, 1},
     {"send", 1, 1, "send JSON", "send one raw datagram and print the reply",
      "Sends JSON as one datagram and prints the reply as received. A request shorter than\n"
      "48 bytes is padded (an ignored \"pad\" field), so that its challenge may be sent. No\n"
@@ -208,7 +229,7 @@ static const struct cli_command commands[] = {
      "first fetches a cookie, adds it, and signs the JSON (key, ctr and tag last). Exit 1 if\n"
      "the reply is an error. A set or rotate without \"ack\":true gets no reply on success:\n"
      "orientctl then waits for the timeout in case of an error and exits 0.\n",
-     0, cmd_send, false},
+     0, cmd_send, 0},
     {"keygen", 2, CLI_MAX_POS, "keygen NAME PERMISSION...", "print a new key line for a key file",
      "Prints one line for an orientd key file (--keys) and orientctl's --key-file: NAME, a\n"
      "fresh secret of 64 hex digits from the system's random source, and the permissions:\n"
@@ -218,7 +239,7 @@ static const struct cli_command commands[] = {
      "NAME is 1 to 32 of A-Z a-z 0-9 _ . -. Keep the file readable by its owner only\n"
      "(chmod 600): orientd and orientctl refuse it otherwise. Example:\n"
      "  orientctl keygen arm-controller 'write:arm/*' 'read:*' >> keys\n",
-     0, cmd_keygen, false},
+     0, cmd_keygen, 0},
 };
 
 static const struct cli_command *find_command(const char *name)
@@ -281,6 +302,7 @@ struct parse {
     bool help, version;
     int orient_forms; /* ORIENTATION options given */
     bool order_given;
+    int tree_moves;  /* --parent and --detach given */
     bool port_given; /* -p/--port: $ORIENT_PORT is then not used, so not checked either */
 };
 
@@ -315,7 +337,7 @@ int cli_usage_error(const struct cli_args *args, const char *fmt, ...)
 }
 
 static const struct cli_opt *find_opt(const struct cli_opt *tab, size_t n, const char *name,
-                                      uint32_t allowed)
+                                      uint64_t allowed)
 {
     for (size_t i = 0; i < n; i++) {
         const struct cli_opt *o = &tab[i];
@@ -329,7 +351,7 @@ static const struct cli_opt *find_opt(const struct cli_opt *tab, size_t n, const
 
 static bool is_any_command_opt(const char *name)
 {
-    return find_opt(command_opts, N_ELEMS(command_opts), name, ~0u) != NULL;
+    return find_opt(command_opts, N_ELEMS(command_opts), name, ~UINT64_C(0)) != NULL;
 }
 
 static int parse_positive(struct parse *p, const char *opt, const char *s, double max, double *out)
@@ -408,6 +430,38 @@ static int apply_orient(struct parse *p, enum args_orient_form form, const char 
     return CLI_OK;
 }
 
+/* --pos or --translate: three finite numbers into a->p, once. */
+static int apply_vec3(struct parse *p, const char *opt, const char *const *vals)
+{
+    struct cli_args *a = p->a;
+    double v[3];
+    if (a->has_p)
+        return usage(p, "give %s only once", opt);
+    for (int i = 0; i < 3; i++) {
+        if (!args_parse_double(vals[i], &v[i]))
+            return usage(p, "%s: \"%.48s\" is not a finite decimal number", opt, vals[i]);
+    }
+    a->has_p = true;
+    a->p = (vec3){v[0], v[1], v[2]};
+    return CLI_OK;
+}
+
+/* --parent NAME or --detach: one of them, once. NAME is checked with the daemon's rule. */
+static int apply_tree_move(struct parse *p, const char *parent)
+{
+    if (p->tree_moves++ > 0)
+        return usage(p, "give only one of --parent and --detach");
+    if (parent == NULL) {
+        p->a->detach = true;
+        return CLI_OK;
+    }
+    if (!msg_name_valid(parent, strlen(parent)))
+        return usage(p, "--parent: \"%.48s\" is not a name: 1 to %d bytes of A-Z a-z 0-9 _ . : / -",
+                     parent, MSG_NAME_MAX);
+    p->a->parent = parent;
+    return CLI_OK;
+}
+
 static int apply_command_opt(struct parse *p, enum cli_opt_id id, const char *const *vals)
 {
     struct cli_args *a = p->a;
@@ -473,6 +527,14 @@ static int apply_command_opt(struct parse *p, enum cli_opt_id id, const char *co
         if (!args_parse_double(vals[0], &a->dps))
             return usage(p, "--dps: \"%.48s\" is not a finite decimal number", vals[0]);
         return CLI_OK;
+    case OPT_POS:
+        return apply_vec3(p, "--pos", vals);
+    case OPT_TRANSLATE:
+        return apply_vec3(p, "--translate", vals);
+    case OPT_PARENT:
+        return apply_tree_move(p, vals[0]);
+    case OPT_DETACH:
+        return apply_tree_move(p, NULL);
     default:
         break;
     }
@@ -491,7 +553,7 @@ static int parse_option(struct parse *p, int argc, char **argv, int *i)
     memcpy(name, arg, len);
     name[len] = '\0';
 
-    const struct cli_opt *o = find_opt(global_opts, N_ELEMS(global_opts), name, ~0u);
+    const struct cli_opt *o = find_opt(global_opts, N_ELEMS(global_opts), name, ~UINT64_C(0));
     bool global = o != NULL;
     if (!o && p->a->cmd)
         o = find_opt(command_opts, N_ELEMS(command_opts), name, p->a->cmd->options);
@@ -554,15 +616,21 @@ static int check_complete(struct parse *p)
     if (a->npos < c->min_pos)
         return usage(p, "%s: missing argument; usage: orientctl %s", c->name, c->synopsis);
     /* The daemon's own check (proto/msg.h), before anything is sent. */
-    if (c->takes_name && strlen(a->pos[0]) > MSG_NAME_MAX)
-        return usage(p, "NAME is longer than %d bytes", MSG_NAME_MAX);
-    if (c->takes_name && !msg_name_valid(a->pos[0], strlen(a->pos[0])))
-        return usage(p, "NAME \"%.48s\" is not a name: 1 to %d bytes of A-Z a-z 0-9 _ . : / -",
-                     a->pos[0], MSG_NAME_MAX);
+    for (int i = 0; i < c->n_names; i++) {
+        const char *what = "NAME";
+        if (strlen(a->pos[i]) > MSG_NAME_MAX)
+            return usage(p, "%s is longer than %d bytes", what, MSG_NAME_MAX);
+        if (!msg_name_valid(a->pos[i], strlen(a->pos[i])))
+            return usage(p, "%s \"%.48s\" is not a name: 1 to %d bytes of A-Z a-z 0-9 _ . : / -",
+                         what, a->pos[i], MSG_NAME_MAX);
+    }
     if (c->options & BIT(OPT_QUAT)) {
-        if (a->orient.form == ARGS_ORIENT_NONE)
-            return usage(p, "%s needs an orientation: --quat, --axis-angle, --rotvec or --euler",
-                         c->name);
+        /* An update may leave the orientation as it is when it moves the object. */
+        if (a->orient.form == ARGS_ORIENT_NONE && !a->has_p && !a->parent && !a->detach)
+            return usage(p,
+                         "%s needs an orientation (--quat, --axis-angle, --rotvec or --euler), "
+                         "%s, --parent or --detach",
+                         c->name, c->options & BIT(OPT_POS) ? "--pos" : "--translate");
         if (p->order_given && a->orient.form != ARGS_ORIENT_EULER)
             return usage(p, "--order goes with --euler");
     }

@@ -61,8 +61,12 @@ struct cli_args {
     enum msg_mode mode;
     bool has_seq;
     uint32_t seq;
-    bool local;    /* rotate --local */
-    bool teleport; /* set/rotate --teleport */
+    bool local;         /* rotate --local: compose in the object's own axes */
+    bool teleport;      /* set/rotate --teleport */
+    bool has_p;         /* set --pos X Y Z (the position) or rotate --translate X Y Z (dp) */
+    vec3 p;             /* metres, in the parent's frame (rotate --local: the object's axes) */
+    const char *parent; /* set/rotate --parent NAME (a valid name): attach; NULL: keep */
+    bool detach;        /* set/rotate --detach: become a root ("parent":null) */
 
     /* get, watch, monitor: Euler angles shown in this order ("" = none); --deg for output */
     char show_euler[4];
@@ -83,9 +87,9 @@ struct cli_command {
     const char *synopsis; /* e.g. "set NAME ORIENTATION [--mode M] [--seq N]" */
     const char *summary;  /* one line for the general help */
     const char *help;     /* the per-command help body */
-    uint32_t options;     /* bit set of the per-command options it accepts */
+    uint64_t options;     /* bit set of the per-command options it accepts */
     int (*run)(const struct cli_args *args);
-    bool takes_name; /* the first positional is an object NAME, checked with msg_name_valid */
+    int n_names; /* the first n_names positionals are object NAMEs, checked with msg_name_valid */
 };
 
 /* The environment's defaults (each NULL when unset): $ORIENT_HOST, $ORIENT_PORT, $ORIENT_KEY,

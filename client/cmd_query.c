@@ -60,7 +60,7 @@ static void query_free(struct query *q)
     free(q);
 }
 
-/* Copies NAME into req: a valid name, which cli_parse checked (takes_name). */
+/* Copies NAME into req: a valid name, which cli_parse checked (n_names). */
 static void set_name(struct msg_request *req, const char *name)
 {
     size_t n = strlen(name);

@@ -1,5 +1,6 @@
-/* client/cmd_update.c: the commands that change orientations: set and rotate (one update,
- * acknowledged) and spin (a steady rotation at a fixed rate, a source for demos and tests). */
+/* client/cmd_update.c: the commands that change poses: set and rotate (one update of the
+ * orientation, the position or the parent, acknowledged) and spin (a steady rotation at a fixed
+ * rate, a source for demos and tests). */
 #include <stdio.h>
 #include <string.h>
 
@@ -22,8 +23,23 @@ static int reply_status(struct conn *c, enum conn_result r, const struct msg_rep
     return CLI_OK;
 }
 
-/* Fills a set/rotate request from the command line; false (usage error printed) if the
- * orientation cannot be sent. */
+/* Fills the tree move of an update: --parent NAME (a valid name: cli_parse checked it),
+ * --detach, or neither (the parent stays). */
+static void build_parent(const struct cli_args *a, struct msg_update *u)
+{
+    if (a->detach) {
+        u->parent = MSG_PARENT_NONE;
+    } else if (a->parent) {
+        size_t n = strlen(a->parent);
+        u->parent = MSG_PARENT_NAME;
+        memcpy(u->parent_name, a->parent, n + 1);
+        u->parent_len = n;
+    }
+}
+
+/* Fills a set/rotate request from the command line; CLI_EUSAGE (message printed) if the
+ * orientation cannot be sent. Without one (cli_parse allows that only with a position, a
+ * translation or a move in the tree) the request carries none and the orientation stays. */
 static int build_update(const struct cli_args *a, enum msg_op op, struct msg_request *req)
 {
     char err[ARGS_ERR_MAX];
@@ -32,9 +48,15 @@ static int build_update(const struct cli_args *a, enum msg_op op, struct msg_req
     size_t n = strlen(a->pos[0]); /* a valid name: cli_parse checked it */
     memcpy(req->u.name, a->pos[0], n + 1);
     req->u.name_len = n;
-    if (!args_orient_to_quat(&a->orient, &req->u.q, err, sizeof err))
-        return cli_usage_error(a, "%s", err);
-    req->u.form = MSG_ORIENT_Q;
+    req->u.q = quat_identity();
+    if (a->orient.form != ARGS_ORIENT_NONE) {
+        if (!args_orient_to_quat(&a->orient, &req->u.q, err, sizeof err))
+            return cli_usage_error(a, "%s", err);
+        req->u.form = MSG_ORIENT_Q;
+    }
+    req->u.has_p = a->has_p;
+    req->u.p = a->p;
+    build_parent(a, &req->u);
     req->u.has_seq = a->has_seq;
     req->u.seq = a->seq;
     req->ack = true;
@@ -42,6 +64,29 @@ static int build_update(const struct cli_args *a, enum msg_op op, struct msg_req
     req->u.mode = a->mode;
     req->u.space = a->local ? MSG_SPACE_LOCAL : MSG_SPACE_WORLD;
     return CLI_OK;
+}
+
+/* -v's confirmation: "orientctl: set NAME q W X Y Z p X Y Z parent P: acknowledged", with
+ * only the parts the update carried ("dp" for a rotate's translation, "(local)" for --local). */
+static void log_update(const struct msg_request *req)
+{
+    const struct msg_update *u = &req->u;
+    bool rotate = req->op == MSG_OP_ROTATE;
+    fprintf(stderr, "orientctl: %s %s", msg_op_name(req->op), u->name);
+    if (u->form != MSG_ORIENT_NONE) {
+        fputs(" q ", stderr);
+        out_quat(stderr, u->q, 0);
+    }
+    if (u->has_p) {
+        double v[3] = {u->p.x, u->p.y, u->p.z};
+        fputs(rotate ? " dp " : " p ", stderr);
+        out_nums(stderr, v, 3, 0);
+    }
+    if (u->parent == MSG_PARENT_NAME)
+        fprintf(stderr, " parent %s", u->parent_name);
+    else if (u->parent == MSG_PARENT_NONE)
+        fputs(" detached", stderr);
+    fprintf(stderr, "%s: acknowledged\n", rotate && u->space == MSG_SPACE_LOCAL ? " (local)" : "");
 }
 
 static int run_update(const struct cli_args *a, enum msg_op op)
@@ -62,11 +107,8 @@ static int run_update(const struct cli_args *a, enum msg_op op)
     rc = reply_status(&c, r, &rep, msg_op_name(op));
     if (rc == CLI_OK && a->json)
         out_raw_line(stdout, reply, len);
-    if (rc == CLI_OK && a->verbose) {
-        fprintf(stderr, "orientctl: %s %s q ", msg_op_name(op), req.u.name);
-        out_quat(stderr, req.u.q, 0);
-        fprintf(stderr, "%s: acknowledged\n", op == MSG_OP_ROTATE && a->local ? " (local)" : "");
-    }
+    if (rc == CLI_OK && a->verbose)
+        log_update(&req);
     conn_close(&c);
     return rc;
 }

@@ -1,6 +1,7 @@
 /* tests/integration/cli/test_cli_args.c: unit tests (cmocka) of orientctl's argument parsing:
  * strict numbers, the ORIENTATION forms and their quaternions, Euler sequences, and cli_parse's
- * handling of negative values, option placement, the environment and usage errors. */
+ * handling of negative values, option placement, the environment and usage errors; the pose
+ * options of set and rotate. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -280,6 +281,102 @@ static void watch_takes_globs_and_the_euler_order_to_show(void **state)
     assert_true(p.a.duration == 1.5 && p.a.hz == 30);
 }
 
+/* The one line of a usage error, naming why. */
+static void assert_usage(const struct parsed *p, const char *why)
+{
+    assert_int_equal(p->rc, CLI_EUSAGE);
+    if (!strstr(p->err, why))
+        fail_msg("usage error \"%s\" does not say \"%s\"", p->err, why);
+    assert_non_null(strstr(p->err, "--help"));
+    assert_int_equal(strchr(p->err, '\n') - p->err + 1, (long)strlen(p->err));
+}
+
+static void set_takes_a_position_and_a_parent_instead_of_an_orientation(void **state)
+{
+    (void)state;
+    struct parsed p;
+    parse(&p, NULL, NULL, "set", "arm", "--pos", "1", "-2", "0.5", "--parent", "base", NULL);
+    assert_int_equal(p.rc, CLI_OK);
+    assert_int_equal(p.a.orient.form, ARGS_ORIENT_NONE);
+    assert_true(p.a.has_p && p.a.p.x == 1 && p.a.p.y == -2 && p.a.p.z == 0.5);
+    assert_string_equal(p.a.parent, "base");
+    assert_false(p.a.detach);
+    parse(&p, NULL, NULL, "set", "arm", "--detach", NULL); /* a move alone is an update */
+    assert_int_equal(p.rc, CLI_OK);
+    assert_true(p.a.detach && !p.a.has_p && p.a.parent == NULL);
+    parse(&p, NULL, NULL, "set", "arm", "--parent", "base", "--quat", "1", "0", "0", "0", NULL);
+    assert_int_equal(p.rc, CLI_OK);
+    assert_int_equal(p.a.orient.form, ARGS_ORIENT_QUAT);
+    parse(&p, NULL, NULL, "set", "arm", "--pos=1", "2", "3", NULL);
+    assert_usage(&p, "--pos does not take \"=value\"");
+}
+
+static void rotate_takes_a_translation_along_its_own_axes_with_local(void **state)
+{
+    (void)state;
+    struct parsed p;
+    parse(&p, NULL, NULL, "rotate", "arm", "--translate", "-0", "-1e-3", "4", "--local", NULL);
+    assert_int_equal(p.rc, CLI_OK);
+    assert_int_equal(p.a.orient.form, ARGS_ORIENT_NONE);
+    assert_true(p.a.has_p && p.a.p.y == -1e-3 && p.a.p.z == 4);
+    assert_true(p.a.local);
+    parse(&p, NULL, NULL, "rotate", "arm", "--rotvec", "0", "0", "1", "--translate", "1", "2", "3",
+          "--detach", NULL);
+    assert_int_equal(p.rc, CLI_OK);
+    assert_true(p.a.has_p && p.a.detach && p.a.orient.form == ARGS_ORIENT_ROTVEC);
+}
+
+static void an_update_without_orientation_or_move_is_a_usage_error(void **state)
+{
+    (void)state;
+    struct parsed p;
+    parse(&p, NULL, NULL, "set", "a", "--mode", "snap", "--seq", "3", NULL);
+    assert_usage(&p, "set needs an orientation");
+    assert_non_null(strstr(p.err, "--pos, --parent or --detach"));
+    parse(&p, NULL, NULL, "rotate", "a", "--local", NULL);
+    assert_usage(&p, "rotate needs an orientation");
+    assert_non_null(strstr(p.err, "--translate, --parent or --detach"));
+    parse(&p, NULL, NULL, "set", "a", "--pos", "1", "2", "3", "--order", "XYZ", NULL);
+    assert_usage(&p, "--order goes with --euler");
+}
+
+static void the_pose_options_are_checked_before_anything_is_sent(void **state)
+{
+    (void)state;
+    char long_name[MSG_NAME_MAX + 2];
+    memset(long_name, 'n', sizeof long_name - 1);
+    long_name[sizeof long_name - 1] = '\0';
+    struct parsed p;
+    parse(&p, NULL, NULL, "set", "a", "--pos", "1", "2", NULL);
+    assert_usage(&p, "--pos needs 3 values");
+    parse(&p, NULL, NULL, "set", "a", "--pos", "1", "2", "1e999", NULL);
+    assert_usage(&p, "--pos: \"1e999\" is not a finite decimal number");
+    parse(&p, NULL, NULL, "rotate", "a", "--translate", "nan", "0", "0", NULL);
+    assert_usage(&p, "--translate: \"nan\" is not a finite");
+    parse(&p, NULL, NULL, "set", "a", "--pos", "1", "2", "3", "--pos", "4", "5", "6", NULL);
+    assert_usage(&p, "give --pos only once");
+    parse(&p, NULL, NULL, "set", "a", "--translate", "1", "2", "3", NULL);
+    assert_usage(&p, "--translate is not an option of set");
+    parse(&p, NULL, NULL, "rotate", "a", "--pos", "1", "2", "3", NULL);
+    assert_usage(&p, "--pos is not an option of rotate");
+    parse(&p, NULL, NULL, "set", "a", "--parent", "b", "--detach", NULL);
+    assert_usage(&p, "give only one of --parent and --detach");
+    parse(&p, NULL, NULL, "set", "a", "--detach", "--detach", NULL);
+    assert_usage(&p, "give only one of --parent and --detach");
+    parse(&p, NULL, NULL, "set", "a", "--parent", "has space", NULL);
+    assert_usage(&p, "--parent: \"has space\" is not a name");
+    parse(&p, NULL, NULL, "set", "a", "--parent", long_name, NULL);
+    assert_usage(&p, "is not a name");
+    long_name[MSG_NAME_MAX] = '\0'; /* exactly the limit: a name */
+    parse(&p, NULL, NULL, "set", "a", "--parent", long_name, NULL);
+    assert_int_equal(p.rc, CLI_OK);
+    parse(&p, NULL, NULL, "get", "a", "--parent", "b", NULL);
+    assert_usage(&p, "--parent is not an option of get");
+    parse(&p, NULL, NULL, "spin", "a", "--axis", "0", "0", "1", "--dps", "9", "--pos", "1", "2",
+          "3", NULL);
+    assert_usage(&p, "--pos is not an option of spin");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -294,6 +391,10 @@ int main(void)
         cmocka_unit_test(help_and_version_print_and_run_nothing),
         cmocka_unit_test(usage_errors_are_one_line_pointing_to_help),
         cmocka_unit_test(watch_takes_globs_and_the_euler_order_to_show),
+        cmocka_unit_test(set_takes_a_position_and_a_parent_instead_of_an_orientation),
+        cmocka_unit_test(rotate_takes_a_translation_along_its_own_axes_with_local),
+        cmocka_unit_test(an_update_without_orientation_or_move_is_a_usage_error),
+        cmocka_unit_test(the_pose_options_are_checked_before_anything_is_sent),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

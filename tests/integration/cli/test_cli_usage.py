@@ -2,13 +2,14 @@
 and usage errors (exit 2, one line naming the problem and pointing to --help), each caught
 before anything is sent (a silent socket stands where the daemon would be and must receive
 nothing)."""
+import json
 import unittest
 
 import clitest
 from clitest import Silent, run
 
-COMMANDS = ["set", "rotate", "get", "list", "delete", "stats", "ping", "watch", "monitor",
-            "spin", "send"]
+COMMANDS = ["set", "rotate", "get", "list", "delete", "stats", "ping", "watch",
+            "monitor", "spin", "send"]
 
 
 class Help(unittest.TestCase):
@@ -40,6 +41,11 @@ class Help(unittest.TestCase):
         self.assertIn("q.euler", run("get", "--help").out)
         self.assertIn("rtt_ms=", run("ping", "--help").out)
         self.assertIn("UPD/S FRM/S LOST AGE", run("monitor", "--help").out)
+        for c in ("set", "rotate"):
+            self.assertIn("--parent NAME", run(c, "--help").out)
+            self.assertIn("--detach", run(c, "--help").out)
+        self.assertIn("--pos X Y Z", run("set", "--help").out)
+        self.assertIn("--translate X Y Z", run("rotate", "--help").out)
 
     def test_version_prints_the_version(self):
         r = run("--version")
@@ -97,6 +103,21 @@ class UsageErrors(unittest.TestCase):
         (["ping", "--port", "65536"], "--port"),
         (["ping", "--port", "http"], "--port"),
         (["ping", "--host", ""], "--host: empty"),
+        (["rotate", "a"], "needs an orientation"),
+        (["set", "a", "--mode", "snap"], "needs an orientation"),
+        (["set", "a", "--pos", "1", "2"], "--pos needs 3 values"),
+        (["set", "a", "--pos", "1", "2", "x"], '"x" is not a finite'),
+        (["set", "a", "--pos", "1", "2", "3", "--pos", "1", "2", "3"], "--pos only once"),
+        (["set", "a", "--translate", "1", "2", "3"], "--translate is not an option of set"),
+        (["rotate", "a", "--pos", "1", "2", "3"], "--pos is not an option of rotate"),
+        (["rotate", "a", "--translate", "1", "inf", "0"], '"inf" is not a finite'),
+        (["set", "a", "--parent", "b", "--detach"], "only one of --parent and --detach"),
+        (["set", "a", "--parent", "has space"], "is not a name"),
+        (["set", "a", "--parent", "p" * 65], "is not a name"),
+        (["set", "a", "--parent"], "--parent needs 1 value"),
+        (["get", "a", "--pos", "1", "2", "3"], "--pos is not an option of get"),
+        (["watch", "--detach"], "--detach is not an option of watch"),
+        (["monitor", "--count", "3"], "--count is not an option of monitor"),
     ]
 
     def test_bad_command_lines_exit_2_with_one_line_and_send_nothing(self):
@@ -134,6 +155,32 @@ class UsageErrors(unittest.TestCase):
             self.assertEqual(r.rc, 3, r)
             self.assertEqual(len(s.received()), 1)
             clitest.check_clean(self, r.err)
+        finally:
+            s.close()
+
+    def test_a_pose_without_an_orientation_is_sent_without_q(self):
+        # What each update puts on the wire: no "q" unless an orientation is given, "p" for
+        # set's position, "dp" and "frame" for rotate's translation, "parent" a name or null.
+        cases = [
+            (["set", "a", "--pos", "-1", "-0.5", "2e-3"], {"p": [-1, -0.5, 0.002]}),
+            (["set", "a", "--parent", "base"], {"parent": "base"}),
+            (["set", "a", "--detach", "--quat", "1", "0", "0", "0"],
+             {"parent": None, "q": [1, 0, 0, 0]}),
+            (["rotate", "a", "--translate", "0", "0", "1", "--local"],
+             {"dp": [0, 0, 1], "frame": "local"}),
+            (["rotate", "a", "--translate", "1", "0", "0", "--detach"],
+             {"dp": [1, 0, 0], "parent": None}),
+        ]
+        s = Silent()
+        try:
+            for args, want in cases:
+                r = run("-p", s.port, "--timeout", "50", *args)
+                self.assertEqual(r.rc, 3, (args, r))  # parsed, sent, unanswered
+                (got,) = [json.loads(d) for d in s.received()]
+                self.assertEqual(got["op"], args[0])
+                self.assertEqual((got["name"], got["ack"]), ("a", True))
+                extra = {k: v for k, v in got.items() if k not in ("op", "name", "ack", "id")}
+                self.assertEqual(extra, want, args)
         finally:
             s.close()
 
