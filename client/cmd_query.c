@@ -105,29 +105,50 @@ static void print_orientation(const char *key, quat q, const struct cli_args *a)
     }
 }
 
+static void print_vec3(const char *key, vec3 v)
+{
+    print_key(key);
+    out_vec3(stdout, v, 0);
+    printf("\n");
+}
+
+/* get's human form (cli.c documents it): local pose, world pose, place in the tree, motion. */
+static void print_object(const struct msg_reply *r, const struct cli_args *a)
+{
+    char num[OUT_NUM_MAX];
+    print_key("name");
+    printf("%s\n", r->name);
+    print_orientation("q", r->q, a);
+    print_vec3("p", r->p);
+    print_orientation("target", r->target, a);
+    print_vec3("target_p", r->target_p);
+    print_orientation("world_q", r->world_q, a);
+    print_vec3("world_p", r->world_p);
+    print_key("parent");
+    printf("%s\n", r->has_parent ? r->parent : "-"); /* a valid name: msg_parse_reply checked */
+    print_key("children");
+    printf("%u\n", (unsigned)r->children);
+    print_vec3("omega", r->omega);
+    print_vec3("vel", r->vel);
+    out_num(num, r->age);
+    print_key("age");
+    printf("%s\n", num);
+    print_key("updates");
+    printf("%llu\n", (unsigned long long)r->updates);
+    print_key("mode");
+    printf("%s\n", msg_mode_name(r->mode));
+}
+
 int cmd_get(const struct cli_args *args)
 {
     struct msg_request req = {.op = MSG_OP_GET};
     set_name(&req, args->pos[0]);
     struct query *q = NULL;
     int rc = one_request(args, &req, MSG_REPLY_OBJECT, &q);
-    if (rc == CLI_OK && args->json) {
+    if (rc == CLI_OK && args->json)
         out_raw_line(stdout, q->reply, q->len);
-    } else if (rc == CLI_OK) {
-        const struct msg_reply *r = &q->rep;
-        char num[OUT_NUM_MAX];
-        print_key("name");
-        printf("%s\n", r->name);
-        print_orientation("q", r->q, args);
-        print_orientation("target", r->target, args);
-        out_num(num, r->age);
-        print_key("age");
-        printf("%s\n", num);
-        print_key("updates");
-        printf("%llu\n", (unsigned long long)r->updates);
-        print_key("mode");
-        printf("%s\n", msg_mode_name(r->mode));
-    }
+    else if (rc == CLI_OK)
+        print_object(&q->rep, args);
     query_free(q);
     return rc;
 }

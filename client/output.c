@@ -47,6 +47,12 @@ void out_nums(FILE *f, const double *v, size_t n, int width)
     }
 }
 
+void out_vec3(FILE *f, vec3 v, int width)
+{
+    double c[3] = {v.x, v.y, v.z};
+    out_nums(f, c, 3, width);
+}
+
 void out_quat(FILE *f, quat q, int width)
 {
     double v[4] = {q.w, q.x, q.y, q.z};

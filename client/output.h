@@ -33,6 +33,9 @@ void out_nums(FILE *f, const double *v, size_t n, int width);
 /* Prints "W X Y Z" of q (see out_nums). */
 void out_quat(FILE *f, quat q, int width);
 
+/* Prints "X Y Z" of v (see out_nums). */
+void out_vec3(FILE *f, vec3 v, int width);
+
 /* Prints the Euler angles of q in sequence seq ("A B C", radians or degrees). Returns false
  * (printing nothing) if seq is unknown or q is zero. */
 bool out_euler(FILE *f, const char *seq, quat q, bool deg, int width);

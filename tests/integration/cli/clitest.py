@@ -270,3 +270,32 @@ def euler_to_quat(seq, angles):
     if seq.isupper():  # intrinsic: q0 q1 q2
         return harness.qmul(harness.qmul(qs[0], qs[1]), qs[2])
     return harness.qmul(harness.qmul(qs[2], qs[1]), qs[0])  # extrinsic: q2 q1 q0
+
+
+# ---- Poses: (q, p) pairs, q w-first, composed like orientd's tree (daemon/tree.h) ------------
+
+def qrotate(q, v):
+    """v rotated by q: q v q*."""
+    r = harness.qmul(harness.qmul(harness.qnormalize(q), [0.0] + list(v)),
+                     harness.qconj(harness.qnormalize(q)))
+    return r[1:]
+
+
+def compose(parent, local):
+    """The world pose of a child whose parent's world pose is `parent`: (q_p q_l,
+    p_p + rotate(q_p, p_l))."""
+    (pq, pp), (lq, lp) = parent, local
+    r = qrotate(pq, lp)
+    return harness.qmul(pq, lq), [a + b for a, b in zip(pp, r)]
+
+
+def relative(a, b):
+    """The pose of b in the frame of a (both world poses): what lookup answers."""
+    (aq, ap), (bq, bp) = a, b
+    inv = harness.qconj(harness.qnormalize(aq))
+    return harness.qmul(inv, bq), qrotate(inv, [y - x for x, y in zip(ap, bp)])
+
+
+def close(a, b, eps):
+    """True if the vectors a and b differ by less than eps in every component."""
+    return len(a) == len(b) and all(abs(x - y) < eps for x, y in zip(a, b))

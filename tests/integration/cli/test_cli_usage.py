@@ -41,6 +41,7 @@ class Help(unittest.TestCase):
         self.assertIn("q.euler", run("get", "--help").out)
         self.assertIn("rtt_ms=", run("ping", "--help").out)
         self.assertIn("UPD/S FRM/S LOST AGE", run("monitor", "--help").out)
+        self.assertIn("world_p", run("get", "--help").out)
         for c in ("set", "rotate"):
             self.assertIn("--parent NAME", run(c, "--help").out)
             self.assertIn("--detach", run(c, "--help").out)
