@@ -48,6 +48,7 @@ enum cli_opt_id {
     OPT_TRANSLATE,
     OPT_PARENT,
     OPT_DETACH,
+    OPT_VELOCITY,
 };
 
 #define BIT(o) (UINT64_C(1) << (o))
@@ -72,16 +73,17 @@ static const struct cli_opt global_opts[] = {
 };
 
 static const struct cli_opt command_opts[] = {
-    {"--quat", 0, 4, OPT_QUAT},        {"--axis-angle", 0, 4, OPT_AXIS_ANGLE},
-    {"--rotvec", 0, 3, OPT_ROTVEC},    {"--euler", 0, 3, OPT_EULER3},
-    {"--order", 0, 1, OPT_ORDER},      {"--deg", 0, 0, OPT_DEG},
-    {"--mode", 0, 1, OPT_MODE},        {"--seq", 0, 1, OPT_SEQ},
-    {"--local", 0, 0, OPT_LOCAL},      {"--teleport", 0, 0, OPT_TELEPORT},
-    {"--euler", 0, 1, OPT_SHOW_EULER}, {"--hz", 0, 1, OPT_HZ},
-    {"--count", 'c', 1, OPT_COUNT},    {"--duration", 'd', 1, OPT_DURATION},
-    {"--axis", 0, 3, OPT_AXIS},        {"--dps", 0, 1, OPT_DPS},
-    {"--pos", 0, 3, OPT_POS},          {"--translate", 0, 3, OPT_TRANSLATE},
-    {"--parent", 0, 1, OPT_PARENT},    {"--detach", 0, 0, OPT_DETACH},
+    {"--quat", 0, 4, OPT_QUAT},         {"--axis-angle", 0, 4, OPT_AXIS_ANGLE},
+    {"--rotvec", 0, 3, OPT_ROTVEC},     {"--euler", 0, 3, OPT_EULER3},
+    {"--order", 0, 1, OPT_ORDER},       {"--deg", 0, 0, OPT_DEG},
+    {"--mode", 0, 1, OPT_MODE},         {"--seq", 0, 1, OPT_SEQ},
+    {"--local", 0, 0, OPT_LOCAL},       {"--teleport", 0, 0, OPT_TELEPORT},
+    {"--euler", 0, 1, OPT_SHOW_EULER},  {"--hz", 0, 1, OPT_HZ},
+    {"--count", 'c', 1, OPT_COUNT},     {"--duration", 'd', 1, OPT_DURATION},
+    {"--axis", 0, 3, OPT_AXIS},         {"--dps", 0, 1, OPT_DPS},
+    {"--pos", 0, 3, OPT_POS},           {"--translate", 0, 3, OPT_TRANSLATE},
+    {"--parent", 0, 1, OPT_PARENT},     {"--detach", 0, 0, OPT_DETACH},
+    {"--velocity", 0, 0, OPT_VELOCITY},
 };
 
 #define N_ELEMS(a) (sizeof(a) / sizeof((a)[0]))
@@ -179,33 +181,50 @@ static const struct cli_command commands[] = {
      "  -c, --count N            send N pings, one after the other (default 1)\n",
      BIT(OPT_COUNT), cmd_ping, 0},
     {"watch", 0, CLI_MAX_GLOBS,
-     "watch [GLOB...] [--hz N] [--count N] [--duration S] [--euler ORDER] [--deg]",
+     "watch [GLOB...] [--local] [--velocity] [--hz N] [--count N] [--duration S] "
+     "[--euler ORDER] [--deg]",
      "print the state frames of a subscription",
      "Subscribes to the objects matching the GLOBs (default all), renews before the\n"
      "subscription expires, and prints every object of every frame, one aligned line each:\n"
-     "  TICK NAME W X Y Z [A B C]   (A B C: Euler angles when --euler ORDER is given)\n"
-     "and 'TICK NAME removed' for a deleted or expired name. A frame in several datagrams\n"
-     "shares its TICK. --json: each frame datagram as received, one per line (NDJSON).\n"
+     "  TICK NAME W X Y Z [A B C] [p X Y Z] [parent P] [omega X Y Z vel X Y Z]\n"
+     "W X Y Z is the world orientation, or with --local the one in the parent's frame; A B C\n"
+     "its Euler angles when --euler ORDER is given; 'p X Y Z' the position (world, or local),\n"
+     "for an object that has one (given with --pos or --translate, or a child); 'parent P'\n"
+     "the parent, in every line with --local ('-' for a root), else when the frame carries\n"
+     "it (full frames, and a change: '-' once detached); 'omega X Y Z vel X Y Z' the angular\n"
+     "(rad/s) and linear (m/s) velocity with --velocity, for a moving object. Without these\n"
+     "the line ends after W X Y Z [A B C]. 'TICK NAME removed' for a deleted or expired name.\n"
+     "A frame in several datagrams shares its TICK. --json: each frame datagram as received,\n"
+     "one per line (NDJSON).\n"
      "Ends, unsubscribing, on Ctrl-C, SIGTERM, after N frames (whole frames), after S\n"
      "seconds, or when its reader goes away (orientctl watch | head -3); exit status 0.\n"
+     "  --local                  local poses and parents (\"space\":\"local\")\n"
+     "  --velocity               velocities of moving objects (\"velocity\":true)\n"
      "  --hz N                   frames per second (default: the daemon's tick rate)\n"
      "  -c, --count N            stop after N frames\n"
      "  -d, --duration S         stop after S seconds\n"
      "  --euler ORDER, --deg     add Euler angles (radians, or degrees; human form only)\n"
      "The name column is at least 16 wide and grows to the longest name seen so far.\n",
-     BIT(OPT_HZ) | BIT(OPT_COUNT) | BIT(OPT_DURATION) | BIT(OPT_SHOW_EULER) | BIT(OPT_DEG),
+     BIT(OPT_HZ) | BIT(OPT_COUNT) | BIT(OPT_DURATION) | BIT(OPT_SHOW_EULER) | BIT(OPT_DEG) |
+         BIT(OPT_LOCAL) | BIT(OPT_VELOCITY),
      cmd_watch, 0},
-    {"monitor", 0, CLI_MAX_GLOBS, "monitor [GLOB...] [--hz N] [--duration S]",
+    {"monitor", 0, CLI_MAX_GLOBS,
+     "monitor [GLOB...] [--local] [--velocity] [--hz N] [--duration S]",
      "a live per-object table, refreshed every second",
      "Subscribes and, once a second, shows one row per object:\n"
      "  NAME UPD/S FRM/S LOST AGE W X Y Z\n"
-     "UPD/S: frames per second that changed its orientation; FRM/S: frames per second that\n"
-     "carried it; LOST: frames missed since the start while it was moving (gaps in the tick\n"
+     "UPD/S: frames per second that changed its pose; FRM/S: frames per second that carried\n"
+     "it; LOST: frames missed since the start while it was moving (gaps in the tick\n"
      "numbers, counting only the ticks on this subscriber's schedule: one frame every\n"
-     "tick_hz / hz ticks); AGE: seconds since its orientation last changed in the frames\n"
+     "tick_hz / hz ticks); AGE: seconds since its pose last changed in the frames\n"
      "received, or for one not seen changing, since its last update (the daemon's age, asked\n"
      "with get, 32 objects a second; '-' or null until known, and if the daemon's age is\n"
-     "negative or absurd); then W X Y Z.\n"
+     "negative or absurd); then W X Y Z (world, or with --local in the parent's frame).\n"
+     "Below a row, indented lines 'KEY VALUE...' follow where they apply:\n"
+     "  p      X Y Z     the position, for an object that has one\n"
+     "  parent NAME      with --local: the parent, '-' for a root\n"
+     "  omega  X Y Z     with --velocity: angular velocity (rad/s; 0 when settled)\n"
+     "  vel    X Y Z     with --velocity: linear velocity (m/s)\n"
      "The summary row '(all)' gives the totals (LOST: every frame missed) and the daemon's\n"
      "counters from stats (objects, moving, subscribers, ticks, overruns, send_drops,\n"
      "uptime). On a terminal the screen is redrawn; otherwise tables are separated by a\n"
@@ -215,10 +234,14 @@ static const struct cli_command commands[] = {
      "..,\n"
      "   \"updates_per_s\":..,\"frames_per_s\":..,\"lost\":..,\"age\":..,\"q\":[w,x,y,z]}],\n"
      "   \"stats\":{<the daemon's counters, nested keys joined with '.'>}}\n"
+     "with \"p\" in an object that has a position, \"parent\" (a name or null) with --local,\n"
+     "\"omega\" and \"vel\" with --velocity.\n"
      "Ends, unsubscribing, on Ctrl-C or after S seconds.\n"
+     "  --local                  local poses and parents (\"space\":\"local\")\n"
+     "  --velocity               velocities (\"velocity\":true)\n"
      "  --hz N                   frames per second to subscribe at\n"
      "  -d, --duration S         stop after S seconds\n",
-     BIT(OPT_HZ) | BIT(OPT_DURATION), cmd_monitor, 0},
+     BIT(OPT_HZ) | BIT(OPT_DURATION) | BIT(OPT_LOCAL) | BIT(OPT_VELOCITY), cmd_monitor, 0},
     {"spin", 1, 1, "spin NAME --axis X Y Z --dps RATE [--hz 30] [--duration S] [--mode M]",
      "send a steadily rotating orientation",
      "Sends NAME a rotation about the axis at RATE degrees per second, --hz times a second,\n"
@@ -545,6 +568,9 @@ static int apply_command_opt(struct parse *p, enum cli_opt_id id, const char *co
         return apply_tree_move(p, vals[0]);
     case OPT_DETACH:
         return apply_tree_move(p, NULL);
+    case OPT_VELOCITY:
+        a->velocity = true;
+        return CLI_OK;
     default:
         break;
     }

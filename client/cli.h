@@ -61,12 +61,15 @@ struct cli_args {
     enum msg_mode mode;
     bool has_seq;
     uint32_t seq;
-    bool local;         /* rotate --local: compose in the object's own axes */
-    bool teleport;      /* set/rotate --teleport */
-    bool has_p;         /* set --pos X Y Z (the position) or rotate --translate X Y Z (dp) */
-    vec3 p;             /* metres, in the parent's frame (rotate --local: the object's axes) */
+    bool local;    /* rotate --local (the object's axes); watch/monitor --local (local poses) */
+    bool teleport; /* set/rotate --teleport */
+    bool has_p;    /* set --pos X Y Z (the position) or rotate --translate X Y Z (dp) */
+    vec3 p;        /* metres, in the parent's frame (rotate --local: the object's axes) */
     const char *parent; /* set/rotate --parent NAME (a valid name): attach; NULL: keep */
     bool detach;        /* set/rotate --detach: become a root ("parent":null) */
+
+    /* watch, monitor: frames carry omega and vel (--velocity) */
+    bool velocity;
 
     /* get, watch, monitor: Euler angles shown in this order ("" = none); --deg for output */
     char show_euler[4];

@@ -1,5 +1,6 @@
 /* client/cmd_monitor.c: monitor: a live table of a subscription, refreshed once a second: per
- * object the updates and frames per second seen, frames lost, age and orientation, and a
+ * object the updates and frames per second seen, frames lost, age and orientation (with, below
+ * its row, the position, parent and velocities when it has them or they were asked for), and a
  * summary row with the subscription's totals and the daemon's own counters from stats.
  *
  * Losses are gaps in the tick numbers: frames come every `every` ticks (the subscribed reply
@@ -91,25 +92,52 @@ static void new_frame(struct monitor *m, uint64_t tick)
     m->frames_total++;
 }
 
+static bool same_pose(const struct objtab_entry *e, const struct msg_frame_entry *fe)
+{
+    quat q = fe->q;
+    vec3 p = fe->p;
+    if (e->q.w != q.w || e->q.x != q.x || e->q.y != q.y || e->q.z != q.z)
+        return false;
+    return !fe->has_p || (e->has_p && e->p.x == p.x && e->p.y == p.y && e->p.z == p.z);
+}
+
+/* What an entry says of the tree and of motion: the parent (a local frame names it for every
+ * object that has one, so no "parent" is a root there), and the velocities (carried for a
+ * moving object only, so none is zero). */
+static void take_extras(struct monitor *m, struct objtab_entry *e, const struct msg_frame_entry *fe)
+{
+    static const vec3 zero = {0, 0, 0};
+    if (fe->parent == MSG_PARENT_NAME) {
+        memcpy(e->parent, fe->parent_name, fe->parent_len); /* valid: at most MSG_NAME_MAX */
+        e->parent[fe->parent_len] = '\0';
+    } else if (fe->parent == MSG_PARENT_NONE || m->a->local) {
+        e->parent[0] = '\0';
+    }
+    e->omega = fe->has_velocity ? fe->omega : zero;
+    e->vel = fe->has_velocity ? fe->vel : zero;
+}
+
 static void monitor_on_object(void *ctx, const struct msg_frame_entry *fe)
 {
-    const char *name = fe->name;
-    size_t len = fe->name_len;
-    quat q = fe->q;
     struct monitor *m = ctx;
     bool created;
-    struct objtab_entry *e = objtab_get(&m->tab, name, len, &created);
+    struct objtab_entry *e = objtab_get(&m->tab, fe->name, fe->name_len, &created);
     if (!e) {
         m->oom = true;
         return;
     }
     e->frames_sec++;
-    if (created || e->q.w != q.w || e->q.x != q.x || e->q.y != q.y || e->q.z != q.z) {
+    if (created || !same_pose(e, fe)) {
         e->changes_sec++;
         e->changed_ns = uv_hrtime();
         e->age_known = !created; /* first sight: when it last changed is not known yet */
-        e->q = q;
+        e->q = fe->q;
+        if (fe->has_p) {
+            e->has_p = true;
+            e->p = fe->p;
+        }
     }
+    take_extras(m, e, fe);
     e->last_tick = m->tick;
     e->removed = false;
 }
@@ -237,6 +265,26 @@ static double rate(uint64_t n, double secs)
     return secs > 0 ? (double)n / secs : 0.0;
 }
 
+/* The indented lines below an object's row (cli.c documents them): each at most 80 columns
+ * for numbers of up to 14 characters (a frame's 9 decimals below 10,000) and any name. */
+static void print_extras(const struct monitor *m, const struct objtab_entry *e)
+{
+    if (e->has_p) {
+        printf("  %-6s ", "p");
+        out_vec3(stdout, e->p, 0);
+        fputc('\n', stdout);
+    }
+    if (m->a->local)
+        printf("  %-6s %s\n", "parent", e->parent[0] ? e->parent : "-");
+    if (m->a->velocity) {
+        printf("  %-6s ", "omega");
+        out_vec3(stdout, e->omega, 0);
+        printf("\n  %-6s ", "vel");
+        out_vec3(stdout, e->vel, 0);
+        fputc('\n', stdout);
+    }
+}
+
 static void print_human(struct monitor *m, size_t n, double secs, uint64_t now)
 {
     char num[OUT_NUM_MAX];
@@ -254,6 +302,7 @@ static void print_human(struct monitor *m, size_t n, double secs, uint64_t now)
                rate(e->frames_sec, secs), (unsigned long long)e->lost, age);
         out_quat(stdout, e->q, OUT_NUM_WIDTH);
         fputc('\n', stdout);
+        print_extras(m, e);
     }
     printf("%-24s %7.1f %7.1f %6llu %9s  daemon:", "(all)", rate(changes, secs),
            rate(m->frames_sec, secs), (unsigned long long)m->lost_total, "");
@@ -267,7 +316,8 @@ static void print_human(struct monitor *m, size_t n, double secs, uint64_t now)
     fputs(m->tty ? "\n" : "\n\n", stdout);
 }
 
-static cJSON *json_row(const struct objtab_entry *e, double secs, uint64_t now)
+static cJSON *json_row(const struct monitor *m, const struct objtab_entry *e, double secs,
+                       uint64_t now)
 {
     cJSON *o = cJSON_CreateObject();
     if (!o)
@@ -281,6 +331,16 @@ static cJSON *json_row(const struct objtab_entry *e, double secs, uint64_t now)
     else
         cJSON_AddNullToObject(o, "age");
     cJSON_AddItemToObject(o, "q", out_json_quat(e->q));
+    if (e->has_p)
+        cJSON_AddItemToObject(o, "p", out_json_vec3(e->p));
+    if (m->a->local && e->parent[0])
+        cJSON_AddStringToObject(o, "parent", e->parent);
+    else if (m->a->local)
+        cJSON_AddNullToObject(o, "parent");
+    if (m->a->velocity) {
+        cJSON_AddItemToObject(o, "omega", out_json_vec3(e->omega));
+        cJSON_AddItemToObject(o, "vel", out_json_vec3(e->vel));
+    }
     return o;
 }
 
@@ -300,7 +360,7 @@ static void print_json(struct monitor *m, size_t n, double secs, uint64_t now)
     cJSON_AddNumberToObject(o, "tick", (double)m->tick);
     cJSON_AddNumberToObject(o, "lost", (double)m->lost_total);
     for (size_t i = 0; i < n; i++)
-        cJSON_AddItemToArray(objs, json_row(m->sorted[i], secs, now));
+        cJSON_AddItemToArray(objs, json_row(m, m->sorted[i], secs, now));
     cJSON_AddItemToObject(o, "objects", objs);
     for (size_t i = 0; i < m->n_stats; i++)
         cJSON_AddNumberToObject(stats, m->stats[i].key, m->stats[i].value);

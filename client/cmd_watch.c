@@ -1,5 +1,6 @@
 /* client/cmd_watch.c: watch: print every state frame of a subscription, one aligned line per
- * object (human) or each datagram as received (NDJSON), until Ctrl-C, --count frames or
+ * object (human: the orientation, then the position, parent and velocities an entry carries,
+ * each labelled) or each datagram as received (NDJSON), until Ctrl-C, --count frames or
  * --duration seconds.
  *
  * A frame may come in several parts (datagrams) that share its tick; --count counts frames, so
@@ -23,12 +24,34 @@ struct watch {
     const struct msg_reply *hdr;
 };
 
+/* The parent column of an entry: its parent's name, "-" for none, or NULL for no column. With
+ * --local every entry has one (a root carries no "parent"); in world frames only the entries
+ * that carry it (full frames, and changes of parent). */
+static const char *parent_column(const struct watch *w, const struct msg_frame_entry *fe, int *len)
+{
+    *len = 1;
+    if (fe->parent == MSG_PARENT_NAME) {
+        *len = (int)fe->parent_len; /* a valid name: msg_parse_reply checked it */
+        return fe->parent_name;
+    }
+    return fe->parent == MSG_PARENT_NONE || w->a->local ? "-" : NULL;
+}
+
+/* Prints a group of aligned columns; all but the line's last group are padded to full width. */
+static void put_group(const char *label, const double *v, size_t n, bool last)
+{
+    if (label)
+        printf(" %s ", label);
+    if (last)
+        out_nums(stdout, v, n, OUT_NUM_WIDTH);
+    else
+        out_nums_padded(stdout, v, n, OUT_NUM_WIDTH);
+}
+
 static void watch_on_object(void *ctx, const struct msg_frame_entry *fe)
 {
-    const char *name = fe->name;
-    size_t len = fe->name_len;
-    quat q = fe->q;
     struct watch *w = ctx;
+    quat q = fe->q;
     double v[7] = {q.w, q.x, q.y, q.z};
     size_t n = 4;
     vec3 e;
@@ -37,9 +60,23 @@ static void watch_on_object(void *ctx, const struct msg_frame_entry *fe)
         v[4] = e.x * k, v[5] = e.y * k, v[6] = e.z * k;
         n = 7;
     }
+    int plen;
+    const char *parent = parent_column(w, fe, &plen);
+    double p[3] = {fe->p.x, fe->p.y, fe->p.z};
+    double omega[3] = {fe->omega.x, fe->omega.y, fe->omega.z};
+    double vel[3] = {fe->vel.x, fe->vel.y, fe->vel.z};
     /* A space after the name; out_nums gives non-negative numbers another, so signs align. */
-    printf("%-8llu %-*.*s ", (unsigned long long)w->hdr->tick, w->name_width, (int)len, name);
-    out_nums(stdout, v, n, OUT_NUM_WIDTH);
+    printf("%-8llu %-*.*s ", (unsigned long long)w->hdr->tick, w->name_width, (int)fe->name_len,
+           fe->name);
+    put_group(NULL, v, n, !fe->has_p && !parent && !fe->has_velocity);
+    if (fe->has_p)
+        put_group("p", p, 3, !parent && !fe->has_velocity);
+    if (parent)
+        printf(" parent %-*.*s", fe->has_velocity ? w->name_width : 0, plen, parent);
+    if (fe->has_velocity) {
+        put_group("omega", omega, 3, false);
+        put_group("vel", vel, 3, true);
+    }
     fputc('\n', stdout);
 }
 

@@ -13,17 +13,21 @@
 
 /* What monitor tracks per object. Counters "sec" are for the current one-second window. */
 struct objtab_entry {
-    char name[MSG_NAME_MAX + 1]; /* NUL-terminated */
-    uint8_t name_len;            /* 0 marks a free slot */
-    quat q;                      /* the last orientation received */
-    uint64_t changed_ns;         /* uv_hrtime when q last changed (or was last updated) */
-    bool age_known;              /* changed_ns is known: a change seen, or the daemon's age */
-    bool age_asked;              /* a get for its age was sent */
-    uint64_t frames_sec;         /* frames that carried it */
-    uint64_t changes_sec;        /* frames that changed q */
-    uint64_t lost;               /* frames it missed since the start */
-    uint64_t last_tick;          /* the tick of the last frame that carried it */
-    bool removed;                /* announced in "removed" since */
+    char name[MSG_NAME_MAX + 1];   /* NUL-terminated */
+    uint8_t name_len;              /* 0 marks a free slot */
+    quat q;                        /* the last orientation received */
+    bool has_p;                    /* a frame carried its position */
+    vec3 p;                        /* ...the last one */
+    char parent[MSG_NAME_MAX + 1]; /* the parent a local frame gave; "" for a root */
+    vec3 omega, vel;               /* the last velocities (--velocity; zero when not carried) */
+    uint64_t changed_ns;           /* uv_hrtime when q last changed (or was last updated) */
+    bool age_known;                /* changed_ns is known: a change seen, or the daemon's age */
+    bool age_asked;                /* a get for its age was sent */
+    uint64_t frames_sec;           /* frames that carried it */
+    uint64_t changes_sec;          /* frames that changed q */
+    uint64_t lost;                 /* frames it missed since the start */
+    uint64_t last_tick;            /* the tick of the last frame that carried it */
+    bool removed;                  /* announced in "removed" since */
 };
 
 struct objtab {

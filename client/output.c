@@ -47,6 +47,17 @@ void out_nums(FILE *f, const double *v, size_t n, int width)
     }
 }
 
+void out_nums_padded(FILE *f, const double *v, size_t n, int width)
+{
+    char buf[OUT_NUM_MAX];
+    if (n == 0)
+        return;
+    out_nums(f, v, n, width);
+    int used = (int)out_num(buf, v[n - 1]) + (buf[0] == '-' ? 0 : 1); /* out_nums' sign space */
+    if (used < width)
+        fprintf(f, "%*s", width - used, "");
+}
+
 void out_vec3(FILE *f, vec3 v, int width)
 {
     double c[3] = {v.x, v.y, v.z};
@@ -160,4 +171,10 @@ cJSON *out_json_quat(quat q)
 {
     double v[4] = {q.w, q.x, q.y, q.z};
     return cJSON_CreateDoubleArray(v, 4);
+}
+
+cJSON *out_json_vec3(vec3 v)
+{
+    double c[3] = {v.x, v.y, v.z};
+    return cJSON_CreateDoubleArray(c, 3);
 }

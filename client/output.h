@@ -30,6 +30,10 @@ size_t out_num(char buf[OUT_NUM_MAX], double v);
  * non-negative one starts with a space (aligned columns). No newline. */
 void out_nums(FILE *f, const double *v, size_t n, int width);
 
+/* As out_nums with width > 0, but the last number is padded to width too: for a group of
+ * aligned columns that more columns follow on the same line. */
+void out_nums_padded(FILE *f, const double *v, size_t n, int width);
+
 /* Prints "W X Y Z" of q (see out_nums). */
 void out_quat(FILE *f, quat q, int width);
 
@@ -58,5 +62,8 @@ bool out_json_line(FILE *f, cJSON *item);
 
 /* A cJSON array [w, x, y, z], or NULL when out of memory. */
 cJSON *out_json_quat(quat q);
+
+/* A cJSON array [x, y, z], or NULL when out of memory. */
+cJSON *out_json_vec3(vec3 v);
 
 #endif /* ORIENT_CLIENT_OUTPUT_H */

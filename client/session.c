@@ -176,6 +176,8 @@ static int build_subscribe(struct session *s)
     s->sub.n_filters = (size_t)a->npos;
     s->sub.has_hz = a->hz > 0;
     s->sub.hz = a->hz;
+    s->sub.sub_space = a->local ? MSG_SPACE_LOCAL : MSG_SPACE_WORLD;
+    s->sub.velocity = a->velocity;
     return CLI_OK;
 }
 

@@ -45,7 +45,8 @@ struct session {
     bool stopping, unsubscribing, done;
 };
 
-/* Subscribes to a's GLOBs (positionals) at a->hz, then runs the loop, calling on_frame for
+/* Subscribes to a's GLOBs (positionals) at a->hz, in local space with a->local, with velocities
+ * with a->velocity, then runs the loop, calling on_frame for
  * every state frame, until the session ends. Returns the exit status: 0, 1 (the daemon refused,
  * e.g. too_many_subscribers), 3 (no answer to subscribe, renew or unsubscribe). The
  * connection must be open; s is initialised here and must not move while it runs. */

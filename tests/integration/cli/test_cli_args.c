@@ -1,7 +1,7 @@
 /* tests/integration/cli/test_cli_args.c: unit tests (cmocka) of orientctl's argument parsing:
  * strict numbers, the ORIENTATION forms and their quaternions, Euler sequences, and cli_parse's
  * handling of negative values, option placement, the environment and usage errors; the pose
- * options of set and rotate. */
+ * options of set and rotate, watch's and monitor's spaces. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -377,6 +377,20 @@ static void the_pose_options_are_checked_before_anything_is_sent(void **state)
     assert_usage(&p, "--pos is not an option of spin");
 }
 
+static void watch_and_monitor_take_local_and_velocity(void **state)
+{
+    (void)state;
+    struct parsed p;
+    parse(&p, NULL, NULL, "watch", "arm/*", "--local", "--velocity", "--count", "2", NULL);
+    assert_int_equal(p.rc, CLI_OK);
+    assert_true(p.a.local && p.a.velocity);
+    parse(&p, NULL, NULL, "monitor", "--velocity", NULL);
+    assert_int_equal(p.rc, CLI_OK);
+    assert_true(p.a.velocity && !p.a.local);
+    parse(&p, NULL, NULL, "rotate", "a", "--velocity", NULL);
+    assert_usage(&p, "--velocity is not an option of rotate");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -395,6 +409,7 @@ int main(void)
         cmocka_unit_test(rotate_takes_a_translation_along_its_own_axes_with_local),
         cmocka_unit_test(an_update_without_orientation_or_move_is_a_usage_error),
         cmocka_unit_test(the_pose_options_are_checked_before_anything_is_sent),
+        cmocka_unit_test(watch_and_monitor_take_local_and_velocity),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

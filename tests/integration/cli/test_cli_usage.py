@@ -42,6 +42,7 @@ class Help(unittest.TestCase):
         self.assertIn("rtt_ms=", run("ping", "--help").out)
         self.assertIn("UPD/S FRM/S LOST AGE", run("monitor", "--help").out)
         self.assertIn("world_p", run("get", "--help").out)
+        self.assertIn("[p X Y Z] [parent P] [omega X Y Z vel X Y Z]", run("watch", "--help").out)
         for c in ("set", "rotate"):
             self.assertIn("--parent NAME", run(c, "--help").out)
             self.assertIn("--detach", run(c, "--help").out)

@@ -1,6 +1,7 @@
 """orientctl's streaming commands against a real orientd: watch (human and NDJSON, globs,
 --count, --duration, removed names, Ctrl-C unsubscribing), spin as a source that watch sees
-turning at its rate, and monitor's per-second table and JSON lines."""
+turning at its rate, and monitor's per-second table and JSON lines; positions, --local (local
+poses and parents) and --velocity (omega and vel of moving objects) in both."""
 import json
 import math
 import os
@@ -18,6 +19,30 @@ from harness import Daemon, axis_angle, qangle, qnorm, wait_until
 
 LINE = re.compile(r"^(\d+) +(\S+) +(-?[0-9.e+-]+) +(-?[0-9.e+-]+) +(-?[0-9.e+-]+) "
                   r"+(-?[0-9.e+-]+)((?: +-?[0-9.e+-]+){3})?$")
+
+
+LABELS = {"p": 3, "parent": 1, "omega": 3, "vel": 3}
+
+
+def parse_extras(line):
+    """(tick, name, [numbers before the first label], {label: values}) of a watch line with
+    its labelled groups (p X Y Z, parent P, omega X Y Z, vel X Y Z)."""
+    tok = line.split()
+    i, nums, extras = 2, [], {}
+    while i < len(tok) and tok[i] not in LABELS:
+        nums.append(float(tok[i]))
+        i += 1
+    while i < len(tok):
+        label, n = tok[i], LABELS[tok[i]]
+        vals = tok[i + 1:i + 1 + n]
+        assert len(vals) == n, "short group %s in %r" % (label, line)
+        extras[label] = vals[0] if label == "parent" else [float(v) for v in vals]
+        i += 1 + n
+    return int(tok[0]), tok[1], nums, extras
+
+
+def close(a, b, eps=1e-8):
+    return len(a) == len(b) and all(abs(x - y) < eps for x, y in zip(a, b))
 
 
 def parse_watch(lines):
@@ -86,6 +111,55 @@ class Watch(unittest.TestCase):
         self.assertGreater(len(parts), 1, "one datagram: multi-part frames untested")
         self.assertEqual(sorted(p["part"][0] for p in parts), list(range(parts[0]["part"][1])))
         self.assertEqual(len({p["tick"] for p in parts}), 1)
+
+    def test_watch_shows_positions_and_with_local_local_poses_and_every_parent(self):
+        z90 = axis_angle([0, 0, 1], math.pi / 2)
+        for msg in ({"name": "wl/base", "q": z90, "p": [1, 0, 0]},
+                    {"name": "wl/base/c", "q": [1, 0, 0, 0], "p": [0, 2, 0], "parent": "wl/base"},
+                    {"name": "wl/plain", "q": [0, 1, 0, 0]}):
+            ack = self.c.request(dict(msg, op="set", ack=True, id=msg["name"]))
+            self.assertEqual(ack["op"], "ack", ack)
+        r = self.ctl("watch", "wl/*", "--count", "1")
+        self.assertEqual(r.rc, 0, r)
+        world = {n: (q, x) for _, n, q, x in map(parse_extras, r.lines())}
+        self.assertEqual(sorted(world), ["wl/base", "wl/base/c", "wl/plain"])
+        self.assertLess(qangle(world["wl/base"][0], z90), 1e-9)
+        self.assertEqual(world["wl/base"][1], {"p": [1, 0, 0]})  # a root: no parent column
+        self.assertLess(qangle(world["wl/base/c"][0], z90), 1e-9)  # world: the parent's turn
+        self.assertTrue(close(world["wl/base/c"][1]["p"], [-1, 0, 0]))
+        self.assertEqual(world["wl/base/c"][1]["parent"], "wl/base")  # a full frame names it
+        plain = [l for l in r.lines() if " wl/plain " in l][0]
+        self.assertTrue(LINE.match(plain), plain)  # nothing to add: the line as it always was
+        self.assertEqual(world["wl/plain"][1], {})
+        lines = [l for l in r.lines() if " p " in l]
+        self.assertEqual(len({l.index(" p ") for l in lines}), 1, lines)  # aligned
+        r = self.ctl("watch", "wl/*", "--count", "1", "--local", "--euler", "ZYX", "--deg")
+        self.assertEqual(r.rc, 0, r)
+        local = {n: (q, x) for _, n, q, x in map(parse_extras, r.lines())}
+        self.assertEqual(local["wl/base"][1], {"p": [1, 0, 0], "parent": "-"})
+        self.assertEqual(local["wl/base"][0][4:], [90, 0, 0])  # Euler angles, then p
+        self.assertLess(qangle(local["wl/base/c"][0][:4], [1, 0, 0, 0]), 1e-9)
+        self.assertEqual(local["wl/base/c"][1], {"p": [0, 2, 0], "parent": "wl/base"})
+        self.assertEqual(local["wl/plain"][1], {"parent": "-"})
+
+    def test_watch_shows_a_detach_as_parent_dash_in_the_next_frame(self):
+        for msg in ({"name": "wd/p", "q": [1, 0, 0, 0], "p": [0, 0, 1]},
+                    {"name": "wd/c", "q": [1, 0, 0, 0], "p": [1, 0, 0], "parent": "wd/p"}):
+            self.assertEqual(self.c.request(dict(msg, op="set", ack=True, id=msg["name"]))["op"],
+                             "ack")
+        w = self.bg("watch", "wd/*")
+        try:
+            self.assertTrue(w.read_lines(2, 5.0))
+            self.c.request({"op": "set", "name": "wd/c", "parent": None, "ack": True, "id": "d"})
+            found = wait_until(lambda: [e for e in map(parse_extras, w.read_lines(
+                len(w.lines) + 1, 0.2)) if e[1] == "wd/c" and e[3].get("parent") == "-"], 5.0)
+            w.signal(signal.SIGINT)
+            r = w.finish()
+        finally:
+            w.kill()
+        self.assertTrue(found, w.lines)
+        self.assertTrue(close(found[0][3]["p"], [1, 0, 1]), found)  # the world pose kept
+        self.assertEqual(r.rc, 0, r)
 
     def test_watch_json_prints_each_frame_datagram_as_ndjson(self):
         self.set("wj/a", [1, 0, 0, 0])
@@ -379,6 +453,86 @@ class Monitor(unittest.TestCase):
             self.assertTrue(summary.startswith("(all) "))
             self.assertIn("daemon: objects=1 ", summary)
             self.assertIn("subscribers=1", summary)
+
+
+def cross(a, b):
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+class Velocity(unittest.TestCase):
+    """A hub turning slowly about z (follow, tau 5 s), a rim on it, and a settled object."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.d = Daemon("--mode", "follow", "--smoothing-ms", "5000", "--tick-hz", "50")
+        cls.c = cls.d.client()
+        for msg in ({"name": "wv/hub", "q": [1, 0, 0, 0], "p": [0, 0, 0]},
+                    {"name": "wv/hub/rim", "q": [1, 0, 0, 0], "p": [2, 0, 0], "parent": "wv/hub"},
+                    {"name": "wv/still", "q": [1, 0, 0, 0]},
+                    {"name": "wv/hub", "q": axis_angle([0, 0, 1], math.radians(170))}):
+            ack = cls.c.request(dict(msg, op="set", ack=True, id=msg["name"]))
+            assert ack["op"] == "ack", ack
+        omega_z = lambda: cls.c.handshake({"op": "get", "name": "wv/hub", "id": "g"})["omega"][2]
+        assert wait_until(lambda: omega_z() > 0.01, 5.0), "the hub does not turn"
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.c.close()
+        cls.d.stop()
+
+    def ctl(self, *args):
+        r = run("-p", self.d.port, *args)
+        clitest.check_clean(self, r.err)
+        self.assertEqual(r.rc, 0, r)
+        return r
+
+    def test_watch_velocity_shows_omega_and_vel_of_moving_objects_only(self):
+        rows = {n: x for _, n, _, x in map(parse_extras, self.ctl(
+            "watch", "wv/*", "--velocity", "--count", "1").lines())}
+        hub, rim = rows["wv/hub"], rows["wv/hub/rim"]
+        self.assertTrue(close(hub["omega"][:2], [0, 0]) and hub["omega"][2] > 0.01, hub)
+        self.assertTrue(close(hub["vel"], [0, 0, 0]), hub)
+        # the rim is carried round: the hub's omega, and omega x r for its velocity
+        self.assertTrue(close(rim["omega"], hub["omega"]), (rim, hub))
+        r = [a - b for a, b in zip(rim["p"], hub["p"])]
+        self.assertTrue(close(rim["vel"], cross(hub["omega"], r), 1e-6), (rim, hub))
+        self.assertGreater(abs(rim["vel"][0]) + abs(rim["vel"][1]), 0.01)
+        self.assertNotIn("omega", rows["wv/still"])
+        self.assertNotIn("vel", rows["wv/still"])
+        # in local space the rim does not move in its parent's frame: no velocities
+        rows = {n: x for _, n, _, x in map(parse_extras, self.ctl(
+            "watch", "wv/*", "--velocity", "--local", "--count", "1").lines())}
+        self.assertGreater(rows["wv/hub"]["omega"][2], 0.01)
+        self.assertEqual(rows["wv/hub/rim"], {"p": [2, 0, 0], "parent": "wv/hub"})
+
+    def test_monitor_shows_position_parent_and_velocities(self):
+        m = self.ctl("--json", "monitor", "wv/*", "--local", "--velocity", "--duration", "1.3")
+        objs = {o["name"]: o for o in json.loads(m.lines()[-1])["objects"]}
+        hub, rim, still = objs["wv/hub"], objs["wv/hub/rim"], objs["wv/still"]
+        self.assertIsNone(hub["parent"])
+        self.assertGreater(hub["omega"][2], 0.01)
+        self.assertEqual((rim["parent"], rim["p"], rim["omega"]), ("wv/hub", [2, 0, 0], [0, 0, 0]))
+        self.assertNotIn("p", still)
+        self.assertEqual((still["omega"], still["vel"]), ([0, 0, 0], [0, 0, 0]))
+        m = self.ctl("monitor", "wv/*", "--local", "--velocity", "--duration", "1.3")
+        block = m.out.strip().split("\n\n")[-1].split("\n")
+        names = [l.split()[0] for l in block]
+        self.assertEqual(names, ["NAME", "wv/hub", "p", "parent", "omega", "vel",
+                                 "wv/hub/rim", "p", "parent", "omega", "vel",
+                                 "wv/still", "parent", "omega", "vel", "(all)"], m.out)
+        rim_lines = block[7:11]
+        self.assertEqual(rim_lines[:2], ["  p      2 0 0", "  parent wv/hub"])
+        self.assertTrue(all(len(l) <= 80 for l in block if l.startswith("  ")), block)
+        hub_omega = floats_of(block[4])
+        self.assertGreater(hub_omega[2], 0.01)
+        # without them: the table as it always was
+        m = self.ctl("monitor", "wv/still", "--duration", "1.3")
+        self.assertEqual([l.split()[0] for l in m.out.strip().split("\n\n")[-1].split("\n")],
+                         ["NAME", "wv/still", "(all)"])
+
+
+def floats_of(line):
+    return [float(v) for v in line.split()[1:]]
 
 
 if __name__ == "__main__":
