@@ -12,6 +12,7 @@ add_library(orientctl_lib STATIC
   cmd_query.c   # get, list, delete, stats, ping, send
   cmd_watch.c   # watch
   cmd_monitor.c # monitor
+  cmd_tf.c      # tf
   cmd_keygen.c  # keygen
 )
 target_include_directories(orientctl_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -49,6 +49,7 @@ enum cli_opt_id {
     OPT_PARENT,
     OPT_DETACH,
     OPT_VELOCITY,
+    OPT_FOLLOW,
 };
 
 #define BIT(o) (UINT64_C(1) << (o))
@@ -83,7 +84,7 @@ static const struct cli_opt command_opts[] = {
     {"--axis", 0, 3, OPT_AXIS},         {"--dps", 0, 1, OPT_DPS},
     {"--pos", 0, 3, OPT_POS},           {"--translate", 0, 3, OPT_TRANSLATE},
     {"--parent", 0, 1, OPT_PARENT},     {"--detach", 0, 0, OPT_DETACH},
-    {"--velocity", 0, 0, OPT_VELOCITY},
+    {"--velocity", 0, 0, OPT_VELOCITY}, {"--follow", 'f', 0, OPT_FOLLOW},
 };
 
 #define N_ELEMS(a) (sizeof(a) / sizeof((a)[0]))
@@ -166,6 +167,35 @@ static const struct cli_command commands[] = {
      "each name only once (-v says so); a second time is exit 1. Names created or deleted\n"
      "while it pages may be missing or shown: a state frame is the consistent view.\n",
      0, cmd_list, 0},
+    {"tf", 2, 2,
+     "tf FROM TO [--follow [--hz N] [--count N] [--duration S]] [--euler ORDER] [--deg]",
+     "show the pose of one object in another's frame",
+     "Looks up the pose of TO in the frame of FROM (tf2's lookupTransform: a point x in TO's\n"
+     "frame is at q x q* + p in FROM's), composed from the daemon's broadcast poses, and\n"
+     "prints one 'key value...' line each, keys padded to 16 columns:\n"
+     "  from      FROM\n"
+     "  to        TO\n"
+     "  q         W X Y Z          the orientation of TO in FROM's frame\n"
+     "  q.axis    X Y Z ANGLE      axis-angle of q (angle in [0, pi], or degrees with --deg)\n"
+     "  q.euler   ORDER A B C      with --euler ORDER: Euler angles of q\n"
+     "  p         X Y Z            the position of TO's origin in FROM's frame (metres)\n"
+     "  t         SECONDS          the daemon's clock at the lookup\n"
+     "With --follow, like tf2_echo: one aligned line per lookup instead,\n"
+     "  T W X Y Z PX PY PZ [A B C]\n"
+     "--hz times a second (default " MSG_STR(
+         CLI_TF_DEFAULT_HZ) "), until Ctrl-C, SIGTERM, N lookups or S seconds (exit\n"
+                            "0); a lookup still unanswered when the next is due is skipped. "
+                            "--json: each reply as\n"
+                            "received, one per line. An unknown FROM or TO is the daemon's "
+                            "unknown_name (exit 1).\n"
+                            "  -f, --follow             repeat the lookup\n"
+                            "  --hz N                   lookups per second (with --follow)\n"
+                            "  -c, --count N            stop after N lookups (with --follow)\n"
+                            "  -d, --duration S         stop after S seconds (with --follow)\n"
+                            "  --euler ORDER, --deg     add Euler angles (radians, or degrees)\n",
+     BIT(OPT_FOLLOW) | BIT(OPT_HZ) | BIT(OPT_COUNT) | BIT(OPT_DURATION) | BIT(OPT_SHOW_EULER) |
+         BIT(OPT_DEG),
+     cmd_tf, 2},
     {"delete", 1, 1, "delete NAME", "delete an object",
      "Deletes NAME and waits for the ack. Prints nothing on success (-v: a confirmation;\n"
      "--json: the ack). An unknown NAME is the daemon's error unknown_name (exit 1).\n",
@@ -571,6 +601,9 @@ static int apply_command_opt(struct parse *p, enum cli_opt_id id, const char *co
     case OPT_VELOCITY:
         a->velocity = true;
         return CLI_OK;
+    case OPT_FOLLOW:
+        a->follow = true;
+        return CLI_OK;
     default:
         break;
     }
@@ -653,7 +686,7 @@ static int check_complete(struct parse *p)
         return usage(p, "%s: missing argument; usage: orientctl %s", c->name, c->synopsis);
     /* The daemon's own check (proto/msg.h), before anything is sent. */
     for (int i = 0; i < c->n_names; i++) {
-        const char *what = "NAME";
+        const char *what = c->n_names == 1 ? "NAME" : i == 0 ? "FROM" : "TO"; /* tf FROM TO */
         if (strlen(a->pos[i]) > MSG_NAME_MAX)
             return usage(p, "%s is longer than %d bytes", what, MSG_NAME_MAX);
         if (!msg_name_valid(a->pos[i], strlen(a->pos[i])))
@@ -670,6 +703,9 @@ static int check_complete(struct parse *p)
         if (p->order_given && a->orient.form != ARGS_ORIENT_EULER)
             return usage(p, "--order goes with --euler");
     }
+    if ((c->options & BIT(OPT_FOLLOW)) && !a->follow &&
+        (a->hz > 0 || a->count > 0 || a->duration > 0))
+        return usage(p, "--hz, --count and --duration go with --follow");
     if (c->options & BIT(OPT_AXIS)) {
         if (vec3_norm(a->axis) == 0.0)
             return usage(p, "spin needs --axis X Y Z with a non-zero axis");

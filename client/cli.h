@@ -38,6 +38,8 @@ enum cli_status {
 #define CLI_LIST_SECONDS_MAX 60.0
 /* A spin's default rate: smooth to the eye, light on the daemon. */
 #define CLI_SPIN_DEFAULT_HZ 30.0
+/* tf --follow's default rate: tf2_echo's, one lookup a tenth of a second. */
+#define CLI_TF_DEFAULT_HZ 10
 
 struct cli_command;
 
@@ -70,14 +72,17 @@ struct cli_args {
 
     /* watch, monitor: frames carry omega and vel (--velocity) */
     bool velocity;
+    /* tf: repeat the lookup at --hz (--follow) */
+    bool follow;
 
     /* get, watch, monitor: Euler angles shown in this order ("" = none); --deg for output */
     char show_euler[4];
     bool deg;
 
-    /* watch, monitor, spin, ping */
-    double hz;       /* 0 = the daemon's tick rate (watch) / CLI_SPIN_DEFAULT_HZ (spin) */
-    uint64_t count;  /* frames (watch) or pings (ping); 0 = unlimited / 1 for ping */
+    /* watch, monitor, spin, ping, tf --follow */
+    double hz;       /* 0 = the daemon's tick rate (watch) / CLI_SPIN_DEFAULT_HZ (spin) /
+                        CLI_TF_DEFAULT_HZ (tf --follow) */
+    uint64_t count;  /* frames (watch), pings (ping), lookups (tf --follow); 0 = unlimited / 1 */
     double duration; /* seconds; 0 = until Ctrl-C */
     vec3 axis;       /* spin */
     double dps;      /* spin: degrees per second */

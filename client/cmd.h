@@ -18,6 +18,9 @@ int cmd_stats(const struct cli_args *args);
 int cmd_ping(const struct cli_args *args);
 int cmd_send(const struct cli_args *args);
 
+/* cmd_tf.c: the pose of one object in another's frame (lookup), once or --follow. */
+int cmd_tf(const struct cli_args *args);
+
 /* cmd_keygen.c: a new key line with a random secret. */
 int cmd_keygen(const struct cli_args *args);
 

@@ -10,7 +10,7 @@ set(ORIENT_CLI_TESTS
   usage     # help, --version, usage errors (exit 2) that send nothing
   commands  # set rotate get list delete stats ping send; exits 1 and 3; handshake; IPv6
   watch     # watch, spin, monitor; Ctrl-C; NDJSON; --local and --velocity
-  poses     # set/rotate --pos --translate --parent --detach, get's world pose
+  poses     # set/rotate --pos --translate --parent --detach, get's world pose, tf
   fake)     # against a scripted fake daemon: out-of-range numbers, list paging races
 foreach(t ${ORIENT_CLI_TESTS})
   add_test(NAME cli_${t}

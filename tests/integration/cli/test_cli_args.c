@@ -1,7 +1,7 @@
 /* tests/integration/cli/test_cli_args.c: unit tests (cmocka) of orientctl's argument parsing:
  * strict numbers, the ORIENTATION forms and their quaternions, Euler sequences, and cli_parse's
  * handling of negative values, option placement, the environment and usage errors; the pose
- * options of set and rotate, watch's and monitor's spaces. */
+ * options of set and rotate, tf's two names and --follow, watch's and monitor's spaces. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -377,6 +377,40 @@ static void the_pose_options_are_checked_before_anything_is_sent(void **state)
     assert_usage(&p, "--pos is not an option of spin");
 }
 
+static void tf_takes_two_names_and_follow_takes_the_rate_and_the_end(void **state)
+{
+    (void)state;
+    struct parsed p;
+    parse(&p, NULL, NULL, "tf", "world/base", "arm", NULL);
+    assert_int_equal(p.rc, CLI_OK);
+    assert_string_equal(p.a.cmd->name, "tf");
+    assert_int_equal(p.a.npos, 2);
+    assert_false(p.a.follow);
+    parse(&p, NULL, NULL, "tf", "a", "b", "-f", "--hz", "5", "-c", "3", "-d", "2.5", "--euler",
+          "xyz", "--deg", NULL);
+    assert_int_equal(p.rc, CLI_OK);
+    assert_true(p.a.follow && p.a.hz == 5 && p.a.count == 3 && p.a.duration == 2.5);
+    assert_string_equal(p.a.show_euler, "xyz");
+    parse(&p, NULL, NULL, "tf", "a", NULL);
+    assert_usage(&p, "tf: missing argument");
+    parse(&p, NULL, NULL, "tf", "a", "b", "c", NULL);
+    assert_usage(&p, "too many arguments");
+    parse(&p, NULL, NULL, "tf", "a", "has space", NULL);
+    assert_usage(&p, "TO \"has space\" is not a name");
+    parse(&p, NULL, NULL, "tf", "", "b", NULL);
+    assert_usage(&p, "FROM \"\" is not a name");
+    parse(&p, NULL, NULL, "tf", "a", "b", "--count", "3", NULL);
+    assert_usage(&p, "--hz, --count and --duration go with --follow");
+    parse(&p, NULL, NULL, "tf", "a", "b", "--duration", "1", NULL);
+    assert_usage(&p, "go with --follow");
+    parse(&p, NULL, NULL, "tf", "a", "b", "--follow", "--hz", "0.01", NULL);
+    assert_usage(&p, "--hz");
+    parse(&p, NULL, NULL, "tf", "a", "b", "--local", NULL);
+    assert_usage(&p, "--local is not an option of tf");
+    parse(&p, NULL, NULL, "--follow", "tf", "a", "b", NULL);
+    assert_usage(&p, "--follow must follow a command");
+}
+
 static void watch_and_monitor_take_local_and_velocity(void **state)
 {
     (void)state;
@@ -409,6 +443,7 @@ int main(void)
         cmocka_unit_test(rotate_takes_a_translation_along_its_own_axes_with_local),
         cmocka_unit_test(an_update_without_orientation_or_move_is_a_usage_error),
         cmocka_unit_test(the_pose_options_are_checked_before_anything_is_sent),
+        cmocka_unit_test(tf_takes_two_names_and_follow_takes_the_rate_and_the_end),
         cmocka_unit_test(watch_and_monitor_take_local_and_velocity),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

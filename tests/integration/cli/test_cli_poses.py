@@ -1,13 +1,16 @@
 """orientctl's poses and transform tree against a real orientd: set --pos/--parent/--detach and
 rotate --translate (in the parent's frame and --local) checked through get's local and world
-poses, which the tests compute from the poses they set; the daemon's errors for a tree that
-cannot be (a cycle, an unknown parent) and what -v and --json say of an update."""
+poses, which the tests compute from the poses they set; tf once, --follow and --json against the
+expected relative pose; the daemon's errors for a tree that cannot be (a cycle, an unknown
+parent) and what -v and --json say of an update."""
 import json
 import math
+import re
+import signal
 import unittest
 
 import clitest
-from clitest import close, compose, floats, parse_keys, qrotate, relative, run
+from clitest import Background, close, compose, floats, parse_keys, qrotate, relative, run
 from harness import Daemon, axis_angle, qangle, qconj, wait_until
 
 EPS_Q = 1e-8  # get and lookup write quaternions with 10 decimals
@@ -199,6 +202,97 @@ class Updates(Base):
         self.assertEqual(r.rc, 1, r)
         self.assertIn("unknown_name", r.err)
         self.assertEqual(self.ctl("get", "cy/x").rc, 1)  # not created
+
+
+class Tf(Base):
+    @classmethod
+    def setUpClass(cls):
+        super().setUpClass()
+        cls.base = (Z90, [1, 0, 0])
+        cls.arm_local = (X90, [0, 2, 0])
+        cls.other = (axis_angle([0, 1, 0], -0.7), [0, 0, 5])
+        for name, parent, (q, p) in (("tf/base", None, cls.base),
+                                     ("tf/base/arm", "tf/base", cls.arm_local),
+                                     ("tf/other", None, cls.other)):
+            msg = {"op": "set", "name": name, "q": q, "p": p, "ack": True, "id": name}
+            if parent:
+                msg["parent"] = parent
+            assert cls.c.request(msg)["op"] == "ack"
+        cls.arm = compose(cls.base, cls.arm_local)
+
+    def test_tf_prints_the_pose_of_to_in_the_frame_of_from(self):
+        r = self.ok("tf", "tf/other", "tf/base/arm", "--euler", "ZYX", "--deg")
+        k = parse_keys(r.out)
+        self.assertEqual(list(k), ["from", "to", "q", "q.axis", "q.euler", "p", "t"])
+        self.assertEqual((k["from"], k["to"]), (["tf/other"], ["tf/base/arm"]))
+        want = relative(self.other, self.arm)
+        self.assert_pose((floats(k["q"]), floats(k["p"])), want)
+        axis, angle = floats(k["q.axis"][:3]), math.radians(float(k["q.axis"][3]))
+        self.assertLess(qangle(axis_angle(axis, angle), want[0]), 1e-7)
+        self.assertLess(qangle(clitest.euler_to_quat(
+            "ZYX", [math.radians(a) for a in floats(k["q.euler"][1:])]), want[0]), 1e-7)
+        self.assertGreater(float(k["t"][0]), 0)
+        # a point of the arm's frame, mapped into other's frame by (q, p): the same world point
+        x = [0.3, -0.2, 1.5]
+        in_other = [a + b for a, b in zip(qrotate(floats(k["q"]), x), floats(k["p"]))]
+        world = [a + b for a, b in zip(qrotate(self.other[0], in_other), self.other[1])]
+        want_world = [a + b for a, b in zip(qrotate(self.arm[0], x), self.arm[1])]
+        self.assertTrue(close(world, want_world, 1e-8), (world, want_world))
+
+    def test_tf_of_a_child_in_its_parents_frame_is_its_local_pose(self):
+        k = parse_keys(self.ok("tf", "tf/base", "tf/base/arm").out)
+        self.assert_pose((floats(k["q"]), floats(k["p"])), self.arm_local)
+        self.assertNotIn("q.euler", k)
+        k = parse_keys(self.ok("tf", "tf/other", "tf/other").out)
+        self.assert_pose((floats(k["q"]), floats(k["p"])), (ID, [0, 0, 0]))
+
+    def test_tf_json_prints_the_reply_and_an_unknown_name_exits_1(self):
+        j = json.loads(self.ok("--json", "tf", "tf/base", "tf/other").out)
+        self.assertEqual((j["op"], j["from"], j["to"]), ("transform", "tf/base", "tf/other"))
+        self.assert_pose((j["q"], j["p"]), relative(self.base, self.other))
+        for args in (["tf", "tf/base", "no/such"], ["tf", "no/such", "tf/base"],
+                     ["tf", "no/such", "tf/base", "--follow"]):
+            r = self.ctl(*args)
+            self.assertEqual((r.rc, r.out), (1, ""), (args, r))
+            self.assertIn("unknown_name", r.err, args)
+
+    def test_tf_follow_prints_count_aligned_lines_at_its_rate(self):
+        r = self.ok("tf", "tf/other", "tf/base/arm", "--follow", "--hz", "20", "--count", "5")
+        lines = r.lines()
+        self.assertEqual(len(lines), 5, r)
+        want = relative(self.other, self.arm)
+        ts = []
+        for l in lines:
+            v = floats(l.split())
+            self.assertEqual(len(v), 8, l)
+            ts.append(v[0])
+            self.assert_pose((v[1:5], v[5:8]), want)
+        self.assertEqual(ts, sorted(set(ts)))
+        self.assertGreaterEqual(ts[-1] - ts[0], 0.15)  # 4 periods of 50 ms, timer slack allowed
+        self.assertGreaterEqual(r.elapsed, 0.15)
+        starts = {len(l) - len(l.lstrip()) for l in lines}
+        self.assertEqual(starts, {0})
+        # every number starts in the same column on every line (aligned like watch)
+        cols = [[m.start() for m in re.finditer(r"(?<= )-|(?<=  )\d", l)] for l in lines]
+        self.assertEqual(len({tuple(c) for c in cols}), 1, lines)
+
+    def test_tf_follow_with_euler_json_duration_and_ctrl_c(self):
+        r = self.ok("tf", "tf/base", "tf/other", "-f", "-c", "2", "--euler", "xyz", "--deg")
+        self.assertEqual([len(l.split()) for l in r.lines()], [11, 11])
+        r = self.ok("--json", "tf", "tf/base", "tf/other", "-f", "--hz", "50", "-c", "3")
+        self.assertEqual([json.loads(l)["op"] for l in r.lines()], ["transform"] * 3)
+        r = self.ok("tf", "tf/base", "tf/other", "-f", "--duration", "0.3")
+        self.assertGreaterEqual(len(r.lines()), 1)
+        self.assertLess(r.elapsed, 5)
+        bg = Background("-p", self.d.port, "tf", "tf/base", "tf/other", "--follow")
+        try:
+            self.assertTrue(bg.read_lines(2, 5.0), "tf --follow printed nothing")
+            bg.signal(signal.SIGINT)
+            res = bg.finish()
+        finally:
+            bg.kill()
+        self.assertEqual(res.rc, 0, res)
+        clitest.check_clean(self, res.err)
 
 
 if __name__ == "__main__":

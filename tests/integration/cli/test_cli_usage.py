@@ -8,7 +8,7 @@ import unittest
 import clitest
 from clitest import Silent, run
 
-COMMANDS = ["set", "rotate", "get", "list", "delete", "stats", "ping", "watch",
+COMMANDS = ["set", "rotate", "get", "list", "tf", "delete", "stats", "ping", "watch",
             "monitor", "spin", "send"]
 
 
@@ -43,6 +43,7 @@ class Help(unittest.TestCase):
         self.assertIn("UPD/S FRM/S LOST AGE", run("monitor", "--help").out)
         self.assertIn("world_p", run("get", "--help").out)
         self.assertIn("[p X Y Z] [parent P] [omega X Y Z vel X Y Z]", run("watch", "--help").out)
+        self.assertIn("T W X Y Z PX PY PZ [A B C]", run("tf", "--help").out)
         for c in ("set", "rotate"):
             self.assertIn("--parent NAME", run(c, "--help").out)
             self.assertIn("--detach", run(c, "--help").out)
@@ -120,6 +121,14 @@ class UsageErrors(unittest.TestCase):
         (["get", "a", "--pos", "1", "2", "3"], "--pos is not an option of get"),
         (["watch", "--detach"], "--detach is not an option of watch"),
         (["monitor", "--count", "3"], "--count is not an option of monitor"),
+        (["tf", "a"], "missing argument"),
+        (["tf", "a", "b", "c"], "too many arguments"),
+        (["tf", "a", "has space"], 'TO "has space" is not a name'),
+        (["tf", "x" * 65, "b"], "FROM is longer than 64"),
+        (["tf", "a", "b", "--count", "3"], "go with --follow"),
+        (["tf", "a", "b", "--hz", "5"], "go with --follow"),
+        (["tf", "a", "b", "--follow", "--hz", "0"], "--hz"),
+        (["tf", "a", "b", "--local"], "--local is not an option of tf"),
     ]
 
     def test_bad_command_lines_exit_2_with_one_line_and_send_nothing(self):
