@@ -8,11 +8,13 @@ add_library(orientctl_lib STATIC
   session.c     # subscribe, renew, unsubscribe (watch, monitor)
   objtab.c      # monitor's per-object table
   nameset.c     # list's set of names printed
+  forest.c      # tree's objects in print order
   cmd_update.c  # set, rotate, spin
   cmd_query.c   # get, list, delete, stats, ping, send
   cmd_watch.c   # watch
   cmd_monitor.c # monitor
   cmd_tf.c      # tf
+  cmd_tree.c    # tree
   cmd_keygen.c  # keygen
 )
 target_include_directories(orientctl_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

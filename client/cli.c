@@ -196,6 +196,20 @@ static const struct cli_command commands[] = {
      BIT(OPT_FOLLOW) | BIT(OPT_HZ) | BIT(OPT_COUNT) | BIT(OPT_DURATION) | BIT(OPT_SHOW_EULER) |
          BIT(OPT_DEG),
      cmd_tf, 2},
+    {"tree", 0, CLI_MAX_GLOBS, "tree [GLOB...]", "print the transform tree",
+     "Prints the objects matching the GLOBs (default all) as a tree, one aligned line each:\n"
+     "roots first, each child under its parent indented by two more spaces, siblings sorted\n"
+     "by name:\n"
+     "  NAME X Y Z [parent=P]\n"
+     "X Y Z is the object's position in its parent's frame (the world's for a root; metres).\n"
+     "An object whose parent the GLOBs do not match is shown as a root, with 'parent=P'\n"
+     "naming its parent. The names, parents and poses come from the first full frame of\n"
+     "local poses of one subscription (a consistent snapshot), which tree then cancels.\n"
+     "--json: one line {\"objects\":[{\"name\":N,\"parent\":P|null,\"depth\":D,\"p\":[x,y,z],\n"
+     "\"q\":[w,x,y,z]},..]} in the same order (depth: the indentation level; q the local\n"
+     "orientation). Exit 3 if no whole full frame arrives within " MSG_STR(
+         CLI_TREE_WAIT_S) " seconds.\n",
+     0, cmd_tree, 0},
     {"delete", 1, 1, "delete NAME", "delete an object",
      "Deletes NAME and waits for the ack. Prints nothing on success (-v: a confirmation;\n"
      "--json: the ack). An unknown NAME is the daemon's error unknown_name (exit 1).\n",

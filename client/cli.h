@@ -40,6 +40,9 @@ enum cli_status {
 #define CLI_SPIN_DEFAULT_HZ 30.0
 /* tf --follow's default rate: tf2_echo's, one lookup a tenth of a second. */
 #define CLI_TF_DEFAULT_HZ 10
+/* How long tree waits for one whole full frame (s): orientd sends one at the first frame of a
+ * subscription and a keyframe at least every second, so a lost part costs a second, not this. */
+#define CLI_TREE_WAIT_S 5
 
 struct cli_command;
 

@@ -21,6 +21,9 @@ int cmd_send(const struct cli_args *args);
 /* cmd_tf.c: the pose of one object in another's frame (lookup), once or --follow. */
 int cmd_tf(const struct cli_args *args);
 
+/* cmd_tree.c: the transform tree of the matching objects, from one full frame of local poses. */
+int cmd_tree(const struct cli_args *args);
+
 /* cmd_keygen.c: a new key line with a random secret. */
 int cmd_keygen(const struct cli_args *args);
 

@@ -425,6 +425,19 @@ static void watch_and_monitor_take_local_and_velocity(void **state)
     assert_usage(&p, "--velocity is not an option of rotate");
 }
 
+static void tree_takes_globs_and_no_options_of_its_own(void **state)
+{
+    (void)state;
+    struct parsed p;
+    parse(&p, NULL, NULL, "tree", "arm/*", "base", "--json", NULL);
+    assert_int_equal(p.rc, CLI_OK);
+    assert_string_equal(p.a.cmd->name, "tree");
+    assert_int_equal(p.a.npos, 2);
+    assert_true(p.a.json);
+    parse(&p, NULL, NULL, "tree", "--local", NULL);
+    assert_usage(&p, "--local is not an option of tree");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -445,6 +458,7 @@ int main(void)
         cmocka_unit_test(the_pose_options_are_checked_before_anything_is_sent),
         cmocka_unit_test(tf_takes_two_names_and_follow_takes_the_rate_and_the_end),
         cmocka_unit_test(watch_and_monitor_take_local_and_velocity),
+        cmocka_unit_test(tree_takes_globs_and_no_options_of_its_own),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -1,8 +1,9 @@
 """orientctl's poses and transform tree against a real orientd: set --pos/--parent/--detach and
 rotate --translate (in the parent's frame and --local) checked through get's local and world
 poses, which the tests compute from the poses they set; tf once, --follow and --json against the
-expected relative pose; the daemon's errors for a tree that cannot be (a cycle, an unknown
-parent) and what -v and --json say of an update."""
+expected relative pose; tree's indentation and order, objects whose parent its GLOB does not
+match, and a frame in several parts; the daemon's errors for a tree that cannot be (a cycle, an
+unknown parent) and what -v and --json say of an update."""
 import json
 import math
 import re
@@ -293,6 +294,92 @@ class Tf(Base):
             bg.kill()
         self.assertEqual(res.rc, 0, res)
         clitest.check_clean(self, res.err)
+
+
+class Tree(Base):
+    def make(self, objects):
+        """objects: [(name, parent or None, p)], set in the order given."""
+        for name, parent, p in objects:
+            msg = {"op": "set", "name": name, "p": p, "ack": True, "id": name[-30:]}
+            if parent:
+                msg["parent"] = parent
+            self.assertEqual(self.c.request(msg)["op"], "ack", msg)
+
+    def rows(self, out):
+        """[(indent, name, [x, y, z], parent= or None)] of tree's lines."""
+        rows = []
+        for l in out.split("\n"):
+            if l:
+                m = re.match(r"^( *)(\S+) +(\S+) +(\S+) +(\S+)(?: +parent=(\S+))?$", l)
+                self.assertTrue(m, "not a tree line: %r" % l)
+                rows.append((len(m.group(1)), m.group(2), floats(m.group(3, 4, 5)), m.group(6)))
+        return rows
+
+    def test_tree_prints_roots_first_children_indented_under_their_parent_sorted(self):
+        self.make([("tr/b", None, [0, 0, 1]), ("tr/a", None, [1, 0, 0]),
+                   ("tr/a/zeta", "tr/a", [0, 1, 0]), ("tr/a/alpha", "tr/a", [0, 0, 2]),
+                   ("tr/a/alpha/tip", "tr/a/alpha", [0.5, 0, -0.25])])
+        r = self.ok("tree", "tr/*")
+        self.assertEqual(self.rows(r.out), [
+            (0, "tr/a", [1, 0, 0], None),
+            (2, "tr/a/alpha", [0, 0, 2], None),
+            (4, "tr/a/alpha/tip", [0.5, 0, -0.25], None),
+            (2, "tr/a/zeta", [0, 1, 0], None),
+            (0, "tr/b", [0, 0, 1], None)])
+        # the numbers start in one column whatever the indentation
+        starts = {re.match(r"^ *\S+ +", l).end() - (0 if l[re.match(r"^ *\S+ +", l).end()] ==
+                                                       "-" else 1) for l in r.lines()}
+        self.assertEqual(len(starts), 1, r.out)
+        j = json.loads(self.ok("--json", "tree", "tr/*").out)
+        self.assertEqual([(o["name"], o["parent"], o["depth"]) for o in j["objects"]], [
+            ("tr/a", None, 0), ("tr/a/alpha", "tr/a", 1), ("tr/a/alpha/tip", "tr/a/alpha", 2),
+            ("tr/a/zeta", "tr/a", 1), ("tr/b", None, 0)])
+        self.assertEqual(j["objects"][2]["p"], [0.5, 0, -0.25])
+        self.assertEqual(j["objects"][2]["q"], [1, 0, 0, 0])
+
+    def test_an_object_whose_parent_the_glob_does_not_match_is_a_root_naming_it(self):
+        self.make([("to/a", None, [0, 0, 0]), ("to/a/x", "to/a", [1, 0, 0]),
+                   ("to/a/x/y", "to/a/x", [2, 0, 0]), ("to/a/w", "to/a", [3, 0, 0])])
+        r = self.ok("tree", "to/a/*")
+        self.assertEqual(self.rows(r.out), [
+            (0, "to/a/w", [3, 0, 0], "to/a"),
+            (0, "to/a/x", [1, 0, 0], "to/a"),
+            (2, "to/a/x/y", [2, 0, 0], None)])
+        j = json.loads(self.ok("--json", "tree", "to/a/x/y").out)
+        self.assertEqual(j["objects"], [{"name": "to/a/x/y", "parent": "to/a/x", "depth": 0,
+                                         "p": [2, 0, 0], "q": [1, 0, 0, 0]}])
+
+    def test_tree_shows_the_local_pose_after_a_move_and_several_globs(self):
+        self.make([("tm/p", None, [0, 0, 1]), ("tm/q", None, [5, 0, 0])])
+        self.ok("set", "tm/q", "--parent", "tm/p")  # world kept: local = (5, 0, -1)
+        self.assertEqual(self.rows(self.ok("tree", "tm/p", "tm/q").out),
+                         [(0, "tm/p", [0, 0, 1], None), (2, "tm/q", [5, 0, -1], None)])
+
+    def test_tree_of_nothing_prints_nothing_and_tree_unsubscribes(self):
+        r = self.ok("-v", "tree", "nothing/*")
+        self.assertEqual(r.out, "")
+        self.assertIn("tree: 0 objects", r.err)
+        self.assertTrue(wait_until(lambda: self.c.stats()["subscribers"] == 0, 3.0))
+
+
+class TreeParts(unittest.TestCase):
+    def test_a_tree_in_a_frame_of_several_parts_is_whole(self):
+        with Daemon("--mode", "snap", "--payload-size", "1024") as d, d.client() as c:
+            names = ["tp/%02d-%s" % (i, "x" * 50) for i in range(40)]
+            for i, n in enumerate(names):
+                msg = {"op": "set", "name": n, "p": [i, 0, 0], "ack": True, "id": i}
+                if i % 4:
+                    msg["parent"] = names[i - i % 4]
+                self.assertEqual(c.request(msg)["op"], "ack")
+            r = run("-p", d.port, "-v", "tree")
+            clitest.check_clean(self, r.err)
+            self.assertEqual(r.rc, 0, r)
+            parts = int(re.search(r"\((\d+) parts\)", r.err).group(1))
+            self.assertGreater(parts, 1, "one part only: collecting parts untested")
+            lines = r.lines()
+            self.assertEqual([l.split()[0] for l in lines], names)
+            self.assertEqual([len(l) - len(l.lstrip()) for l in lines],
+                             [0 if i % 4 == 0 else 2 for i in range(40)])
 
 
 if __name__ == "__main__":

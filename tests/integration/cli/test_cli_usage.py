@@ -8,7 +8,7 @@ import unittest
 import clitest
 from clitest import Silent, run
 
-COMMANDS = ["set", "rotate", "get", "list", "tf", "delete", "stats", "ping", "watch",
+COMMANDS = ["set", "rotate", "get", "list", "tf", "tree", "delete", "stats", "ping", "watch",
             "monitor", "spin", "send"]
 
 
@@ -44,6 +44,7 @@ class Help(unittest.TestCase):
         self.assertIn("world_p", run("get", "--help").out)
         self.assertIn("[p X Y Z] [parent P] [omega X Y Z vel X Y Z]", run("watch", "--help").out)
         self.assertIn("T W X Y Z PX PY PZ [A B C]", run("tf", "--help").out)
+        self.assertIn("NAME X Y Z [parent=P]", run("tree", "--help").out)
         for c in ("set", "rotate"):
             self.assertIn("--parent NAME", run(c, "--help").out)
             self.assertIn("--detach", run(c, "--help").out)
@@ -129,6 +130,8 @@ class UsageErrors(unittest.TestCase):
         (["tf", "a", "b", "--hz", "5"], "go with --follow"),
         (["tf", "a", "b", "--follow", "--hz", "0"], "--hz"),
         (["tf", "a", "b", "--local"], "--local is not an option of tf"),
+        (["tree", "--local"], "--local is not an option of tree"),
+        (["tree", "--hz", "5"], "--hz is not an option of tree"),
     ]
 
     def test_bad_command_lines_exit_2_with_one_line_and_send_nothing(self):
