@@ -38,6 +38,11 @@ enum cli_status {
 #define CLI_LIST_SECONDS_MAX 60.0
 /* A spin's default rate: smooth to the eye, light on the daemon. */
 #define CLI_SPIN_DEFAULT_HZ 30.0
+/* tf --follow's default rate: tf2_echo's, one lookup a tenth of a second. */
+#define CLI_TF_DEFAULT_HZ 10
+/* How long tree waits for one whole full frame (s): orientd sends one at the first frame of a
+ * subscription and a keyframe at least every second, so a lost part costs a second, not this. */
+#define CLI_TREE_WAIT_S 5
 
 struct cli_command;
 
@@ -61,16 +66,26 @@ struct cli_args {
     enum msg_mode mode;
     bool has_seq;
     uint32_t seq;
-    bool local;    /* rotate --local */
+    bool local;    /* rotate --local (the object's axes); watch/monitor --local (local poses) */
     bool teleport; /* set/rotate --teleport */
+    bool has_p;    /* set --pos X Y Z (the position) or rotate --translate X Y Z (dp) */
+    vec3 p;        /* metres, in the parent's frame (rotate --local: the object's axes) */
+    const char *parent; /* set/rotate --parent NAME (a valid name): attach; NULL: keep */
+    bool detach;        /* set/rotate --detach: become a root ("parent":null) */
+
+    /* watch, monitor: frames carry omega and vel (--velocity) */
+    bool velocity;
+    /* tf: repeat the lookup at --hz (--follow) */
+    bool follow;
 
     /* get, watch, monitor: Euler angles shown in this order ("" = none); --deg for output */
     char show_euler[4];
     bool deg;
 
-    /* watch, monitor, spin, ping */
-    double hz;       /* 0 = the daemon's tick rate (watch) / CLI_SPIN_DEFAULT_HZ (spin) */
-    uint64_t count;  /* frames (watch) or pings (ping); 0 = unlimited / 1 for ping */
+    /* watch, monitor, spin, ping, tf --follow */
+    double hz;       /* 0 = the daemon's tick rate (watch) / CLI_SPIN_DEFAULT_HZ (spin) /
+                        CLI_TF_DEFAULT_HZ (tf --follow) */
+    uint64_t count;  /* frames (watch), pings (ping), lookups (tf --follow); 0 = unlimited / 1 */
     double duration; /* seconds; 0 = until Ctrl-C */
     vec3 axis;       /* spin */
     double dps;      /* spin: degrees per second */
@@ -83,9 +98,9 @@ struct cli_command {
     const char *synopsis; /* e.g. "set NAME ORIENTATION [--mode M] [--seq N]" */
     const char *summary;  /* one line for the general help */
     const char *help;     /* the per-command help body */
-    uint32_t options;     /* bit set of the per-command options it accepts */
+    uint64_t options;     /* bit set of the per-command options it accepts */
     int (*run)(const struct cli_args *args);
-    bool takes_name; /* the first positional is an object NAME, checked with msg_name_valid */
+    int n_names; /* the first n_names positionals are object NAMEs, checked with msg_name_valid */
 };
 
 /* The environment's defaults (each NULL when unset): $ORIENT_HOST, $ORIENT_PORT, $ORIENT_KEY,
