@@ -279,6 +279,12 @@ bool store_is_moving(const struct store_object *o)
 
 void store_mark_changed(struct store *s, struct store_object *o, uint64_t tick)
 {
+    store_mark_world_changed(s, o, tick);
+    o->local_tick = o->shown_tick;
+}
+
+void store_mark_world_changed(struct store *s, struct store_object *o, uint64_t tick)
+{
     if (tick == 0)
         tick = 1; /* 0 means "never changed" (not on the list) */
     o->shown_tick = tick;

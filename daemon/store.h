@@ -83,6 +83,8 @@ struct store_object {
     double updated;      /* daemon clock (s) of the last applied update (creation if none) */
     uint64_t updates;    /* updates applied; 0 until the first smooth_apply */
     uint64_t shown_tick; /* tick whose frame carries the latest change of shown; 0 = never */
+    uint64_t local_tick; /* ...of its local pose or velocity (shown_tick also moves with an
+                            ancestor's, for its world pose: tree.h) */
     struct store_seq seqs[STORE_SEQ_SOURCES]; /* most recently accepted first */
     struct queue moving;                      /* on the MOVING list, or unlisted */
     struct queue changed;                     /* on the CHANGED list iff shown_tick != 0 */
@@ -180,8 +182,11 @@ bool store_is_moving(const struct store_object *o);
 
 /* Records that o's shown changed and goes out in the frame of tick `tick`: shown_tick = tick and
  * o becomes the newest of the CHANGED list. Ticks passed must never decrease (the list stays
- * ordered by shown_tick). smooth_ calls it; the caller rarely needs to. */
+ * ordered by shown_tick). smooth_ calls it; the caller rarely needs to. store_mark_changed is a
+ * change of o's own local pose (local_tick too); store_mark_world_changed one of its world pose
+ * only, because an ancestor moved (tree.h), which frames in local space leave out. */
 void store_mark_changed(struct store *s, struct store_object *o, uint64_t tick);
+void store_mark_world_changed(struct store *s, struct store_object *o, uint64_t tick);
 
 /* Moving objects, in no particular order; NULL ends. Fetch next before stepping o if the step may
  * take o off the list (smooth_step does):

@@ -152,8 +152,13 @@ static bool fill_frame(const struct state *st, const struct sub_group *g,
             return false;
         }
     } else {
+        bool local = g->space == MSG_SPACE_LOCAL;
         for (const struct store_object *o = store_changed_newest(store);
              o != NULL && o->shown_tick > g->last_frame_tick; o = store_changed_older(store, o)) {
+            /* local space: an object whose only change is its ancestors' is the same */
+            if (local && o->local_tick <= g->last_frame_tick) {
+                continue;
+            }
             if (sub_group_has(g, o) && !add_entry(g, o, false, w)) {
                 return false;
             }

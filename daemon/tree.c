@@ -322,7 +322,7 @@ static uint32_t compose_subtree(struct store *s, struct store_object *o, uint64_
     uint32_t count = 1;
     for (struct store_object *c = tree_first_child(o); c != NULL; c = tree_next_sibling(c)) {
         if (c->shown_tick != tick)
-            store_mark_changed(s, c, tick);
+            store_mark_world_changed(s, c, tick);
         count += compose_subtree(s, c, tick);
     }
     return count;

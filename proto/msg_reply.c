@@ -307,7 +307,9 @@ static enum msg_err reply_fields(struct rparse *p, const cJSON *root, struct msg
             (e = uint_member(p, root, "children", UINT32_MAX, &u, false)))
             return e;
         out->children = (uint32_t)u;
-        out->world_q = out->q;
+        out->world_q = out->q; /* a daemon without trees: the world pose is the local one */
+        if (member(root, "world_p") == NULL)
+            out->world_p = out->p;
         if ((v = member(root, "world_q")) != NULL && (e = quat4(p, v, &out->world_q)))
             return e;
         if ((v = member(root, "parent")) != NULL && !cJSON_IsNull(v)) {

@@ -425,6 +425,13 @@ static void local_frames_carry_local_poses_and_every_parent(void **state)
     assert_int_equal(arm->parent, MSG_PARENT_NAME);
     assert_string_equal(arm->parent_name, "base");
     assert_true(fabs(arm->p.x - 3) < 1e-9); /* local, not 4 */
+    /* the parent moves: in local space its child, whose local pose is the same, is left out */
+    quiet(t, "{\"op\":\"set\",\"name\":\"base\",\"p\":[7,0,0]}", 0.04);
+    from = t->sent.n;
+    dt_tick(t, 0.05, 0.02);
+    dt_frame_to(t, from, &s, &f);
+    assert_non_null(dt_entry_of(&f, "base"));
+    assert_null(dt_entry_of(&f, "arm"));
     dt_free(t);
 }
 
