@@ -428,13 +428,21 @@ int cmd_ping(const struct cli_args *args)
 
 /* ---- send ------------------------------------------------------------------------------ */
 
-/* A set or rotate that parses and does not ask for an ack gets no reply when it succeeds. */
+/* A set, rotate or batch that parses and does not ask for an ack gets no reply when it
+ * succeeds (a batch, when none of its items fails for another reason than stale). */
 static bool expects_no_reply(const char *json, size_t len)
 {
     struct msg_request req;
-    if (msg_parse_request(json, len, MSG_DATAGRAM_MAX, &req, NULL) != MSG_OK)
-        return false;
-    return (req.op == MSG_OP_SET || req.op == MSG_OP_ROTATE) && !req.ack;
+    struct msg_update *items = malloc(MSG_BATCH_MAX * sizeof *items); /* once per command */
+    enum msg_err e = msg_parse_request(json, len, MSG_DATAGRAM_MAX, &req, items,
+                                       items != NULL ? MSG_BATCH_MAX : 0, NULL);
+    bool no_ack = e == MSG_OK && !req.ack;
+    bool failing = false;
+    for (size_t i = 0; no_ack && items != NULL && i < req.n_items; i++)
+        failing |= items[i].err != MSG_OK;
+    free(items);
+    return no_ack && !failing &&
+           (req.op == MSG_OP_SET || req.op == MSG_OP_ROTATE || req.op == MSG_OP_BATCH);
 }
 
 /* The user's JSON object with the connection's cookie added and signed (auth_sign) into the

@@ -748,8 +748,6 @@ void handle_datagram(struct state *st, const struct reply_sink *out, const struc
     c.key = NULL;
     c.role = keyring_anonymous(&st->keys);
     c.req.id.len = 0; /* not parsed yet: no id to echo; the parser sets it even on error */
-    c.req.items = st->items;
-    c.req.items_cap = st->items_cap;
     st->stats.datagrams_in++;
     st->stats.bytes_in += len;
 
@@ -761,7 +759,8 @@ void handle_datagram(struct state *st, const struct reply_sink *out, const struc
         return;
     }
     const char *detail = NULL;
-    enum msg_err e = msg_parse_request(buf, len, st->cfg.max_request, &c.req, &detail);
+    enum msg_err e =
+        msg_parse_request(buf, len, st->cfg.max_request, &c.req, st->items, st->items_cap, &detail);
     if (e != MSG_OK) {
         log_reject(&c, buf, e, detail);
         reply_error(&c, e, detail);

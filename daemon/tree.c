@@ -166,9 +166,9 @@ static void child_motion(const struct store_object *c, quat pq, vec3 pp, vec3 po
 
 void tree_world_velocity(const struct store_object *o, vec3 *omega, vec3 *vel)
 {
-    const struct store_object *chain[MSG_DEPTH_MAX + 1];
-    uint32_t n = 0;
-    for (const struct store_object *a = o; a != NULL && n <= MSG_DEPTH_MAX; a = a->parent)
+    const struct store_object *chain[MSG_DEPTH_MAX + 1] = {o};
+    uint32_t n = 1;
+    for (const struct store_object *a = o->parent; a != NULL && n <= MSG_DEPTH_MAX; a = a->parent)
         chain[n++] = a;
     struct pose w = shown_pose(chain[n - 1]);
     *omega = chain[n - 1]->omega;

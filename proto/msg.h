@@ -306,7 +306,7 @@ struct msg_update {
 };
 
 /* A parsed request. Fields not used by op are zero, except filters[] past n_filters (not
- * cleared, to keep the per-datagram cost down) and the caller's items array. */
+ * cleared, to keep the per-datagram cost down). */
 struct msg_request {
     enum msg_op op;
     struct msg_id id;
@@ -321,10 +321,9 @@ struct msg_request {
     char to[MSG_NAME_MAX + 1];
     size_t to_len;
 
-    /* batch: the items, parsed into the caller's array, which it sets BEFORE parsing (items,
-     * items_cap; kept by the parser). An item that does not parse has its err set; the batch
-     * is still MSG_OK, so that the valid items apply. Without an array (items_cap 0) a batch
-     * is too_large. */
+    /* batch: the items, in the array given to msg_parse_request (items_cap of them). An item
+     * that does not parse has its err set; the batch is still MSG_OK, so that the valid items
+     * apply. */
     struct msg_update *items;
     size_t items_cap;
     size_t n_items;
@@ -350,12 +349,14 @@ struct msg_request {
 };
 
 /* Parses one datagram of len bytes (NOT NUL-terminated; never read past len). A datagram longer
- * than max_len is too_large and nothing of it is parsed. Returns MSG_OK and fills *out, or an
- * error code with a static detail string in *detail (may be NULL). On error, out->op and out->id
- * are still set when they could be read, so the reply can echo the id. Never crashes; allocates
- * only cJSON's tree and frees it before returning. This is the daemon's per-datagram call. */
+ * than max_len is too_large and nothing of it is parsed. A batch's items go into items (the
+ * caller's array of items_cap; out->items points at it): more items, or no array (NULL, 0), is
+ * too_large. Returns MSG_OK and fills *out, or an error code with a static detail string in
+ * *detail (may be NULL). On error, out->op and out->id are still set when they could be read, so
+ * the reply can echo the id. Never crashes; allocates only cJSON's tree and frees it before
+ * returning. This is the daemon's per-datagram call. */
 enum msg_err msg_parse_request(const char *buf, size_t len, size_t max_len, struct msg_request *out,
-                               const char **detail);
+                               struct msg_update *items, size_t items_cap, const char **detail);
 
 /* Encodes a request (the client's side): op, id, and the fields that op uses; a set/rotate
  * carries its orientation as "q":[w,x,y,z] unless its form is NONE, a batch its items[0..n_items)

@@ -827,19 +827,16 @@ static enum msg_err parse_object(struct parse *p, const cJSON *root, struct msg_
 }
 
 enum msg_err msg_parse_request(const char *buf, size_t len, size_t max_len, struct msg_request *out,
-                               const char **detail)
+                               struct msg_update *items, size_t items_cap, const char **detail)
 {
     struct parse p = {.detail = ""};
     enum msg_err e;
-    /* everything but the 2 KiB of globs, which n_filters guards (this runs per datagram), and
-     * the caller's items array */
-    struct msg_update *items = out->items;
-    size_t items_cap = out->items_cap;
+    /* everything but the 2 KiB of globs, which n_filters guards: this runs per datagram */
     memset(out, 0, offsetof(struct msg_request, filters));
     memset((char *)out + offsetof(struct msg_request, has_after), 0,
            sizeof *out - offsetof(struct msg_request, has_after));
     out->items = items;
-    out->items_cap = items_cap;
+    out->items_cap = items != NULL ? items_cap : 0;
 
     if (len > max_len) {
         e = fail(&p, MSG_ERR_TOO_LARGE, "the datagram exceeds the request size limit");

@@ -113,9 +113,9 @@ static enum msg_err name_member(struct rparse *p, const cJSON *obj, const char *
     const cJSON *v = member(obj, key);
     if (v == NULL && !required)
         return MSG_OK;
-    size_t n = cJSON_IsString(v) ? strlen(v->valuestring) : 0;
-    if (!msg_name_valid(n > 0 ? v->valuestring : "", n))
+    if (v == NULL || !cJSON_IsString(v) || !msg_name_valid(v->valuestring, strlen(v->valuestring)))
         return rfail(p, MSG_ERR_BAD_NAME, "a name field must be a valid name");
+    size_t n = strlen(v->valuestring);
     memcpy(dst, v->valuestring, n + 1);
     if (len)
         *len = n;

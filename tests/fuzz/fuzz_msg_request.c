@@ -64,9 +64,8 @@ static void check_request(const struct msg_request *r)
     check(n > 0);
     struct msg_request back;
     const char *detail;
-    back.items = items_back;
-    back.items_cap = MSG_BATCH_MAX;
-    check(msg_parse_request(buf, n, sizeof buf, &back, &detail) == MSG_OK);
+    check(msg_parse_request(buf, n, sizeof buf, &back, items_back, MSG_BATCH_MAX, &detail) ==
+          MSG_OK);
     check(back.op == r->op && back.id.len == r->id.len && back.n_items == r->n_items);
     if (shape == MSG_SHAPE_SET || shape == MSG_SHAPE_ROTATE)
         check_same_update(&back.u, &r->u);
@@ -97,9 +96,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     memcpy(buf, data, size);
     struct msg_request req;
     const char *detail = NULL;
-    req.items = items;
-    req.items_cap = MSG_BATCH_MAX;
-    enum msg_err e = msg_parse_request(buf, size, MSG_REQUEST_MAX_DEFAULT, &req, &detail);
+    enum msg_err e =
+        msg_parse_request(buf, size, MSG_REQUEST_MAX_DEFAULT, &req, items, MSG_BATCH_MAX, &detail);
     if (e == MSG_OK)
         check_request(&req);
     else

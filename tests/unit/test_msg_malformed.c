@@ -37,10 +37,8 @@ static void every_malformed_datagram_gets_its_error_code(void **state)
         memcpy(copy, cases[i].bytes, cases[i].len);
         struct msg_request req;
         const char *detail = NULL;
-        req.items = items;
-        req.items_cap = MSG_BATCH_MAX;
-        enum msg_err got =
-            msg_parse_request(copy, cases[i].len, MALFORMED_MAX_REQUEST, &req, &detail);
+        enum msg_err got = msg_parse_request(copy, cases[i].len, MALFORMED_MAX_REQUEST, &req, items,
+                                             MSG_BATCH_MAX, &detail);
         free(copy);
         if (got == MSG_OK && req.op == MSG_OP_BATCH && req.n_items == 1) {
             got = req.items[0].err; /* a batch of one bad item: the item's code (the table) */
@@ -93,8 +91,9 @@ static void errors_keep_the_op_and_id_for_the_reply(void **state)
     memcpy(copy, dg, sizeof dg - 1);
     struct msg_request req;
     const char *detail;
-    assert_int_equal(msg_parse_request(copy, sizeof dg - 1, MSG_REQUEST_MAX_DEFAULT, &req, &detail),
-                     MSG_ERR_BAD_NAME);
+    assert_int_equal(
+        msg_parse_request(copy, sizeof dg - 1, MSG_REQUEST_MAX_DEFAULT, &req, NULL, 0, &detail),
+        MSG_ERR_BAD_NAME);
     free(copy);
     assert_int_equal(req.op, MSG_OP_SET);
     assert_string_equal(req.id.text, "\"r-1\"");
@@ -107,8 +106,9 @@ static void a_duplicate_key_still_echoes_the_id(void **state)
     static const char dg[] = "{\"op\":\"ping\",\"id\":9,\"x\":1,\"x\":2}";
     struct msg_request req;
     const char *detail;
-    assert_int_equal(msg_parse_request(dg, sizeof dg - 1, MSG_REQUEST_MAX_DEFAULT, &req, &detail),
-                     MSG_ERR_DUPLICATE_KEY);
+    assert_int_equal(
+        msg_parse_request(dg, sizeof dg - 1, MSG_REQUEST_MAX_DEFAULT, &req, NULL, 0, &detail),
+        MSG_ERR_DUPLICATE_KEY);
     assert_int_equal(req.op, MSG_OP_PING);
     assert_string_equal(req.id.text, "9");
 }
@@ -125,8 +125,8 @@ static void the_size_limit_applies_at_limit_plus_one(void **state)
     dg[sizeof dg - 1] = '}';
     struct msg_request req;
     const char *detail;
-    assert_int_equal(msg_parse_request(dg, sizeof dg, sizeof dg, &req, &detail), MSG_OK);
-    assert_int_equal(msg_parse_request(dg, sizeof dg, sizeof dg - 1, &req, &detail),
+    assert_int_equal(msg_parse_request(dg, sizeof dg, sizeof dg, &req, NULL, 0, &detail), MSG_OK);
+    assert_int_equal(msg_parse_request(dg, sizeof dg, sizeof dg - 1, &req, NULL, 0, &detail),
                      MSG_ERR_TOO_LARGE);
     /* nothing is parsed: not even the op */
     assert_int_equal(req.op, MSG_OP_NONE);
@@ -148,11 +148,11 @@ static void nesting_100000_deep_is_bad_json_without_a_crash(void **state)
     dg[len - 1] = '}';
     struct msg_request req;
     const char *detail;
-    assert_int_equal(msg_parse_request(dg, len, len, &req, &detail), MSG_ERR_BAD_JSON);
+    assert_int_equal(msg_parse_request(dg, len, len, &req, NULL, 0, &detail), MSG_ERR_BAD_JSON);
     /* objects too */
     for (size_t i = 0; i < depth; i++)
         dg[i] = '{';
-    assert_int_equal(msg_parse_request(dg, depth, len, &req, &detail), MSG_ERR_BAD_JSON);
+    assert_int_equal(msg_parse_request(dg, depth, len, &req, NULL, 0, &detail), MSG_ERR_BAD_JSON);
     free(dg);
 }
 
@@ -170,7 +170,7 @@ static void nesting_within_the_limit_in_an_unknown_field_is_ignored(void **state
     dg[len - 1] = '}';
     struct msg_request req;
     const char *detail;
-    assert_int_equal(msg_parse_request(dg, len, len, &req, &detail), MSG_OK);
+    assert_int_equal(msg_parse_request(dg, len, len, &req, NULL, 0, &detail), MSG_OK);
     assert_int_equal(req.op, MSG_OP_PING);
     free(dg);
 }

@@ -28,9 +28,8 @@ static struct msg_request parse_as(const char *s, enum msg_err want)
     memcpy(copy, s, len);
     struct msg_request req;
     const char *detail = NULL;
-    req.items = items;
-    req.items_cap = MSG_BATCH_MAX;
-    enum msg_err got = msg_parse_request(copy, len, MSG_REQUEST_MAX_DEFAULT, &req, &detail);
+    enum msg_err got =
+        msg_parse_request(copy, len, MSG_REQUEST_MAX_DEFAULT, &req, items, MSG_BATCH_MAX, &detail);
     free(copy);
     if (got != want)
         print_error("%s: want %s, got %s (%s)\n", s, msg_err_name(want), msg_err_name(got), detail);
@@ -335,11 +334,11 @@ static void many_members_are_checked_for_duplicates_by_hash(void **state)
     dg[n++] = '}';
     struct msg_request r;
     const char *d;
-    assert_int_equal(msg_parse_request(dg, n, n, &r, &d), MSG_OK);
+    assert_int_equal(msg_parse_request(dg, n, n, &r, NULL, 0, &d), MSG_OK);
     dg[n - 1] = '\0';
     n--;
     n += (size_t)sprintf(dg + n, ",\"1\":0}");
-    assert_int_equal(msg_parse_request(dg, n, n, &r, &d), MSG_ERR_DUPLICATE_KEY);
+    assert_int_equal(msg_parse_request(dg, n, n, &r, NULL, 0, &d), MSG_ERR_DUPLICATE_KEY);
     free(dg);
 }
 

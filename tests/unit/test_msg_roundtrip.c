@@ -80,7 +80,7 @@ static struct msg_request through_the_wire(const struct msg_request *req)
     memcpy(copy, buf, n);
     struct msg_request out;
     const char *detail;
-    enum msg_err e = msg_parse_request(copy, n, MSG_REQUEST_MAX_DEFAULT, &out, &detail);
+    enum msg_err e = msg_parse_request(copy, n, MSG_REQUEST_MAX_DEFAULT, &out, NULL, 0, &detail);
     if (e)
         print_error("%.*s: %s (%s)\n", (int)n, buf, msg_err_name(e), detail);
     assert_int_equal(e, MSG_OK);
