@@ -13,6 +13,7 @@ Examples run against the daemon at $ORIENT_HOST:$ORIENT_PORT (python/README.md, 
 import collections
 import os
 import threading
+import time
 
 from . import protocol
 from .connection import Connection
@@ -147,17 +148,21 @@ class Client:
 
     def collect_errors(self, timeout=0.0):
         """The errors the daemon sent for fire-and-forget requests since the last call (oldest
-        first), after reading what has arrived (waiting at most timeout seconds for the first
-        datagram). Each is an orient.Error; its id is that of the request it answers.
+        first), after reading what has arrived; when none is held yet, it waits at most
+        timeout seconds for one. Each is an orient.Error whose id is that of the request it
+        answers (a batch sent without ack gives one per failed item).
 
         >>> with orient.Client() as c:
         ...     c.set("doc/orphan", q=(1, 0, 0, 0), parent="doc/no-such-parent")
         ...     [e.code for e in c.collect_errors(timeout=1)]
         ['unknown_name']
         """
+        end = time.monotonic() + timeout
         with self._lock:
-            while self._conn.receive(timeout):
-                timeout = 0.0
+            while not self.errors and self._conn.receive(end - time.monotonic()):
+                pass
+            while self._conn.receive(0.0):
+                pass
             out = list(self.errors)
             self.errors.clear()
             return out

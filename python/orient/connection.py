@@ -31,9 +31,9 @@ from .errors import Error, Timeout
 
 # Challenges answered per request before giving up (client/conn.h CONN_MAX_CHALLENGES).
 MAX_CHALLENGES = 2
-# A cookie is valid for 15 to 30 s after it was issued. Fire-and-forget updates use one only
-# while it is younger than this, so they are never dropped as bad_cookie unseen; with a key,
-# a new one is fetched first (client/conn.h CONN_COOKIE_RENEW_S).
+# A cookie is valid for 15 to 30 s after it was issued. A signed fire-and-forget update (it
+# needs one) gets a new one first once the one held is this old, so it is not dropped as
+# bad_cookie unseen (client/conn.h CONN_COOKIE_RENEW_S).
 COOKIE_RENEW_S = 10.0
 # After "connection refused" (nothing listens on the port), the attempt ends this soon instead
 # of at its timeout: the next attempt may find a daemon that has just started.
@@ -162,12 +162,17 @@ class Connection:
         return False
 
     def send_only(self, msg):
-        """Sends msg without waiting for a reply (fire-and-forget updates). With a key it needs
-        a fresh cookie, fetched first."""
-        if self.key is not None and self.fresh_cookie() is None:
-            self.fetch_cookie()
+        """Sends msg without waiting for a reply (fire-and-forget updates). Without a key it
+        carries no cookie: one that expired, or that a restarted daemon no longer knows,
+        would make the daemon drop the update with bad_cookie, unseen. With a key it needs a
+        cookie, fetched first unless the one held is fresh."""
+        cookie = None
+        if self.key is not None:
+            if self.fresh_cookie() is None:
+                self.fetch_cookie()
+            cookie = self.cookie
         msg = dict(msg, id=self._take_id())
-        return self.send_bytes(self.encode(msg, self.fresh_cookie()))
+        return self.send_bytes(self.encode(msg, cookie))
 
     def _take_id(self):
         rid = self._next_id
@@ -227,6 +232,8 @@ class Connection:
             elif op == "error" and len(self.pending) == 1:
                 req = next(iter(self.pending.values()))   # e.g. rate_limited, sent without id
         if req is None:
+            if op == "error" and msg.get("code") == "bad_cookie":
+                self.forget_cookie()    # a fire-and-forget update bounced: get a new one
             self.other(msg, raw)
             return False
         if op == "challenge":

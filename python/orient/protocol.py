@@ -129,7 +129,9 @@ def filter_field(globs):
 def number(v, field):
     """v as a JSON number: an int when it is integral (shorter on the wire), else a float.
     Error bad_type for a non-number (bool included), non_finite for NaN or an infinity."""
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
+    if isinstance(v, (bool, str, bytes)):
+        raise _local("bad_type", "%s must be a number" % field)
+    if not isinstance(v, (int, float)):
         try:
             v = float(v)    # numpy scalars and other number types
         except (TypeError, ValueError):
@@ -278,13 +280,16 @@ def load_key_file(path, name=None):
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_CLOEXEC", 0))
     except OSError as e:
         raise KeyFileError("%s: %s" % (path, e.strerror)) from None
+    st = os.fstat(fd)       # the file opened, not a name that may change meanwhile
+    why = None
+    if not stat.S_ISREG(st.st_mode):
+        why = "not a regular file"
+    elif st.st_mode & (stat.S_IRGRP | stat.S_IWGRP | stat.S_IROTH | stat.S_IWOTH):
+        why = "readable or writable by group or others (chmod 600 it)"
+    if why is not None:
+        os.close(fd)
+        raise KeyFileError("%s: %s" % (path, why))
     with os.fdopen(fd, "rb") as f:
-        st = os.fstat(f.fileno())      # the file opened, not a name that may change meanwhile
-        if not stat.S_ISREG(st.st_mode):
-            raise KeyFileError("%s: not a regular file" % path)
-        if st.st_mode & (stat.S_IRGRP | stat.S_IWGRP | stat.S_IROTH | stat.S_IWOTH):
-            raise KeyFileError("%s: readable or writable by group or others (chmod 600 it)"
-                               % path)
         text = f.read().decode("utf-8", errors="replace")
     keys = {}
     for lineno, line in enumerate(text.split("\n"), 1):
