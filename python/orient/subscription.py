@@ -39,6 +39,8 @@ SILENCE_MIN_S = 0.5
 # An incomplete frame is given up after this long (at least; 2 frame intervals otherwise) if
 # no newer frame completes first.
 GIVE_UP_MIN_S = 0.2
+# poll() past its timeout still reads what is queued (poll(0) drains), up to this many.
+LATE_READS_MAX = 256
 # After a renewal was refused with an error, try again this much later.
 RENEW_AFTER_ERROR_S = 1.0
 ZERO3 = (0.0, 0.0, 0.0)
@@ -97,8 +99,8 @@ class Subscription:
             (pose None: it was removed), after the datagram that changed it is applied, from
             the thread that reads the subscription.
         expires, hz, every: as the daemon's last `subscribed` reply said.
-        frames, parts_lost, frames_lost, late, stale, renewals, restarts: counters (frames
-            handed out; parts of given-up frames; frames whose tick never came; datagrams
+        frame_count, parts_lost, frames_lost, late, stale, renewals, restarts: counters
+            (frames handed out; parts of given-up frames; frames whose tick never came; datagrams
             that came after a newer frame, and below a keyframe; renewals sent; epochs begun
             because the daemon restarted).
         errors: error replies that answered nothing (e.g. rate_limited).
@@ -137,7 +139,7 @@ class Subscription:
         self.on_change = on_change
         self.world = {}
         self.errors = collections.deque(maxlen=256)
-        self.frames = self.parts_lost = self.frames_lost = 0
+        self.frame_count = self.parts_lost = self.frames_lost = 0
         self.late = self.stale = self.renewals = self.restarts = 0
         self.expires = self.hz = self.every = None
         self.closed = False
@@ -175,6 +177,7 @@ class Subscription:
         the timeout passes or the subscription is closed. Raises orient.Error once for a
         renewal the daemon refused."""
         end = None if timeout is None else time.monotonic() + timeout
+        late_reads = 0
         while True:
             self._deliver_changes()
             if self._ready:
@@ -189,8 +192,6 @@ class Subscription:
             self._maintain(now)
             if self._ready or self._error is not None:
                 continue
-            if end is not None and now >= end:
-                return None
             wake = [now + 1.0]
             if self._renewal is None:   # a pending one wakes us through its deadline
                 wake.append(min(self._renew_at,
@@ -204,6 +205,12 @@ class Subscription:
                 wake.append(min(a.first_at for a in self._pending.values()) + self._give_up)
             if self._conn.receive(max(0.0, min(wake) - now)):
                 self._last_rx = time.monotonic()
+            elif end is not None and time.monotonic() >= end:
+                return None     # nothing more queued, and the time is up
+            if end is not None and time.monotonic() >= end:
+                late_reads += 1     # past the time: read what is queued, but not for ever
+                if late_reads > LATE_READS_MAX:
+                    return None
 
     def __iter__(self):
         return self
@@ -424,7 +431,7 @@ class Subscription:
             if self._last_done is not None and self.every:
                 self.frames_lost += max(0, (k - self._last_done) // self.every - 1)
             self._last_done = k
-            self.frames += 1
+            self.frame_count += 1
             self._ready.append(f)
 
     def _keyframe(self, f):
