@@ -46,6 +46,7 @@ add_subdirectory(client)
 include(CTest)
 if(BUILD_TESTING)
   add_subdirectory(tests)
+  add_subdirectory(python)          # the Python client package's tests (py_*)
   # Every C file is as clang-format (with the checked-in .clang-format) would write it.
   find_program(CLANG_FORMAT clang-format REQUIRED)
   file(GLOB_RECURSE ORIENT_C_FILES CONFIGURE_DEPENDS
