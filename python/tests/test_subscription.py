@@ -21,7 +21,7 @@ def qclose(a, b, eps=1e-6):
 class Streams(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        cls.d = support.Daemon("--keyframe-ms", "200", "--tick-hz", "100")
+        cls.d = support.Daemon("--keyframe-ms", "200", "--tick-hz", "100", "--smoothing-ms", "30")
         cls.c = support.client(cls.d)
 
     @classmethod
@@ -118,13 +118,13 @@ class Renewal(unittest.TestCase):
         sub = self.c.subscribe()
         self.addCleanup(sub.close)
         self.assertEqual(sub.expires, 0.6)
-        fs = list(sub.frames(duration=2.0))
+        fs = list(sub.frames(duration=1.3))       # more than twice its lifetime
         s = self.c.stats()
         self.assertEqual(s["sub_expired"], 0)
         self.assertEqual(s["subscribers"], 1)
-        self.assertTrue(5 <= sub.renewals <= 8, sub.renewals)
+        self.assertTrue(3 <= sub.renewals <= 5, sub.renewals)
         self.assertEqual(sub.frames_lost, 0)
-        self.assertGreater(fs[-1].tick - fs[0].tick, 100)
+        self.assertGreater(fs[-1].tick - fs[0].tick, 60)
 
     def test_an_expired_cookie_gets_a_fresh_challenge_without_a_gap(self):
         sub = self.c.subscribe()
@@ -134,7 +134,7 @@ class Renewal(unittest.TestCase):
         sub._conn.cookie = other._conn.cookie     # valid, but another address's: bad_cookie
         other.close()
         n = sub.renewals
-        list(sub.frames(duration=1.0))
+        list(sub.frames(duration=0.7))
         self.assertGreater(sub.renewals, n + 1)
         s = self.c.stats()
         self.assertGreaterEqual(s["rejected"]["bad_cookie"], 1)
@@ -190,7 +190,8 @@ class LossyPath(unittest.TestCase):
     N = 24
 
     def setUp(self):
-        self.d = support.Daemon("--payload-size", "1024", "--keyframe-ms", "300")
+        self.d = support.Daemon("--payload-size", "1024", "--keyframe-ms", "300",
+                                "--smoothing-ms", "30")
         self.addCleanup(self.d.stop)
         self.c = support.client(self.d)
         self.addCleanup(self.c.close)
@@ -236,7 +237,7 @@ class LossyPath(unittest.TestCase):
         self.assertTrue(sub.wait_until(lambda s: len(s.world) == self.N, 3))
         self.move_all(90)
         frames = {}
-        for f in sub.frames(duration=1.0):
+        for f in sub.frames(duration=0.5):
             frames[f.tick] = f
         self.assertIsNotNone(state["dropped"])
         lost = frames[state["dropped"]]
@@ -260,7 +261,7 @@ class LossyPath(unittest.TestCase):
 
         relay, sub = self.subscribe_through(down)
         self.move_all(45)
-        fs = list(sub.frames(duration=1.0))
+        fs = list(sub.frames(duration=0.5))
         multi = [f for f in fs if f.parts > 2]
         self.assertGreater(len(multi), 3)
         self.assertTrue(all(f.complete for f in multi))
