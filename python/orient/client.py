@@ -129,8 +129,8 @@ class Client:
         return False
 
     def __repr__(self):
-        return "orient.Client(%r, %d%s)" % (self.host, self.port,
-                                             ", key=%r" % self.key_name if self._key else "")
+        key = ", key=%r" % self.key_name if self._key else ""
+        return "orient.Client(%r, %d%s)" % (self.host, self.port, key)
 
     # ---- Plumbing -------------------------------------------------------------------------
 

@@ -307,8 +307,8 @@ def load_key_file(path, name=None):
             raise KeyFileError("%s: no key of that name (%s)" % (path, name))
         return Key(name, keys[name])
     if len(keys) != 1:
-        raise KeyFileError("%s: %s" % (path, "holds several keys: name one" if keys
-                                        else "holds no key"))
+        why = "holds several keys: name one" if keys else "holds no key"
+        raise KeyFileError("%s: %s" % (path, why))
     (only, secret), = keys.items()
     return Key(only, secret)
 

@@ -9,7 +9,7 @@ import support
 import orient
 from support import frame
 
-I = (1.0, 0.0, 0.0, 0.0)
+ID = (1.0, 0.0, 0.0, 0.0)
 X = (0.0, 1.0, 0.0, 0.0)
 Y = (0.0, 0.0, 1.0, 0.0)
 Z = (0.0, 0.0, 0.0, 1.0)
@@ -58,7 +58,7 @@ class Parts(FakeTest):
         self.assertEqual(self.sub.parts_lost, 0)
 
     def test_a_lost_part_leaves_the_previous_state_of_its_objects_and_is_counted(self):
-        self.push(frame(6, [("a", I), ("b", I)], full=True))
+        self.push(frame(6, [("a", ID), ("b", ID)], full=True))
         self.push(frame(12, [("a", X)], part=(0, 2)),        # part 1 (b) lost
                   frame(18, [("a", Y)], part=(0, 2)), frame(18, [("b", Z)], part=(1, 2)))
         f6, f12, f18 = self.next_frames(3)
@@ -67,7 +67,7 @@ class Parts(FakeTest):
         self.assertTrue(f18.complete)
         self.assertEqual(self.sub.parts_lost, 1)
         self.assertEqual(self.qs(), {"a": Y, "b": Z})
-        self.assertEqual(self.changes, [("a", I), ("b", I), ("a", X), ("a", Y), ("b", Z)])
+        self.assertEqual(self.changes, [("a", ID), ("b", ID), ("a", X), ("a", Y), ("b", Z)])
 
     def test_an_incomplete_frame_is_given_up_when_nothing_newer_comes(self):
         self.push(frame(6, [("a", X)], full=True, part=(0, 2)))
@@ -95,7 +95,7 @@ class Parts(FakeTest):
 
 class Keyframes(FakeTest):
     def test_a_keyframe_mid_stream_drops_what_it_does_not_list(self):
-        self.push(frame(6, [("a", I), ("b", I), ("c", I)], full=True),
+        self.push(frame(6, [("a", ID), ("b", ID), ("c", ID)], full=True),
                   frame(12, [("b", X)]),
                   frame(18, [("a", Y)], full=True, part=(0, 2)),
                   frame(18, [("b", X)], full=True, part=(1, 2)))
@@ -105,14 +105,14 @@ class Keyframes(FakeTest):
         self.assertIn(("c", None), self.changes)
 
     def test_an_incomplete_keyframe_drops_nothing(self):
-        self.push(frame(6, [("a", I), ("b", I)], full=True),
+        self.push(frame(6, [("a", ID), ("b", ID)], full=True),
                   frame(12, [("a", X)], full=True, part=(0, 2)),   # b's part lost
                   frame(18, [("a", Y)]))
         self.next_frames(3)
-        self.assertEqual(self.qs(), {"a": Y, "b": I})
+        self.assertEqual(self.qs(), {"a": Y, "b": ID})
 
     def test_datagrams_older_than_a_complete_keyframe_are_ignored(self):
-        self.push(frame(6, [("a", I)], full=True), frame(18, [("a", X), ("b", Y)], full=True),
+        self.push(frame(6, [("a", ID)], full=True), frame(18, [("a", X), ("b", Y)], full=True),
                   frame(12, [("a", Z), ("c", Z)]))
         self.next_frames(2)
         support.wait_until(lambda: self.sub.poll(0) or self.sub.stale, 1)
@@ -122,7 +122,7 @@ class Keyframes(FakeTest):
 
 class Order(FakeTest):
     def test_a_late_delta_changes_only_what_no_newer_frame_described(self):
-        self.push(frame(6, [("a", I), ("b", I)], full=True),
+        self.push(frame(6, [("a", ID), ("b", ID)], full=True),
                   frame(18, [("a", Y)], part=(0, 1)),
                   frame(12, [("a", X), ("b", X)]))    # late: a is newer, b is not
         self.next_frames(2)
@@ -131,7 +131,7 @@ class Order(FakeTest):
         self.assertEqual(self.sub.late, 1)
 
     def test_a_late_frame_never_brings_back_an_object_removed_after_it(self):
-        self.push(frame(6, [("a", I), ("b", I)], full=True),
+        self.push(frame(6, [("a", ID), ("b", ID)], full=True),
                   frame(18, [], ["a"]),
                   frame(12, [("a", X), ("b", Y)]))
         self.next_frames(2)
@@ -139,7 +139,7 @@ class Order(FakeTest):
         self.assertEqual(self.qs(), {"b": Y})
 
     def test_a_late_removal_applies_unless_the_object_was_made_again(self):
-        self.push(frame(6, [("a", I), ("b", I)], full=True),
+        self.push(frame(6, [("a", ID), ("b", ID)], full=True),
                   frame(18, [("b", X)]),
                   frame(12, [], ["a", "b"]))
         self.next_frames(2)
@@ -147,31 +147,31 @@ class Order(FakeTest):
         self.assertEqual(self.qs(), {"b": X})
 
     def test_an_object_listed_and_removed_in_one_frame_stays(self):
-        self.push(frame(6, [("a", I)], full=True), frame(12, [("a", X)], ["a"]))
+        self.push(frame(6, [("a", ID)], full=True), frame(12, [("a", X)], ["a"]))
         self.next_frames(2)
         self.assertEqual(self.qs(), {"a": X})
 
     def test_removals_reach_the_world_and_on_change(self):
-        self.push(frame(6, [("a", I), ("b", I)], full=True), frame(12, [], ["a", "nobody"]))
+        self.push(frame(6, [("a", ID), ("b", ID)], full=True), frame(12, [], ["a", "nobody"]))
         f6, f12 = self.next_frames(2)
         self.assertEqual(f12.removed, ["a", "nobody"])
-        self.assertEqual(self.qs(), {"b": I})
+        self.assertEqual(self.qs(), {"b": ID})
         self.assertEqual(self.changes[-1], ("a", None))
 
     def test_an_unchanged_object_in_a_keyframe_calls_no_on_change(self):
-        self.push(frame(6, [("a", I)], full=True), frame(12, [("a", I)], full=True))
+        self.push(frame(6, [("a", ID)], full=True), frame(12, [("a", ID)], full=True))
         self.next_frames(2)
-        self.assertEqual(self.changes, [("a", I)])
+        self.assertEqual(self.changes, [("a", ID)])
 
 
 class Parents(FakeTest):
     def test_world_space_parents_come_in_keyframes_and_when_they_change(self):
-        self.push(frame(6, [{"name": "arm", "q": list(I)},
-                            {"name": "hand", "q": list(I), "p": [1, 0, 0], "parent": "arm"}],
+        self.push(frame(6, [{"name": "arm", "q": list(ID)},
+                            {"name": "hand", "q": list(ID), "p": [1, 0, 0], "parent": "arm"}],
                         full=True),
                   frame(12, [{"name": "hand", "q": list(X), "p": [1, 0, 0]}]),
                   frame(18, [{"name": "hand", "q": list(X), "parent": None}]),
-                  frame(24, [{"name": "arm", "q": list(I)}, {"name": "hand", "q": list(X)}],
+                  frame(24, [{"name": "arm", "q": list(ID)}, {"name": "hand", "q": list(X)}],
                         full=True))
         fs = self.next_frames(4)
         self.assertEqual(fs[0].objects["hand"].parent, "arm")
@@ -187,7 +187,7 @@ class Restarts(FakeTest):
     EXPIRES = 0.4      # renewals every 0.2 s
 
     def test_a_restarted_daemon_is_followed_though_its_ticks_start_over(self):
-        self.push(frame(6000, [("old", I), ("kept", I)], full=True), frame(6006, [("old", X)]))
+        self.push(frame(6000, [("old", ID), ("kept", ID)], full=True), frame(6006, [("old", X)]))
         self.next_frames(2)
         self.fake.restart()         # new cookie key, no subscription, ticks from 0
         self.assertTrue(support.wait_until(lambda: self.sub.poll(0.05) or
@@ -202,7 +202,7 @@ class Restarts(FakeTest):
         self.assertIn(None, cookies[old:new])     # after bad_cookie: a fresh challenge
 
     def test_a_new_cookie_from_the_same_daemon_starts_no_new_epoch(self):
-        self.push(frame(600, [("a", I)], full=True))
+        self.push(frame(600, [("a", ID)], full=True))
         self.next_frames(1)
         self.fake.cookie = "feed"           # the cookie window turned over: bad_cookie
         n = len(self.fake.ops("subscribe"))
