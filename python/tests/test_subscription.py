@@ -160,6 +160,7 @@ class Renewal(unittest.TestCase):
 class Restart(unittest.TestCase):
     def test_a_daemon_restarted_on_the_same_port_is_followed_without_help(self):
         d1 = support.Daemon("--keyframe-ms", "200")
+        self.addCleanup(d1.stop)            # stopped below; a failure before must not leak it
         port = d1.port
         c = support.client(d1)
         self.addCleanup(c.close)
