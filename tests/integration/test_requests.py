@@ -230,6 +230,25 @@ class ListScanBound(unittest.TestCase):
             self.assertEqual(r2["names"][0], names[len(r["names"])])
 
 
+class ProtocolExample(unittest.TestCase):
+    def test_the_python_session_of_the_protocol_document_runs_as_written(self):
+        import os
+        import subprocess
+        import sys
+        path = os.path.join(harness.REPO, "docs", "PROTOCOL.md")
+        with open(path, encoding="utf-8") as f:
+            text = f.read()
+        i = text.index("### Python (standard library only)")
+        start = text.index("```python", i) + len("```python")
+        code = text[start:text.index("```", start)]
+        with Daemon() as d:
+            code = code.replace('ADDR = ("127.0.0.1", 47800)', "ADDR = %r" % (d.addr,))
+            p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                               timeout=30)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        self.assertIn("demo/spinner", p.stdout)
+
+
 if __name__ == "__main__":
     random.seed(4)
     unittest.main()
