@@ -1,5 +1,6 @@
-/* client/cmd_update.c: the commands that change orientations: set and rotate (one update,
- * acknowledged) and spin (a steady rotation at a fixed rate, a source for demos and tests). */
+/* client/cmd_update.c: the commands that change poses: set and rotate (one update of the
+ * orientation, the position or the parent, acknowledged) and spin (a steady rotation at a fixed
+ * rate, a source for demos and tests). */
 #include <stdio.h>
 #include <string.h>
 
@@ -22,26 +23,70 @@ static int reply_status(struct conn *c, enum conn_result r, const struct msg_rep
     return CLI_OK;
 }
 
-/* Fills a set/rotate request from the command line; false (usage error printed) if the
- * orientation cannot be sent. */
+/* Fills the tree move of an update: --parent NAME (a valid name: cli_parse checked it),
+ * --detach, or neither (the parent stays). */
+static void build_parent(const struct cli_args *a, struct msg_update *u)
+{
+    if (a->detach) {
+        u->parent = MSG_PARENT_NONE;
+    } else if (a->parent) {
+        size_t n = strlen(a->parent);
+        u->parent = MSG_PARENT_NAME;
+        memcpy(u->parent_name, a->parent, n + 1);
+        u->parent_len = n;
+    }
+}
+
+/* Fills a set/rotate request from the command line; CLI_EUSAGE (message printed) if the
+ * orientation cannot be sent. Without one (cli_parse allows that only with a position, a
+ * translation or a move in the tree) the request carries none and the orientation stays. */
 static int build_update(const struct cli_args *a, enum msg_op op, struct msg_request *req)
 {
     char err[ARGS_ERR_MAX];
     memset(req, 0, sizeof *req);
     req->op = op;
     size_t n = strlen(a->pos[0]); /* a valid name: cli_parse checked it */
-    memcpy(req->name, a->pos[0], n + 1);
-    req->name_len = n;
-    if (!args_orient_to_quat(&a->orient, &req->q, err, sizeof err))
-        return cli_usage_error(a, "%s", err);
-    req->form = MSG_ORIENT_Q;
-    req->has_seq = a->has_seq;
-    req->seq = a->seq;
+    memcpy(req->u.name, a->pos[0], n + 1);
+    req->u.name_len = n;
+    req->u.q = quat_identity();
+    if (a->orient.form != ARGS_ORIENT_NONE) {
+        if (!args_orient_to_quat(&a->orient, &req->u.q, err, sizeof err))
+            return cli_usage_error(a, "%s", err);
+        req->u.form = MSG_ORIENT_Q;
+    }
+    req->u.has_p = a->has_p;
+    req->u.p = a->p;
+    build_parent(a, &req->u);
+    req->u.has_seq = a->has_seq;
+    req->u.seq = a->seq;
     req->ack = true;
-    req->teleport = a->teleport;
-    req->mode = a->mode;
-    req->space = a->local ? MSG_SPACE_LOCAL : MSG_SPACE_WORLD;
+    req->u.teleport = a->teleport;
+    req->u.mode = a->mode;
+    req->u.space = a->local ? MSG_SPACE_LOCAL : MSG_SPACE_WORLD;
     return CLI_OK;
+}
+
+/* -v's confirmation: "orientctl: set NAME q W X Y Z p X Y Z parent P: acknowledged", with
+ * only the parts the update carried ("dp" for a rotate's translation, "(local)" for --local). */
+static void log_update(const struct msg_request *req)
+{
+    const struct msg_update *u = &req->u;
+    bool rotate = req->op == MSG_OP_ROTATE;
+    fprintf(stderr, "orientctl: %s %s", msg_op_name(req->op), u->name);
+    if (u->form != MSG_ORIENT_NONE) {
+        fputs(" q ", stderr);
+        out_quat(stderr, u->q, 0);
+    }
+    if (u->has_p) {
+        double v[3] = {u->p.x, u->p.y, u->p.z};
+        fputs(rotate ? " dp " : " p ", stderr);
+        out_nums(stderr, v, 3, 0);
+    }
+    if (u->parent == MSG_PARENT_NAME)
+        fprintf(stderr, " parent %s", u->parent_name);
+    else if (u->parent == MSG_PARENT_NONE)
+        fputs(" detached", stderr);
+    fprintf(stderr, "%s: acknowledged\n", rotate && u->space == MSG_SPACE_LOCAL ? " (local)" : "");
 }
 
 static int run_update(const struct cli_args *a, enum msg_op op)
@@ -62,11 +107,8 @@ static int run_update(const struct cli_args *a, enum msg_op op)
     rc = reply_status(&c, r, &rep, msg_op_name(op));
     if (rc == CLI_OK && a->json)
         out_raw_line(stdout, reply, len);
-    if (rc == CLI_OK && a->verbose) {
-        fprintf(stderr, "orientctl: %s %s q ", msg_op_name(op), req.name);
-        out_quat(stderr, req.q, 0);
-        fprintf(stderr, "%s: acknowledged\n", op == MSG_OP_ROTATE && a->local ? " (local)" : "");
-    }
+    if (rc == CLI_OK && a->verbose)
+        log_update(&req);
     conn_close(&c);
     return rc;
 }
@@ -113,11 +155,11 @@ static void spin_stop(struct spin *s, int status)
 static void spin_fill(struct spin *s, double t)
 {
     double angle = args_deg_to_rad(s->a->dps * t);
-    s->req.q = quat_from_axis_angle(s->a->axis, angle);
-    s->req.has_t = true;
-    s->req.t = t;
-    s->req.has_seq = true;
-    s->req.seq = (uint32_t)s->sent + 1;
+    s->req.u.q = quat_from_axis_angle(s->a->axis, angle);
+    s->req.u.has_t = true;
+    s->req.u.t = t;
+    s->req.u.has_seq = true;
+    s->req.u.seq = (uint32_t)s->sent + 1;
 }
 
 static void spin_tick(uv_timer_t *t);
@@ -126,9 +168,9 @@ static void spin_log(const struct spin *s)
 {
     if (!s->a->verbose)
         return;
-    fprintf(stderr, "orientctl: spin %s seq %u t %.6f q ", s->req.name, (unsigned)s->req.seq,
-            s->req.t);
-    out_quat(stderr, s->req.q, 0);
+    fprintf(stderr, "orientctl: spin %s seq %u t %.6f q ", s->req.u.name, (unsigned)s->req.u.seq,
+            s->req.u.t);
+    out_quat(stderr, s->req.u.q, 0);
     fputc('\n', stderr);
 }
 
@@ -153,7 +195,7 @@ static void spin_send(struct spin *s)
     if (rc == UV_EAGAIN) { /* the socket buffer is full: skip this one, like a lost datagram */
         if (s->a->verbose)
             fprintf(stderr, "orientctl: spin: socket buffer full, update %u skipped\n",
-                    (unsigned)s->req.seq);
+                    (unsigned)s->req.u.seq);
         s->sent++;
         spin_schedule(s);
         return;
@@ -237,11 +279,11 @@ int cmd_spin(const struct cli_args *args)
     struct conn c;
     struct spin s = {.c = &c, .a = args, .status = CLI_OK};
     s.req.op = MSG_OP_SET;
-    s.req.mode = args->mode;
+    s.req.u.mode = args->mode;
     size_t n = strlen(args->pos[0]); /* a valid name: cli_parse checked it */
-    memcpy(s.req.name, args->pos[0], n + 1);
-    s.req.name_len = n;
-    s.req.form = MSG_ORIENT_Q;
+    memcpy(s.req.u.name, args->pos[0], n + 1);
+    s.req.u.name_len = n;
+    s.req.u.form = MSG_ORIENT_Q;
     int rc = cli_connect(args, &c);
     if (rc != CLI_OK) {
         conn_close(&c);

@@ -28,6 +28,8 @@ struct config {
     double smoothing_ms;            /* --smoothing-ms: follow's time constant tau, default 100 */
     double max_dps;                 /* --max-dps: angular speed cap in degrees/s, 0 = off */
     double settle_rad;              /* --settle-rad, default 1e-6 */
+    double max_mps;                 /* --max-mps: linear speed cap in m/s, 0 = off */
+    double settle_m;                /* --settle-m, default 1e-6 */
     double interp_delay_ms;         /* --interp-delay-ms, default 100 */
     double max_extrapolate_ms;      /* --max-extrapolate-ms, default 0 (hold) */
     uint32_t max_objects;           /* --max-objects, default 65536 */
@@ -37,7 +39,7 @@ struct config {
     double keyframe_ms;             /* --keyframe-ms, default 1000; 0 = every frame full */
     double rate_limit;              /* --rate-limit, datagrams/s per source, 0 = off */
     uint32_t max_sources;           /* --max-sources: source addresses remembered, LRU */
-    uint32_t max_request;           /* --max-request: bytes, default 4096 */
+    uint32_t max_request;           /* --max-request: bytes, default 65507 */
     uint32_t payload_size;          /* --payload-size: frame part bytes, default 1200 */
     uint32_t rcvbuf;                /* --rcvbuf: SO_RCVBUF asked for, 0 = the system's */
     enum log_level log_level;       /* --log-level, default info */

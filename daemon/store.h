@@ -16,11 +16,12 @@
  * its peak size. The index is the daemon's keyed hash table (htab.h), so crafted names cannot
  * force collisions.
  *
- * Memory: sizeof(struct store_object) (304 bytes on x86-64, name inline) plus one to two
- * pointers in the dense array and 1.3 to 2.7 pointers of index per object (both double): about
- * 354 bytes of resident memory per object at 100,000 objects, measured. An object in interp mode
- * also holds one struct interp_history (336 bytes), allocated on its first interp sample and
- * kept while the object's memory lives (recycled with it): about 700 bytes for such an object. */
+ * Memory: sizeof(struct store_object) (448 bytes on x86-64, name inline, the local pose with
+ * its position and velocity) plus one to two pointers in the dense array and 1.3 to 2.7 pointers
+ * of index per object (both double): about 494 bytes of resident memory per object at 100,000
+ * objects, measured (bench/run --only 5). An object in interp mode also holds one struct
+ * interp_history (528 bytes), and an object in a tree one struct tree_node (160 bytes), each
+ * allocated on first use and kept while the object's memory lives (recycled with it). */
 #ifndef ORIENTD_STORE_H
 #define ORIENTD_STORE_H
 
@@ -46,6 +47,7 @@
 #define STORE_INDEX_MIN 64
 
 struct interp_history;
+struct tree_node;
 
 /* A seq more than this far behind the last applied one from its source is not a reordered
  * datagram (those come within a few seqs) but a counter that restarted, or a record pushed
@@ -68,11 +70,21 @@ struct store_seq {
 /* A named object. The caller may READ every field; it changes them only through store_ and
  * smooth_ functions. A pointer stays valid until store_remove or store_close of its object. */
 struct store_object {
-    quat target;         /* target orientation after composition (unit) */
-    quat shown;          /* broadcast (smoothed) orientation (unit) */
+    /* The local pose, in the parent's frame (the world for a root): its target and what is
+     * broadcast (smoothed toward it), and the velocity of the broadcast pose over the last tick
+     * (omega: angular, rad/s, in the parent's frame; vel: m/s), zero once settled. */
+    quat target;   /* target orientation after composition (unit) */
+    quat shown;    /* broadcast (smoothed) orientation (unit) */
+    vec3 target_p; /* target position (m) */
+    vec3 shown_p;  /* broadcast position (m) */
+    vec3 omega, vel;
+    struct store_object *parent; /* NULL for a root (tree.h) */
+    struct tree_node *tree;      /* world pose and children (tree.h); NULL until it is in a tree */
     double updated;      /* daemon clock (s) of the last applied update (creation if none) */
     uint64_t updates;    /* updates applied; 0 until the first smooth_apply */
     uint64_t shown_tick; /* tick whose frame carries the latest change of shown; 0 = never */
+    uint64_t local_tick; /* ...of its local pose or velocity (shown_tick also moves with an
+                            ancestor's, for its world pose: tree.h) */
     struct store_seq seqs[STORE_SEQ_SOURCES]; /* most recently accepted first */
     struct queue moving;                      /* on the MOVING list, or unlisted */
     struct queue changed;                     /* on the CHANGED list iff shown_tick != 0 */
@@ -82,6 +94,7 @@ struct store_object {
     uint32_t index;                           /* position in the dense array */
     uint32_t slot;      /* stable id of this memory, 0..store_slot_count-1, kept when recycled */
     enum msg_mode mode; /* SNAP, FOLLOW or INTERP (never DEFAULT) */
+    bool has_p;         /* it has a position (one was given, or it is or was in a tree) */
     uint8_t name_len;   /* 1..STORE_NAME_MAX */
     char name[STORE_NAME_MAX + 1]; /* NUL-terminated */
 };
@@ -121,16 +134,17 @@ void store_close(struct store *s);
 struct store_object *store_find(const struct store *s, const char *name, size_t len);
 
 /* Finds the named object or creates it: *out set, *created true for a new one. A new object has
- * target = shown = identity, updated = now, updates = 0, mode FOLLOW, no seq records, is on no
- * list but LRU (as the newest); smooth_apply gives it its first target. Returns 0; UV_ENOSPC
- * when it would be object max_objects + 1; UV_EINVAL for len 0 or above STORE_NAME_MAX;
- * UV_ENOMEM if growing fails (the store is unchanged then). */
+ * target = shown = identity at the origin, no parent, updated = now, updates = 0, mode FOLLOW,
+ * no seq records, is on no list but LRU (as the newest); smooth_apply gives it its first target.
+ * Returns 0; UV_ENOSPC when it would be object max_objects + 1; UV_EINVAL for len 0 or above
+ * STORE_NAME_MAX; UV_ENOMEM if growing fails (the store is unchanged then). */
 int store_get_or_create(struct store *s, const char *name, size_t len, double now,
                         struct store_object **out, bool *created);
 
 /* Removes o from every list and the index and recycles it (the pointer dies here: copy the name
- * first if it goes into a frame's "removed"). The last object of the dense array takes o's
- * index, so a loop over store_at must not assume indexes are stable across a remove. */
+ * first if it goes into a frame's "removed"). o must be out of the tree already (tree_remove). The
+ * last object of the dense array takes o's index, so a loop over store_at must not assume indexes
+ * are stable across a remove. */
 void store_remove(struct store *s, struct store_object *o);
 
 /* Records an update at now: updated = now, updates += 1, o becomes the newest of the LRU list.
@@ -168,8 +182,11 @@ bool store_is_moving(const struct store_object *o);
 
 /* Records that o's shown changed and goes out in the frame of tick `tick`: shown_tick = tick and
  * o becomes the newest of the CHANGED list. Ticks passed must never decrease (the list stays
- * ordered by shown_tick). smooth_ calls it; the caller rarely needs to. */
+ * ordered by shown_tick). smooth_ calls it; the caller rarely needs to. store_mark_changed is a
+ * change of o's own local pose (local_tick too); store_mark_world_changed one of its world pose
+ * only, because an ancestor moved (tree.h), which frames in local space leave out. */
 void store_mark_changed(struct store *s, struct store_object *o, uint64_t tick);
+void store_mark_world_changed(struct store *s, struct store_object *o, uint64_t tick);
 
 /* Moving objects, in no particular order; NULL ends. Fetch next before stepping o if the step may
  * take o off the list (smooth_step does):
