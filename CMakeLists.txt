@@ -39,8 +39,10 @@ if(ORIENT_SANITIZE)
   target_link_options(orient_options INTERFACE -fsanitize=address,undefined,float-cast-overflow)
 endif()
 
+include(GNUInstallDirs)
 add_subdirectory(proto)
 add_subdirectory(daemon)
+add_subdirectory(lib)               # liborient, the client library
 add_subdirectory(client)
 
 include(CTest)
@@ -51,7 +53,8 @@ if(BUILD_TESTING)
   find_program(CLANG_FORMAT clang-format REQUIRED)
   file(GLOB_RECURSE ORIENT_C_FILES CONFIGURE_DEPENDS
     ${PROJECT_SOURCE_DIR}/proto/*.[ch] ${PROJECT_SOURCE_DIR}/daemon/*.[ch]
-    ${PROJECT_SOURCE_DIR}/client/*.[ch] ${PROJECT_SOURCE_DIR}/tests/*.[ch]
+    ${PROJECT_SOURCE_DIR}/client/*.[ch] ${PROJECT_SOURCE_DIR}/lib/*.[ch]
+    ${PROJECT_SOURCE_DIR}/examples/*.[ch] ${PROJECT_SOURCE_DIR}/tests/*.[ch]
     ${PROJECT_SOURCE_DIR}/bench/*.[ch])
   add_test(NAME clang_format_clean
     COMMAND ${CLANG_FORMAT} --dry-run --Werror ${ORIENT_C_FILES})

@@ -8,6 +8,7 @@
 #include <sodium.h>
 
 #include "conn.h"
+#include "report.h"
 #include "keyfile.h"
 
 #include <stdarg.h>
@@ -837,10 +838,13 @@ int cli_connect(const struct cli_args *a, struct conn *c)
             return rc;
         }
     }
-    if (conn_open(c, a->host, a->port, a->timeout_ms, a->verbose) != 0) {
+    int rc = conn_open(c, a->host, a->port, a->timeout_ms);
+    if (rc != 0) {
+        report_open_failed(c, a->host, a->port, rc);
         sodium_memzero(&key, sizeof key);
         return CLI_ENOREPLY;
     }
+    report_trace(c, a->verbose);
     if (keyed) {
         conn_set_key(c, key.name, key.secret);
         sodium_memzero(&key, sizeof key);

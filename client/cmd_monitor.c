@@ -39,6 +39,25 @@ static const char *const summary_keys[] = {
     "objects", "moving", "subscribers", "ticks", "overruns", "send_drops", "uptime",
 };
 
+/* What monitor tracks per object (an objtab entry). Counters "sec" are for the current
+ * one-second window. */
+struct mon_obj {
+    struct objtab_key key;         /* the name: objtab's part of the entry */
+    quat q;                        /* the last orientation received */
+    bool has_p;                    /* a frame carried its position */
+    vec3 p;                        /* ...the last one */
+    char parent[MSG_NAME_MAX + 1]; /* the parent a local frame gave; "" for a root */
+    vec3 omega, vel;               /* the last velocities (--velocity; zero when not carried) */
+    uint64_t changed_ns;           /* uv_hrtime when q last changed (or was last updated) */
+    bool age_known;                /* changed_ns is known: a change seen, or the daemon's age */
+    bool age_asked;                /* a get for its age was sent */
+    uint64_t frames_sec;           /* frames that carried it */
+    uint64_t changes_sec;          /* frames that changed q */
+    uint64_t lost;                 /* frames it missed since the start */
+    uint64_t last_tick;            /* the tick of the last frame that carried it */
+    bool removed;                  /* announced in "removed" since */
+};
+
 struct monitor_stat {
     char key[MONITOR_STAT_KEY_MAX];
     double value;
@@ -58,7 +77,7 @@ struct monitor {
     struct monitor_stat fresh[MONITOR_STATS_MAX]; /* the one being parsed */
     size_t n_stats, n_fresh;
     bool tty;
-    struct objtab_entry **sorted;
+    void **sorted; /* objtab_sorted: struct mon_obj entries */
     size_t sorted_cap;
     size_t probe_cursor;  /* next slot to look at for an unknown age */
     unsigned probes_left; /* this second's budget of age gets */
@@ -74,8 +93,8 @@ static void charge_gap(struct monitor *m, uint64_t missed)
 {
     m->lost_total += missed;
     for (size_t i = 0; i < m->tab.cap; i++) {
-        struct objtab_entry *e = &m->tab.slots[i];
-        if (e->name_len && !e->removed && e->last_tick == m->tick)
+        struct mon_obj *e = objtab_slot(&m->tab, i);
+        if (e && !e->removed && e->last_tick == m->tick)
             e->lost += missed;
     }
 }
@@ -83,7 +102,7 @@ static void charge_gap(struct monitor *m, uint64_t missed)
 /* The first datagram of a frame: count it, and any frames missed since the last one. */
 static void new_frame(struct monitor *m, uint64_t tick)
 {
-    uint32_t every = m->s->every ? m->s->every : 1;
+    uint32_t every = m->s->st.every ? m->s->st.every : 1;
     if (m->have_tick && tick > m->tick && (tick - m->tick) / every > 1)
         charge_gap(m, (tick - m->tick) / every - 1);
     m->have_tick = true;
@@ -92,7 +111,7 @@ static void new_frame(struct monitor *m, uint64_t tick)
     m->frames_total++;
 }
 
-static bool same_pose(const struct objtab_entry *e, const struct msg_frame_entry *fe)
+static bool same_pose(const struct mon_obj *e, const struct msg_frame_entry *fe)
 {
     quat q = fe->q;
     vec3 p = fe->p;
@@ -104,7 +123,7 @@ static bool same_pose(const struct objtab_entry *e, const struct msg_frame_entry
 /* What an entry says of the tree and of motion: the parent (a local frame names it for every
  * object that has one, so no "parent" is a root there), and the velocities (carried for a
  * moving object only, so none is zero). */
-static void take_extras(struct monitor *m, struct objtab_entry *e, const struct msg_frame_entry *fe)
+static void take_extras(struct monitor *m, struct mon_obj *e, const struct msg_frame_entry *fe)
 {
     static const vec3 zero = {0, 0, 0};
     if (fe->parent == MSG_PARENT_NAME) {
@@ -121,7 +140,7 @@ static void monitor_on_object(void *ctx, const struct msg_frame_entry *fe)
 {
     struct monitor *m = ctx;
     bool created;
-    struct objtab_entry *e = objtab_get(&m->tab, fe->name, fe->name_len, &created);
+    struct mon_obj *e = objtab_get(&m->tab, fe->name, fe->name_len, &created);
     if (!e) {
         m->oom = true;
         return;
@@ -146,7 +165,7 @@ static void monitor_on_removed(void *ctx, const char *name, size_t len)
 {
     struct monitor *m = ctx;
     bool created;
-    struct objtab_entry *e = objtab_get(&m->tab, name, len, &created);
+    struct mon_obj *e = objtab_get(&m->tab, name, len, &created);
     if (e)
         e->removed = true;
 }
@@ -221,7 +240,7 @@ static void on_age(struct conn *c, enum conn_result r, const char *buf, size_t l
     struct monitor *m = ctx;
     (void)c, (void)buf, (void)len;
     if (r == CONN_REPLY && rep->op == MSG_REPLY_OBJECT) {
-        struct objtab_entry *e = objtab_find(&m->tab, rep->name, rep->name_len);
+        struct mon_obj *e = objtab_find(&m->tab, rep->name, rep->name_len);
         if (e && !e->age_known && rep->age >= 0 && rep->age <= MONITOR_AGE_MAX_S) {
             uint64_t now = uv_hrtime(), age_ns = (uint64_t)(rep->age * 1e9);
             e->changed_ns = now > age_ns ? now - age_ns : 0;
@@ -234,11 +253,11 @@ static void on_age(struct conn *c, enum conn_result r, const char *buf, size_t l
 
 /* The next entry whose age is unknown and not yet asked for, from the cursor on; NULL at the
  * end of the table (the cursor starts over on the next refresh). */
-static struct objtab_entry *next_unknown_age(struct monitor *m)
+static struct mon_obj *next_unknown_age(struct monitor *m)
 {
     for (; m->probe_cursor < m->tab.cap; m->probe_cursor++) {
-        struct objtab_entry *e = &m->tab.slots[m->probe_cursor];
-        if (e->name_len && !e->age_known && !e->age_asked && !e->removed)
+        struct mon_obj *e = objtab_slot(&m->tab, m->probe_cursor);
+        if (e && !e->age_known && !e->age_asked && !e->removed)
             return e;
     }
     return NULL;
@@ -248,11 +267,12 @@ static void ask_age(struct monitor *m)
 {
     if (m->probes_left == 0 || m->s->stopping || m->c->pend.active)
         return;
-    struct objtab_entry *e = next_unknown_age(m);
+    struct mon_obj *e = next_unknown_age(m);
     if (!e)
         return;
-    struct msg_request req = {.op = MSG_OP_GET, .u = {.op = MSG_OP_GET, .name_len = e->name_len}};
-    memcpy(req.u.name, e->name, e->name_len + 1);
+    struct msg_request req = {.op = MSG_OP_GET,
+                              .u = {.op = MSG_OP_GET, .name_len = e->key.name_len}};
+    memcpy(req.u.name, e->key.name, e->key.name_len + 1);
     e->age_asked = true;
     m->probes_left--;
     (void)conn_start(m->c, &req, on_age, m);
@@ -267,7 +287,7 @@ static double rate(uint64_t n, double secs)
 
 /* The indented lines below an object's row (cli.c documents them): each at most 80 columns
  * for numbers of up to 14 characters (a frame's 9 decimals below 10,000) and any name. */
-static void print_extras(const struct monitor *m, const struct objtab_entry *e)
+static void print_extras(const struct monitor *m, const struct mon_obj *e)
 {
     if (e->has_p) {
         printf("  %-6s ", "p");
@@ -293,12 +313,12 @@ static void print_human(struct monitor *m, size_t n, double secs, uint64_t now)
     printf("%-24s %7s %7s %6s %9s  %s\n", "NAME", "UPD/S", "FRM/S", "LOST", "AGE", "W X Y Z");
     uint64_t changes = 0;
     for (size_t i = 0; i < n; i++) {
-        struct objtab_entry *e = m->sorted[i];
+        const struct mon_obj *e = m->sorted[i];
         changes += e->changes_sec;
         char age[16] = "-";
         if (e->age_known)
             snprintf(age, sizeof age, "%.3f", (double)(now - e->changed_ns) / 1e9);
-        printf("%-24s %7.1f %7.1f %6llu %9s ", e->name, rate(e->changes_sec, secs),
+        printf("%-24s %7.1f %7.1f %6llu %9s ", e->key.name, rate(e->changes_sec, secs),
                rate(e->frames_sec, secs), (unsigned long long)e->lost, age);
         out_quat(stdout, e->q, OUT_NUM_WIDTH);
         fputc('\n', stdout);
@@ -316,13 +336,12 @@ static void print_human(struct monitor *m, size_t n, double secs, uint64_t now)
     fputs(m->tty ? "\n" : "\n\n", stdout);
 }
 
-static cJSON *json_row(const struct monitor *m, const struct objtab_entry *e, double secs,
-                       uint64_t now)
+static cJSON *json_row(const struct monitor *m, const struct mon_obj *e, double secs, uint64_t now)
 {
     cJSON *o = cJSON_CreateObject();
     if (!o)
         return NULL;
-    cJSON_AddStringToObject(o, "name", e->name);
+    cJSON_AddStringToObject(o, "name", e->key.name);
     cJSON_AddNumberToObject(o, "updates_per_s", rate(e->changes_sec, secs));
     cJSON_AddNumberToObject(o, "frames_per_s", rate(e->frames_sec, secs));
     cJSON_AddNumberToObject(o, "lost", (double)e->lost);
@@ -383,7 +402,7 @@ static size_t visible_rows(struct monitor *m)
     }
     size_t n = objtab_sorted(&m->tab, m->sorted), k = 0;
     for (size_t i = 0; i < n; i++) {
-        if (!m->sorted[i]->removed)
+        if (!((const struct mon_obj *)m->sorted[i])->removed)
             m->sorted[k++] = m->sorted[i];
     }
     return k;
@@ -393,8 +412,11 @@ static void reset_window(struct monitor *m, uint64_t now)
 {
     m->window_ns = now;
     m->frames_sec = 0;
-    for (size_t i = 0; i < m->tab.cap; i++)
-        m->tab.slots[i].frames_sec = m->tab.slots[i].changes_sec = 0;
+    for (size_t i = 0; i < m->tab.cap; i++) {
+        struct mon_obj *e = objtab_slot(&m->tab, i);
+        if (e)
+            e->frames_sec = e->changes_sec = 0;
+    }
 }
 
 static void on_refresh(uv_timer_t *t)
@@ -438,7 +460,7 @@ int cmd_monitor(const struct cli_args *args)
     m->c = &c;
     m->tty = isatty(STDOUT_FILENO) && !args->json;
     m->probes_left = MONITOR_PROBES_PER_S;
-    objtab_init(&m->tab);
+    objtab_init(&m->tab, sizeof(struct mon_obj));
     int rc = cli_connect(args, &c);
     if (rc == CLI_OK) {
         uv_timer_init(&c.loop, &m->refresh);

@@ -9,6 +9,7 @@
 #include "conn.h"
 #include "nameset.h"
 #include "output.h"
+#include "report.h"
 
 /* Width of the key column of get and stats. */
 #define KEY_WIDTH 16
@@ -34,11 +35,11 @@ static int query_call(struct query *q, const struct msg_request *req, enum msg_r
 {
     enum conn_result r = conn_call(&q->c, req, q->reply, sizeof q->reply, &q->len, &q->rep);
     if (r != CONN_REPLY) {
-        conn_report_no_reply(&q->c, r, msg_op_name(req->op));
+        report_no_reply(&q->c, r, msg_op_name(req->op));
         return CLI_ENOREPLY;
     }
     if (q->rep.op != want) {
-        conn_report_error(&q->rep);
+        report_error(&q->rep);
         return CLI_EDAEMON;
     }
     return CLI_OK;
@@ -234,7 +235,7 @@ static int list_pages(struct query *q, struct msg_request *req, struct list_ctx 
         }
         enum conn_result r = conn_call(&q->c, req, q->reply, sizeof q->reply, &q->len, &q->rep);
         if (r != CONN_REPLY) {
-            conn_report_no_reply(&q->c, r, "list");
+            report_no_reply(&q->c, r, "list");
             return CLI_ENOREPLY;
         }
         if (q->rep.op == MSG_REPLY_ERROR && q->rep.code == MSG_ERR_UNKNOWN_NAME && req->has_after &&
@@ -247,7 +248,7 @@ static int list_pages(struct query *q, struct msg_request *req, struct list_ctx 
             continue;
         }
         if (q->rep.op != MSG_REPLY_NAMES) {
-            conn_report_error(&q->rep);
+            report_error(&q->rep);
             return CLI_EDAEMON;
         }
         const char *detail = NULL;
@@ -487,7 +488,7 @@ int cmd_send(const struct cli_args *args)
         /* Signed: a fresh cookie goes in (a signed request needs one), then key, ctr and tag. */
         enum conn_result got = conn_fetch_cookie(&q->c);
         if (got != CONN_REPLY) {
-            conn_report_no_reply(&q->c, got, "send");
+            report_no_reply(&q->c, got, "send");
             query_free(q);
             return CLI_ENOREPLY;
         }
@@ -507,14 +508,14 @@ int cmd_send(const struct cli_args *args)
     if (r == CONN_REPLY) {
         out_raw_line(stdout, q->reply, q->len);
         if (q->rep.op == MSG_REPLY_ERROR) {
-            conn_report_error(&q->rep);
+            report_error(&q->rep);
             rc = CLI_EDAEMON;
         }
     } else if (r == CONN_TIMEOUT && expects_no_reply(json, len)) {
         if (args->verbose)
             fprintf(stderr, "orientctl: no reply (none is sent for an update without ack)\n");
     } else {
-        conn_report_no_reply(&q->c, r, "send");
+        report_no_reply(&q->c, r, "send");
         rc = CLI_ENOREPLY;
     }
     query_free(q);

@@ -13,6 +13,7 @@
 #include "cmd.h"
 #include "conn.h"
 #include "output.h"
+#include "report.h"
 
 /* Width of the key column, as get's. */
 #define TF_KEY_WIDTH 16
@@ -107,11 +108,11 @@ static int tf_once(const struct cli_args *a, struct conn *c, const struct msg_re
     struct msg_reply rep;
     enum conn_result r = conn_call(c, req, reply, sizeof reply, &len, &rep);
     if (r != CONN_REPLY) {
-        conn_report_no_reply(c, r, "lookup");
+        report_no_reply(c, r, "lookup");
         return CLI_ENOREPLY;
     }
     if (rep.op != MSG_REPLY_TRANSFORM) {
-        conn_report_error(&rep);
+        report_error(&rep);
         return CLI_EDAEMON;
     }
     if (a->json)
@@ -158,12 +159,12 @@ static void tf_on_reply(struct conn *c, enum conn_result r, const char *buf, siz
         return;
     }
     if (r != CONN_REPLY) {
-        conn_report_no_reply(c, r, "lookup");
+        report_no_reply(c, r, "lookup");
         tf_stop(t, CLI_ENOREPLY);
         return;
     }
     if (rep->op != MSG_REPLY_TRANSFORM) {
-        conn_report_error(rep);
+        report_error(rep);
         tf_stop(t, CLI_EDAEMON);
         return;
     }
@@ -189,7 +190,7 @@ static void tf_tick(uv_timer_t *timer)
         int rc = conn_start(t->c, &t->req, tf_on_reply, t);
         if (rc != 0) {
             t->c->last_error = rc;
-            conn_report_no_reply(t->c, CONN_FAILED, "lookup");
+            report_no_reply(t->c, CONN_FAILED, "lookup");
             tf_stop(t, CLI_ENOREPLY);
             return;
         }

@@ -7,17 +7,18 @@
 #include "cmd.h"
 #include "conn.h"
 #include "output.h"
+#include "report.h"
 
 /* The end of a command that waited for one reply: the exit status, with the message. */
 static int reply_status(struct conn *c, enum conn_result r, const struct msg_reply *rep,
                         const char *what)
 {
     if (r != CONN_REPLY) {
-        conn_report_no_reply(c, r, what);
+        report_no_reply(c, r, what);
         return CLI_ENOREPLY;
     }
     if (rep->op != MSG_REPLY_ACK) {
-        conn_report_error(rep);
+        report_error(rep);
         return CLI_EDAEMON;
     }
     return CLI_OK;
@@ -228,7 +229,7 @@ static void spin_on_datagram(struct conn *c, const char *buf, size_t len,
     struct spin *s = ctx;
     (void)c, (void)buf, (void)len;
     if (rep->op == MSG_REPLY_ERROR) {
-        conn_report_error(rep);
+        report_error(rep);
         spin_stop(s, CLI_EDAEMON);
     }
 }
@@ -267,7 +268,7 @@ static int spin_start(struct spin *s)
     int rc = conn_start(c, &s->req, spin_on_first_ack, s);
     if (rc != 0) {
         s->c->last_error = rc;
-        conn_report_no_reply(c, CONN_FAILED, "spin");
+        report_no_reply(c, CONN_FAILED, "spin");
         return CLI_ENOREPLY;
     }
     s->sent = 1;
@@ -290,7 +291,7 @@ int cmd_spin(const struct cli_args *args)
         return rc;
     }
     if (c.keyed && conn_fetch_cookie(&c) != CONN_REPLY) { /* signed updates need one */
-        conn_report_no_reply(&c, CONN_TIMEOUT, "spin");
+        report_no_reply(&c, CONN_TIMEOUT, "spin");
         conn_close(&c);
         return CLI_ENOREPLY;
     }

@@ -1,11 +1,10 @@
-/* client/session.h: a subscription as watch and monitor use it: subscribe (the cookie
- * handshake is conn's), renew before it expires, deliver state frames, and end cleanly, by
- * unsubscribing, on Ctrl-C (SIGINT), SIGTERM, after --duration seconds, or when the command
- * asks.
+/* client/session.h: a subscription as watch, monitor and tree use it: the stream (lib/stream.h:
+ * subscribe, renew, unsubscribe) run until the command ends it, by unsubscribing, on Ctrl-C
+ * (SIGINT), SIGTERM, after --duration seconds, or when the command asks; with orientctl's exit
+ * statuses and messages. A renewal that fails ends the session (exit status 3 or 1).
  *
- * Everything runs on the connection's libuv loop: timers for renewal and duration, signal
- * handles, the socket. One request is outstanding at a time (conn's rule), so a renewal that
- * finds another request in flight retries shortly after. */
+ * Everything runs on the connection's libuv loop: the stream's timer, the duration timer,
+ * signal handles, the socket. */
 #ifndef ORIENT_CLIENT_SESSION_H
 #define ORIENT_CLIENT_SESSION_H
 
@@ -15,14 +14,7 @@
 
 #include "cli.h"
 #include "conn.h"
-
-/* Renew when this fraction of the subscription's lifetime is left... */
-#define SESSION_RENEW_FRACTION 0.4
-/* ...and retry a renewal this often while another request is in flight (ms). */
-#define SESSION_RETRY_MS 50
-/* The longest wait before a renewal (s): orientd's largest --sub-timeout. A longer expiry from
- * the network, up to infinity (1e999 parses as that), is renewed as if it were this long. */
-#define SESSION_RENEW_MAX_S ((double)MSG_SUB_TIMEOUT_MAX_S)
+#include "stream.h"
 
 struct session;
 
@@ -33,15 +25,13 @@ typedef void (*session_frame_cb)(struct session *s, const char *buf, size_t len,
 struct session {
     struct conn *c;
     const struct cli_args *a;
-    struct msg_request sub; /* the subscribe request, re-sent to renew */
-    uv_timer_t renew, duration;
+    struct stream st; /* expires, hz and every: what the daemon granted */
+    uv_timer_t duration;
     uv_signal_t sigint, sigterm;
-    double expires; /* seconds, from the last subscribed reply */
-    double hz;      /* the rate the daemon granted */
-    uint32_t every; /* ticks between frames for this subscriber (>= 1) */
     session_frame_cb on_frame;
     void *ctx;
     int status;
+    bool answered; /* the first subscribe was answered */
     bool stopping, unsubscribing, done;
 };
 

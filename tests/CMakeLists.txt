@@ -17,3 +17,4 @@ add_subdirectory(fuzz)              # replays the fuzz corpus through the parser
 add_subdirectory(unit/daemon)       # daemon/ modules: store, smoothing, subscribers, limits
 add_subdirectory(integration)       # orientd over loopback
 add_subdirectory(integration/cli)   # orientctl against a real orientd
+add_subdirectory(lib)               # liborient: units, a fake daemon, the real orientd

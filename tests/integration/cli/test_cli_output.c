@@ -1,6 +1,6 @@
 /* tests/integration/cli/test_cli_output.c: unit tests (cmocka) of orientctl's number printing
- * (shortest text that reads back exactly, no needless exponent, aligned columns) and of
- * monitor's name-keyed object table (lookup, growth, sorted walk). */
+ * (shortest text that reads back exactly, no needless exponent, aligned columns). The object
+ * table it used to test here is liborient's now: tests/lib/test_objtab.c. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -12,7 +12,6 @@
 
 #include <cmocka.h>
 
-#include "objtab.h"
 #include "output.h"
 
 static void numbers_have_the_fewest_digits_that_read_back(void **state)
@@ -93,44 +92,12 @@ static void aligned_numbers_pad_every_column_but_the_last(void **state)
     assert_string_equal(text, " 1     -0.5    0.25  -1");
 }
 
-static void the_object_table_finds_grows_and_walks_sorted(void **state)
-{
-    (void)state;
-    struct objtab t;
-    objtab_init(&t);
-    char name[32];
-    bool created;
-    for (int i = 0; i < 1000; i++) {
-        int n = snprintf(name, sizeof name, "obj/%04d", (i * 7919) % 1000);
-        struct objtab_entry *e = objtab_get(&t, name, (size_t)n, &created);
-        assert_non_null(e);
-        assert_true(created);
-        e->lost = (uint64_t)((i * 7919) % 1000);
-    }
-    assert_int_equal(t.count, 1000);
-    assert_true(t.cap >= 2000); /* at most half full */
-    struct objtab_entry *e = objtab_get(&t, "obj/0123", 8, &created);
-    assert_false(created);
-    assert_int_equal(e->lost, 123);
-    assert_string_equal(e->name, "obj/0123");
-    assert_null(objtab_get(&t, "", 0, &created));
-    struct objtab_entry **all = malloc(t.count * sizeof *all);
-    assert_non_null(all);
-    assert_int_equal(objtab_sorted(&t, all), 1000);
-    for (int i = 0; i < 1000; i++)
-        assert_int_equal(all[i]->lost, i);
-    free(all);
-    objtab_close(&t);
-    assert_int_equal(t.count, 0);
-}
-
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(numbers_have_the_fewest_digits_that_read_back),
         cmocka_unit_test(random_doubles_round_trip_exactly),
         cmocka_unit_test(aligned_numbers_pad_every_column_but_the_last),
-        cmocka_unit_test(the_object_table_finds_grows_and_walks_sorted),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -1,5 +1,7 @@
-/* client/conn.h: orientctl's connection to orientd: one UDP socket on its own libuv loop,
- * request/reply with a timeout, and the cookie handshake done for the caller.
+/* lib/conn.h: a connection to orientd, as liborient and orientctl use it: one UDP socket on
+ * its own libuv loop, request/reply with a timeout, and the cookie handshake done for the
+ * caller. Internal to liborient (not installed); it prints nothing: what a user may want to
+ * see goes to the trace callback.
  *
  * The socket is connected to the daemon's address, so only its datagrams arrive and an ICMP
  * "port unreachable" ends a wait early. Each request is one JSON object in one datagram
@@ -12,10 +14,14 @@
  * resends once. Everything else that arrives (state frames, unsolicited errors) goes to the
  * datagram handler. One request is outstanding at a time.
  *
+ * Cookies ride only on the requests that need one: those whose answer may be challenged, and
+ * every request of a keyed connection. A fire-and-forget update never carries one, so an
+ * expired cookie cannot bounce it.
+ *
  * Lifecycle: conn_open, then conn_call (blocking: runs the loop until the reply) or
  * conn_start (asynchronous, for commands that run the loop themselves), then conn_close. */
-#ifndef ORIENT_CLIENT_CONN_H
-#define ORIENT_CLIENT_CONN_H
+#ifndef ORIENT_LIB_CONN_H
+#define ORIENT_LIB_CONN_H
 
 #include <stdbool.h>
 #include <stddef.h>
@@ -45,6 +51,17 @@ enum conn_result {
 };
 
 struct conn;
+
+/* What the trace callback is told: a datagram sent or received (buf/len), a challenge being
+ * answered, a datagram dropped as malformed (buf is the parser's static detail). */
+enum conn_trace {
+    CONN_TRACE_SEND = 0,
+    CONN_TRACE_RECV,
+    CONN_TRACE_CHALLENGE,
+    CONN_TRACE_MALFORMED
+};
+typedef void (*conn_trace_cb)(void *ctx, enum conn_trace what, enum msg_err err, const char *buf,
+                              size_t len);
 
 /* A reply to the pending request: buf/len the datagram (valid during the call), rep its parsed
  * header (arrays not walked: parse buf again with handlers for names, stats or objects). On
@@ -78,7 +95,8 @@ struct conn {
     char peer_text[64]; /* the resolved address, e.g. "::1" */
     uint16_t port;
     unsigned timeout_ms;
-    int verbose;
+    conn_trace_cb trace; /* NULL: none */
+    void *trace_ctx;
     bool loop_ok; /* uv_loop_init succeeded: conn_close has a loop to close */
     bool open;
 
@@ -94,7 +112,9 @@ struct conn {
     uint64_t last_ctr; /* counters are microseconds since 1970, strictly increasing */
     uint32_t next_id;
     struct conn_pending pend;
-    int last_error; /* libuv error of the last CONN_FAILED */
+    int last_error;        /* libuv error of the last CONN_FAILED */
+    const char *open_err;  /* conn_open's failed step: "loop", "resolve" or "socket" */
+    uint64_t rx_datagrams; /* datagrams received since conn_open */
 
     conn_datagram_cb on_datagram;
     void *datagram_ctx;
@@ -103,11 +123,14 @@ struct conn {
     char recv_buf[CONN_DATAGRAM_MAX];
 };
 
-/* Resolves host (a name, an IPv4 or IPv6 address, [::1] accepted) with libuv's getaddrinfo,
- * creates the socket on c's own loop and connects it to port. Returns 0, or a libuv error code
- * (host not found, no route), having printed a line naming host and port to stderr. c is
- * initialised in place and must not move until conn_close. */
-int conn_open(struct conn *c, const char *host, uint16_t port, unsigned timeout_ms, int verbose);
+/* Resolves host (a name, an IPv4 or IPv6 address, [::1] accepted) with libuv's getaddrinfo
+ * (synchronously, in the calling thread), creates the socket on c's own loop and connects it to
+ * port. Returns 0, or a libuv error code (host not found, no route) with c->open_err naming the
+ * step that failed. c is initialised in place and must not move until conn_close. */
+int conn_open(struct conn *c, const char *host, uint16_t port, unsigned timeout_ms);
+
+/* Sets the trace callback (NULL: none); it is called from the loop, for every datagram. */
+void conn_set_trace(struct conn *c, conn_trace_cb cb, void *ctx);
 
 /* Signs every request from now on with key `name` and its secret (copied; wiped by conn_close).
  * A signed request needs a cookie, so the first one is challenged and resent, as any other. */
@@ -154,14 +177,7 @@ void conn_cancel(struct conn *c);
 /* Seconds between the last send of the pending (or just answered) request and now. */
 double conn_elapsed(const struct conn *c);
 
-/* Prints the message for exit status 3 (no answer, or a socket failure) to stderr: it names
- * host and port and suggests checking that orientd runs. */
-void conn_report_no_reply(const struct conn *c, enum conn_result result, const char *what);
-
-/* Prints a daemon error reply ("orientctl: orientd error unknown_name: detail") to stderr. */
-void conn_report_error(const struct msg_reply *rep);
-
 /* Closes every handle and the loop. Safe on a conn that failed to open. */
 void conn_close(struct conn *c);
 
-#endif /* ORIENT_CLIENT_CONN_H */
+#endif /* ORIENT_LIB_CONN_H */

@@ -1,7 +1,5 @@
-/* client/conn.c: UDP request/reply with timeout and the cookie handshake (see conn.h). */
+/* lib/conn.c: UDP request/reply with timeout and the cookie handshake (see conn.h). */
 #include "conn.h"
-
-#include "output.h"
 
 #include <sodium.h>
 #include <stdio.h>
@@ -30,18 +28,23 @@ static void on_timeout(uv_timer_t *t)
         finish(c, CONN_TIMEOUT, NULL, 0, NULL);
 }
 
-static void trace(const struct conn *c, const char *dir, const char *buf, size_t len)
+static void trace(const struct conn *c, enum conn_trace what, enum msg_err err, const char *buf,
+                  size_t len)
 {
-    if (c->verbose >= 2) {
-        fprintf(stderr, "orientctl: %s ", dir);
-        out_raw_line(stderr, buf, len > 2000 ? 2000 : len); /* escaped: it may be anything */
-    }
+    if (c->trace)
+        c->trace(c->trace_ctx, what, err, buf, len);
+}
+
+void conn_set_trace(struct conn *c, conn_trace_cb cb, void *ctx)
+{
+    c->trace = cb;
+    c->trace_ctx = ctx;
 }
 
 static int send_bytes(struct conn *c, const char *buf, size_t len)
 {
     uv_buf_t b = uv_buf_init((char *)buf, (unsigned)len);
-    trace(c, ">", buf, len);
+    trace(c, CONN_TRACE_SEND, MSG_OK, buf, len);
     int rc = uv_udp_try_send(&c->udp, &b, 1, NULL);
     return rc < 0 ? rc : 0;
 }
@@ -75,8 +78,11 @@ static void renew_cookie(struct conn *c)
 static int send_request(struct conn *c, struct msg_request *req)
 {
     renew_cookie(c);
-    memcpy(req->cookie, c->cookie, c->cookie_len + 1);
-    req->cookie_len = c->cookie_len;
+    bool with_cookie = c->keyed || msg_op_may_be_challenged(req->op);
+    size_t cookie_len = with_cookie ? c->cookie_len : 0;
+    memcpy(req->cookie, c->cookie, cookie_len);
+    req->cookie[cookie_len] = '\0';
+    req->cookie_len = cookie_len;
     size_t n = msg_encode_request(c->send_buf, sizeof c->send_buf, req);
     if (n == 0)
         return UV_ENOBUFS;
@@ -131,8 +137,7 @@ static void on_typed_reply(struct conn *c, const char *buf, size_t len, const st
         rep->cookie_len > 0) {
         p->challenges++;
         take_cookie(c, rep);
-        if (c->verbose >= 2)
-            fprintf(stderr, "orientctl: answering the challenge with its cookie\n");
+        trace(c, CONN_TRACE_CHALLENGE, MSG_OK, rep->cookie, rep->cookie_len);
         resend(c);
         return;
     }
@@ -151,15 +156,15 @@ static void on_datagram(struct conn *c, const char *buf, size_t len)
 {
     struct msg_reply rep;
     const char *detail = NULL;
-    trace(c, "<", buf, len);
+    trace(c, CONN_TRACE_RECV, MSG_OK, buf, len);
     enum msg_err err = msg_parse_reply(buf, len, &rep, NULL, &detail);
     if (err != MSG_OK) {
         memset(&rep, 0, sizeof rep);
         if (c->pend.active && c->pend.raw) { /* send shows whatever comes back */
             finish(c, CONN_REPLY, buf, len, &rep);
-        } else if (c->verbose) {
-            fprintf(stderr, "orientctl: ignoring a malformed datagram (%s: %s)\n",
-                    msg_err_name(err), detail ? detail : "");
+        } else {
+            detail = detail ? detail : "";
+            trace(c, CONN_TRACE_MALFORMED, err, detail, strlen(detail));
         }
         return;
     }
@@ -208,6 +213,7 @@ static void on_recv(uv_udp_t *u, ssize_t nread, const uv_buf_t *buf, const struc
     }
     if (nread == 0 || (flags & UV_UDP_PARTIAL))
         return;
+    c->rx_datagrams++;
     on_datagram(c, buf->base, (size_t)nread);
 }
 
@@ -281,38 +287,30 @@ static int open_socket(struct conn *c)
     return uv_udp_recv_start(&c->udp, on_alloc, on_recv);
 }
 
-int conn_open(struct conn *c, const char *host, uint16_t port, unsigned timeout_ms, int verbose)
+int conn_open(struct conn *c, const char *host, uint16_t port, unsigned timeout_ms)
 {
     memset(c, 0, sizeof *c);
     c->port = port;
     c->timeout_ms = timeout_ms;
-    c->verbose = verbose;
     c->next_id = 1;
+    c->open_err = "loop";
     int rc = uv_loop_init(&c->loop);
-    if (rc != 0) {
-        fprintf(stderr, "orientctl: cannot start the event loop: %s\n", uv_strerror(rc));
+    if (rc != 0)
         return rc;
-    }
     c->loop_ok = true;
     uv_timer_init(&c->loop, &c->timer);
     c->timer.data = c;
+    c->open_err = "resolve";
     rc = copy_host(c->host, sizeof c->host, host);
     if (rc == 0)
         rc = resolve(c);
-    if (rc != 0) {
-        fprintf(stderr, "orientctl: cannot resolve host \"%.200s\" (port %u): %s\n", host,
-                (unsigned)port, uv_strerror(rc));
+    if (rc != 0)
         return rc;
-    }
+    c->open_err = "socket";
     rc = open_socket(c);
-    if (rc != 0) {
-        fprintf(stderr, "orientctl: cannot open a UDP socket to %s port %u: %s\n", c->host,
-                (unsigned)port, uv_strerror(rc));
-        return rc;
-    }
-    if (verbose >= 2)
-        fprintf(stderr, "orientctl: %s port %u is %s\n", c->host, (unsigned)port, c->peer_text);
-    return 0;
+    if (rc == 0)
+        c->open_err = NULL;
+    return rc;
 }
 
 static void close_one(uv_handle_t *h, void *arg)
@@ -329,8 +327,8 @@ void conn_close(struct conn *c)
     /* Every handle on this loop, including ones a command forgot: the loop must close. */
     uv_walk(&c->loop, close_one, NULL);
     uv_run(&c->loop, UV_RUN_DEFAULT);
-    if (uv_loop_close(&c->loop) != 0)
-        fprintf(stderr, "orientctl: internal: the event loop did not close\n");
+    int rc = uv_loop_close(&c->loop);
+    (void)rc; /* every handle was closed just above: UV_EBUSY cannot happen */
     c->loop_ok = false;
     sodium_memzero(c->secret, sizeof c->secret);
 }
@@ -474,33 +472,4 @@ void conn_cancel(struct conn *c)
 double conn_elapsed(const struct conn *c)
 {
     return (double)(uv_hrtime() - c->pend.sent_ns) / 1e9;
-}
-
-/* ---- Messages -------------------------------------------------------------------------- */
-
-void conn_report_no_reply(const struct conn *c, enum conn_result result, const char *what)
-{
-    if (result == CONN_FAILED)
-        fprintf(stderr,
-                "orientctl: %s: cannot reach orientd at %s port %u (%s): %s; is orientd running "
-                "there (orientd --port %u)?\n",
-                what, c->host, (unsigned)c->port, c->peer_text, uv_strerror(c->last_error),
-                (unsigned)c->port);
-    else
-        fprintf(stderr,
-                "orientctl: %s: no answer from orientd at %s port %u (%s) within %u ms; is "
-                "orientd running there (orientd --port %u)?\n",
-                what, c->host, (unsigned)c->port, c->peer_text, c->timeout_ms, (unsigned)c->port);
-}
-
-void conn_report_error(const struct msg_reply *rep)
-{
-    if (rep->op == MSG_REPLY_ERROR) {
-        const char *d = rep->detail[0] ? rep->detail : msg_err_description(rep->code);
-        fprintf(stderr, "orientctl: orientd answered error %s: ", msg_err_name(rep->code));
-        out_text(stderr, d, strlen(d)); /* the daemon's words: never raw to a terminal */
-        fputc('\n', stderr);
-    } else
-        fprintf(stderr, "orientctl: unexpected reply \"%s\" from orientd\n",
-                msg_reply_op_name(rep->op));
 }

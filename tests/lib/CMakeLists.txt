@@ -1,0 +1,14 @@
+# tests/lib: liborient. cmocka unit tests of its modules, the public API against a scripted
+# fake daemon (a UDP socket in the test process: fakeorient.h), and the API against the real
+# orientd ($ORIENTD, from a generator expression, so the sanitizer configuration tests the
+# sanitizer daemon).
+function(orient_lib_test)
+  cmake_parse_arguments(T "" "NAME" "SOURCES" ${ARGN})
+  add_executable(${T_NAME} ${T_SOURCES})
+  target_link_libraries(${T_NAME} PRIVATE orient_static PkgConfig::CMOCKA orient_options)
+  add_test(NAME ${T_NAME} COMMAND ${T_NAME})
+  set_tests_properties(${T_NAME} PROPERTIES TIMEOUT 120
+    ENVIRONMENT "ORIENTD=$<TARGET_FILE:orientd>")
+endfunction()
+
+orient_lib_test(NAME test_objtab SOURCES test_objtab.c)
