@@ -19,6 +19,13 @@ add_library(orient_objs OBJECT
   conn.c        # UDP request/reply, timeout, cookie handshake, signing (internal)
   stream.c      # subscribe, renew, unsubscribe (internal)
   objtab.c      # the table of objects by name (internal)
+  world.c       # a subscriber's world state, with the tick of each object (internal)
+  assembly.c    # state frames assembled by tick (internal)
+  client.c      # the public API: opening, the subscription, orient_poll, the world
+  publish.c     # the public API: set, rotate, delete, batches
+  query.c       # the public API: get, lookup, ping (blocking)
+  errors.c      # the public API: error values and orient_strerror
+  uv.c          # the public API: a client on the caller's libuv loop (orient_uv.h)
   ${ORIENT_PROTO_SOURCES})
 # orient_quat_objs: the quaternion mathematics, public as <orient/quat.h>.
 add_library(orient_quat_objs OBJECT ${PROJECT_SOURCE_DIR}/proto/quat.c)
