@@ -225,7 +225,9 @@ static void on_event(struct stream *st, enum stream_event ev, enum conn_result r
     }
     if (r == CONN_REPLY && rep->op == MSG_REPLY_ERROR)
         c->renew_error = client_reply_err(c, rep);
-    stream_renew_after(&c->stream, CLIENT_RENEW_RETRY_S);
+    /* No answer: the request already waited its timeout, so ask again at once; a refusal or
+     * an unreachable port (answered at once) waits. */
+    stream_renew_after(&c->stream, r == CONN_TIMEOUT ? 0 : CLIENT_RENEW_RETRY_S);
 }
 
 static int build_subscribe(struct msg_request *req, const char *const *globs, size_t n, double hz,

@@ -12,3 +12,6 @@ function(orient_lib_test)
 endfunction()
 
 orient_lib_test(NAME test_objtab SOURCES test_objtab.c)
+orient_lib_test(NAME test_client_fake SOURCES test_client_fake.c fakeorient.c)
+find_package(Threads REQUIRED)
+target_link_libraries(test_client_fake PRIVATE Threads::Threads)
