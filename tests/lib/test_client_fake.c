@@ -165,7 +165,7 @@ static void a_keyframe_mid_stream_resets_the_world(void **state)
     frame(x, 12, true, 0, 2, "a=12", NULL);
     frame(x, 12, true, 1, 2, "d=12", NULL);
     assert_int_equal(orient_poll(x->c, 0), 2); /* 11, then 12 */
-    assert_int_equal(orient_count(x->c), 2); /* b and c were not in it: gone */
+    assert_int_equal(orient_count(x->c), 2);   /* b and c were not in it: gone */
     assert_true(isnan(px(x, "b")));
     assert_true(isnan(px(x, "c")));
     assert_true(px(x, "d") == 12);

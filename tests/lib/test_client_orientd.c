@@ -1,0 +1,273 @@
+/* tests/lib/test_client_orientd.c: liborient against the real orientd ($ORIENTD): what one
+ * client publishes another sees (batches, parents, deletes), get and lookup, frames of many
+ * parts assembled whole, a daemon killed and started again on its port, the libuv integration,
+ * prediction from velocities, and signed requests under --keys. Every wait has a deadline. */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <cmocka.h>
+
+#include "keyfile.h"
+#include "orient/orient.h"
+#include "orient/orient_uv.h"
+#include "orientd.h"
+
+static double now_s(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + (double)t.tv_nsec / 1e9;
+}
+
+static orient_client *open_to(const struct orientd *d)
+{
+    int err = 0;
+    orient_client *c = orient_open("127.0.0.1", d->port, NULL, &err);
+    assert_int_equal(err, 0);
+    assert_non_null(c);
+    return c;
+}
+
+/* Polls until the world holds n objects, or 5 s. */
+static void poll_until_count(orient_client *c, size_t n)
+{
+    double start = now_s();
+    while (orient_count(c) != n && now_s() - start < 5)
+        assert_true(orient_poll(c, 50) >= 0);
+    assert_int_equal(orient_count(c), n);
+}
+
+static const orient_pose *poll_until_found(orient_client *c, const char *name)
+{
+    double start = now_s();
+    while (!orient_find(c, name) && now_s() - start < 5)
+        assert_true(orient_poll(c, 50) >= 0);
+    const orient_pose *p = orient_find(c, name);
+    assert_non_null(p);
+    return p;
+}
+
+static void what_one_client_publishes_another_sees(void **state)
+{
+    (void)state;
+    struct orientd d;
+    orientd_start(&d, NULL, "--tick-hz", "50", "--mode", "snap", NULL);
+    orient_client *pub = open_to(&d), *sub = open_to(&d);
+    const char *globs[] = {"player-*"};
+    assert_int_equal(orient_subscribe(sub, globs, 1, 0), 0);
+    assert_int_equal(orient_batch_begin(pub, ORIENT_UPDATE_ACK), 0);
+    for (int i = 0; i < 20; i++) {
+        char head[32], hand[32];
+        snprintf(head, sizeof head, "player-%02d/head", i);
+        snprintf(hand, sizeof hand, "player-%02d/hand", i);
+        orient_pose h = {.q = {1, 0, 0, 0}, .p = {i, 1.7, 0}, .flags = ORIENT_POSE_P};
+        orient_pose k = {.q = {1, 0, 0, 0},
+                         .p = {0.3, -0.2, 0.4},
+                         .parent = head,
+                         .flags = ORIENT_POSE_P | ORIENT_POSE_PARENT};
+        assert_int_equal(orient_set(pub, head, &h, NULL), 0);
+        assert_int_equal(orient_set(pub, hand, &k, NULL), 0);
+    }
+    assert_int_equal(orient_batch_end(pub), 40);
+    poll_until_count(sub, 40);
+    const orient_pose *p = poll_until_found(sub, "player-07/hand");
+    assert_string_equal(p->parent, "player-07/head");
+    assert_true(fabs(p->p[0] - 7.3) < 1e-9); /* world pose: the head's position plus the hand's */
+    orient_pose g;
+    assert_int_equal(orient_get(pub, "player-07/hand", &g), 0);
+    assert_string_equal(g.parent, "player-07/head");
+    assert_int_equal(orient_lookup(pub, "player-07/head", "player-07/hand", &g), 0);
+    assert_true(fabs(g.p[0] - 0.3) < 1e-9 && fabs(g.p[2] - 0.4) < 1e-9);
+    assert_int_equal(orient_get(pub, "nobody", &g), ORIENT_EUNKNOWN_NAME);
+    assert_true(strlen(orient_last_detail(pub)) > 0);
+    assert_int_equal(orient_delete(pub, "player-07/head"), 0);
+    poll_until_count(sub, 39);
+    orient_close(pub);
+    orient_close(sub);
+    orientd_stop(&d);
+}
+
+static void frames_of_many_parts_are_assembled_whole(void **state)
+{
+    (void)state;
+    struct orientd d;
+    orientd_start(&d, NULL, "--payload-size", "1024", "--keyframe-ms", "200", NULL);
+    orient_client *pub = open_to(&d), *sub = open_to(&d);
+    assert_int_equal(orient_batch_begin(pub, ORIENT_UPDATE_ACK), 0);
+    for (int i = 0; i < 600; i++) {
+        char name[32];
+        snprintf(name, sizeof name, "crowd/%03d", i);
+        orient_pose p = {.q = {1, 0, 0, 0}, .p = {i, 0, 0}, .flags = ORIENT_POSE_P};
+        assert_int_equal(orient_set(pub, name, &p, NULL), 0);
+    }
+    assert_int_equal(orient_batch_end(pub), 600);
+    assert_int_equal(orient_subscribe(sub, NULL, 0, 20), 0);
+    poll_until_count(sub, 600);
+    orient_counters k;
+    orient_counters_get(sub, &k);
+    assert_int_equal(k.parts_lost, 0);
+    orient_close(pub);
+    orient_close(sub);
+    orientd_stop(&d);
+}
+
+static void a_restarted_daemon_is_followed_without_the_caller(void **state)
+{
+    (void)state;
+    struct orientd d;
+    orientd_start(&d, NULL, "--tick-hz", "50", NULL);
+    orient_client *c = open_to(&d);
+    orient_pose p = {.q = {1, 0, 0, 0}};
+    struct orient_update ack = {.flags = ORIENT_UPDATE_ACK};
+    assert_int_equal(orient_set(c, "before", &p, &ack), 0);
+    assert_int_equal(orient_subscribe(c, NULL, 0, 20), 0);
+    poll_until_found(c, "before");
+    char port[8];
+    memcpy(port, d.port, sizeof port);
+    orientd_stop(&d);
+    for (double t0 = now_s(); now_s() - t0 < 0.3;)
+        assert_true(orient_poll(c, 20) >= 0); /* nothing answers: no error either */
+    orientd_start(&d, port, "--tick-hz", "50", NULL);
+    orient_client *pub = open_to(&d);
+    assert_int_equal(orient_set(pub, "after", &p, &ack), 0);
+    poll_until_found(c, "after");
+    poll_until_count(c, 1); /* "before" died with the old daemon */
+    orient_counters k;
+    orient_counters_get(c, &k);
+    assert_true(k.renewals >= 1);
+    orient_close(pub);
+    orient_close(c);
+    orientd_stop(&d);
+}
+
+struct uv_run_state {
+    int frames;
+    uv_loop_t *loop;
+};
+
+static void on_uv_frame(orient_client *c, const orient_frame *f, void *data)
+{
+    struct uv_run_state *s = data;
+    (void)c, (void)f;
+    if (++s->frames == 5)
+        uv_stop(s->loop);
+}
+
+static void on_uv_deadline(uv_timer_t *t)
+{
+    uv_stop(t->loop);
+}
+
+static void a_libuv_loop_runs_the_client(void **state)
+{
+    (void)state;
+    struct orientd d;
+    orientd_start(&d, NULL, "--tick-hz", "50", NULL);
+    orient_client *c = open_to(&d);
+    uv_loop_t loop;
+    uv_timer_t deadline;
+    struct uv_run_state s = {.loop = &loop};
+    assert_int_equal(uv_loop_init(&loop), 0);
+    uv_timer_init(&loop, &deadline);
+    uv_timer_start(&deadline, on_uv_deadline, 5000, 0);
+    assert_int_equal(orient_subscribe(c, NULL, 0, 20), 0);
+    assert_int_equal(orient_uv_start(c, &loop, on_uv_frame, &s), 0);
+    assert_int_equal(orient_uv_start(c, &loop, on_uv_frame, &s), ORIENT_EALREADY);
+    uv_run(&loop, UV_RUN_DEFAULT);
+    assert_int_equal(s.frames, 5); /* empty frames mark each tick: 5 of them in 0.25 s */
+    orient_uv_stop(c);
+    orient_close(c);
+    uv_close((uv_handle_t *)&deadline, NULL);
+    uv_run(&loop, UV_RUN_DEFAULT); /* the close callbacks free the client's handles */
+    assert_int_equal(uv_loop_close(&loop), 0);
+    orientd_stop(&d);
+}
+
+static void moving_objects_are_predicted_from_their_velocities(void **state)
+{
+    (void)state;
+    struct orientd d;
+    orientd_start(&d, NULL, "--tick-hz", "50", "--smoothing-ms", "2000", NULL);
+    orient_client *pub = open_to(&d), *sub = open_to(&d);
+    assert_int_equal(orient_subscribe_ex(sub, NULL, 0, 0, ORIENT_SUB_VELOCITY), 0);
+    orient_pose p = {.q = {1, 0, 0, 0}, .flags = ORIENT_POSE_P};
+    assert_int_equal(orient_set(pub, "cart", &p, NULL), 0);
+    poll_until_found(sub, "cart");
+    p.p[0] = 10; /* follow mode over 2 s: moving for a while */
+    assert_int_equal(orient_set(pub, "cart", &p, NULL), 0);
+    const orient_pose *now = NULL;
+    for (double t0 = now_s(); now_s() - t0 < 5;) {
+        assert_true(orient_poll(sub, 50) >= 0);
+        now = orient_find(sub, "cart");
+        if (now && (now->flags & ORIENT_POSE_VELOCITY) && now->vel[0] > 0)
+            break;
+    }
+    assert_non_null(now);
+    assert_true(now->flags & ORIENT_POSE_VELOCITY);
+    orient_pose later;
+    assert_int_equal(orient_predict(sub, "cart", 0.5, &later), 0);
+    assert_true(fabs(later.p[0] - (now->p[0] + 0.5 * now->vel[0])) < 1e-9);
+    assert_int_equal(orient_predict(sub, "cart", NAN, &later), ORIENT_EINVAL);
+    orient_close(pub);
+    orient_close(sub);
+    orientd_stop(&d);
+}
+
+static void signed_requests_need_their_key(void **state)
+{
+    (void)state;
+    char dir[] = "/tmp/orient-keys-XXXXXX", path[64], line[512];
+    assert_non_null(mkdtemp(dir));
+    snprintf(path, sizeof path, "%s/keys", dir);
+    assert_true(keyfile_generate(line, sizeof line, "arm", "write:arm/* read:*") > 0);
+    FILE *f = fopen(path, "w");
+    assert_non_null(f);
+    fputs(line, f);
+    fclose(f);
+    chmod(path, 0600);
+    struct orientd d;
+    orientd_start(&d, NULL, "--keys", path, NULL);
+    struct orient_options o;
+    orient_options_init(&o);
+    o.key_file = path;
+    orient_client *keyed = orient_open("127.0.0.1", d.port, &o, NULL), *anon = open_to(&d);
+    assert_non_null(keyed);
+    orient_pose p = {.q = {1, 0, 0, 0}};
+    struct orient_update ack = {.flags = ORIENT_UPDATE_ACK};
+    assert_int_equal(orient_set(keyed, "arm/wrist", &p, &ack), 0);
+    assert_int_equal(orient_set(keyed, "door", &p, &ack), ORIENT_EFORBIDDEN);
+    assert_int_equal(orient_set(anon, "arm/wrist", &p, &ack), ORIENT_EFORBIDDEN);
+    assert_int_equal(orient_subscribe(keyed, NULL, 0, 20), 0);
+    poll_until_found(keyed, "arm/wrist");
+    o.key_name = "nobody";
+    int err = 0;
+    assert_null(orient_open("127.0.0.1", d.port, &o, &err));
+    assert_int_equal(err, ORIENT_EINVAL);
+    orient_close(keyed);
+    orient_close(anon);
+    orientd_stop(&d);
+    unlink(path);
+    rmdir(dir);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(what_one_client_publishes_another_sees),
+        cmocka_unit_test(frames_of_many_parts_are_assembled_whole),
+        cmocka_unit_test(a_restarted_daemon_is_followed_without_the_caller),
+        cmocka_unit_test(a_libuv_loop_runs_the_client),
+        cmocka_unit_test(moving_objects_are_predicted_from_their_velocities),
+        cmocka_unit_test(signed_requests_need_their_key),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
