@@ -2,12 +2,17 @@
 #   make run    installs what is missing, builds, and starts orientd on its defaults
 #   make test   installs what is missing, builds the normal and the sanitizer configuration,
 #               and runs every test of both under ctest
+#   make install    builds and installs into PREFIX (default /usr/local; DESTDIR is honoured):
+#                   orientd, orientctl, liborient, its headers and liborient.pc, the Python package
+#   make uninstall  removes every file the last install wrote (build/install_manifest.txt)
 JOBS      ?= 2
 BUILD     ?= build
 ASAN      ?= build-asan
 CTEST_ARGS ?= --output-on-failure -j$(JOBS)
+PREFIX    ?= /usr/local
 
-.PHONY: all deps build build-asan run test test-release test-asan bench format lint fuzz clean
+.PHONY: all deps build build-asan run test test-release test-asan bench format lint fuzz clean \
+	install uninstall
 
 all: build
 
@@ -48,13 +53,20 @@ fuzz:
 	nice build-fuzz/tests/fuzz/fuzz_msg_request -max_total_time=$(FUZZ_SECONDS) -jobs=1 \
 	  -dict=tests/fuzz/msg.dict -max_len=4200 build-fuzz/corpus tests/fuzz/corpus
 
+install: build
+	cmake --install $(BUILD) --prefix $(PREFIX)
+
+uninstall:
+	@test -f $(BUILD)/install_manifest.txt || { echo "nothing installed from $(BUILD)"; exit 1; }
+	xargs -d '\n' rm -fv -- < $(BUILD)/install_manifest.txt
+
 format:
 	clang-format -i $$(git ls-files '*.c' '*.h')
 
 lint: build
 	cppcheck --quiet --error-exitcode=1 --enable=warning,performance,portability \
-	  --inline-suppr -I proto -I daemon -I client proto daemon client
-	clang-tidy -p $(BUILD) --quiet $$(git ls-files 'proto/*.c' 'daemon/*.c' 'client/*.c')
+	  --inline-suppr -I proto -I daemon -I lib -I lib/include -I client proto daemon lib client
+	clang-tidy -p $(BUILD) --quiet $$(git ls-files 'proto/*.c' 'daemon/*.c' 'lib/*.c' 'client/*.c')
 
 clean:
 	rm -rf $(BUILD) $(ASAN) build-fuzz

@@ -53,3 +53,22 @@ foreach(t orient_shared orient_static)
 endforeach()
 # The shared library needs no undefined symbol from its users.
 target_link_options(orient_shared PRIVATE -Wl,--no-undefined)
+
+# ---- Installing ----------------------------------------------------------------------------
+# The libraries, the public headers (<orient/orient.h>, <orient/orient_uv.h>, and proto/quat.h
+# as <orient/quat.h>, beside orient.h, which includes it as "quat.h"), and liborient.pc, written
+# at install time so that `cmake --install build --prefix DIR` puts DIR in it.
+install(TARGETS orient_shared orient_static
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(FILES include/orient/orient.h include/orient/orient_uv.h ${PROJECT_SOURCE_DIR}/proto/quat.h
+  DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/orient)
+install(CODE "
+  set(prefix \"\${CMAKE_INSTALL_PREFIX}\")
+  set(ORIENT_PC_LIBDIR \"${CMAKE_INSTALL_LIBDIR}\")
+  set(ORIENT_PC_INCLUDEDIR \"${CMAKE_INSTALL_INCLUDEDIR}\")
+  set(ORIENT_PC_VERSION \"${PROJECT_VERSION}\")
+  configure_file(\"${CMAKE_CURRENT_SOURCE_DIR}/liborient.pc.in\"
+    \"${CMAKE_CURRENT_BINARY_DIR}/liborient.pc\" @ONLY)")
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/liborient.pc
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

@@ -16,3 +16,10 @@ orient_lib_test(NAME test_client_fake SOURCES test_client_fake.c fakeorient.c)
 find_package(Threads REQUIRED)
 target_link_libraries(test_client_fake PRIVATE Threads::Threads)
 orient_lib_test(NAME test_client_orientd SOURCES test_client_orientd.c orientd.c)
+
+# The installed library, headers, liborient.pc, programs and Python package, used from a
+# temporary prefix by a program built with pkg-config alone.
+add_test(NAME lib_installed
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_installed.py)
+set_tests_properties(lib_installed PROPERTIES TIMEOUT 120
+  ENVIRONMENT "ORIENTD=$<TARGET_FILE:orientd>;ORIENT_BUILD_DIR=${PROJECT_BINARY_DIR};PYTHONDONTWRITEBYTECODE=1")
