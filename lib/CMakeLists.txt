@@ -53,6 +53,8 @@ foreach(t orient_shared orient_static)
 endforeach()
 # The shared library needs no undefined symbol from its users.
 target_link_options(orient_shared PRIVATE -Wl,--no-undefined)
+# ...nor of the sanitizer runtime, in the sanitizer build: link it as the objects were built.
+target_link_libraries(orient_shared PRIVATE orient_options)
 
 # ---- Installing ----------------------------------------------------------------------------
 # The libraries, the public headers (<orient/orient.h>, <orient/orient_uv.h>, and proto/quat.h
