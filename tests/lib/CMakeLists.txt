@@ -21,5 +21,11 @@ orient_lib_test(NAME test_client_orientd SOURCES test_client_orientd.c orientd.c
 # temporary prefix by a program built with pkg-config alone.
 add_test(NAME lib_installed
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_installed.py)
+# In the sanitizer build the installed library needs the sanitizer runtime: the program is
+# built with it too (ORIENT_CONSUMER_CFLAGS), as a user of that build would have to.
+set(ORIENT_CONSUMER_CFLAGS "")
+if(ORIENT_SANITIZE)
+  set(ORIENT_CONSUMER_CFLAGS "-fsanitize=address,undefined")
+endif()
 set_tests_properties(lib_installed PROPERTIES TIMEOUT 120
-  ENVIRONMENT "ORIENTD=$<TARGET_FILE:orientd>;ORIENT_BUILD_DIR=${PROJECT_BINARY_DIR};PYTHONDONTWRITEBYTECODE=1")
+  ENVIRONMENT "ORIENTD=$<TARGET_FILE:orientd>;ORIENT_BUILD_DIR=${PROJECT_BINARY_DIR};ORIENT_CONSUMER_CFLAGS=${ORIENT_CONSUMER_CFLAGS};PYTHONDONTWRITEBYTECODE=1")

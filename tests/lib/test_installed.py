@@ -18,6 +18,8 @@ import harness  # noqa: E402  (after the path is set)
 
 BUILD = os.environ["ORIENT_BUILD_DIR"]
 CC = os.environ.get("CC", "cc")
+# The sanitizer build's library needs its runtime in the program too.
+CFLAGS = os.environ.get("ORIENT_CONSUMER_CFLAGS", "").split()
 
 
 def run(cmd, **kw):
@@ -63,7 +65,7 @@ class Installed(unittest.TestCase):
         exe = os.path.join(self.tmp, "consumer")
         src = os.path.join(self.tmp, "consumer.c")   # copied out: no source-tree include path
         shutil.copy(os.path.join(HERE, "installed", "consumer.c"), src)
-        run([CC, "-Wall", "-Werror", src, "-o", exe] + flags + ["-lm"], env=self.env)
+        run([CC, "-Wall", "-Werror"] + CFLAGS + [src, "-o", exe] + flags + ["-lm"], env=self.env)
         with harness.Daemon("--tick-hz", "50") as d:
             out = run([exe, str(d.port)], env=self.env)
         self.assertRegex(out, r"^ok \d+\.\d+\.\d+\n$")
