@@ -844,7 +844,7 @@ int cli_connect(const struct cli_args *a, struct conn *c)
         sodium_memzero(&key, sizeof key);
         return CLI_ENOREPLY;
     }
-    report_trace(c, a->verbose);
+    report_trace(c, &a->verbose);
     if (keyed) {
         conn_set_key(c, key.name, key.secret);
         sodium_memzero(&key, sizeof key);

@@ -50,7 +50,7 @@ void report_open_failed(const struct conn *c, const char *host, uint16_t port, i
 static void print_trace(void *ctx, enum conn_trace what, enum msg_err err, const char *buf,
                         size_t len)
 {
-    int verbose = (int)(intptr_t)ctx;
+    int verbose = *(const int *)ctx;
     if (what == CONN_TRACE_MALFORMED) {
         fprintf(stderr, "orientctl: ignoring a malformed datagram (%s: %.*s)\n", msg_err_name(err),
                 (int)len, buf);
@@ -64,11 +64,11 @@ static void print_trace(void *ctx, enum conn_trace what, enum msg_err err, const
     }
 }
 
-void report_trace(struct conn *c, int verbose)
+void report_trace(struct conn *c, const int *verbose)
 {
-    if (verbose <= 0)
+    if (*verbose <= 0)
         return;
-    conn_set_trace(c, print_trace, (void *)(intptr_t)verbose);
-    if (verbose >= 2)
+    conn_set_trace(c, print_trace, (void *)verbose);
+    if (*verbose >= 2)
         fprintf(stderr, "orientctl: %s port %u is %s\n", c->host, (unsigned)c->port, c->peer_text);
 }

@@ -16,8 +16,9 @@ void report_error(const struct msg_reply *rep);
 /* Prints why conn_open(c, host, port) failed with rc (c->open_err names the step). */
 void report_open_failed(const struct conn *c, const char *host, uint16_t port, int rc);
 
-/* Makes c's trace print to stderr at this verbosity: -v the malformed datagrams dropped, -v -v
- * also every datagram and each challenge answered (and the resolved address, at once). */
-void report_trace(struct conn *c, int verbose);
+/* Makes c's trace print to stderr at the verbosity *verbose (borrowed for c's life: the parsed
+ * arguments'): -v the malformed datagrams dropped, -v -v also every datagram and each challenge
+ * answered (and the resolved address, at once). */
+void report_trace(struct conn *c, const int *verbose);
 
 #endif /* ORIENT_CLIENT_REPORT_H */

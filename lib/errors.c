@@ -6,10 +6,8 @@
 #include <uv.h>
 
 /* The public table must be the codec's, in its order. */
-#define ERRORS_X_COUNT(name, code) +1
-_Static_assert(0 ORIENT_DAEMON_ERRORS(ERRORS_X_COUNT) == MSG_ERR_COUNT - 1,
+_Static_assert((int)ORIENT_DPOS_END_ == (int)MSG_ERR_COUNT,
                "ORIENT_DAEMON_ERRORS and MSG_ERRORS differ");
-#undef ERRORS_X_COUNT
 #define ERRORS_X_SAME(name, code)                                                                  \
     _Static_assert((int)ORIENT_E##name == ORIENT_EDAEMON - (int)MSG_ERR_##name, #name);
 ORIENT_DAEMON_ERRORS(ERRORS_X_SAME)

@@ -38,13 +38,21 @@ static void take_entry(struct world *w, struct world_obj *o, bool full,
                (e->has_velocity ? ORIENT_POSE_VELOCITY : 0u);
 }
 
+static bool same(const double *a, const double *b, size_t n)
+{
+    for (size_t i = 0; i < n; i++) {
+        if (a[i] != b[i])
+            return false;
+    }
+    return true;
+}
+
 static bool same_pose(const struct world_obj *o, const orient_pose *before, const char *parent)
 {
     const orient_pose *p = &o->pose;
-    return memcmp(p->q, before->q, sizeof p->q) == 0 && memcmp(p->p, before->p, sizeof p->p) == 0 &&
-           memcmp(p->omega, before->omega, sizeof p->omega) == 0 &&
-           memcmp(p->vel, before->vel, sizeof p->vel) == 0 && p->flags == before->flags &&
-           strcmp(o->parent, parent) == 0;
+    return same(p->q, before->q, 4) && same(p->p, before->p, 3) &&
+           same(p->omega, before->omega, 3) && same(p->vel, before->vel, 3) &&
+           p->flags == before->flags && strcmp(o->parent, parent) == 0;
 }
 
 int world_apply(struct world *w, int64_t tick, bool full, const struct msg_frame_entry *e)

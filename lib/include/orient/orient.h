@@ -89,7 +89,7 @@ ORIENT_EXTERN const char *orient_version(void);
     X(EAI_NONAME, -3008, "unknown host")
 
 enum {
-#define ORIENT_X_ENUM(name, value, text) ORIENT_##name = value,
+#define ORIENT_X_ENUM(name, value, text) ORIENT_##name = (value),
     ORIENT_ERRNO_MAP(ORIENT_X_ENUM)
 #undef ORIENT_X_ENUM
 };
@@ -97,7 +97,7 @@ enum {
 /* X(NAME, wire code): the daemon's error codes (PROTOCOL.md "Error codes"), in the order of its
  * table, as ORIENT_E<NAME> = ORIENT_EDAEMON - position (from 1): ORIENT_EBAD_JSON is -5001. A
  * code this library does not know (a newer daemon's) comes back as ORIENT_EINTERNAL. */
-#define ORIENT_EDAEMON -5000
+#define ORIENT_EDAEMON (-5000)
 #define ORIENT_DAEMON_ERRORS(X)                                                                    \
     X(BAD_JSON, "bad_json")                                                                        \
     X(NOT_OBJECT, "not_object")                                                                    \
