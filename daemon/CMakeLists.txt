@@ -23,16 +23,18 @@ add_library(orientd_state STATIC
   config.c
   state.c
   handle.c
-  tick.c)
+  tick.c
+  snapshot.c)
 target_include_directories(orientd_state PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(orientd_state PUBLIC orient_proto PkgConfig::LIBUV PkgConfig::SODIUM
   ${MATH_LIBRARY} PRIVATE orient_options)
 
 # orientd_server: the I/O side: the loop, the UDP socket, signals, the ticker's timer and
-# sendmmsg batches.
+# sendmmsg batches, the state file's writes.
 add_library(orientd_server STATIC
   mmsg.c
   ticker.c
+  persist.c
   server.c)
 target_include_directories(orientd_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(orientd_server

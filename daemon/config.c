@@ -11,7 +11,9 @@
 #include <errno.h>
 #include <getopt.h>
 #include <math.h>
+#include <stdarg.h>
 #include <stddef.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -25,6 +27,8 @@ enum opt_kind {
     K_LEVEL,
     K_PATH,
     K_PERMS,
+    K_BOOL,   /* no value on the command line; true or false in the file */
+    K_CONFIG, /* --config FILE: read before the other flags */
     K_HELP,
     K_VERSION
 };
@@ -85,6 +89,12 @@ static const struct opt_spec specs[] = {
     {"keys", 0, K_PATH, OFF(keys), 0, 0, "FILE", "authenticate clients with these keys"},
     {"anonymous", 0, K_PERMS, OFF(anonymous), 0, 0, "PERMS",
      "with --keys: what a request without a key may do"},
+    {"state", 0, K_PATH, OFF(state), 0, 0, "FILE", "keep the objects in this file across restarts"},
+    {"snapshot-ms", 0, K_DOUBLE, OFF(snapshot_ms), 10, 3600e3, "MS",
+     "with --state: snapshot this often when something changed"},
+    {"state-reset", 0, K_BOOL, OFF(state_reset), 0, 0, NULL,
+     "with --state: move a bad file aside and start empty"},
+    {"config", 0, K_CONFIG, OFF(config_file), 0, 0, "FILE", "read settings from this file first"},
     {"help", 'h', K_HELP, 0, 0, 0, NULL, "print this help and exit"},
     {"version", 'V', K_VERSION, 0, 0, 0, NULL, "print the version and exit"},
 };
@@ -129,10 +139,12 @@ void config_defaults(struct config *cfg)
     cfg->payload_size = MSG_PAYLOAD_DEFAULT;
     cfg->rcvbuf = 4u << 20; /* 4 MiB: ~40,000 datagrams of 100 bytes of burst */
     cfg->log_level = LOG_INFO;
+    cfg->snapshot_ms = 1000;
 }
 
-/* The default of spec s, as text, taken from a defaults struct so it cannot drift. */
-static void format_default(const struct opt_spec *s, const struct config *d, char *buf, size_t cap)
+/* The value of spec s in d, as text (its default when d holds the defaults, so --help cannot
+ * drift from them). */
+static void format_value(const struct opt_spec *s, const struct config *d, char *buf, size_t cap)
 {
     const char *base = (const char *)d;
     switch (s->kind) {
@@ -160,7 +172,14 @@ static void format_default(const struct opt_spec *s, const struct config *d, cha
         break;
     case K_PATH:
     case K_PERMS:
-        snprintf(buf, cap, "%s", "none");
+    case K_CONFIG: {
+        const char *v = (const char *)d + s->offset;
+        snprintf(buf, cap, "%s", v[0] ? v : "none");
+        break;
+    }
+    case K_BOOL:
+        snprintf(buf, cap, "%s",
+                 *(const bool *)(const void *)((const char *)d + s->offset) ? "on" : "off");
         break;
     default:
         buf[0] = '\0';
@@ -184,7 +203,7 @@ void config_usage(FILE *out)
             snprintf(flag, sizeof flag, "    --%s%s%s", s->name, s->arg ? " " : "",
                      s->arg ? s->arg : "");
         }
-        format_default(s, &d, def, sizeof def);
+        format_value(s, &d, def, sizeof def);
         if (def[0]) {
             fprintf(out, "  %-30s %s (default %s)\n", flag, s->help, def);
         } else {
@@ -199,6 +218,14 @@ void config_usage(FILE *out)
             "1 runtime error, 2 usage error.\n");
 }
 
+bool config_flag_value(const struct config *cfg, size_t i, char *buf, size_t cap)
+{
+    if (!config_flag_has_default(i) || cap == 0)
+        return false;
+    format_value(&specs[i], cfg, buf, cap);
+    return true;
+}
+
 static bool parse_double(const char *s, double *out)
 {
     char *end;
@@ -211,8 +238,22 @@ static bool parse_double(const char *s, double *out)
     return true;
 }
 
-/* Parses and range-checks one value into cfg; false (with one line on err) if it is bad. */
-static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg, FILE *err)
+/* One line on err about a bad value: "orientd: [FILE:LINE: ]--flag value: why". */
+__attribute__((format(printf, 5, 6))) static void
+bad(FILE *err, const char *where, const struct opt_spec *s, const char *arg, const char *fmt, ...)
+{
+    va_list ap;
+    fprintf(err, "orientd: %s%s--%s %s: ", where ? where : "", where ? ": " : "", s->name, arg);
+    va_start(ap, fmt);
+    vfprintf(err, fmt, ap);
+    va_end(ap);
+    fputc('\n', err);
+}
+
+/* Parses and range-checks one value into cfg; false (with one line on err) if it is bad. where
+ * is "FILE:LINE" for a value from --config, NULL for one from the command line. */
+static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg, FILE *err,
+                  const char *where)
 {
     char *base = (char *)cfg;
     double v;
@@ -221,7 +262,7 @@ static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg,
         unsigned char tmp[16];
         if (strlen(arg) > CONFIG_BIND_MAX ||
             (inet_pton(AF_INET, arg, tmp) != 1 && inet_pton(AF_INET6, arg, tmp) != 1)) {
-            fprintf(err, "orientd: --bind %s: not a numeric IPv4 or IPv6 address\n", arg);
+            bad(err, where, s, arg, "not a numeric IPv4 or IPv6 address");
             return false;
         }
         memcpy(cfg->bind, arg, strlen(arg) + 1); /* fits: checked above */
@@ -229,13 +270,21 @@ static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg,
     }
     case K_MODE:
         if (!msg_mode_from_name(arg, strlen(arg), &cfg->mode)) {
-            fprintf(err, "orientd: --mode %s: expected snap, follow or interp\n", arg);
+            bad(err, where, s, arg, "expected snap, follow or interp");
             return false;
         }
         return true;
+    case K_BOOL:
+        if (strcmp(arg, "true") != 0 && strcmp(arg, "false") != 0) {
+            bad(err, where, s, arg, "expected true or false");
+            return false;
+        }
+        *(bool *)(void *)(base + s->offset) = arg[0] == 't';
+        return true;
     case K_PATH:
+    case K_CONFIG:
         if (strlen(arg) == 0 || strlen(arg) > CONFIG_PATH_MAX) {
-            fprintf(err, "orientd: --%s: a path of 1 to %d bytes\n", s->name, CONFIG_PATH_MAX);
+            bad(err, where, s, arg, "a path of 1 to " CONFIG_STR(CONFIG_PATH_MAX) " bytes");
             return false;
         }
         memcpy(base + s->offset, arg, strlen(arg) + 1); /* fits: checked above */
@@ -247,7 +296,7 @@ static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg,
         char *dst = base + s->offset;
         size_t have = strlen(dst);
         if (have + 1 + strlen(arg) > CONFIG_PERMS_MAX) {
-            fprintf(err, "orientd: --%s: too long\n", s->name);
+            bad(err, where, s, arg, "too long");
             return false;
         }
         if (have > 0) {
@@ -255,14 +304,14 @@ static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg,
         }
         memcpy(dst + have, arg, strlen(arg) + 1); /* fits: checked above */
         if (!keyfile_parse_perms(dst, &perms, why, sizeof why)) {
-            fprintf(err, "orientd: --%s %s: %s\n", s->name, arg, why);
+            bad(err, where, s, arg, "%s", why);
             return false;
         }
         return true;
     }
     case K_LEVEL:
         if (!log_level_parse(arg, &cfg->log_level)) {
-            fprintf(err, "orientd: --log-level %s: expected error, warn, info or debug\n", arg);
+            bad(err, where, s, arg, "expected error, warn, info or debug");
             return false;
         }
         return true;
@@ -272,16 +321,16 @@ static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg,
     bool integral = s->kind != K_DOUBLE;
     /* Ports and counts are decimal digits only: strtod would take "0x10" as 16 and "1e3". */
     if (integral && arg[strspn(arg, "0123456789")] != '\0') {
-        fprintf(err, "orientd: --%s %s: not a decimal integer\n", s->name, arg);
+        bad(err, where, s, arg, "not a decimal integer");
         return false;
     }
     if (!parse_double(arg, &v)) {
-        fprintf(err, "orientd: --%s %s: not a number\n", s->name, arg);
+        bad(err, where, s, arg, "not a number");
         return false;
     }
     if ((integral && v != floor(v)) || v < s->min || v > s->max) {
-        fprintf(err, "orientd: --%s %s: out of range (%s%g to %g)\n", s->name, arg,
-                integral ? "an integer, " : "", s->min, s->max);
+        bad(err, where, s, arg, "out of range (%s%g to %g)", integral ? "an integer, " : "", s->min,
+            s->max);
         return false;
     }
     switch (s->kind) {
@@ -301,10 +350,9 @@ static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg,
     return true;
 }
 
-enum config_result config_parse(struct config *cfg, int argc, char **argv, FILE *out, FILE *err)
+/* The long options of the table, and its short ones in getopt's form. */
+static void getopt_tables(struct option *longopts, char *shortopts)
 {
-    struct option longopts[N_SPECS + 1];
-    char shortopts[2 * N_SPECS + 2];
     size_t ns = 0;
     shortopts[ns++] = ':'; /* report a missing argument as ':' so the message can name it */
     for (size_t i = 0; i < N_SPECS; i++) {
@@ -320,8 +368,121 @@ enum config_result config_parse(struct config *cfg, int argc, char **argv, FILE 
     }
     shortopts[ns] = '\0';
     longopts[N_SPECS] = (struct option){NULL, 0, NULL, 0};
+}
 
+/* The flag getopt_long returned as c, or NULL. */
+static const struct opt_spec *spec_of(int c)
+{
+    if (c >= 256 && c < 256 + (int)N_SPECS) {
+        return &specs[c - 256];
+    }
+    for (size_t i = 0; i < N_SPECS; i++) {
+        if (specs[i].short_name == c) {
+            return &specs[i];
+        }
+    }
+    return NULL;
+}
+
+/* The flag named key in a --config file (not help, version or config itself), or NULL. */
+static const struct opt_spec *spec_named(const char *key)
+{
+    for (size_t i = 0; i < N_SPECS; i++) {
+        enum opt_kind k = specs[i].kind;
+        if (k != K_HELP && k != K_VERSION && k != K_CONFIG && strcmp(specs[i].name, key) == 0) {
+            return &specs[i];
+        }
+    }
+    return NULL;
+}
+
+static char *trim(char *s)
+{
+    while (*s == ' ' || *s == '\t') {
+        s++;
+    }
+    size_t n = strlen(s);
+    while (n > 0 && (s[n - 1] == ' ' || s[n - 1] == '\t' || s[n - 1] == '\n' || s[n - 1] == '\r')) {
+        s[--n] = '\0';
+    }
+    return s;
+}
+
+/* Reads the --config file at path into cfg; false after one line on err naming the file and the
+ * line. */
+static bool load_file(struct config *cfg, const char *path, FILE *err)
+{
+    FILE *f = fopen(path, "r");
+    if (f == NULL) {
+        fprintf(err, "orientd: --config %s: %s\n", path, strerror(errno));
+        return false;
+    }
+    char line[CONFIG_LINE_MAX + 2], where[CONFIG_PATH_MAX + 16];
+    bool ok = true;
+    for (unsigned n = 1; ok && fgets(line, sizeof line, f) != NULL; n++) {
+        snprintf(where, sizeof where, "%s:%u", path, n);
+        size_t len = strlen(line);
+        if (len > CONFIG_LINE_MAX && line[len - 1] != '\n') {
+            fprintf(err, "orientd: %s: longer than " CONFIG_STR(CONFIG_LINE_MAX) " bytes\n", where);
+            ok = false;
+            break;
+        }
+        char *p = trim(line);
+        if (*p == '\0' || *p == '#') {
+            continue;
+        }
+        char *eq = strchr(p, '=');
+        if (eq == NULL) {
+            fprintf(err, "orientd: %s: expected key = value\n", where);
+            ok = false;
+            break;
+        }
+        *eq = '\0';
+        char *key = trim(p), *value = trim(eq + 1);
+        const struct opt_spec *s = spec_named(key);
+        if (s == NULL) {
+            fprintf(err, "orientd: %s: unknown key \"%s\" (keys are the long flags)\n", where, key);
+            ok = false;
+        } else {
+            ok = apply(s, value, cfg, err, where);
+        }
+    }
+    if (ok && ferror(f)) {
+        fprintf(err, "orientd: --config %s: %s\n", path, strerror(errno));
+        ok = false;
+    }
+    fclose(f);
+    return ok;
+}
+
+/* The first pass over argv: only --config, whose file is read before the other flags so that
+ * they override it. Everything else waits for the second pass (and its errors). */
+static bool read_config_flag(struct config *cfg, int argc, char **argv, const struct option *lo,
+                             const char *so, FILE *err)
+{
+    opterr = 0;
+    optind = 1;
+    int c;
+    while ((c = getopt_long(argc, argv, so, lo, NULL)) != -1) {
+        const struct opt_spec *s = c == '?' || c == ':' ? NULL : spec_of(c);
+        if (s != NULL && s->kind == K_CONFIG) {
+            if (!apply(s, optarg, cfg, err, NULL) || !load_file(cfg, optarg, err)) {
+                return false;
+            }
+        }
+    }
+    return true;
+}
+
+enum config_result config_parse(struct config *cfg, int argc, char **argv, FILE *out, FILE *err)
+{
+    struct option longopts[N_SPECS + 1];
+    char shortopts[2 * N_SPECS + 2];
+    getopt_tables(longopts, shortopts);
     config_defaults(cfg);
+    if (!read_config_flag(cfg, argc, argv, longopts, shortopts, err)) {
+        return CONFIG_USAGE;
+    }
     opterr = 0;
     optind = 1;
     for (;;) {
@@ -335,16 +496,7 @@ enum config_result config_parse(struct config *cfg, int argc, char **argv, FILE 
                     c == ':' ? "needs a value" : "unknown option");
             return CONFIG_USAGE;
         }
-        const struct opt_spec *s = NULL;
-        if (c >= 256) {
-            s = &specs[c - 256];
-        } else {
-            for (size_t i = 0; i < N_SPECS; i++) {
-                if (specs[i].short_name == c) {
-                    s = &specs[i];
-                }
-            }
-        }
+        const struct opt_spec *s = spec_of(c);
         if (s == NULL) {
             return CONFIG_USAGE;
         }
@@ -356,7 +508,10 @@ enum config_result config_parse(struct config *cfg, int argc, char **argv, FILE 
             fprintf(out, "orientd %s\n", ORIENT_VERSION);
             return CONFIG_EXIT;
         }
-        if (!apply(s, optarg, cfg, err)) {
+        if (s->kind == K_CONFIG) {
+            continue; /* read in the first pass */
+        }
+        if (!apply(s, s->kind == K_BOOL ? "true" : optarg, cfg, err, NULL)) {
             return CONFIG_USAGE;
         }
     }

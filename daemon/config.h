@@ -1,7 +1,10 @@
-/* daemon/config.h: orientd's command-line configuration: every flag, its default and its range.
+/* daemon/config.h: orientd's configuration: every flag, its default and its range, from the
+ * command line and from a --config file.
  *
- * config_parse is the only reader of argv. Units are those of the flags (ms, s, Hz, bytes);
- * the server converts them where it needs to. Each flag's default is printed by --help. */
+ * config_parse is the only reader of argv and of the file. The file has the same settings as the
+ * flags, one `key = value` a line with the flag's long name as key (`#` starts a comment line),
+ * and the command line overrides it. Units are those of the flags (ms, s, Hz, bytes); the server
+ * converts them where it needs to. Each flag's default is printed by --help. */
 #ifndef ORIENTD_CONFIG_H
 #define ORIENTD_CONFIG_H
 
@@ -15,8 +18,13 @@
 /* --bind takes a numeric IPv4 or IPv6 address (no name lookup at startup: a daemon binding to a
  * name that resolves differently on each start is a surprise); 45 is INET6_ADDRSTRLEN - 1. */
 #define CONFIG_BIND_MAX 45
-/* Paths given to flags (--keys): longer ones are refused at startup. */
+/* Paths given to flags (--keys, --state, --config): longer ones are refused at startup. */
 #define CONFIG_PATH_MAX 1024
+/* A lines of a --config file is at most this long. */
+#define CONFIG_LINE_MAX 4096
+/* A limit as a string literal, for messages. */
+#define CONFIG_STR(x)  CONFIG_STR_(x)
+#define CONFIG_STR_(x) #x
 /* --anonymous: its permissions, space-separated as given (16 of 128-byte globs at most). */
 #define CONFIG_PERMS_MAX 2400
 
@@ -44,7 +52,11 @@ struct config {
     uint32_t rcvbuf;                /* --rcvbuf: SO_RCVBUF asked for, 0 = the system's */
     enum log_level log_level;       /* --log-level, default info */
     char keys[CONFIG_PATH_MAX + 1]; /* --keys: the key file; "" = no authentication */
-    char anonymous[CONFIG_PERMS_MAX + 1]; /* --anonymous: what a request without a key may do */
+    char anonymous[CONFIG_PERMS_MAX + 1];  /* --anonymous: what a request without a key may do */
+    char state[CONFIG_PATH_MAX + 1];       /* --state: the state file; "" = nothing kept */
+    double snapshot_ms;                    /* --snapshot-ms, default 1000 */
+    bool state_reset;                      /* --state-reset: a bad state file is moved aside */
+    char config_file[CONFIG_PATH_MAX + 1]; /* --config: the file read before the flags */
 };
 
 /* What main should do after config_parse. */
@@ -57,9 +69,10 @@ enum config_result {
 /* Fills cfg with every default. */
 void config_defaults(struct config *cfg);
 
-/* Parses argv into cfg (starting from the defaults). --help and --version print to out; a bad
- * flag or an out-of-range value prints one line naming it to err. Uses getopt_long, so it
- * resets optind first and may be called more than once (tests). */
+/* Parses argv into cfg (starting from the defaults, then the --config file if one is named,
+ * then the flags). --help and --version print to out; a bad flag or an out-of-range value prints
+ * one line naming it (and the file and line, for the file) to err. Uses getopt_long, so it resets
+ * optind first and may be called more than once (tests; SIGHUP rereads the file this way). */
 enum config_result config_parse(struct config *cfg, int argc, char **argv, FILE *out, FILE *err);
 
 /* Prints the usage text with every flag's default. */
@@ -71,5 +84,9 @@ void config_usage(FILE *out);
 size_t config_flag_count(void);
 const char *config_flag_name(size_t i);
 bool config_flag_has_default(size_t i);
+/* Flag i's value in cfg as text, as --help prints defaults ("100", "follow", "none" for an
+ * empty path, "on"/"off"), into buf (cap bytes, cut to fit). False for help and version. For
+ * the stats reply's settings and for SIGHUP's comparison of the old and the new. */
+bool config_flag_value(const struct config *cfg, size_t i, char *buf, size_t cap);
 
 #endif /* ORIENTD_CONFIG_H */

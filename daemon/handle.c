@@ -574,6 +574,7 @@ static void handle_stats(struct handle_ctx *c)
         .n_keys = nk,
         .keys_total = st->keys.n,
         .auth = st->keys.enabled,
+        .state = st->cfg.state[0] != 0,
     };
     answer(c, stats_encode(&st->stats, &g, c->out->buf, c->out->cap, &c->req.id));
 }

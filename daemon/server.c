@@ -202,6 +202,10 @@ int server_init(struct server *s, const struct config *cfg, FILE *log_out)
     if (state_init(&s->st, cfg, log_out, uv_hrtime()) != 0) {
         return -1;
     }
+    if (cfg->state[0] != '\0' &&
+        persist_load(&s->st, cfg->state, cfg->state_reset, state_clock(&s->st, uv_hrtime())) != 0) {
+        return -1; /* persist_load said why, naming the file */
+    }
     s->rbuf = malloc((size_t)SERVER_RECV_CHUNKS * SERVER_RECV_CHUNK);
     s->reply = malloc(MSG_DATAGRAM_MAX);
     if (s->rbuf == NULL || s->reply == NULL) {
@@ -224,6 +228,13 @@ int server_init(struct server *s, const struct config *cfg, FILE *log_out)
     if (ticker_init(&s->ticker, &s->loop, &s->st, s->fd, on_ticker_failed, s) != 0) {
         return -1;
     }
+    if (cfg->state[0] != '\0') {
+        s->persist_ready = true;
+        if (persist_init(&s->persist, &s->loop, &s->st, cfg->state, cfg->snapshot_ms / 1000.0) !=
+            0) {
+            return -1;
+        }
+    }
     for (size_t i = 0; i < SERVER_SIGNALS; i++) {
         uv_signal_init(&s->loop, &s->signals[i]);
         s->signals[i].data = s;
@@ -243,6 +254,9 @@ int server_run(struct server *s)
     if (rc == 0) {
         rc = ticker_start(&s->ticker);
     }
+    if (rc == 0 && s->persist_ready) {
+        rc = persist_start(&s->persist);
+    }
     if (rc != 0) {
         log_write(&s->st.log, LOG_ERROR, "start: %s", uv_strerror(rc));
         server_stop(s);
@@ -257,6 +271,9 @@ int server_run(struct server *s)
               s->host, (unsigned)s->port, cfg->tick_hz, msg_mode_name(cfg->mode),
               (unsigned long)cfg->payload_size, (unsigned long)cfg->max_request);
     uv_run(&s->loop, UV_RUN_DEFAULT);
+    if (s->persist_ready) {
+        (void)persist_final(&s->persist); /* logged either way; the exit stays clean */
+    }
     const struct stats *st = &s->st.stats;
     log_write(&s->st.log, LOG_INFO, "stopped after %llu ticks, %llu datagrams in, %llu out",
               (unsigned long long)st->ticks, (unsigned long long)st->datagrams_in,
@@ -282,6 +299,9 @@ void server_stop(struct server *s)
     if (s->ticker_ready) {
         ticker_stop(&s->ticker);
     }
+    if (s->persist_ready) {
+        persist_stop(&s->persist);
+    }
     for (size_t i = 0; i < SERVER_SIGNALS; i++) {
         close_handle((uv_handle_t *)&s->signals[i]);
     }
@@ -301,6 +321,10 @@ void server_close(struct server *s)
     if (s->ticker_ready) {
         ticker_close(&s->ticker); /* its poll handle closed in the uv_run above */
         s->ticker_ready = false;
+    }
+    if (s->persist_ready) {
+        persist_close(&s->persist);
+        s->persist_ready = false;
     }
     if (s->state_ready) {
         state_close(&s->st);

@@ -20,6 +20,7 @@
 
 #include "config.h"
 #include "handle.h"
+#include "persist.h"
 #include "state.h"
 #include "ticker.h"
 
@@ -40,7 +41,8 @@ struct server {
 
     struct state st;
     struct ticker ticker;
-    bool state_ready, ticker_ready;
+    struct persist persist; /* --state: ready only with it */
+    bool state_ready, ticker_ready, persist_ready;
 
     /* The bound address, for the listening line and logs: "127.0.0.1" or "[::1]". */
     char host[64];

@@ -103,7 +103,7 @@ uint64_t stats_hist_quantile(const struct stats_hist *h, double p)
 size_t stats_encode(const struct stats *st, const struct stats_gauges *g, char *buf, size_t cap,
                     const struct msg_id *id)
 {
-    struct msg_stat s[64 + MSG_OP_COUNT + MSG_ERR_COUNT + 5 * STATS_KEYS_MAX];
+    struct msg_stat s[96 + MSG_OP_COUNT + MSG_ERR_COUNT + 5 * STATS_KEYS_MAX];
     size_t n = 0;
     s[n++] = F64("uptime", g->uptime_s);
     s[n++] = U64("datagrams_in", st->datagrams_in);
@@ -159,6 +159,16 @@ size_t stats_encode(const struct stats *st, const struct stats_gauges *g, char *
     s[n++] = U64("ticks", recent->count);
     s[n++] = END();
     s[n++] = U64("rcvbuf", g->rcvbuf);
+    if (g->state) {
+        s[n++] = BEGIN("state");
+        s[n++] = U64("snapshots", st->snapshots);
+        s[n++] = U64("errors", st->snapshot_errors);
+        s[n++] = U64("bytes", st->snapshot_bytes);
+        s[n++] = F64("build_ms", st->snapshot_build_ms);
+        s[n++] = F64("write_ms", st->snapshot_write_ms);
+        s[n++] = U64("loaded", st->state_loaded);
+        s[n++] = END();
+    }
     if (g->auth) {
         s[n++] = U64("keys_total", g->keys_total);
         s[n++] = BEGIN("keys");

@@ -57,10 +57,14 @@ struct stats {
     uint64_t challenges;              /* challenges sent */
     uint64_t suppressed;              /* replies not sent: even a challenge exceeded 3x */
     uint64_t frames,
-        frame_datagrams;       /* frames encoded (one per group per frame tick), parts sent */
-    uint64_t ticks, overruns;  /* overruns: ticks that started more than half a period late or
-                                  ran longer than a period (ticker.h); the schedule restarts */
-    uint64_t sub_expired;      /* subscriptions that timed out */
+        frame_datagrams;      /* frames encoded (one per group per frame tick), parts sent */
+    uint64_t ticks, overruns; /* overruns: ticks that started more than half a period late or
+                                 ran longer than a period (ticker.h); the schedule restarts */
+    uint64_t sub_expired;     /* subscriptions that timed out */
+    /* --state (persist.h): snapshots written, failures, the last one's size and durations, and
+     * the objects loaded at start */
+    uint64_t snapshots, snapshot_errors, snapshot_bytes, state_loaded;
+    double snapshot_build_ms, snapshot_write_ms;
     struct stats_hist tick_us; /* tick durations, microseconds, since start */
     struct stats_window tick_us_recent;
 };
@@ -82,6 +86,7 @@ struct stats_gauges {
     double uptime_s;
     uint32_t rcvbuf; /* the SO_RCVBUF the kernel gave us, bytes */
     bool auth;       /* --keys is on: the keys are listed */
+    bool state;      /* --state is on: its counters are listed */
     const struct stats_key *keys;
     size_t n_keys, keys_total;
 };

@@ -8,7 +8,8 @@ set(ORIENT_IT_TESTS
   protection
   lifecycle
   auth
-  poses)
+  poses
+  state)
 foreach(t ${ORIENT_IT_TESTS})
   add_test(NAME it_${t}
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_${t}.py)

@@ -40,3 +40,4 @@ target_compile_definitions(test_tree PRIVATE
   TREE_REFERENCE="${PROJECT_SOURCE_DIR}/tests/data/tree_reference.txt")
 orient_unit_test(NAME test_velocity SOURCES test_velocity.c LIBS orientd_state)
 orient_unit_test(NAME test_batch SOURCES test_batch.c LIBS orientd_state)
+orient_unit_test(NAME test_snapshot SOURCES test_snapshot.c LIBS orientd_state)

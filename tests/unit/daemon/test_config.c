@@ -6,7 +6,9 @@
 #include <stdint.h>
 #include <cmocka.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "config.h"
 
@@ -87,6 +89,10 @@ static void every_flag_sets_its_field(void **state)
         {"--keys", "/etc/orientd/keys"},
         {"--anonymous", "read:public/*"},
         {"--anonymous", "read:demo/*,admin"},
+        {"--state", "/var/lib/orientd/state"},
+        {"--snapshot-ms", "250"},
+        {"--state-reset", NULL},   /* a flag without a value */
+        {"--config", "/dev/null"}, /* an empty file: nothing in it */
     };
     enum { N = sizeof args / sizeof args[0] };
     /* This test names every flag of the one table that has a value (a new flag fails it until
@@ -99,13 +105,15 @@ static void every_flag_sets_its_field(void **state)
             fail_msg("--%s is not exercised here", config_flag_name(i));
     }
     char *argv[2 * N + 2] = {(char *)"orientd"};
+    int argc = 1;
     for (size_t j = 0; j < N; j++) {
-        argv[2 * j + 1] = (char *)args[j][0];
-        argv[2 * j + 2] = (char *)args[j][1];
+        argv[argc++] = (char *)args[j][0];
+        if (args[j][1] != NULL)
+            argv[argc++] = (char *)args[j][1];
     }
     struct config c;
     FILE *out = tmpfile(), *err = tmpfile();
-    assert_int_equal(config_parse(&c, 2 * N + 1, argv, out, err), CONFIG_RUN);
+    assert_int_equal(config_parse(&c, argc, argv, out, err), CONFIG_RUN);
     fclose(out);
     fclose(err);
     assert_string_equal(c.bind, "::1");
@@ -126,6 +134,9 @@ static void every_flag_sets_its_field(void **state)
     assert_int_equal(c.log_level, LOG_DEBUG);
     assert_string_equal(c.keys, "/etc/orientd/keys");
     assert_string_equal(c.anonymous, "read:public/* read:demo/*,admin"); /* repeats add up */
+    assert_string_equal(c.state, "/var/lib/orientd/state");
+    assert_true(c.snapshot_ms == 250 && c.state_reset);
+    assert_string_equal(c.config_file, "/dev/null");
 }
 
 static void ranges_accept_their_limits_and_refuse_one_past(void **state)
@@ -225,9 +236,99 @@ static void help_names_every_flag_with_a_default(void **state)
     assert_null(config_flag_name(config_flag_count()));
 }
 
+/* Writes text to a fresh temporary file; its path in path (PATH_MAX bytes). */
+static void config_file(char *path, const char *text)
+{
+    strcpy(path, "/tmp/orient-config-XXXXXX");
+    int fd = mkstemp(path);
+    assert_true(fd >= 0);
+    FILE *f = fdopen(fd, "w");
+    assert_non_null(f);
+    assert_true(fputs(text, f) >= 0);
+    assert_int_equal(fclose(f), 0);
+}
+
+/* parse() with err's text kept, for the message checks. */
+static enum config_result parse_msg(struct config *cfg, char *msg, size_t cap, const char *a,
+                                    const char *b, const char *c)
+{
+    char *argv[] = {(char *)"orientd", (char *)a, (char *)b, (char *)c, NULL};
+    int argc = c ? 4 : b ? 3 : 2;
+    FILE *out = tmpfile(), *err = tmpfile();
+    enum config_result r = config_parse(cfg, argc, argv, out, err);
+    rewind(err);
+    size_t n = fread(msg, 1, cap - 1, err);
+    msg[n] = '\0';
+    fclose(out);
+    fclose(err);
+    return r;
+}
+
+static void a_config_file_sets_what_the_flags_set_and_the_flags_override_it(void **state)
+{
+    (void)state;
+    char path[64];
+    config_file(path, "# orientd.conf\n"
+                      "\n"
+                      "tick-hz = 120\n"
+                      "  mode=interp  \n"
+                      "smoothing-ms = 40\n"
+                      "anonymous = read:public/*\n"
+                      "anonymous = admin\n"
+                      "state = /var/lib/orientd/state\n"
+                      "state-reset = true\n"
+                      "port = 5000\n");
+    struct config c;
+    assert_int_equal(parse(&c, NULL, "--config", path, "--port", "6000", NULL), CONFIG_RUN);
+    assert_int_equal(c.tick_hz, 120);
+    assert_int_equal(c.mode, MSG_MODE_INTERP);
+    assert_true(c.smoothing_ms == 40);
+    assert_string_equal(c.anonymous, "read:public/* admin");
+    assert_string_equal(c.state, "/var/lib/orientd/state");
+    assert_true(c.state_reset);
+    assert_int_equal(c.port, 6000); /* the flag wins, before or after --config */
+    assert_int_equal(parse(&c, NULL, "--port", "6001", "--config", path, NULL), CONFIG_RUN);
+    assert_int_equal(c.port, 6001);
+    unlink(path);
+}
+
+static void a_bad_config_file_is_one_line_naming_the_file_and_the_line(void **state)
+{
+    (void)state;
+    static const struct {
+        const char *text, *says;
+    } cases[] = {
+        {"tick-hz = 60\nwarp = 9\n", ":2: unknown key \"warp\""},
+        {"tick-hz = 60\n\ntick-hz = 5000\n", ":3: --tick-hz 5000: out of range"},
+        {"mode = fast\n", ":1: --mode fast: expected snap, follow or interp"},
+        {"state-reset = yes\n", ":1: --state-reset yes: expected true or false"},
+        {"just words\n", ":1: expected key = value"},
+        {"help = 1\n", ":1: unknown key \"help\""},
+        {"config = /etc/other\n", ":1: unknown key \"config\""},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        char path[64], msg[512];
+        config_file(path, cases[i].text);
+        struct config c;
+        assert_int_equal(parse_msg(&c, msg, sizeof msg, "--config", path, NULL), CONFIG_USAGE);
+        if (strstr(msg, path) == NULL || strstr(msg, cases[i].says) == NULL)
+            fail_msg("%s: got \"%s\", want %s", cases[i].text, msg, cases[i].says);
+        assert_non_null(strchr(msg, '\n'));
+        assert_null(strchr(strchr(msg, '\n') + 1, '\n')); /* one line */
+        unlink(path);
+    }
+    char msg[512];
+    struct config c;
+    assert_int_equal(parse_msg(&c, msg, sizeof msg, "--config", "/nonexistent/orientd.conf", NULL),
+                     CONFIG_USAGE);
+    assert_non_null(strstr(msg, "/nonexistent/orientd.conf: No such file"));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(a_config_file_sets_what_the_flags_set_and_the_flags_override_it),
+        cmocka_unit_test(a_bad_config_file_is_one_line_naming_the_file_and_the_line),
         cmocka_unit_test(defaults_are_those_of_the_readme),
         cmocka_unit_test(every_flag_sets_its_field),
         cmocka_unit_test(ranges_accept_their_limits_and_refuse_one_past),
