@@ -5,6 +5,7 @@
 #include "config.h"
 
 #include "keyfile.h"
+#include "numfmt.h"
 
 #include <arpa/inet.h>
 #include <sys/socket.h>
@@ -161,9 +162,12 @@ static void format_value(const struct opt_spec *s, const struct config *d, char 
         snprintf(buf, cap, "%lu",
                  (unsigned long)*(const uint32_t *)(const void *)(base + s->offset));
         break;
-    case K_DOUBLE:
-        snprintf(buf, cap, "%g", *(const double *)(const void *)(base + s->offset));
+    case K_DOUBLE: {
+        char t[NUMFMT_MAX + 1];
+        t[numfmt_double(t, *(const double *)(const void *)(base + s->offset))] = '\0';
+        snprintf(buf, cap, "%s", t);
         break;
+    }
     case K_MODE:
         snprintf(buf, cap, "%s", msg_mode_name(d->mode));
         break;
@@ -214,8 +218,8 @@ void config_usage(FILE *out)
             "\nWithout --keys anyone who can send it a datagram may change and read everything:\n"
             "serve only a trusted network then. PERMS are read:GLOB, write:GLOB or admin,\n"
             "separated by spaces or commas (the flag may be repeated).\n"
-            "SIGINT or SIGTERM stops it cleanly; SIGHUP rereads --keys. Exit status: 0 ok,\n"
-            "1 runtime error, 2 usage error.\n");
+            "SIGINT or SIGTERM stops it cleanly; SIGHUP reloads --config, the flags and --keys.\n"
+            "Exit status: 0 ok, 1 runtime error, 2 usage error.\n");
 }
 
 bool config_flag_value(const struct config *cfg, size_t i, char *buf, size_t cap)
@@ -223,6 +227,43 @@ bool config_flag_value(const struct config *cfg, size_t i, char *buf, size_t cap
     if (!config_flag_has_default(i) || cap == 0)
         return false;
     format_value(&specs[i], cfg, buf, cap);
+    return true;
+}
+
+bool config_flag_get(const struct config *cfg, size_t i, struct config_value *out)
+{
+    if (!config_flag_has_default(i))
+        return false;
+    const struct opt_spec *s = &specs[i];
+    const char *field = (const char *)cfg + s->offset;
+    struct config_value v = {.type = CONFIG_NUMBER};
+    switch (s->kind) {
+    case K_PORT:
+        v.number = cfg->port;
+        break;
+    case K_UINT:
+        v.number = *(const unsigned *)(const void *)field;
+        break;
+    case K_U32:
+        v.number = *(const uint32_t *)(const void *)field;
+        break;
+    case K_DOUBLE:
+        v.number = *(const double *)(const void *)field;
+        break;
+    case K_BOOL:
+        v = (struct config_value){.type = CONFIG_SWITCH, .on = *(const bool *)(const void *)field};
+        break;
+    case K_MODE:
+        v = (struct config_value){.type = CONFIG_TEXT, .text = msg_mode_name(cfg->mode)};
+        break;
+    case K_LEVEL:
+        v = (struct config_value){.type = CONFIG_TEXT, .text = log_level_name(cfg->log_level)};
+        break;
+    default: /* bind, paths, perms */
+        v = (struct config_value){.type = CONFIG_TEXT, .text = field[0] ? field : NULL};
+        break;
+    }
+    *out = v;
     return true;
 }
 

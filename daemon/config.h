@@ -84,9 +84,21 @@ void config_usage(FILE *out);
 size_t config_flag_count(void);
 const char *config_flag_name(size_t i);
 bool config_flag_has_default(size_t i);
-/* Flag i's value in cfg as text, as --help prints defaults ("100", "follow", "none" for an
- * empty path, "on"/"off"), into buf (cap bytes, cut to fit). False for help and version. For
- * the stats reply's settings and for SIGHUP's comparison of the old and the new. */
+/* Flag i's value in cfg as text, as --help prints defaults ("100", "0.25" read back exactly,
+ * "follow", "none" for an empty path, "on"/"off"), into buf (cap bytes, cut to fit). False for
+ * help and version. For SIGHUP's comparison of the old and the new. */
 bool config_flag_value(const struct config *cfg, size_t i, char *buf, size_t cap);
+
+/* Flag i's value in cfg, typed, for the stats reply's settings. text is borrowed from cfg (or a
+ * static name such as "follow") and NULL for an empty path. */
+enum config_type { CONFIG_NUMBER, CONFIG_TEXT, CONFIG_SWITCH };
+struct config_value {
+    enum config_type type;
+    double number;    /* CONFIG_NUMBER: exact (every integer flag fits a double) */
+    const char *text; /* CONFIG_TEXT */
+    bool on;          /* CONFIG_SWITCH */
+};
+/* False (out untouched) for help and version, and past the end. */
+bool config_flag_get(const struct config *cfg, size_t i, struct config_value *out);
 
 #endif /* ORIENTD_CONFIG_H */

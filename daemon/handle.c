@@ -575,6 +575,8 @@ static void handle_stats(struct handle_ctx *c)
         .keys_total = st->keys.n,
         .auth = st->keys.enabled,
         .state = st->cfg.state[0] != 0,
+        .version = ORIENT_VERSION,
+        .cfg = &st->cfg,
     };
     answer(c, stats_encode(&st->stats, &g, c->out->buf, c->out->cap, &c->req.id));
 }

@@ -237,6 +237,23 @@ void keyring_close(struct keyring *t)
     t->enabled = false;
 }
 
+int keyring_set_anonymous(struct keyring *t, const char *text, struct log *log)
+{
+    struct keyfile_perms perms = {0};
+    char err[KEYFILE_ERR_MAX];
+    if (text != NULL && !keyfile_parse_perms(text, &perms, err, sizeof err)) {
+        log_write(log, LOG_ERROR, "--anonymous: %s; the previous permissions stay", err);
+        return UV_EINVAL;
+    }
+    struct keyring_role fresh;
+    int rc = role_compile(&fresh, &perms);
+    if (rc != 0)
+        return rc;
+    role_free(&t->anonymous);
+    t->anonymous = fresh;
+    return 0;
+}
+
 const struct keyring_role *keyring_anonymous(const struct keyring *t)
 {
     return t->enabled ? &t->anonymous : &t->everyone;

@@ -73,6 +73,11 @@ int keyring_init(struct keyring *t, const char *path, const char *anonymous, str
  * on failure the old keys stay and why is logged. 0 or a negative error. */
 int keyring_reload(struct keyring *t, const char *path, struct log *log);
 
+/* Replaces the anonymous role with the permissions of text (as for --anonymous; "" for none),
+ * SIGHUP's. 0; UV_EINVAL (logged, the old role stays) for bad text; UV_ENOMEM. A subscription
+ * keeps the permission it was made with until its next renewal. */
+int keyring_set_anonymous(struct keyring *t, const char *text, struct log *log);
+
 /* Frees the keys, wiping their secrets. Accepts a table whose init failed. */
 void keyring_close(struct keyring *t);
 

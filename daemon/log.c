@@ -12,6 +12,11 @@ void log_init(struct log *lg, enum log_level level, FILE *out)
     lg->out = out;
 }
 
+void log_set_level(struct log *lg, enum log_level level)
+{
+    lg->level = level;
+}
+
 const char *log_level_name(enum log_level level)
 {
     if ((unsigned)level > LOG_DEBUG) {

@@ -20,6 +20,9 @@ struct log {
 /* A logger writing lines of level <= level to out. */
 void log_init(struct log *lg, enum log_level level, FILE *out);
 
+/* Changes the level (SIGHUP's --log-level). */
+void log_set_level(struct log *lg, enum log_level level);
+
 /* "error", "warn", "info", "debug". */
 const char *log_level_name(enum log_level level);
 /* Parses a level name; false (and *out untouched) if it is none of the four. */

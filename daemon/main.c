@@ -81,6 +81,7 @@ int main(int argc, char **argv)
 #endif
     static struct server srv; /* large (buffers are pointers, but the tables are inline) */
     int rc = server_init(&srv, &cfg, stderr);
+    server_set_command_line(&srv, argc, argv);
     if (rc == 0) {
         rc = server_run(&srv);
     }

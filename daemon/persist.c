@@ -284,6 +284,13 @@ int persist_start(struct persist *p)
     return uv_timer_start(&p->timer, on_timer, ms ? ms : 1, ms ? ms : 1);
 }
 
+void persist_set_interval(struct persist *p, double interval_s)
+{
+    p->interval_s = interval_s;
+    if (p->ready && !p->stopping && uv_is_active((uv_handle_t *)&p->timer))
+        (void)persist_start(p);
+}
+
 void persist_stop(struct persist *p)
 {
     if (!p->ready || p->stopping)

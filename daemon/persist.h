@@ -78,6 +78,9 @@ int persist_init(struct persist *p, uv_loop_t *loop, struct state *st, const cha
 /* Starts the interval timer. 0 or a libuv error. */
 int persist_start(struct persist *p);
 
+/* Changes the interval (SIGHUP's --snapshot-ms): the timer restarts with it. */
+void persist_set_interval(struct persist *p, double interval_s);
+
 /* Stops the timer and building (a file request in flight completes as the loop drains; its
  * snapshot is then lost if the stop comes before the rename). Closes p's handles. */
 void persist_stop(struct persist *p);

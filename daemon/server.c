@@ -76,6 +76,41 @@ static const struct {
     {SIGPWR, "SIGPWR", SIG_LOG_ONLY},     {SIGXFSZ, "SIGXFSZ", SIG_LOG_ONLY},
 };
 
+void server_set_command_line(struct server *s, int argc, char **argv)
+{
+    s->argc = argc;
+    s->argv = argv;
+}
+
+/* SIGHUP: the configuration again (the file, then the flags), or only the keys without a
+ * command line. What the parser says about a bad file goes to the log, and nothing changes. */
+static void reload(struct server *s)
+{
+    if (s->argv == NULL) {
+        (void)state_reload(&s->st);
+        return;
+    }
+    char *msg = NULL;
+    size_t len = 0;
+    FILE *err = open_memstream(&msg, &len);
+    struct config fresh;
+    enum config_result r =
+        err != NULL ? config_parse(&fresh, s->argc, s->argv, err, err) : CONFIG_USAGE;
+    if (err != NULL)
+        fclose(err);
+    if (r != CONFIG_RUN) {
+        log_write(&s->st.log, LOG_ERROR, "reload: not reloaded, the settings stay: %.*s",
+                  (int)(len > 0 && msg[len - 1] == '\n' ? len - 1 : len), msg ? msg : "");
+    } else {
+        double was = s->st.cfg.snapshot_ms;
+        unsigned n = state_apply_config(&s->st, &fresh);
+        if (s->persist_ready && s->st.cfg.snapshot_ms != was)
+            persist_set_interval(&s->persist, s->st.cfg.snapshot_ms / 1000.0);
+        log_write(&s->st.log, LOG_INFO, "reload: %u setting(s) changed", n);
+    }
+    free(msg);
+}
+
 static void on_signal(uv_signal_t *sig, int signum)
 {
     struct server *s = sig->data;
@@ -88,7 +123,7 @@ static void on_signal(uv_signal_t *sig, int signum)
         break;
     case SIG_RELOAD:
         log_write(&s->st.log, LOG_INFO, "%s: reloading", name);
-        (void)state_reload(&s->st); /* it logs the outcome; a bad file leaves the old keys */
+        reload(s); /* it logs the outcome; a bad file leaves the old settings and keys */
         break;
     case SIG_LOG_ONLY:
         log_write(&s->st.log, LOG_WARN, "%s: ignored", name);

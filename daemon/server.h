@@ -44,6 +44,11 @@ struct server {
     struct persist persist; /* --state: ready only with it */
     bool state_ready, ticker_ready, persist_ready;
 
+    /* The command line, for SIGHUP to read --config again with the flags over it (NULL: only
+     * the key file is read again). Borrowed from main. */
+    int argc;
+    char **argv;
+
     /* The bound address, for the listening line and logs: "127.0.0.1" or "[::1]". */
     char host[64];
     uint16_t port;
@@ -59,6 +64,11 @@ struct server {
  * with SO_RCVBUF raised (the size obtained is logged), the ticker and the signal handles. Logs
  * to log_out (borrowed; stderr in the daemon). 0, or -1 after logging why (call server_close). */
 int server_init(struct server *s, const struct config *cfg, FILE *log_out);
+
+/* Keeps argc/argv (borrowed, for the life of s) so that SIGHUP parses them again: the --config
+ * file read afresh and the flags over it, applied as state_apply_config says. Without this call
+ * SIGHUP only reads the key file again. */
+void server_set_command_line(struct server *s, int argc, char **argv);
 
 /* Prints `orientd listening on udp://HOST:PORT` to stdout (flushed), starts receiving and
  * ticking, and runs the loop until SIGINT, SIGTERM or server_stop. 0 on a clean stop, -1 if the

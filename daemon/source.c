@@ -15,6 +15,14 @@ static bool addr_equal(const struct htab_node *n, const void *key)
     return netaddr_key_equal(&htab_data(n, struct source, node)->addr, key);
 }
 
+void source_table_set_rate(struct source_table *t, double rate)
+{
+    if (!isfinite(rate))
+        return;
+    t->rate = rate > 0 ? rate : 0;
+    t->burst = rate > 1 ? rate : 1;
+}
+
 int source_table_init(struct source_table *t, uint32_t max_sources, double rate)
 {
     memset(t, 0, sizeof *t);

@@ -63,6 +63,10 @@ struct source_table {
  * (nothing to close then). */
 int source_table_init(struct source_table *t, uint32_t max_sources, double rate);
 
+/* Changes the table's rate (SIGHUP): every bucket refills at the new rate from now on, up to the
+ * new burst. A non-finite rate changes nothing. */
+void source_table_set_rate(struct source_table *t, double rate);
+
 /* Frees every source. Accepts NULL and a table already closed. */
 void source_table_close(struct source_table *t);
 

@@ -95,6 +95,91 @@ int state_reload(struct state *st)
     return keyring_reload(&st->keys, st->cfg.keys, &st->log);
 }
 
+/* The settings SIGHUP may change while orientd runs (state_apply_config). */
+static const char *const live_settings[] = {
+    "mode",
+    "smoothing-ms",
+    "max-dps",
+    "settle-rad",
+    "max-mps",
+    "settle-m",
+    "interp-delay-ms",
+    "max-extrapolate-ms",
+    "object-ttl",
+    "sub-timeout",
+    "keyframe-ms",
+    "rate-limit",
+    "log-level",
+    "anonymous",
+    "keys",
+    "snapshot-ms",
+    "config",
+};
+
+static bool is_live(const char *name)
+{
+    for (size_t i = 0; i < sizeof live_settings / sizeof live_settings[0]; i++) {
+        if (strcmp(live_settings[i], name) == 0)
+            return true;
+    }
+    return false;
+}
+
+/* Copies the live settings of fresh into st->cfg, keeping the rest. */
+static void copy_live(struct config *cfg, const struct config *fresh)
+{
+    cfg->mode = fresh->mode;
+    cfg->smoothing_ms = fresh->smoothing_ms;
+    cfg->max_dps = fresh->max_dps;
+    cfg->settle_rad = fresh->settle_rad;
+    cfg->max_mps = fresh->max_mps;
+    cfg->settle_m = fresh->settle_m;
+    cfg->interp_delay_ms = fresh->interp_delay_ms;
+    cfg->max_extrapolate_ms = fresh->max_extrapolate_ms;
+    cfg->object_ttl_s = fresh->object_ttl_s;
+    cfg->sub_timeout_s = fresh->sub_timeout_s;
+    cfg->keyframe_ms = fresh->keyframe_ms;
+    cfg->rate_limit = fresh->rate_limit;
+    cfg->log_level = fresh->log_level;
+    cfg->snapshot_ms = fresh->snapshot_ms;
+    memcpy(cfg->anonymous, fresh->anonymous, sizeof cfg->anonymous);
+    memcpy(cfg->config_file, fresh->config_file, sizeof cfg->config_file);
+}
+
+unsigned state_apply_config(struct state *st, const struct config *fresh)
+{
+    unsigned changed = 0;
+    bool anonymous = strcmp(st->cfg.anonymous, fresh->anonymous) != 0;
+    bool keys_path = strcmp(st->cfg.keys, fresh->keys) != 0;
+    for (size_t i = 0; i < config_flag_count(); i++) {
+        char was[CONFIG_PERMS_MAX + 1], now[CONFIG_PERMS_MAX + 1];
+        if (!config_flag_value(&st->cfg, i, was, sizeof was) ||
+            !config_flag_value(fresh, i, now, sizeof now) || strcmp(was, now) == 0)
+            continue;
+        const char *name = config_flag_name(i);
+        bool keys_toggled = strcmp(name, "keys") == 0 && (!st->keys.enabled || !fresh->keys[0]);
+        if (is_live(name) && !keys_toggled) {
+            log_write(&st->log, LOG_INFO, "reload: --%s %s (was %s)", name, now, was);
+            changed++;
+        } else {
+            log_write(&st->log, LOG_WARN, "reload: --%s %s needs a restart; %s stays", name, now,
+                      was);
+        }
+    }
+    copy_live(&st->cfg, fresh);
+    smoothing_from_config(&st->smooth, &st->cfg);
+    log_set_level(&st->log, st->cfg.log_level);
+    source_table_set_rate(&st->sources, st->cfg.rate_limit);
+    if (anonymous && st->keys.enabled)
+        (void)keyring_set_anonymous(&st->keys, st->cfg.anonymous, &st->log);
+    if (st->keys.enabled && fresh->keys[0]) {
+        if (keys_path)
+            memcpy(st->cfg.keys, fresh->keys, sizeof st->cfg.keys);
+        (void)keyring_reload(&st->keys, st->cfg.keys, &st->log); /* logs; a bad file keeps */
+    }
+    return changed;
+}
+
 int state_get_or_create(struct state *st, const char *name, size_t len, double now,
                         struct store_object **out, bool *created)
 {

@@ -72,6 +72,15 @@ double state_clock(const struct state *st, uint64_t hrtime_ns);
  * reload. 0 or a negative error (the old keys stay). */
 int state_reload(struct state *st);
 
+/* SIGHUP with --config: applies fresh (the file read again, the flags over it) to st. What can
+ * change at run time takes effect at once: the smoothing settings and the default mode (for the
+ * next updates), --object-ttl, --sub-timeout (at the next renewal), --keyframe-ms, --rate-limit,
+ * --log-level, --anonymous and --keys (read again, or from its new path, while --keys is on).
+ * Anything else that differs is logged as needing a restart and kept as it was. Every change is
+ * logged with its old and new value; st->cfg then holds what is in force. Returns how many
+ * settings changed. */
+unsigned state_apply_config(struct state *st, const struct config *fresh);
+
 /* store_get_or_create, and a new object is queued for the subscriber groups' classification
  * (sub_object_added). Same returns. */
 int state_get_or_create(struct state *st, const char *name, size_t len, double now,

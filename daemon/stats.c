@@ -95,16 +95,42 @@ uint64_t stats_hist_quantile(const struct stats_hist *h, double p)
     return h->max;
 }
 
-#define U64(k, val) ((struct msg_stat){.key = (k), .kind = MSG_STAT_U64, .v.u = (val)})
-#define F64(k, val) ((struct msg_stat){.key = (k), .kind = MSG_STAT_F64, .v.d = (val)})
-#define BEGIN(k)    ((struct msg_stat){.key = (k), .kind = MSG_STAT_BEGIN})
-#define END()       ((struct msg_stat){.key = NULL, .kind = MSG_STAT_END})
+#define U64(k, val)  ((struct msg_stat){.key = (k), .kind = MSG_STAT_U64, .v.u = (val)})
+#define F64(k, val)  ((struct msg_stat){.key = (k), .kind = MSG_STAT_F64, .v.d = (val)})
+#define STR(k, val)  ((struct msg_stat){.key = (k), .kind = MSG_STAT_STR, .v.s = (val)})
+#define BOOL(k, val) ((struct msg_stat){.key = (k), .kind = MSG_STAT_BOOL, .v.b = (val)})
+#define BEGIN(k)     ((struct msg_stat){.key = (k), .kind = MSG_STAT_BEGIN})
+#define END()        ((struct msg_stat){.key = NULL, .kind = MSG_STAT_END})
+
+/* "settings":{"bind":"127.0.0.1","port":7777,..}: every flag but help and version, as the
+ * daemon uses it now. Returns the entries written (at most STATS_SETTINGS_MAX). */
+static size_t settings(const struct config *cfg, struct msg_stat *s)
+{
+    size_t n = 0;
+    s[n++] = BEGIN("settings");
+    for (size_t i = 0; i < config_flag_count() && n < STATS_SETTINGS_MAX - 1; i++) {
+        struct config_value v;
+        if (!config_flag_get(cfg, i, &v))
+            continue;
+        const char *key = config_flag_name(i);
+        if (v.type == CONFIG_NUMBER)
+            s[n++] = F64(key, v.number);
+        else if (v.type == CONFIG_SWITCH)
+            s[n++] = BOOL(key, v.on);
+        else
+            s[n++] = STR(key, v.text);
+    }
+    s[n++] = END();
+    return n;
+}
 
 size_t stats_encode(const struct stats *st, const struct stats_gauges *g, char *buf, size_t cap,
                     const struct msg_id *id)
 {
-    struct msg_stat s[96 + MSG_OP_COUNT + MSG_ERR_COUNT + 5 * STATS_KEYS_MAX];
+    struct msg_stat s[96 + MSG_OP_COUNT + MSG_ERR_COUNT + 5 * STATS_KEYS_MAX + STATS_SETTINGS_MAX];
     size_t n = 0;
+    if (g->version != NULL)
+        s[n++] = STR("version", g->version);
     s[n++] = F64("uptime", g->uptime_s);
     s[n++] = U64("datagrams_in", st->datagrams_in);
     s[n++] = U64("bytes_in", st->bytes_in);
@@ -181,5 +207,7 @@ size_t stats_encode(const struct stats *st, const struct stats_gauges *g, char *
         }
         s[n++] = END();
     }
+    if (g->cfg != NULL)
+        n += settings(g->cfg, s + n);
     return msg_encode_stats(buf, cap, s, n, id);
 }

@@ -11,6 +11,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "config.h"
 #include "msg.h"
 
 /* Histogram layout: values below 2^STATS_HIST_LINEAR_BITS us get a bucket each; above, every
@@ -72,6 +73,9 @@ struct stats {
 /* Keys listed in the stats reply: the first of the key file, so that the reply stays a
  * datagram (about 70 bytes each); "keys_total" says how many there are. */
 #define STATS_KEYS_MAX 64
+/* Entries the settings object may take: its BEGIN and END and one per flag (a test checks the
+ * flag table fits). */
+#define STATS_SETTINGS_MAX 48
 
 /* What the stats reply says of one key (keyring.h). */
 struct stats_key {
@@ -89,6 +93,8 @@ struct stats_gauges {
     bool state;      /* --state is on: its counters are listed */
     const struct stats_key *keys;
     size_t n_keys, keys_total;
+    const char *version;      /* the daemon's, e.g. "0.1.0" */
+    const struct config *cfg; /* the effective settings (after SIGHUP); NULL: not listed */
 };
 
 /* Zeroes every counter. */
@@ -105,9 +111,9 @@ const struct stats_hist *stats_window_hist(const struct stats_window *w);
  * 0 for an empty histogram. */
 uint64_t stats_hist_quantile(const struct stats_hist *h, double p);
 
-/* Encodes the stats reply: counters, the gauges, tick p50/p99/max in us since start and over the
- * recent window (tick_us_recent, with its tick count). Returns the bytes
- * written, or 0 if it does not fit cap (msg_encode_stats). */
+/* Encodes the stats reply: the version, counters, the gauges, tick p50/p99/max in us since
+ * start and over the recent window (tick_us_recent, with its tick count), and the settings by
+ * flag name. Returns the bytes written, or 0 if it does not fit cap (msg_encode_stats). */
 size_t stats_encode(const struct stats *st, const struct stats_gauges *g, char *buf, size_t cap,
                     const struct msg_id *id);
 

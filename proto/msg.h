@@ -446,15 +446,25 @@ size_t msg_names_end(struct msg_names_writer *w, bool more);
  * where the following page starts, passed back as "after". Same returns as msg_names_end. */
 size_t msg_names_end_next(struct msg_names_writer *w, const char *next, size_t next_len);
 
-/* One entry of the stats reply: a counter, a gauge, or the start/end of a nested object (e.g.
- * "rejected":{"bad_json":3}). key is JSON-escaped; BEGIN/END must nest properly. */
-enum msg_stat_kind { MSG_STAT_U64, MSG_STAT_F64, MSG_STAT_BEGIN, MSG_STAT_END };
+/* One entry of the stats reply: a counter, a gauge, a text or a switch (the version, the
+ * settings), or the start/end of a nested object (e.g. "rejected":{"bad_json":3}). key and text
+ * are JSON-escaped; BEGIN/END must nest properly. */
+enum msg_stat_kind {
+    MSG_STAT_U64,
+    MSG_STAT_F64,
+    MSG_STAT_STR,
+    MSG_STAT_BOOL,
+    MSG_STAT_BEGIN,
+    MSG_STAT_END
+};
 struct msg_stat {
     const char *key; /* NUL-terminated; unused for END */
     enum msg_stat_kind kind;
     union {
         uint64_t u;
-        double d; /* non-finite values are written as null */
+        double d;      /* non-finite values are written as null */
+        const char *s; /* NUL-terminated UTF-8; NULL is written as null */
+        bool b;
     } v;
 };
 /* {"op":"stats",<key>:<value>...,"id":..}: the daemon chooses the counters. */
@@ -595,8 +605,12 @@ struct msg_reply_handlers {
     void (*object)(void *ctx, const struct msg_frame_entry *e);    /* state frame */
     void (*removed)(void *ctx, const char *name, size_t len);      /* state frame */
     void (*failure)(void *ctx, uint32_t index, enum msg_err code); /* batch ack */
-    /* stats reply; nested objects give keys joined with '.', e.g. "rejected.bad_json" */
+    /* stats reply; nested objects give keys joined with '.', e.g. "rejected.bad_json"; null
+     * comes as NaN */
     void (*stat)(void *ctx, const char *key, double value);
+    /* stats reply: the strings ("version", "settings.mode") and the booleans (as "true" or
+     * "false"), keys as for stat */
+    void (*stat_text)(void *ctx, const char *key, const char *value);
 };
 
 /* Parses a reply or frame of len bytes (not NUL-terminated), calling h's handlers for its

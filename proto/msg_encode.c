@@ -246,6 +246,16 @@ size_t msg_encode_stats(char *buf, size_t cap, const struct msg_stat *stats, siz
             first = true;
         } else if (s->kind == MSG_STAT_U64) {
             jw_u64(&w, s->v.u);
+        } else if (s->kind == MSG_STAT_STR) {
+            if (s->v.s != NULL)
+                jw_str(&w, s->v.s, strlen(s->v.s));
+            else
+                jw_lit(&w, "null");
+        } else if (s->kind == MSG_STAT_BOOL) {
+            if (s->v.b)
+                jw_lit(&w, "true");
+            else
+                jw_lit(&w, "false");
         } else {
             jw_double(&w, s->v.d);
         }

@@ -231,10 +231,14 @@ static void stats_walk(struct rparse *p, const cJSON *obj, char *key, size_t kle
         if (klen)
             key[klen] = '.';
         memcpy(key + at, m->string, n + 1);
-        if (cJSON_IsNumber(m))
+        if (cJSON_IsNumber(m) && p->h->stat)
             p->h->stat(p->h->ctx, key, m->valuedouble);
-        else if (cJSON_IsNull(m))
+        else if (cJSON_IsNull(m) && p->h->stat)
             p->h->stat(p->h->ctx, key, NAN);
+        else if (cJSON_IsString(m) && p->h->stat_text)
+            p->h->stat_text(p->h->ctx, key, m->valuestring);
+        else if (cJSON_IsBool(m) && p->h->stat_text)
+            p->h->stat_text(p->h->ctx, key, cJSON_IsTrue(m) ? "true" : "false");
         else if (cJSON_IsObject(m) && depth + 1 < REPLY_STATS_DEPTH)
             stats_walk(p, m, key, at + n, depth + 1);
         key[klen] = '\0';
@@ -336,7 +340,7 @@ static enum msg_err reply_fields(struct rparse *p, const cJSON *root, struct msg
         }
         break;
     case MSG_REPLY_STATS:
-        if (p->h && p->h->stat) {
+        if (p->h && (p->h->stat || p->h->stat_text)) {
             char key[REPLY_KEY_MAX] = "";
             stats_walk(p, root, key, 0, 0);
         }

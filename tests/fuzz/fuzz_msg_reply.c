@@ -37,6 +37,12 @@ static void on_stat(void *ctx, const char *key, double v)
     on_name(ctx, key, strlen(key));
 }
 
+static void on_stat_text(void *ctx, const char *key, const char *v)
+{
+    on_name(ctx, key, strlen(key));
+    on_name(ctx, v, strlen(v));
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     char *buf = malloc(size ? size : 1);
@@ -44,7 +50,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         return 0;
     memcpy(buf, data, size);
     struct sink s = {0};
-    struct msg_reply_handlers h = {&s, on_name, on_object, on_name, on_failure, on_stat};
+    struct msg_reply_handlers h = {&s,         on_name, on_object,   on_name,
+                                   on_failure, on_stat, on_stat_text};
     struct msg_reply r;
     const char *detail;
     if (msg_parse_reply(buf, size, &r, &h, &detail) != MSG_OK && (detail == NULL || !detail[0]))

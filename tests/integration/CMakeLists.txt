@@ -9,7 +9,8 @@ set(ORIENT_IT_TESTS
   lifecycle
   auth
   poses
-  state)
+  state
+  service)
 foreach(t ${ORIENT_IT_TESTS})
   add_test(NAME it_${t}
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_${t}.py)

@@ -161,7 +161,7 @@ class Process(unittest.TestCase):
             resource.setrlimit(resource.RLIMIT_CORE, (soft, hard))
         try:
             with d.client() as c:
-                for sig, line in ((signal.SIGHUP, "nothing to reload (no --keys)"),
+                for sig, line in ((signal.SIGHUP, "reload: 0 setting(s) changed"),
                                   (signal.SIGUSR1, "SIGUSR1: ignored"),
                                   (signal.SIGUSR2, "SIGUSR2: ignored")):
                     d.proc.send_signal(sig)

@@ -437,6 +437,62 @@ static void stats_round_trip_with_nested_counters(void **state)
     assert_int_equal(msg_encode_stats(buf, sizeof buf, st + 4, 1, &id), 0);
 }
 
+struct text_seen {
+    char version[32], mode[32], on[8];
+    bool path_null;
+    size_t texts;
+};
+
+static void on_stat_text(void *ctx, const char *key, const char *v)
+{
+    struct text_seen *s = ctx;
+    s->texts++;
+    if (strcmp(key, "version") == 0)
+        snprintf(s->version, sizeof s->version, "%s", v);
+    else if (strcmp(key, "settings.mode") == 0)
+        snprintf(s->mode, sizeof s->mode, "%s", v);
+    else if (strcmp(key, "settings.state-reset") == 0)
+        snprintf(s->on, sizeof s->on, "%s", v);
+}
+
+static void on_stat_null(void *ctx, const char *key, double v)
+{
+    struct text_seen *s = ctx;
+    if (strcmp(key, "settings.keys") == 0)
+        s->path_null = isnan(v);
+}
+
+/* Texts are escaped and reach stat_text, as do booleans; a NULL text is null (NaN to stat). */
+static void stats_carry_texts_and_switches(void **state)
+{
+    (void)state;
+    const struct msg_stat st[] = {
+        {"version", MSG_STAT_STR, {.s = "0.1.0 \"dev\""}}, {"settings", MSG_STAT_BEGIN, {0}},
+        {"mode", MSG_STAT_STR, {.s = "follow"}},           {"keys", MSG_STAT_STR, {.s = NULL}},
+        {"state-reset", MSG_STAT_BOOL, {.b = true}},       {NULL, MSG_STAT_END, {0}},
+    };
+    char buf[MSG_PAYLOAD_DEFAULT];
+    size_t n = msg_encode_stats(buf, sizeof buf, st, 6, NULL);
+    assert_true(n > 0);
+    assert_non_null(strstr(buf, "\"version\":\"0.1.0 \\\"dev\\\"\""));
+    assert_non_null(strstr(buf, "\"keys\":null,\"state-reset\":true}"));
+    struct text_seen seen = {0};
+    struct msg_reply_handlers h = {.ctx = &seen, .stat = on_stat_null, .stat_text = on_stat_text};
+    struct msg_reply r = reply_of(buf, n, &h);
+    assert_int_equal(r.op, MSG_REPLY_STATS);
+    assert_string_equal(seen.version, "0.1.0 \"dev\"");
+    assert_string_equal(seen.mode, "follow");
+    assert_string_equal(seen.on, "true");
+    assert_true(seen.path_null);
+    assert_int_equal(seen.texts, 3);
+    /* a parser with only a stat handler skips them, as clients older than the texts did */
+    struct msg_reply_handlers only_numbers = {.ctx = &seen, .stat = on_stat_null};
+    seen.texts = 0;
+    r = reply_of(buf, n, &only_numbers);
+    assert_int_equal(r.op, MSG_REPLY_STATS);
+    assert_int_equal(seen.texts, 0);
+}
+
 static void every_encoder_reports_exactly_when_it_does_not_fit(void **state)
 {
     (void)state;
@@ -497,6 +553,7 @@ int main(void)
         cmocka_unit_test(names_page_to_fit_and_round_trip),
         cmocka_unit_test(names_carry_the_next_cursor),
         cmocka_unit_test(stats_round_trip_with_nested_counters),
+        cmocka_unit_test(stats_carry_texts_and_switches),
         cmocka_unit_test(every_encoder_reports_exactly_when_it_does_not_fit),
         cmocka_unit_test(out_of_range_integers_in_a_reply_are_bad_value),
     };

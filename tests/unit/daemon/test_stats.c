@@ -5,6 +5,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <cmocka.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -117,6 +118,80 @@ static void the_stats_reply_carries_counters_gauges_and_percentiles(void **state
     assert_int_equal(stats_encode(&st, &g, buf, 100, NULL), 0); /* too small: 0 */
 }
 
+struct settings_seen {
+    size_t numbers, texts;
+    double port, smoothing_ms, keys;
+    char version[16], mode[16], state_reset[16], bind[16];
+};
+
+static void on_setting(void *ctx, const char *key, double value)
+{
+    struct settings_seen *s = ctx;
+    if (strncmp(key, "settings.", 9) != 0)
+        return;
+    s->numbers++;
+    if (strcmp(key, "settings.port") == 0)
+        s->port = value;
+    else if (strcmp(key, "settings.smoothing-ms") == 0)
+        s->smoothing_ms = value;
+    else if (strcmp(key, "settings.keys") == 0)
+        s->keys = value;
+}
+
+static void on_setting_text(void *ctx, const char *key, const char *value)
+{
+    struct settings_seen *s = ctx;
+    char *dst = strcmp(key, "version") == 0                ? s->version
+                : strcmp(key, "settings.mode") == 0        ? s->mode
+                : strcmp(key, "settings.state-reset") == 0 ? s->state_reset
+                : strcmp(key, "settings.bind") == 0        ? s->bind
+                                                           : NULL;
+    if (strncmp(key, "settings.", 9) == 0)
+        s->texts++;
+    if (dst != NULL)
+        snprintf(dst, 16, "%s", value);
+}
+
+/* The reply lists every flag but help and version under settings, typed (numbers read back
+ * exactly, switches as booleans, an unset path as null), and the version. */
+static void the_stats_reply_carries_the_version_and_every_setting(void **state)
+{
+    (void)state;
+    struct stats st;
+    stats_init(&st);
+    struct config cfg;
+    config_defaults(&cfg);
+    cfg.smoothing_ms = 0.1 + 0.2; /* 0.30000000000000004: only an exact writer keeps it */
+    cfg.mode = MSG_MODE_INTERP;
+    struct stats_gauges g = {.version = "9.8.7", .cfg = &cfg};
+    char buf[16384];
+    size_t n = stats_encode(&st, &g, buf, sizeof buf, NULL);
+    assert_true(n > 0);
+    struct settings_seen seen = {.keys = 1};
+    struct msg_reply_handlers h = {.ctx = &seen, .stat = on_setting, .stat_text = on_setting_text};
+    struct msg_reply r;
+    assert_int_equal(msg_parse_reply(buf, n, &r, &h, NULL), MSG_OK);
+    size_t flags = 0;
+    for (size_t i = 0; i < config_flag_count(); i++)
+        flags += config_flag_has_default(i);
+    assert_true(flags + 2 <= STATS_SETTINGS_MAX); /* the table fits: none are cut */
+    assert_int_equal(seen.numbers + seen.texts, flags);
+    assert_string_equal(seen.version, "9.8.7");
+    assert_string_equal(seen.mode, "interp");
+    assert_string_equal(seen.state_reset, "false");
+    assert_string_equal(seen.bind, "127.0.0.1");
+    assert_true(seen.port == MSG_DEFAULT_PORT);
+    assert_true(seen.smoothing_ms == 0.1 + 0.2);
+    assert_true(isnan(seen.keys));
+    /* without a configuration, no settings (and no version without one) */
+    struct stats_gauges bare = {0};
+    n = stats_encode(&st, &bare, buf, sizeof buf - 1, NULL);
+    assert_true(n > 0);
+    buf[n] = '\0';
+    assert_null(strstr(buf, "settings"));
+    assert_null(strstr(buf, "version"));
+}
+
 /* The recent window holds the last complete STATS_WINDOW_S seconds: slow ticks at the start
  * leave it once two windows have passed, while the cumulative p99 keeps them. */
 static void the_recent_window_forgets_old_ticks(void **state)
@@ -181,6 +256,7 @@ int main(void)
         cmocka_unit_test(large_values_are_within_one_sixteenth_and_never_above_the_max),
         cmocka_unit_test(p99_picks_the_tail),
         cmocka_unit_test(the_stats_reply_carries_counters_gauges_and_percentiles),
+        cmocka_unit_test(the_stats_reply_carries_the_version_and_every_setting),
         cmocka_unit_test(the_recent_window_forgets_old_ticks),
         cmocka_unit_test(the_removed_ring_keeps_order_across_growth_and_trims),
     };
