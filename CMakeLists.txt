@@ -20,6 +20,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBUV REQUIRED IMPORTED_TARGET libuv)
 pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
 pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 find_library(MATH_LIBRARY m REQUIRED)
 
 # orient_options: the warning and sanitizer settings that every target of ours links.
@@ -44,6 +45,8 @@ add_subdirectory(proto)
 add_subdirectory(daemon)
 add_subdirectory(lib)               # liborient, the client library
 add_subdirectory(client)
+add_subdirectory(man)               # orientd(8), orientctl(1) from their --help (help2man)
+add_subdirectory(systemd)           # orientd.service and orientd.conf
 
 include(CTest)
 if(BUILD_TESTING)

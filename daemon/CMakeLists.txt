@@ -30,15 +30,17 @@ target_link_libraries(orientd_state PUBLIC orient_proto PkgConfig::LIBUV PkgConf
   ${MATH_LIBRARY} PRIVATE orient_options)
 
 # orientd_server: the I/O side: the loop, the UDP socket, signals, the ticker's timer and
-# sendmmsg batches, the state file's writes.
+# sendmmsg batches, the state file's writes, the messages to systemd.
 add_library(orientd_server STATIC
   mmsg.c
   ticker.c
   persist.c
+  notify.c
   server.c)
 target_include_directories(orientd_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(orientd_server
   PUBLIC orientd_state orient_proto PkgConfig::LIBUV PkgConfig::CJSON PkgConfig::SODIUM
+  PkgConfig::SYSTEMD
   PRIVATE orient_options)
 
 add_executable(orientd main.c)

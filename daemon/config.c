@@ -194,9 +194,11 @@ void config_usage(FILE *out)
 {
     struct config d;
     config_defaults(&d);
-    fprintf(out, "usage: orientd [OPTION]...\n"
-                 "Holds named orientations, smooths them on a fixed tick and broadcasts them to\n"
-                 "subscribers over UDP (JSON datagrams; see docs/PROTOCOL.md).\n\n");
+    /* GNU's layout (Usage:, a paragraph, Options:), which help2man turns into the man page */
+    fprintf(out, "Usage: orientd [OPTION]...\n\n"
+                 "Holds named poses, smooths them on a fixed tick and broadcasts them to\n"
+                 "subscribers over UDP (JSON datagrams; see docs/PROTOCOL.md).\n\n"
+                 "Options:\n");
     for (size_t i = 0; i < N_SPECS; i++) {
         const struct opt_spec *s = &specs[i];
         char flag[64], def[64];
@@ -218,6 +220,8 @@ void config_usage(FILE *out)
             "\nWithout --keys anyone who can send it a datagram may change and read everything:\n"
             "serve only a trusted network then. PERMS are read:GLOB, write:GLOB or admin,\n"
             "separated by spaces or commas (the flag may be repeated).\n"
+            "A --config file holds the same settings, one per line: key = value, the key a\n"
+            "flag's long name (smoothing-ms = 50); # begins a comment; the flags override it.\n"
             "SIGINT or SIGTERM stops it cleanly; SIGHUP reloads --config, the flags and --keys.\n"
             "Exit status: 0 ok, 1 runtime error, 2 usage error.\n");
 }
@@ -437,6 +441,18 @@ static const struct opt_spec *spec_named(const char *key)
     return NULL;
 }
 
+/* Cuts a comment off: from a '#' at the start of the line or after a space or a tab (so that a
+ * value may hold a '#' of its own, as in "a#b"). */
+static void strip_comment(char *s)
+{
+    for (char *p = s; *p != '\0'; p++) {
+        if (*p == '#' && (p == s || p[-1] == ' ' || p[-1] == '\t')) {
+            *p = '\0';
+            return;
+        }
+    }
+}
+
 static char *trim(char *s)
 {
     while (*s == ' ' || *s == '\t') {
@@ -468,8 +484,9 @@ static bool load_file(struct config *cfg, const char *path, FILE *err)
             ok = false;
             break;
         }
+        strip_comment(line);
         char *p = trim(line);
-        if (*p == '\0' || *p == '#') {
+        if (*p == '\0') {
             continue;
         }
         char *eq = strchr(p, '=');

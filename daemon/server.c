@@ -90,6 +90,7 @@ static void reload(struct server *s)
         (void)state_reload(&s->st);
         return;
     }
+    notify_reloading(&s->notify);
     char *msg = NULL;
     size_t len = 0;
     FILE *err = open_memstream(&msg, &len);
@@ -109,6 +110,7 @@ static void reload(struct server *s)
         log_write(&s->st.log, LOG_INFO, "reload: %u setting(s) changed", n);
     }
     free(msg);
+    notify_reloaded(&s->notify);
 }
 
 static void on_signal(uv_signal_t *sig, int signum)
@@ -137,6 +139,13 @@ static void on_signal(uv_signal_t *sig, int signum)
         raise(signum);
         break;
     }
+}
+
+/* After each tick: the watchdog and the status for systemd. */
+static void on_tick_done(void *ctx, uint64_t now_ns)
+{
+    struct server *s = ctx;
+    notify_tick(&s->notify, now_ns, store_count(&s->st.store), sub_count(&s->st.subs));
 }
 
 static void on_ticker_failed(void *ctx)
@@ -263,6 +272,10 @@ int server_init(struct server *s, const struct config *cfg, FILE *log_out)
     if (ticker_init(&s->ticker, &s->loop, &s->st, s->fd, on_ticker_failed, s) != 0) {
         return -1;
     }
+    char where[80];
+    snprintf(where, sizeof where, "udp://%s:%u", s->host, (unsigned)s->port);
+    notify_init(&s->notify, &s->st.log, where);
+    ticker_after(&s->ticker, on_tick_done, s);
     if (cfg->state[0] != '\0') {
         s->persist_ready = true;
         if (persist_init(&s->persist, &s->loop, &s->st, cfg->state, cfg->snapshot_ms / 1000.0) !=
@@ -305,6 +318,7 @@ int server_run(struct server *s)
               "listening on udp://%s:%u: tick %u Hz, mode %s, payload %lu bytes, request max %lu",
               s->host, (unsigned)s->port, cfg->tick_hz, msg_mode_name(cfg->mode),
               (unsigned long)cfg->payload_size, (unsigned long)cfg->max_request);
+    notify_ready(&s->notify, uv_hrtime(), store_count(&s->st.store), sub_count(&s->st.subs));
     uv_run(&s->loop, UV_RUN_DEFAULT);
     if (s->persist_ready) {
         (void)persist_final(&s->persist); /* logged either way; the exit stays clean */
@@ -329,6 +343,7 @@ void server_stop(struct server *s)
         return;
     }
     s->stopping = true;
+    notify_stopping(&s->notify);
     /* Every handle that was initialized has its loop pointer set; closing them all lets uv_run
      * return as soon as their close callbacks have run (next loop iteration). */
     if (s->ticker_ready) {

@@ -8,8 +8,9 @@
  * sends through uv_udp_try_send (never blocking; a full buffer drops and counts), and the
  * ticker's frames go out on the same socket with sendmmsg.
  *
- * Lifecycle: server_init (binds; nothing printed), server_run (prints the listening line, runs
- * until a signal or server_stop), server_close (frees everything; also after a failed init). */
+ * Lifecycle: server_init (loads --state, binds; nothing printed), server_run (prints the
+ * listening line, tells systemd READY=1, runs until a signal or server_stop), server_close
+ * (frees everything; also after a failed init). */
 #ifndef ORIENTD_SERVER_H
 #define ORIENTD_SERVER_H
 
@@ -20,6 +21,7 @@
 
 #include "config.h"
 #include "handle.h"
+#include "notify.h"
 #include "persist.h"
 #include "state.h"
 #include "ticker.h"
@@ -42,6 +44,7 @@ struct server {
     struct state st;
     struct ticker ticker;
     struct persist persist; /* --state: ready only with it */
+    struct notify notify;   /* systemd: sends nothing without NOTIFY_SOCKET */
     bool state_ready, ticker_ready, persist_ready;
 
     /* The command line, for SIGHUP to read --config again with the flags over it (NULL: only

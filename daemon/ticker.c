@@ -115,6 +115,15 @@ void ticker_tick(struct ticker *t)
     if (rc != 0) {
         fail(t, rc); /* cannot happen with a valid descriptor and time */
     }
+    if (t->after != NULL) {
+        t->after(t->after_ctx, t1);
+    }
+}
+
+void ticker_after(struct ticker *t, void (*after)(void *ctx, uint64_t now_ns), void *ctx)
+{
+    t->after = after;
+    t->after_ctx = ctx;
 }
 
 void ticker_stop(struct ticker *t)

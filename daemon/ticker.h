@@ -37,6 +37,8 @@ struct ticker {
     struct frame_sink sink;     /* the batch, as tick_run sees it */
     void (*on_fail)(void *ctx); /* called when the timer breaks: the daemon must stop */
     void *fail_ctx;
+    void (*after)(void *ctx, uint64_t now_ns); /* after each tick (ticker_after); may be NULL */
+    void *after_ctx;
 };
 
 /* Sets up t for st's tick rate on loop, sending frames on the UDP descriptor send_fd. on_fail
@@ -44,6 +46,10 @@ struct ticker {
  * state. 0, or a negative error (logged); call ticker_close either way. */
 int ticker_init(struct ticker *t, uv_loop_t *loop, struct state *st, int send_fd,
                 void (*on_fail)(void *ctx), void *ctx);
+
+/* Calls after(ctx, now_ns) at the end of every tick, now_ns its uv_hrtime: the server pings the
+ * systemd watchdog from there, so that a loop that stops ticking stops pinging. */
+void ticker_after(struct ticker *t, void (*after)(void *ctx, uint64_t now_ns), void *ctx);
 
 /* Arms the first tick one period from now. 0 or a negative libuv error. */
 int ticker_start(struct ticker *t);

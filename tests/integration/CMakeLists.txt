@@ -10,12 +10,14 @@ set(ORIENT_IT_TESTS
   auth
   poses
   state
-  service)
+  service
+  systemd
+  packaging)
 foreach(t ${ORIENT_IT_TESTS})
   add_test(NAME it_${t}
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_${t}.py)
   set_tests_properties(it_${t} PROPERTIES
     TIMEOUT 120
-    ENVIRONMENT "ORIENTD=$<TARGET_FILE:orientd>;ORIENTCTL=$<TARGET_FILE:orientctl>;PYTHONDONTWRITEBYTECODE=1")
+    ENVIRONMENT "ORIENTD=$<TARGET_FILE:orientd>;ORIENTCTL=$<TARGET_FILE:orientctl>;ORIENT_BUILD=${PROJECT_BINARY_DIR};PYTHONDONTWRITEBYTECODE=1")
 endforeach()
 

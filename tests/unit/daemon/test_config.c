@@ -272,10 +272,11 @@ static void a_config_file_sets_what_the_flags_set_and_the_flags_override_it(void
                       "\n"
                       "tick-hz = 120\n"
                       "  mode=interp  \n"
-                      "smoothing-ms = 40\n"
-                      "anonymous = read:public/*\n"
+                      "smoothing-ms = 40\t# a comment after a value\n"
+                      "   # an indented comment\n"
+                      "anonymous = read:public/*   # another\n"
                       "anonymous = admin\n"
-                      "state = /var/lib/orientd/state\n"
+                      "state = /var/lib/orientd/a#b\n" /* a '#' inside a value is kept */
                       "state-reset = true\n"
                       "port = 5000\n");
     struct config c;
@@ -284,7 +285,7 @@ static void a_config_file_sets_what_the_flags_set_and_the_flags_override_it(void
     assert_int_equal(c.mode, MSG_MODE_INTERP);
     assert_true(c.smoothing_ms == 40);
     assert_string_equal(c.anonymous, "read:public/* admin");
-    assert_string_equal(c.state, "/var/lib/orientd/state");
+    assert_string_equal(c.state, "/var/lib/orientd/a#b");
     assert_true(c.state_reset);
     assert_int_equal(c.port, 6000); /* the flag wins, before or after --config */
     assert_int_equal(parse(&c, NULL, "--port", "6001", "--config", path, NULL), CONFIG_RUN);
