@@ -67,8 +67,8 @@ add_subdirectory(examples)          # a C game loop, a Python robot arm and moni
 
 # ---- make install / cmake --install build --prefix DIR ------------------------------------
 # orientd and orientctl, liborient (lib/CMakeLists.txt: libraries, headers, liborient.pc), the
-# Python package, and the man pages and the systemd unit once they exist (written elsewhere;
-# their rules wait below). `make uninstall` removes what build/install_manifest.txt lists.
+# Python package, the man pages, the systemd unit and the settings file (their own folders' rules).
+# `make uninstall` removes what build/install_manifest.txt lists.
 install(TARGETS orientd orientctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # Python: a site-packages folder the prefix's python3 searches. Debian's python3 reads
 # PREFIX/lib/python3/dist-packages for PREFIX /usr; for another prefix set ORIENT_PYTHON_DIR
@@ -77,14 +77,5 @@ set(ORIENT_PYTHON_DIR "lib/python3/dist-packages" CACHE STRING
   "Where the orient Python package goes, relative to the install prefix")
 install(DIRECTORY python/orient DESTINATION ${ORIENT_PYTHON_DIR}
   PATTERN __pycache__ EXCLUDE PATTERN "*.pyc" EXCLUDE)
-# PLACEHOLDER (man pages, being written): every man/NAME.N installs to share/man/manN.
-file(GLOB ORIENT_MAN_PAGES ${PROJECT_SOURCE_DIR}/man/*.[1-9])
-foreach(page ${ORIENT_MAN_PAGES})
-  string(REGEX REPLACE ".*\\.([1-9])$" "\\1" section ${page})
-  install(FILES ${page} DESTINATION ${CMAKE_INSTALL_MANDIR}/man${section})
-endforeach()
-# PLACEHOLDER (the systemd unit, being written): systemd/orientd.service, when it exists.
-if(EXISTS ${PROJECT_SOURCE_DIR}/systemd/orientd.service)
-  install(FILES ${PROJECT_SOURCE_DIR}/systemd/orientd.service
-    DESTINATION ${CMAKE_INSTALL_PREFIX}/lib/systemd/system)
-endif()
+# The man pages install from man/CMakeLists.txt, the unit and the settings file from
+# systemd/CMakeLists.txt.

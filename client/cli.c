@@ -333,11 +333,12 @@ static void print_general_help(FILE *f)
 {
     fprintf(
         f,
-        "usage: orientctl [OPTIONS] COMMAND [ARGS...]\n"
+        "Usage: orientctl [OPTIONS] COMMAND [ARGS...]\n"
         "\n"
-        "The command-line client of orientd (JSON over UDP).\n"
+        "The command-line client of orientd (JSON over UDP). Options may come before or\n"
+        "after the command.\n"
         "\n"
-        "Options (before or after the command):\n"
+        "Options:\n"
         "  -H, --host HOST   daemon host name or address, IPv4 or IPv6\n"
         "                    (default " CLI_DEFAULT_HOST ", or $ORIENT_HOST)\n"
         "  -p, --port PORT   daemon UDP port (default " MSG_STR(
@@ -366,7 +367,7 @@ static void print_general_help(FILE *f)
 
 static void print_command_help(FILE *f, const struct cli_command *c)
 {
-    fprintf(f, "usage: orientctl [OPTIONS] %s\n\n%s\n%s", c->synopsis, c->summary, c->help);
+    fprintf(f, "Usage: orientctl [OPTIONS] %s\n\n%s\n%s", c->synopsis, c->summary, c->help);
     fprintf(f, "Global options: -H HOST, -p PORT, --timeout MS, --json, -v (see orientctl "
                "--help).\n");
 }

@@ -74,12 +74,39 @@ class Installed(unittest.TestCase):
         rel = sorted(os.path.relpath(f, self.prefix) for f in self.files)
         for want in ("bin/orientd", "bin/orientctl", "include/orient/orient.h",
                      "include/orient/orient_uv.h", "include/orient/quat.h",
-                     "lib/python3/dist-packages/orient/__init__.py"):
+                     "lib/python3/dist-packages/orient/__init__.py", "share/man/man8/orientd.8",
+                     "share/man/man1/orientctl.1", "lib/systemd/system/orientd.service",
+                     "etc/orientd/orientd.conf"):
             self.assertIn(want, rel)
         self.assertTrue(any(r.endswith("liborient.a") for r in rel))
         self.assertTrue(any(r.endswith("liborient.so.0") for r in rel))
         with open(os.path.join(self.pcdir, "liborient.pc"), encoding="utf-8") as f:
             self.assertIn("prefix=" + self.prefix + "\n", f.read())
+
+    def test_the_unit_starts_the_installed_orientd_with_the_installed_settings(self):
+        with open(os.path.join(self.prefix, "lib", "systemd", "system", "orientd.service")) as f:
+            unit = f.read()
+        self.assertIn("ExecStart=%s/bin/orientd --config %s/etc/orientd/orientd.conf "
+                      % (self.prefix, self.prefix), unit)
+
+    def test_a_second_install_keeps_the_administrators_settings(self):
+        conf = os.path.join(self.tmp, "again", "etc", "orientd", "orientd.conf")
+        manifest = os.path.join(BUILD, "install_manifest.txt")
+        saved = open(manifest, "rb").read() if os.path.exists(manifest) else None
+        try:
+            run(["cmake", "--install", BUILD, "--prefix", os.path.join(self.tmp, "again")])
+            with open(conf, "w") as f:
+                f.write("tick-hz = 30\n")
+            out = run(["cmake", "--install", BUILD, "--prefix", os.path.join(self.tmp, "again")])
+        finally:
+            if saved is None:
+                os.unlink(manifest)
+            else:
+                with open(manifest, "wb") as f:
+                    f.write(saved)
+        self.assertIn("Kept: " + conf, out)
+        with open(conf) as f:
+            self.assertEqual(f.read(), "tick-hz = 30\n")
 
     def test_the_installed_programs_and_package_run(self):
         with harness.Daemon() as d:

@@ -219,10 +219,10 @@ static void a_bad_orient_port_matters_only_when_it_is_used(void **state)
     parse(&p, NULL, "abc", "--help", NULL);
     assert_int_equal(p.rc, CLI_OK);
     assert_null(p.a.cmd);
-    assert_non_null(strstr(p.out, "usage: orientctl"));
+    assert_non_null(strstr(p.out, "Usage: orientctl"));
     parse(&p, NULL, "abc", "help", "list", NULL);
     assert_int_equal(p.rc, CLI_OK);
-    assert_non_null(strstr(p.out, "usage: orientctl [OPTIONS] list"));
+    assert_non_null(strstr(p.out, "Usage: orientctl [OPTIONS] list"));
     parse(&p, NULL, "abc", "--version", NULL);
     assert_int_equal(p.rc, CLI_OK);
     assert_non_null(strstr(p.out, "orientctl " ORIENT_VERSION));
@@ -243,7 +243,7 @@ static void help_and_version_print_and_run_nothing(void **state)
     parse(&p, NULL, NULL, "watch", "--help", NULL);
     assert_int_equal(p.rc, CLI_OK);
     assert_null(p.a.cmd);
-    assert_non_null(strstr(p.out, "usage: orientctl [OPTIONS] watch"));
+    assert_non_null(strstr(p.out, "Usage: orientctl [OPTIONS] watch"));
     parse(&p, NULL, NULL, "--version", NULL);
     assert_int_equal(p.rc, CLI_OK);
     assert_null(p.a.cmd);

@@ -16,7 +16,7 @@ class Help(unittest.TestCase):
     def test_general_help_lists_every_command_and_the_exit_statuses(self):
         r = run("--help")
         self.assertEqual(r.rc, 0, r)
-        self.assertTrue(r.out.startswith("usage: orientctl "), r)
+        self.assertTrue(r.out.startswith("Usage: orientctl "), r)
         for c in COMMANDS:
             self.assertRegex(r.out, r"\n  %s +\S" % c)
         for opt in ("--host", "--port", "--timeout", "--json", "-v", "--version",
@@ -32,7 +32,7 @@ class Help(unittest.TestCase):
             c = args[0] if args[0] in COMMANDS else args[-1]
             r = run(*args)
             self.assertEqual(r.rc, 0, (args, r))
-            self.assertTrue(r.out.startswith("usage: orientctl [OPTIONS] %s" % c), (args, r))
+            self.assertTrue(r.out.startswith("Usage: orientctl [OPTIONS] %s" % c), (args, r))
             self.assertEqual(r.err, "", args)
 
     def test_help_documents_the_output_formats(self):
