@@ -79,3 +79,6 @@ install(DIRECTORY python/orient DESTINATION ${ORIENT_PYTHON_DIR}
   PATTERN __pycache__ EXCLUDE PATTERN "*.pyc" EXCLUDE)
 # The man pages install from man/CMakeLists.txt, the unit and the settings file from
 # systemd/CMakeLists.txt.
+
+# ---- make deb: a Debian package of the same files -------------------------------------------
+include(packaging/deb.cmake)

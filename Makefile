@@ -3,8 +3,10 @@
 #   make test   installs what is missing, builds the normal and the sanitizer configuration,
 #               and runs every test of both under ctest
 #   make install    builds and installs into PREFIX (default /usr/local; DESTDIR is honoured):
-#                   orientd, orientctl, liborient, its headers and liborient.pc, the Python package
+#                   orientd, orientctl, liborient, its headers and liborient.pc, the Python
+#                   package, the man pages, the systemd unit and (if absent) the settings file
 #   make uninstall  removes every file the last install wrote (build/install_manifest.txt)
+#   make deb        a Release build for /usr packaged as build-deb/orientd_VERSION_ARCH.deb
 JOBS      ?= 2
 BUILD     ?= build
 ASAN      ?= build-asan
@@ -12,7 +14,7 @@ CTEST_ARGS ?= --output-on-failure -j$(JOBS)
 PREFIX    ?= /usr/local
 
 .PHONY: all deps build build-asan run test test-release test-asan bench format lint fuzz clean \
-	install uninstall
+	install uninstall deb
 
 all: build
 
@@ -56,6 +58,13 @@ fuzz:
 install: build
 	cmake --install $(BUILD) --prefix $(PREFIX)
 
+deb: deps
+	cmake -S . -B build-deb -DORIENT_WERROR=ON -DCMAKE_BUILD_TYPE=Release \
+	  -DCMAKE_INSTALL_PREFIX=/usr -DBUILD_TESTING=OFF
+	cmake --build build-deb -j$(JOBS)
+	cd build-deb && cpack -G DEB
+	@ls build-deb/*.deb
+
 uninstall:
 	@test -f $(BUILD)/install_manifest.txt || { echo "nothing installed from $(BUILD)"; exit 1; }
 	xargs -d '\n' rm -fv -- < $(BUILD)/install_manifest.txt
@@ -69,4 +78,4 @@ lint: build
 	clang-tidy -p $(BUILD) --quiet $$(git ls-files 'proto/*.c' 'daemon/*.c' 'lib/*.c' 'client/*.c')
 
 clean:
-	rm -rf $(BUILD) $(ASAN) build-fuzz
+	rm -rf $(BUILD) $(ASAN) build-fuzz build-deb

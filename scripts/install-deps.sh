@@ -4,7 +4,7 @@
 set -euo pipefail
 
 packages=(cmake make gcc pkg-config libuv1-dev libcjson-dev libsodium-dev libcmocka-dev python3
-  clang-format libsystemd-dev help2man "$@")
+  clang-format libsystemd-dev help2man dpkg-dev "$@")
 
 missing=()
 for p in "${packages[@]}"; do

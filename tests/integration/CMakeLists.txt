@@ -20,4 +20,7 @@ foreach(t ${ORIENT_IT_TESTS})
     TIMEOUT 120
     ENVIRONMENT "ORIENTD=$<TARGET_FILE:orientd>;ORIENTCTL=$<TARGET_FILE:orientctl>;ORIENT_BUILD=${PROJECT_BINARY_DIR};PYTHONDONTWRITEBYTECODE=1")
 endforeach()
+# it_packaging builds the Debian package, which installs through this build's
+# install_manifest.txt, as lib_installed does.
+set_tests_properties(it_packaging PROPERTIES RESOURCE_LOCK install_manifest)
 

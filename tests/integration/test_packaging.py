@@ -2,7 +2,9 @@
 (with its Documentation= man pages found) and its hardening scores as systemd's "OK"; the man
 pages render without a warning under `man -l` and name every flag and every command; the
 settings file shows every setting commented out at its true default (uncommented, it starts a
-daemon whose settings are those of a daemon without it)."""
+daemon whose settings are those of a daemon without it); the Debian package (cpack, as `make
+deb` builds it) holds every piece, declares its conffile and dependencies, and, unpacked into a
+scratch root with `dpkg-deb -x`, its orientd and orientctl run and print their version."""
 import os
 import re
 import shutil
@@ -76,6 +78,78 @@ class ManPages(unittest.TestCase):
         for c in commands:
             self.assertIn("\n   %s\n" % c, text)  # its subsection
             self.assertIn("orientctl [OPTIONS] %s" % c, text)
+
+
+def version():
+    return run(harness.ORIENTD, "--version").stdout.split()[-1]
+
+
+@unittest.skipUnless(shutil.which("cpack") and shutil.which("dpkg-deb"), "no cpack or dpkg-deb")
+class DebianPackage(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.mkdtemp(prefix="orient-deb-")
+        manifest = os.path.join(BUILD, "install_manifest.txt")
+        saved = None
+        if os.path.exists(manifest):
+            with open(manifest, "rb") as f:
+                saved = f.read()
+        try:
+            r = run("cpack", "-G", "DEB", "-B", cls.tmp, "--config",
+                    os.path.join(BUILD, "CPackConfig.cmake"))
+        finally:
+            if saved is None:
+                if os.path.exists(manifest):
+                    os.unlink(manifest)
+            else:
+                with open(manifest, "wb") as f:
+                    f.write(saved)
+        assert r.returncode == 0, r.stdout + r.stderr
+        cls.deb = os.path.join(cls.tmp, "orientd_%s_%s.deb" % (
+            version(), run("dpkg", "--print-architecture").stdout.strip()))
+        cls.root = os.path.join(cls.tmp, "root")
+        r = run("dpkg-deb", "-x", cls.deb, cls.root)
+        assert r.returncode == 0, r.stderr
+
+    @classmethod
+    def tearDownClass(cls):
+        shutil.rmtree(cls.tmp)
+
+    def field(self, name):
+        return run("dpkg-deb", "--field", self.deb, name).stdout.strip()
+
+    def test_the_unpacked_programs_run(self):
+        for prog in ("orientd", "orientctl"):
+            r = run(os.path.join(self.root, "usr", "bin", prog), "--version")
+            self.assertEqual((r.returncode, r.stdout), (0, "%s %s\n" % (prog, version())))
+
+    def test_it_holds_every_piece_with_the_settings_as_a_conffile(self):
+        files = {os.path.relpath(os.path.join(d, f), self.root)
+                 for d, _, fs in os.walk(self.root) for f in fs}
+        for want in ("usr/bin/orientd", "usr/bin/orientctl", "usr/include/orient/orient.h",
+                     "usr/share/man/man8/orientd.8", "usr/share/man/man1/orientctl.1",
+                     "usr/lib/systemd/system/orientd.service", "etc/orientd/orientd.conf",
+                     "usr/lib/python3/dist-packages/orient/__init__.py"):
+            self.assertIn(want, files)
+        self.assertTrue(any(f.endswith("liborient.so.0") for f in files), files)
+        self.assertTrue(any(f.endswith("pkgconfig/liborient.pc") for f in files), files)
+        with open(os.path.join(self.root, "usr", "lib", "systemd", "system",
+                               "orientd.service")) as f:
+            self.assertIn("ExecStart=/usr/bin/orientd --config /etc/orientd/orientd.conf ",
+                          f.read())
+        r = run("dpkg-deb", "--ctrl-tarfile", self.deb)
+        self.assertEqual(r.returncode, 0)
+        ctrl = os.path.join(self.tmp, "control")
+        self.assertEqual(run("dpkg-deb", "-e", self.deb, ctrl).returncode, 0)
+        with open(os.path.join(ctrl, "conffiles")) as f:
+            self.assertEqual(f.read().split(), ["/etc/orientd/orientd.conf"])
+
+    def test_it_depends_on_the_libraries_it_links(self):
+        depends = self.field("Depends")
+        for lib in ("libuv1", "libcjson1", "libsodium23", "libsystemd0", "python3"):
+            self.assertIn(lib, depends)
+        self.assertEqual(self.field("Package"), "orientd")
+        self.assertEqual(self.field("Version"), version())
 
 
 class SettingsFile(unittest.TestCase):
