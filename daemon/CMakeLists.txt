@@ -17,6 +17,7 @@ add_library(orientd_state STATIC
   cookie.c
   keyring.c
   sub.c
+  tap.c
   removed.c
   stats.c
   log.c

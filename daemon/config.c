@@ -78,6 +78,8 @@ static const struct opt_spec specs[] = {
      "full frame interval (0 = always full)"},
     {"rate-limit", 0, K_DOUBLE, OFF(rate_limit), 0, 1e8, "N",
      "datagrams/s per source, burst 1 s worth (0 = off)"},
+    {"tap-rate", 0, K_DOUBLE, OFF(tap_rate), 0, 1e7, "N",
+     "entries/s per tap, burst 1 s worth (0 = no limit)"},
     {"max-sources", 0, K_U32, OFF(max_sources), 16, 16777216, "N",
      "source addresses remembered (LRU)"},
     {"max-request", 0, K_U32, OFF(max_request), 256, MSG_DATAGRAM_MAX, "BYTES",
@@ -135,6 +137,7 @@ void config_defaults(struct config *cfg)
     cfg->max_subscribers = 1024;
     cfg->keyframe_ms = 1000;
     cfg->rate_limit = 10000;
+    cfg->tap_rate = 10000;
     cfg->max_sources = 65536;
     cfg->max_request = MSG_REQUEST_MAX_DEFAULT;
     cfg->payload_size = MSG_PAYLOAD_DEFAULT;

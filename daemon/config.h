@@ -46,6 +46,7 @@ struct config {
     uint32_t max_subscribers;       /* --max-subscribers, default 1024 */
     double keyframe_ms;             /* --keyframe-ms, default 1000; 0 = every frame full */
     double rate_limit;              /* --rate-limit, datagrams/s per source, 0 = off */
+    double tap_rate;                /* --tap-rate, entries/s per tap, 0 = off */
     uint32_t max_sources;           /* --max-sources: source addresses remembered, LRU */
     uint32_t max_request;           /* --max-request: bytes, default 65507 */
     uint32_t payload_size;          /* --payload-size: frame part bytes, default 1200 */

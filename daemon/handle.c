@@ -174,9 +174,51 @@ static enum msg_err refuse(struct handle_ctx *c, enum msg_err code, const char *
     return code;
 }
 
+/* What an applied set or rotate made, for the taps: the composed local pose and the sample's
+ * time on the daemon clock. */
+struct applied {
+    quat q;
+    vec3 p;
+    double at;
+};
+
+/* Tells the taps about update u, applied at c->now (o: the object it made, NULL for a delete). */
+static void tell_taps(struct handle_ctx *c, const struct msg_update *u,
+                      const struct store_object *o, const struct applied *made)
+{
+    char source[NETADDR_TEXT_MAX];
+    struct msg_tap_info e = {
+        .kind = u->op,
+        .name = u->name,
+        .name_len = u->name_len,
+        .has_seq = u->has_seq,
+        .seq = u->seq,
+        .has_t = u->has_t,
+        .t = u->t,
+        .at = made != NULL ? made->at : c->now,
+        .arrival = c->now,
+        .source = source,
+        .source_len = netaddr_format(c->from, source, sizeof source),
+        .key = c->key != NULL ? c->key->name : NULL,
+        .key_len = c->key != NULL ? strlen(c->key->name) : 0,
+        .teleport = u->teleport,
+    };
+    if (o != NULL && made != NULL) {
+        e.q = made->q;
+        e.p = made->p;
+        e.has_p = o->has_p;
+        e.mode = o->mode;
+        e.parent = o->parent != NULL ? o->parent->name : NULL;
+        e.parent_len = o->parent != NULL ? o->parent->name_len : 0;
+    }
+    tap_publish(&c->st->taps, &e, c->now);
+}
+
 /* Applies update u to o (found or just created): maps the sender's time, smooths, records the
- * seq. 0, or a negative error with o unchanged (state.h). */
-static int apply_update(struct handle_ctx *c, struct store_object *o, const struct msg_update *u)
+ * seq; *made says what it made, for the taps. 0, or a negative error with o unchanged
+ * (state.h). */
+static int apply_update(struct handle_ctx *c, struct store_object *o, const struct msg_update *u,
+                        struct applied *made)
 {
     struct state *st = c->st;
     double sample_t = c->now;
@@ -189,6 +231,10 @@ static int apply_update(struct handle_ctx *c, struct store_object *o, const stru
     struct smooth_update su;
     if (!smooth_update_from_msg(u, sample_t, &su)) {
         return UV_EINVAL; /* not a set or rotate: the callers never pass one */
+    }
+    made->at = sample_t;
+    if (tap_active(&st->taps)) {
+        smooth_target(o, &su, &made->q, &made->p);
     }
     int rc = smooth_apply(&st->smooth, &st->store, o, &su, c->now, st->tick + 1);
     if (rc == 0 && u->has_seq) { /* only now: an update that failed must not use up its seq */
@@ -291,7 +337,8 @@ static enum msg_err apply_set_rotate(struct handle_ctx *c, const struct msg_upda
         }
         return e;
     }
-    rc = apply_update(c, o, u);
+    struct applied made;
+    rc = apply_update(c, o, u, &made);
     if (rc != 0) { /* o is unchanged; a new object must not stay behind at identity */
         if (created) {
             state_discard_object(st, o);
@@ -314,6 +361,9 @@ static enum msg_err apply_set_rotate(struct handle_ctx *c, const struct msg_upda
     if (c->key != NULL) {
         c->key->updates++;
     }
+    if (tap_active(&st->taps)) {
+        tell_taps(c, u, o, &made);
+    }
     return MSG_OK;
 }
 
@@ -330,6 +380,9 @@ static enum msg_err apply_delete(struct handle_ctx *c, const struct msg_update *
     }
     state_remove_object(st, o, st->tick + 1);
     st->stats.deletes++;
+    if (tap_active(&st->taps)) {
+        tell_taps(c, u, NULL, NULL);
+    }
     return MSG_OK;
 }
 
@@ -566,6 +619,9 @@ static void handle_stats(struct handle_ctx *c)
         .objects = store_count(&st->store),
         .moving = store_moving_count(&st->store),
         .subscribers = sub_count(&st->subs),
+        .taps = st->taps.n,
+        .tap_entries = st->taps.sent,
+        .tap_dropped = st->taps.dropped,
         .groups = sub_group_count(&st->subs),
         .sources = source_count(&st->sources),
         .uptime_s = c->now,
@@ -604,12 +660,41 @@ __attribute__((format(printf, 4, 5))) static void log_peer(struct handle_ctx *c,
 }
 
 /* subscribe: always needs a proven address (a subscription is a stream of frames to it). */
+/* subscribe with "tap":true: admin only; the entries carry only what the role may read. */
+static void handle_tap(struct handle_ctx *c)
+{
+    struct state *st = c->st;
+    const struct msg_request *r = &c->req;
+    if (!keyring_is_admin(c->role)) {
+        forbid(c);
+        return;
+    }
+    struct msg_glob allow[MSG_FILTER_MAX];
+    size_t n_allow = keyring_read_globs(c->role, allow);
+    bool created;
+    int rc = tap_subscribe(&st->taps, c->from, r->filters, r->n_filters, allow, n_allow, c->now,
+                           st->cfg.sub_timeout_s, &created);
+    if (rc != 0) {
+        reply_failure(c, rc, MSG_ERR_TOO_MANY_SUBSCRIBERS,
+                      "at most " MSG_STR(TAP_MAX) " taps at once");
+        return;
+    }
+    log_peer(c, created ? LOG_INFO : LOG_DEBUG, created ? "tapped" : "renewed its tap",
+             ": %zu filter(s); %u tap(s)", r->n_filters, (unsigned)st->taps.n);
+    answer(c, msg_encode_tap_subscribed(c->out->buf, c->out->cap, st->cfg.sub_timeout_s,
+                                        st->cfg.tap_rate, &r->id));
+}
+
 static void handle_subscribe(struct handle_ctx *c)
 {
     struct state *st = c->st;
     const struct msg_request *r = &c->req;
     if (!c->validated) {
         challenge(c);
+        return;
+    }
+    if (r->tap) {
+        handle_tap(c);
         return;
     }
     if (!keyring_reads_anything(c->role)) {
@@ -648,6 +733,9 @@ static void handle_unsubscribe(struct handle_ctx *c)
     if (sub != NULL) {
         sub_unsubscribe(&st->subs, sub);
         log_peer(c, LOG_INFO, "unsubscribed", "; %u subscriber(s)", (unsigned)sub_count(&st->subs));
+    }
+    if (tap_unsubscribe(&st->taps, c->from)) {
+        log_peer(c, LOG_INFO, "ended its tap", "; %u tap(s)", (unsigned)st->taps.n);
     }
     /* Acked whether or not it was subscribed: unsubscribe is idempotent. */
     answer(c, msg_encode_ack(c->out->buf, c->out->cap, &c->req.id, false, 0));

@@ -12,17 +12,28 @@
 
 /* ---- The UDP transport ---------------------------------------------------------------- */
 
-/* The reply sink's send: one datagram now, or a counted drop when the socket will not take it. */
-static void udp_reply(const struct reply_sink *sink, const struct netaddr *to, size_t len)
+/* One datagram now, or a counted drop when the socket will not take it. */
+static void udp_send(struct server *s, const struct netaddr *to, const char *buf, size_t len)
 {
-    struct server *s = sink->ctx;
-    uv_buf_t b = uv_buf_init(sink->buf, (unsigned)len);
+    uv_buf_t b = uv_buf_init((char *)buf, (unsigned)len);
     if (uv_udp_try_send(&s->udp, &b, 1, &to->u.sa) >= 0) {
         s->st.stats.datagrams_out++;
         s->st.stats.bytes_out += len;
     } else {
         s->st.stats.send_drops++;
     }
+}
+
+/* The reply sink's send. */
+static void udp_reply(const struct reply_sink *sink, const struct netaddr *to, size_t len)
+{
+    udp_send(sink->ctx, to, sink->buf, len);
+}
+
+/* The tap sink's send: an entry goes out as a reply does. */
+static void udp_tap(void *ctx, const struct netaddr *to, const char *buf, size_t len)
+{
+    udp_send(ctx, to, buf, len);
 }
 
 static void on_alloc(uv_handle_t *h, size_t suggested, uv_buf_t *buf)
@@ -257,6 +268,7 @@ int server_init(struct server *s, const struct config *cfg, FILE *log_out)
         return -1;
     }
     s->sink = (struct reply_sink){s->reply, MSG_DATAGRAM_MAX, false, udp_reply, s};
+    tap_set_sink(&s->st.taps, &(struct tap_sink){udp_tap, s});
     int rc = uv_loop_init(&s->loop);
     if (rc != 0) {
         log_write(&s->st.log, LOG_ERROR, "event loop: %s", uv_strerror(rc));

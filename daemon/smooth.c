@@ -128,6 +128,13 @@ static struct target compose(const struct store_object *o, const struct smooth_u
     return t;
 }
 
+void smooth_target(const struct store_object *o, const struct smooth_update *u, quat *q, vec3 *p)
+{
+    struct target t = compose(o, u);
+    *q = t.q;
+    *p = t.p;
+}
+
 /* Interp: puts the new sample in o's history; the target becomes the newest sample. A teleport
  * restarts the history from its sample (older ones, reordered, are dropped from then on); a new
  * object starts with an empty history; a history that starts in an object already shown elsewhere

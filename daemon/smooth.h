@@ -75,6 +75,11 @@ struct smooth_update {
                            the arrival time when the request has no t) */
 };
 
+/* The local pose u makes from o's current target (a set's own, a rotate's composition,
+ * renormalized), as smooth_apply composes it: what a tap reports, since a set of it reproduces
+ * u. Call before smooth_apply. */
+void smooth_target(const struct store_object *o, const struct smooth_update *u, quat *q, vec3 *p);
+
 /* Fills *u from a parsed set or rotate (op, orientation, p or dp, mode, teleport, frame) and
  * sample_t. False (u untouched) if m is not a set or rotate. */
 bool smooth_update_from_msg(const struct msg_update *m, double sample_t, struct smooth_update *u);

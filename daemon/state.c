@@ -34,6 +34,7 @@ int state_init(struct state *st, const struct config *cfg, FILE *log_out, uint64
     stats_init(&st->stats);
     removed_init(&st->removed);
     smoothing_from_config(&st->smooth, cfg);
+    tap_table_init(&st->taps, cfg->tap_rate);
 
     int rc = store_init(&st->store, cfg->max_objects);
     if (rc != 0)
@@ -66,6 +67,7 @@ void state_close(struct state *st)
     st->items = NULL;
     st->items_cap = 0;
     tree_work_close(&st->tree_work);
+    tap_table_close(&st->taps);
     if (st->subs_ready)
         sub_table_close(&st->subs);
     if (st->keys_ready)
@@ -97,23 +99,11 @@ int state_reload(struct state *st)
 
 /* The settings SIGHUP may change while orientd runs (state_apply_config). */
 static const char *const live_settings[] = {
-    "mode",
-    "smoothing-ms",
-    "max-dps",
-    "settle-rad",
-    "max-mps",
-    "settle-m",
-    "interp-delay-ms",
-    "max-extrapolate-ms",
-    "object-ttl",
-    "sub-timeout",
-    "keyframe-ms",
-    "rate-limit",
-    "log-level",
-    "anonymous",
-    "keys",
-    "snapshot-ms",
-    "config",
+    "mode",        "smoothing-ms", "max-dps",         "settle-rad",
+    "max-mps",     "settle-m",     "interp-delay-ms", "max-extrapolate-ms",
+    "object-ttl",  "sub-timeout",  "keyframe-ms",     "rate-limit",
+    "tap-rate",    "log-level",    "anonymous",       "keys",
+    "snapshot-ms", "config",
 };
 
 static bool is_live(const char *name)
@@ -140,6 +130,7 @@ static void copy_live(struct config *cfg, const struct config *fresh)
     cfg->sub_timeout_s = fresh->sub_timeout_s;
     cfg->keyframe_ms = fresh->keyframe_ms;
     cfg->rate_limit = fresh->rate_limit;
+    cfg->tap_rate = fresh->tap_rate;
     cfg->log_level = fresh->log_level;
     cfg->snapshot_ms = fresh->snapshot_ms;
     memcpy(cfg->anonymous, fresh->anonymous, sizeof cfg->anonymous);
@@ -170,6 +161,7 @@ unsigned state_apply_config(struct state *st, const struct config *fresh)
     smoothing_from_config(&st->smooth, &st->cfg);
     log_set_level(&st->log, st->cfg.log_level);
     source_table_set_rate(&st->sources, st->cfg.rate_limit);
+    tap_set_rate(&st->taps, st->cfg.tap_rate);
     if (anonymous && st->keys.enabled)
         (void)keyring_set_anonymous(&st->keys, st->cfg.anonymous, &st->log);
     if (st->keys.enabled && fresh->keys[0]) {

@@ -35,6 +35,7 @@
 #include "stats.h"
 #include "store.h"
 #include "sub.h"
+#include "tap.h"
 #include "tree.h"
 
 struct state {
@@ -50,6 +51,7 @@ struct state {
     struct cookie_key cookie;
     struct keyring keys; /* --keys and --anonymous; without them everyone may do everything */
     struct sub_table subs;
+    struct tap_table taps; /* raw taps: every applied update, as it is applied */
     struct removed_log removed;
     uint64_t start_ns; /* the daemon clock's zero, on uv_hrtime's clock (ns) */
     uint64_t tick;     /* ticks run; changes between ticks go out in the frames of tick + 1 */
@@ -75,10 +77,10 @@ int state_reload(struct state *st);
 /* SIGHUP with --config: applies fresh (the file read again, the flags over it) to st. What can
  * change at run time takes effect at once: the smoothing settings and the default mode (for the
  * next updates), --object-ttl, --sub-timeout (at the next renewal), --keyframe-ms, --rate-limit,
- * --log-level, --anonymous and --keys (read again, or from its new path, while --keys is on).
- * Anything else that differs is logged as needing a restart and kept as it was. Every change is
- * logged with its old and new value; st->cfg then holds what is in force. Returns how many
- * settings changed. */
+ * --tap-rate, --log-level, --anonymous and --keys (read again, or from its new path, while --keys
+ * is on). Anything else that differs is logged as needing a restart and kept as it was. Every
+ * change is logged with its old and new value; st->cfg then holds what is in force. Returns how
+ * many settings changed. */
 unsigned state_apply_config(struct state *st, const struct config *fresh);
 
 /* store_get_or_create, and a new object is queued for the subscriber groups' classification

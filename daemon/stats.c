@@ -168,6 +168,9 @@ size_t stats_encode(const struct stats *st, const struct stats_gauges *g, char *
     s[n++] = U64("groups", g->groups);
     s[n++] = U64("sources", g->sources);
     s[n++] = U64("sub_expired", st->sub_expired);
+    s[n++] = U64("taps", g->taps);
+    s[n++] = U64("tap_entries", g->tap_entries);
+    s[n++] = U64("tap_dropped", g->tap_dropped);
     s[n++] = U64("frames", st->frames);
     s[n++] = U64("frame_datagrams", st->frame_datagrams);
     s[n++] = U64("ticks", st->ticks);

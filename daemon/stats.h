@@ -87,6 +87,7 @@ struct stats_key {
 /* Current values the server reads at reply time. */
 struct stats_gauges {
     uint64_t objects, moving, subscribers, groups, sources;
+    uint64_t taps, tap_entries, tap_dropped; /* live taps; entries sent, and lost to the rate */
     double uptime_s;
     uint32_t rcvbuf; /* the SO_RCVBUF the kernel gave us, bytes */
     bool auth;       /* --keys is on: the keys are listed */

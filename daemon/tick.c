@@ -71,6 +71,11 @@ static void expire_subscriptions(struct state *st, double now)
         log_write(&st->log, LOG_INFO, "%u subscription(s) expired; %u subscriber(s)",
                   (unsigned)gone, (unsigned)sub_count(&st->subs));
     }
+    if (tap_active(&st->taps) && (gone = tap_expire(&st->taps, now)) > 0) {
+        st->stats.sub_expired += gone;
+        log_write(&st->log, LOG_INFO, "%u tap(s) expired; %u tap(s)", (unsigned)gone,
+                  (unsigned)st->taps.n);
+    }
 }
 
 /* ---- Frames --------------------------------------------------------------------------- */

@@ -214,7 +214,8 @@ enum msg_shape msg_op_shape(enum msg_op op);
     X(SUBSCRIBED, "subscribed")                                                                    \
     X(CHALLENGE, "challenge")                                                                      \
     X(STATE, "state")                                                                              \
-    X(TRANSFORM, "transform")
+    X(TRANSFORM, "transform")                                                                      \
+    X(TAP, "tap")
 
 enum msg_reply_op {
     MSG_REPLY_NONE = 0,
@@ -335,9 +336,11 @@ struct msg_request {
     char after[MSG_NAME_MAX + 1];
     size_t after_len;
     bool has_hz;
-    double hz;                           /* in [MSG_HZ_MIN, MSG_HZ_MAX] */
-    enum msg_space sub_space;            /* the wire field "space" */
-    bool velocity;                       /* frames carry omega and vel */
+    double hz;                /* in [MSG_HZ_MIN, MSG_HZ_MAX] */
+    enum msg_space sub_space; /* the wire field "space" */
+    bool velocity;            /* frames carry omega and vel */
+    bool tap; /* subscribe: every applied update as it arrives instead of frames (no hz, space
+                 or velocity then) */
     char cookie[MSG_COOKIE_HEX_MAX + 1]; /* lower- or upper-case hex digits, as sent */
     size_t cookie_len;                   /* 0: no cookie */
 
@@ -479,6 +482,45 @@ size_t msg_encode_pong(char *buf, size_t cap, double t, const struct msg_id *id)
 size_t msg_encode_subscribed(char *buf, size_t cap, double expires, double hz, uint32_t every,
                              const struct msg_id *id);
 
+/* {"op":"subscribed","expires":s,"tap":true,"rate":r,"id":..}: a tap lasts `expires` seconds
+ * unless renewed and gets at most `rate` entries a second (more are dropped and counted). */
+size_t msg_encode_tap_subscribed(char *buf, size_t cap, double expires, double rate,
+                                 const struct msg_id *id);
+
+/* One update a tap saw applied, as the daemon applied it. Strings are borrowed, valid names or
+ * NULL where optional. */
+struct msg_tap_info {
+    enum msg_op kind; /* MSG_OP_SET, MSG_OP_ROTATE or MSG_OP_DELETE */
+    const char *name;
+    size_t name_len;
+    /* set and rotate: the target the update made, in the parent's frame (the composed one for a
+     * rotate: a set of it reproduces the update), its parent (NULL: a root) and mode */
+    quat q;
+    bool has_p; /* the object has a position */
+    vec3 p;
+    const char *parent;
+    size_t parent_len;
+    enum msg_mode mode;
+    bool teleport;
+    bool has_seq;
+    uint32_t seq;
+    bool has_t;
+    double t;           /* the sender's clock, as sent */
+    double at;          /* the sample's time on the daemon clock (t mapped, or the arrival) */
+    double arrival;     /* the daemon clock when the datagram arrived */
+    const char *source; /* the sender's address, "127.0.0.1:5000" or "[::1]:5000" */
+    size_t source_len;
+    const char *key; /* the key that signed it; NULL: none */
+    size_t key_len;
+    uint64_t dropped; /* entries this tap lost to its rate since the previous one sent */
+};
+/* {"op":"tap","kind":"set","name":N,"q":[..],"p":[..],"parent":P|null,"mode":M,"teleport":true,
+ *  "seq":S,"t":T,"at":A,"arrival":R,"source":"..","key":K,"dropped":D}: p only with a position,
+ * teleport, seq, t, key and dropped only when set; a delete has kind, name, at (its arrival),
+ * arrival, source and key. Numbers are written exactly (the shortest text that reads back as the
+ * same double), so a replay reproduces the recording to the last bit. */
+size_t msg_encode_tap(char *buf, size_t cap, const struct msg_tap_info *e);
+
 /* {"op":"challenge","cookie":"hex","id":..}; cookie is hex digits (not escaped). */
 size_t msg_encode_challenge(char *buf, size_t cap, const char *cookie, size_t cookie_len,
                             const struct msg_id *id);
@@ -596,6 +638,18 @@ struct msg_reply {
     bool full;
     uint32_t part, parts;
     size_t n_objects, n_removed;
+    /* subscribed to a tap (with expires), and a tap entry (with name, q, p, has_parent, parent,
+     * mode, has_seq and seq above) */
+    bool tap;
+    double tap_rate;
+    struct {
+        enum msg_op kind; /* MSG_OP_SET, MSG_OP_ROTATE or MSG_OP_DELETE */
+        bool has_p, teleport, has_t, has_key;
+        double t, at, arrival;
+        char source[64];
+        char key[MSG_KEY_NAME_MAX + 1];
+        uint64_t dropped;
+    } entry;
 };
 
 /* Callbacks for the arrays of a reply (each may be NULL). Strings are valid during the call. */

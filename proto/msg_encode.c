@@ -294,6 +294,85 @@ size_t msg_encode_subscribed(char *buf, size_t cap, double expires, double hz, u
     return jw_done(&w);
 }
 
+size_t msg_encode_tap_subscribed(char *buf, size_t cap, double expires, double rate,
+                                 const struct msg_id *id)
+{
+    struct jw w;
+    jw_init(&w, buf, cap);
+    jw_lit(&w, "{\"op\":\"subscribed\",\"expires\":");
+    jw_double(&w, expires);
+    jw_lit(&w, ",\"tap\":true,\"rate\":");
+    jw_double(&w, rate);
+    put_id(&w, id);
+    jw_raw(&w, "}", 1);
+    return jw_done(&w);
+}
+
+/* ,"key":[a,b,c] with every component exact */
+static void put_exact(struct jw *w, const char *key, const double *v, int n)
+{
+    jw_lit(w, key);
+    jw_raw(w, "[", 1);
+    for (int i = 0; i < n; i++) {
+        if (i > 0)
+            jw_raw(w, ",", 1);
+        jw_double(w, v[i]);
+    }
+    jw_raw(w, "]", 1);
+}
+
+size_t msg_encode_tap(char *buf, size_t cap, const struct msg_tap_info *e)
+{
+    struct jw w;
+    jw_init(&w, buf, cap);
+    jw_lit(&w, "{\"op\":\"tap\",\"kind\":\"");
+    jw_lit(&w, msg_op_name(e->kind));
+    jw_lit(&w, "\",\"name\":");
+    jw_str(&w, e->name, e->name_len);
+    if (e->kind != MSG_OP_DELETE) {
+        const double q[4] = {e->q.w, e->q.x, e->q.y, e->q.z};
+        put_exact(&w, ",\"q\":", q, 4);
+        if (e->has_p) {
+            const double p[3] = {e->p.x, e->p.y, e->p.z};
+            put_exact(&w, ",\"p\":", p, 3);
+        }
+        jw_lit(&w, ",\"parent\":");
+        if (e->parent != NULL)
+            jw_str(&w, e->parent, e->parent_len);
+        else
+            jw_lit(&w, "null");
+        jw_lit(&w, ",\"mode\":\"");
+        jw_lit(&w, msg_mode_name(e->mode));
+        jw_raw(&w, "\"", 1);
+        if (e->teleport)
+            jw_lit(&w, ",\"teleport\":true");
+        if (e->has_seq) {
+            jw_lit(&w, ",\"seq\":");
+            jw_u64(&w, e->seq);
+        }
+        if (e->has_t) {
+            jw_lit(&w, ",\"t\":");
+            jw_double(&w, e->t);
+        }
+    }
+    jw_lit(&w, ",\"at\":");
+    jw_double(&w, e->at);
+    jw_lit(&w, ",\"arrival\":");
+    jw_double(&w, e->arrival);
+    jw_lit(&w, ",\"source\":");
+    jw_str(&w, e->source, e->source_len);
+    if (e->key != NULL) {
+        jw_lit(&w, ",\"key\":");
+        jw_str(&w, e->key, e->key_len);
+    }
+    if (e->dropped > 0) {
+        jw_lit(&w, ",\"dropped\":");
+        jw_u64(&w, e->dropped);
+    }
+    jw_raw(&w, "}", 1);
+    return jw_done(&w);
+}
+
 size_t msg_encode_challenge(char *buf, size_t cap, const char *cookie, size_t cookie_len,
                             const struct msg_id *id)
 {
@@ -433,6 +512,8 @@ size_t msg_encode_request(char *buf, size_t cap, const struct msg_request *req)
             jw_lit(&w, ",\"space\":\"local\"");
         if (req->velocity)
             jw_lit(&w, ",\"velocity\":true");
+        if (req->tap)
+            jw_lit(&w, ",\"tap\":true");
         break;
     case MSG_SHAPE_LOOKUP:
         jw_lit(&w, ",\"from\":");

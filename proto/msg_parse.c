@@ -53,6 +53,7 @@ enum field {
     F_ITEMS,
     F_SPACE,
     F_VELOCITY,
+    F_TAP,
     F_COUNT
 };
 
@@ -88,6 +89,7 @@ static const char *const field_keys[F_COUNT] = {
     [F_ITEMS] = "items",
     [F_SPACE] = "space",
     [F_VELOCITY] = "velocity",
+    [F_TAP] = "tap",
 };
 
 struct parse {
@@ -638,8 +640,12 @@ static enum msg_err parse_list(struct parse *p, struct msg_request *out)
 static enum msg_err parse_subscribe(struct parse *p, struct msg_request *out)
 {
     enum msg_err e = parse_filter(p, p->f[F_FILTER], out);
-    if (e || (e = get_bool(p, p->f[F_VELOCITY], &out->velocity, "velocity must be true or false")))
+    if (e ||
+        (e = get_bool(p, p->f[F_VELOCITY], &out->velocity, "velocity must be true or false")) ||
+        (e = get_bool(p, p->f[F_TAP], &out->tap, "tap must be true or false")))
         return e;
+    if (out->tap && (p->f[F_HZ] != NULL || p->f[F_SPACE] != NULL || out->velocity))
+        return fail(p, MSG_ERR_BAD_VALUE, "a tap takes no hz, space or velocity");
     const cJSON *sp = p->f[F_SPACE];
     if (sp != NULL && !cJSON_IsString(sp))
         return fail(p, MSG_ERR_BAD_TYPE, "space must be a string");

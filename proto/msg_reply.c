@@ -245,6 +245,74 @@ static void stats_walk(struct rparse *p, const cJSON *obj, char *key, size_t kle
     }
 }
 
+/* A finite number member (a tap entry's times: a replay schedules by them). */
+static enum msg_err finite_num(struct rparse *p, const cJSON *obj, const char *key, double *out,
+                               bool required, bool *has)
+{
+    const cJSON *v = member(obj, key);
+    if (has)
+        *has = v != NULL;
+    enum msg_err e = num(p, obj, key, out, required);
+    if (e == MSG_OK && v != NULL && !isfinite(*out))
+        e = rfail(p, MSG_ERR_NON_FINITE, "a tap entry's numbers must be finite");
+    return e;
+}
+
+/* The tap entry's update: kind, then for set and rotate the target, parent, mode, seq and t. */
+static enum msg_err tap_update(struct rparse *p, const cJSON *root, struct msg_reply *out)
+{
+    const cJSON *v = member(root, "kind");
+    const char *k = cJSON_IsString(v) ? v->valuestring : "";
+    if (strcmp(k, "set") == 0)
+        out->entry.kind = MSG_OP_SET;
+    else if (strcmp(k, "rotate") == 0)
+        out->entry.kind = MSG_OP_ROTATE;
+    else if (strcmp(k, "delete") == 0)
+        return MSG_OK;
+    else
+        return rfail(p, MSG_ERR_BAD_VALUE, "kind must be set, rotate or delete");
+    enum msg_err e;
+    uint64_t seq = 0;
+    if ((e = quat4(p, member(root, "q"), &out->q)) ||
+        (e = vec3_member(p, root, "p", &out->p, &out->entry.has_p)) ||
+        (e = finite_num(p, root, "t", &out->entry.t, false, &out->entry.has_t)) ||
+        (e = uint_member(p, root, "seq", UINT32_MAX, &seq, false)))
+        return e;
+    out->has_seq = member(root, "seq") != NULL;
+    out->seq = (uint32_t)seq;
+    if (!isfinite(out->q.w) || !isfinite(out->q.x) || !isfinite(out->q.y) || !isfinite(out->q.z))
+        return rfail(p, MSG_ERR_NON_FINITE, "a tap entry's numbers must be finite");
+    if ((v = member(root, "parent")) != NULL && !cJSON_IsNull(v)) {
+        if ((e = name_member(p, root, "parent", out->parent, &out->parent_len, true)))
+            return e;
+        out->has_parent = true;
+    }
+    v = member(root, "mode");
+    if (!cJSON_IsString(v) ||
+        !msg_mode_from_name(v->valuestring, strlen(v->valuestring), &out->mode))
+        return rfail(p, MSG_ERR_BAD_VALUE, "mode must be snap, follow or interp");
+    out->entry.teleport = cJSON_IsTrue(member(root, "teleport"));
+    return MSG_OK;
+}
+
+/* A tap entry: {"op":"tap","kind":..,"name":..,..,"at":..,"arrival":..,"source":..}. */
+static enum msg_err tap_entry(struct rparse *p, const cJSON *root, struct msg_reply *out)
+{
+    out->entry.kind = MSG_OP_DELETE;
+    enum msg_err e;
+    const cJSON *key = member(root, "key");
+    if ((e = name_member(p, root, "name", out->name, &out->name_len, true)) ||
+        (e = tap_update(p, root, out)) ||
+        (e = finite_num(p, root, "at", &out->entry.at, true, NULL)) ||
+        (e = finite_num(p, root, "arrival", &out->entry.arrival, true, NULL)) ||
+        (e = str(p, root, "source", out->entry.source, sizeof out->entry.source, NULL)) ||
+        (e = str(p, root, "key", out->entry.key, sizeof out->entry.key, NULL)) ||
+        (e = uint_member(p, root, "dropped", UINT64_MAX, &out->entry.dropped, false)))
+        return e;
+    out->entry.has_key = key != NULL;
+    return MSG_OK;
+}
+
 static enum msg_err reply_id(struct rparse *p, const cJSON *v, struct msg_id *id)
 {
     struct jw w;
@@ -359,9 +427,14 @@ static enum msg_err reply_fields(struct rparse *p, const cJSON *root, struct msg
     case MSG_REPLY_SUBSCRIBED:
         if ((e = num(p, root, "expires", &out->expires, true)) ||
             (e = num(p, root, "hz", &out->hz, false)) ||
-            (e = uint_member(p, root, "every", UINT32_MAX, &u, false)))
+            (e = uint_member(p, root, "every", UINT32_MAX, &u, false)) ||
+            (e = num(p, root, "rate", &out->tap_rate, false)))
             return e;
         out->every = (uint32_t)u;
+        out->tap = cJSON_IsTrue(member(root, "tap"));
+        break;
+    case MSG_REPLY_TAP:
+        e = tap_entry(p, root, out);
         break;
     case MSG_REPLY_CHALLENGE:
         e = str(p, root, "cookie", out->cookie, sizeof out->cookie, &out->cookie_len);

@@ -90,6 +90,19 @@ static void on_frame(void *ctx, const struct netaddr *to, const char *buf, size_
     check(msg_parse_reply(buf, len, &r, NULL, &detail) == MSG_OK && r.op == MSG_REPLY_STATE);
 }
 
+/* A tap entry: within its bound, and it reads back as the entry it is. */
+static void on_tap(void *ctx, const struct netaddr *to, const char *buf, size_t len)
+{
+    struct fuzz *f = ctx;
+    (void)to;
+    if (f->trace)
+        fprintf(stderr, "  tap %.*s\n", (int)len, buf);
+    check(len > 0 && len <= TAP_ENTRY_MAX);
+    struct msg_reply r;
+    const char *detail;
+    check(msg_parse_reply(buf, len, &r, NULL, &detail) == MSG_OK && r.op == MSG_REPLY_TAP);
+}
+
 static void on_flush(void *ctx)
 {
     (void)ctx;
@@ -130,6 +143,7 @@ static struct fuzz *daemon_once(void)
             f.secret[i] = (uint8_t)i;
         f.sink = (struct reply_sink){f.reply, sizeof f.reply, false, on_reply, &f};
         f.frames = (struct frame_sink){on_frame, on_flush, &f};
+        tap_set_sink(&f.st.taps, &(struct tap_sink){on_tap, &f});
         f.now = 1.0;
         f.ctr = 1000000000000000ull;
         f.trace = getenv("FUZZ_TRACE") != NULL;
@@ -229,6 +243,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         }
         check(store_count(&f->st.store) <= f->st.cfg.max_objects);
         check(sub_count(&f->st.subs) <= f->st.cfg.max_subscribers);
+        check(f->st.taps.n <= TAP_MAX);
         check(source_count(&f->st.sources) <= f->st.cfg.max_sources);
         start = i + 1;
     }

@@ -81,6 +81,7 @@ static void every_flag_sets_its_field(void **state)
         {"--max-subscribers", "5"},
         {"--keyframe-ms", "0"},
         {"--rate-limit", "0"},
+        {"--tap-rate", "50"},
         {"--max-sources", "99"},
         {"--max-request", "8192"},
         {"--payload-size", "1024"},
@@ -127,6 +128,7 @@ static void every_flag_sets_its_field(void **state)
     assert_true(c.object_ttl_s == 2.5 && c.sub_timeout_s == 4 && c.keyframe_ms == 0);
     assert_int_equal(c.max_subscribers, 5);
     assert_true(c.rate_limit == 0);
+    assert_true(c.tap_rate == 50);
     assert_int_equal(c.max_sources, 99);
     assert_int_equal(c.max_request, 8192);
     assert_int_equal(c.payload_size, 1024);
