@@ -659,13 +659,13 @@ __attribute__((format(printf, 4, 5))) static void log_peer(struct handle_ctx *c,
     log_write(&c->st->log, lv, "%s %s%s", what, who, rest);
 }
 
-/* subscribe: always needs a proven address (a subscription is a stream of frames to it). */
-/* subscribe with "tap":true: admin only; the entries carry only what the role may read. */
+/* subscribe with "tap":true: admin only; the entries carry only what the role may read (an
+ * admin that reads nothing is refused, as its frames would be: no read globs means "all"). */
 static void handle_tap(struct handle_ctx *c)
 {
     struct state *st = c->st;
     const struct msg_request *r = &c->req;
-    if (!keyring_is_admin(c->role)) {
+    if (!keyring_is_admin(c->role) || !keyring_reads_anything(c->role)) {
         forbid(c);
         return;
     }
@@ -685,6 +685,7 @@ static void handle_tap(struct handle_ctx *c)
                                         st->cfg.tap_rate, &r->id));
 }
 
+/* subscribe: always needs a proven address (a subscription is a stream of frames to it). */
 static void handle_subscribe(struct handle_ctx *c)
 {
     struct state *st = c->st;

@@ -309,6 +309,16 @@ size_t msg_encode_tap_subscribed(char *buf, size_t cap, double expires, double r
 }
 
 /* ,"key":[a,b,c] with every component exact */
+/* A number exactly, its sign too: numfmt writes -0.0 as "0", which is right for people and
+ * wrong for a recording that must replay to the last bit. */
+static void put_num(struct jw *w, double v)
+{
+    if (v == 0.0 && signbit(v))
+        jw_lit(w, "-0");
+    else
+        jw_double(w, v);
+}
+
 static void put_exact(struct jw *w, const char *key, const double *v, int n)
 {
     jw_lit(w, key);
@@ -316,7 +326,7 @@ static void put_exact(struct jw *w, const char *key, const double *v, int n)
     for (int i = 0; i < n; i++) {
         if (i > 0)
             jw_raw(w, ",", 1);
-        jw_double(w, v[i]);
+        put_num(w, v[i]);
     }
     jw_raw(w, "]", 1);
 }
@@ -352,13 +362,13 @@ size_t msg_encode_tap(char *buf, size_t cap, const struct msg_tap_info *e)
         }
         if (e->has_t) {
             jw_lit(&w, ",\"t\":");
-            jw_double(&w, e->t);
+            put_num(&w, e->t);
         }
     }
     jw_lit(&w, ",\"at\":");
-    jw_double(&w, e->at);
+    put_num(&w, e->at);
     jw_lit(&w, ",\"arrival\":");
-    jw_double(&w, e->arrival);
+    put_num(&w, e->arrival);
     jw_lit(&w, ",\"source\":");
     jw_str(&w, e->source, e->source_len);
     if (e->key != NULL) {
@@ -428,9 +438,9 @@ static void put_update(struct jw *w, const struct msg_update *u)
     jw_str(w, u->name, u->name_len);
     if (u->op == MSG_OP_DELETE || u->op == MSG_OP_GET)
         return;
-    if (u->form != MSG_ORIENT_NONE) {
-        jw_lit(w, ",\"q\":");
-        put_quat(w, u->q);
+    if (u->form != MSG_ORIENT_NONE) { /* exact: a replay reproduces its recording's bits */
+        const double q[4] = {u->q.w, u->q.x, u->q.y, u->q.z};
+        put_exact(w, ",\"q\":", q, 4);
     }
     if (u->has_p) {
         jw_lit(w, rotate ? ",\"dp\":" : ",\"p\":");
@@ -446,7 +456,7 @@ static void put_update(struct jw *w, const struct msg_update *u)
     }
     if (u->has_t) {
         jw_lit(w, ",\"t\":");
-        jw_double(w, u->t);
+        put_num(w, u->t);
     }
     if (u->teleport)
         jw_lit(w, ",\"teleport\":true");

@@ -95,7 +95,7 @@ void msg_frame_begin(struct msg_frame_writer *w, char *arena, size_t payload, si
     n += numfmt_u64(h + n, tick);
     memcpy(h + n, ",\"t\":", 5);
     n += 5;
-    n += numfmt_fixed(h + n, t, 6);
+    n += numfmt_fixed(h + n, t, 9);
     static const char ht[] = ",\"full\":true,\"part\":[";
     static const char hf[] = ",\"full\":false,\"part\":[";
     memcpy(h + n, full ? ht : hf, full ? sizeof ht - 1 : sizeof hf - 1);

@@ -1,6 +1,7 @@
 /* tests/unit/test_msg_roundtrip.c: encode, then parse, every message type: the client's
  * requests through msg_parse_request, the daemon's replies through msg_parse_reply; decoded
- * orientations within 1e-8 rad of the source. Seeded random content. */
+ * orientations within 1e-8 rad of the source, and a tap entry's numbers bit for bit. Seeded
+ * random content. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -493,6 +494,321 @@ static void stats_carry_texts_and_switches(void **state)
     assert_int_equal(seen.texts, 0);
 }
 
+/* ---- Tap entries: every number to the last bit ------------------------------------------- */
+
+/* Any finite double, from random bits: subnormals, huge exponents and every digit. */
+static double any_double(void)
+{
+    for (;;) {
+        uint64_t bits = next_u64();
+        double d;
+        memcpy(&d, &bits, sizeof d);
+        if (isfinite(d))
+            return d;
+    }
+}
+
+/* A number as a tap carries one: random bits, a unit-range value, a whole number or zero. */
+static double tap_number(void)
+{
+    switch (next_u64() % 4) {
+    case 0:
+        return any_double();
+    case 1:
+        return uniform(-1, 1);
+    case 2:
+        return (double)(int64_t)(next_u64() >> 12) * (next_u64() & 1 ? 1 : -1);
+    default:
+        return 0;
+    }
+}
+
+static bool same_bits(double a, double b)
+{
+    return memcmp(&a, &b, sizeof a) == 0;
+}
+
+#define assert_same_bits(a, b)                                                                     \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b);                                                                 \
+        if (!same_bits(a_, b_))                                                                    \
+            fail_msg("%s = %.17g (%a) came back as %.17g (%a)", #b, b_, b_, a_, a_);               \
+    } while (0)
+
+/* A key name: 1 to 32 of [A-Za-z0-9_.-]. */
+static size_t random_key(char *dst)
+{
+    static const char set[] = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.-";
+    size_t n = 1 + next_u64() % MSG_KEY_NAME_MAX;
+    for (size_t i = 0; i < n; i++)
+        dst[i] = set[next_u64() % (sizeof set - 1)];
+    dst[n] = '\0';
+    return n;
+}
+
+/* Encodes e (checking that the length is exact) and parses it back. */
+static struct msg_reply tap_through_the_wire(char *buf, size_t cap, const struct msg_tap_info *e)
+{
+    size_t n = msg_encode_tap(buf, cap, e);
+    assert_true(n > 0);
+    assert_int_equal(msg_encode_tap(buf, n - 1, e), 0);
+    assert_int_equal(msg_encode_tap(buf, n, e), n);
+    struct msg_reply r = reply_of(buf, n, NULL);
+    assert_int_equal(r.op, MSG_REPLY_TAP);
+    return r;
+}
+
+/* Every field of entry e is in r: the doubles bit for bit. */
+static void assert_same_entry(const struct msg_reply *r, const struct msg_tap_info *e)
+{
+    assert_int_equal(r->entry.kind, e->kind);
+    assert_int_equal(r->name_len, e->name_len);
+    assert_memory_equal(r->name, e->name, e->name_len);
+    if (e->kind != MSG_OP_DELETE) {
+        assert_same_bits(r->q.w, e->q.w);
+        assert_same_bits(r->q.x, e->q.x);
+        assert_same_bits(r->q.y, e->q.y);
+        assert_same_bits(r->q.z, e->q.z);
+        assert_int_equal(r->entry.has_p, e->has_p);
+        if (e->has_p) {
+            assert_same_bits(r->p.x, e->p.x);
+            assert_same_bits(r->p.y, e->p.y);
+            assert_same_bits(r->p.z, e->p.z);
+        }
+        assert_int_equal(r->has_parent, e->parent != NULL);
+        if (e->parent != NULL) {
+            assert_int_equal(r->parent_len, e->parent_len);
+            assert_memory_equal(r->parent, e->parent, e->parent_len);
+        }
+        assert_int_equal(r->mode, e->mode);
+        assert_int_equal(r->entry.teleport, e->teleport);
+        assert_int_equal(r->has_seq, e->has_seq);
+        if (e->has_seq)
+            assert_int_equal(r->seq, e->seq);
+        assert_int_equal(r->entry.has_t, e->has_t);
+        if (e->has_t)
+            assert_same_bits(r->entry.t, e->t);
+    } else { /* a delete carries none of the update's fields */
+        assert_false(r->entry.has_p);
+        assert_false(r->has_parent);
+        assert_false(r->has_seq);
+        assert_false(r->entry.has_t);
+        assert_false(r->entry.teleport);
+    }
+    assert_same_bits(r->entry.at, e->at);
+    assert_same_bits(r->entry.arrival, e->arrival);
+    assert_string_equal(r->entry.source, e->source);
+    assert_int_equal(r->entry.has_key, e->key != NULL);
+    if (e->key != NULL)
+        assert_string_equal(r->entry.key, e->key);
+    assert_true(r->entry.dropped == e->dropped);
+}
+
+static void tap_entries_round_trip_bit_exact(void **state)
+{
+    (void)state;
+    char buf[1024]; /* TAP_ENTRY_MAX, the daemon's bound */
+    for (int i = 0; i < ROUNDS; i++) {
+        char name[MSG_NAME_MAX + 1], parent[MSG_NAME_MAX + 1], key[MSG_KEY_NAME_MAX + 1];
+        char source[64];
+        static const enum msg_op kinds[] = {MSG_OP_SET, MSG_OP_ROTATE, MSG_OP_DELETE};
+        int source_len =
+            next_u64() & 1
+                ? snprintf(source, sizeof source, "%u.%u.%u.%u:%u", (unsigned)(next_u64() % 256),
+                           (unsigned)(next_u64() % 256), (unsigned)(next_u64() % 256),
+                           (unsigned)(next_u64() % 256), (unsigned)(next_u64() % 65536))
+                : snprintf(source, sizeof source, "[ffff:%x::%x]:%u",
+                           (unsigned)(next_u64() % 65536), (unsigned)(next_u64() % 65536),
+                           (unsigned)(next_u64() % 65536));
+        struct msg_tap_info e = {
+            .kind = kinds[next_u64() % 3],
+            .name = name,
+            .name_len = random_name(name),
+            .q = {tap_number(), tap_number(), tap_number(), tap_number()},
+            .has_p = next_u64() & 1,
+            .p = {tap_number(), tap_number(), tap_number()},
+            .mode = (enum msg_mode)(1 + next_u64() % 3),
+            .teleport = next_u64() & 1,
+            .has_seq = next_u64() & 1,
+            .seq = (uint32_t)next_u64(),
+            .has_t = next_u64() & 1,
+            .t = tap_number(),
+            .at = tap_number(),
+            .arrival = tap_number(),
+            .source = source,
+            .source_len = (size_t)source_len,
+            .dropped = next_u64() & 1 ? next_u64() >> 11 : 0, /* below 2^53: exact in JSON */
+        };
+        if (i % 4 == 0) /* a unit quaternion, as the daemon sends */
+            e.q = random_unit();
+        if (next_u64() & 1) {
+            e.parent = parent;
+            e.parent_len = random_name(parent);
+        }
+        if (next_u64() & 1) {
+            e.key = key;
+            e.key_len = random_key(key);
+        }
+        struct msg_reply r = tap_through_the_wire(buf, sizeof buf, &e);
+        assert_same_entry(&r, &e);
+    }
+}
+
+/* The documented examples' shapes, each field on or off: without p, parent, key or dropped; a
+ * delete with and without them; the extremes of seq and dropped. */
+static void tap_entries_with_and_without_their_optional_fields_round_trip(void **state)
+{
+    (void)state;
+    char buf[1024];
+    struct msg_tap_info full = {
+        .kind = MSG_OP_SET,
+        .name = "arm/wrist",
+        .name_len = 9,
+        .q = {0.9238795325112867, 0, 0.3826834323650898, 0},
+        .has_p = true,
+        .p = {0, 0, 0.3},
+        .parent = "arm/base",
+        .parent_len = 8,
+        .mode = MSG_MODE_INTERP,
+        .teleport = true,
+        .has_seq = true,
+        .seq = 17,
+        .has_t = true,
+        .t = 1041.25,
+        .at = 12.003118,
+        .arrival = 12.004001,
+        .source = "127.0.0.1:51234",
+        .source_len = 15,
+        .key = "arm-controller",
+        .key_len = 14,
+        .dropped = 3,
+    };
+    struct msg_reply r = tap_through_the_wire(buf, sizeof buf, &full);
+    assert_same_entry(&r, &full);
+    assert_non_null(strstr(buf, "\"dropped\":3"));
+
+    struct msg_tap_info bare = full; /* no p, a root, no seq, t, key, teleport or loss */
+    bare.has_p = false;
+    bare.parent = NULL;
+    bare.parent_len = 0;
+    bare.teleport = false;
+    bare.has_seq = false;
+    bare.has_t = false;
+    bare.key = NULL;
+    bare.key_len = 0;
+    bare.dropped = 0;
+    bare.mode = MSG_MODE_SNAP;
+    size_t n = msg_encode_tap(buf, sizeof buf, &bare);
+    assert_true(n > 0);
+    buf[n] = '\0';
+    static const char bare_text[] =
+        "{\"op\":\"tap\",\"kind\":\"set\",\"name\":\"arm/wrist\","
+        "\"q\":[0.9238795325112867,0,0.3826834323650898,0],\"parent\":null,\"mode\":\"snap\","
+        "\"at\":12.003118,\"arrival\":12.004001,\"source\":\"127.0.0.1:51234\"}";
+    assert_string_equal(buf, bare_text);
+    r = tap_through_the_wire(buf, sizeof buf, &bare);
+    assert_same_entry(&r, &bare);
+
+    struct msg_tap_info rotate = bare;
+    rotate.kind = MSG_OP_ROTATE;
+    rotate.mode = MSG_MODE_FOLLOW;
+    rotate.has_seq = true;
+    rotate.seq = UINT32_MAX;
+    rotate.dropped = (UINT64_C(1) << 53) - 1;
+    r = tap_through_the_wire(buf, sizeof buf, &rotate);
+    assert_same_entry(&r, &rotate);
+
+    /* a delete: kind, name, at, arrival, source, and key and dropped when there */
+    struct msg_tap_info del = full;
+    del.kind = MSG_OP_DELETE;
+    del.name = "arm/old";
+    del.name_len = 7;
+    del.at = del.arrival = 12.5;
+    del.source = "[::1]:5";
+    del.source_len = 7;
+    r = tap_through_the_wire(buf, sizeof buf, &del);
+    assert_same_entry(&r, &del);
+    n = msg_encode_tap(buf, sizeof buf, &del);
+    buf[n] = '\0';
+    assert_null(strstr(buf, "\"q\""));
+    assert_null(strstr(buf, "\"seq\""));
+    assert_null(strstr(buf, "\"parent\""));
+    del.key = NULL;
+    del.key_len = 0;
+    del.dropped = 0;
+    n = msg_encode_tap(buf, sizeof buf, &del);
+    buf[n] = '\0';
+    assert_string_equal(buf, "{\"op\":\"tap\",\"kind\":\"delete\",\"name\":\"arm/old\",\"at\":12.5,"
+                             "\"arrival\":12.5,\"source\":\"[::1]:5\"}");
+    r = tap_through_the_wire(buf, sizeof buf, &del);
+    assert_same_entry(&r, &del);
+    assert_int_equal(r.entry.dropped, 0);
+}
+
+/* docs/PROTOCOL.md: "Every number is written exactly ... so that a recording replays to the
+ * last bit." -0.0 is a double of its own (a sender's "q":[1,-0.0,0,0] is held as it came). */
+static void a_negative_zero_in_a_tap_entry_keeps_its_sign(void **state)
+{
+    (void)state;
+    char buf[1024];
+    struct msg_tap_info e = {
+        .kind = MSG_OP_SET,
+        .name = "a",
+        .name_len = 1,
+        .q = {1, -0.0, 0, -0.0},
+        .has_p = true,
+        .p = {-0.0, 1, 2},
+        .mode = MSG_MODE_SNAP,
+        .has_t = true,
+        .t = -0.0,
+        .at = 1,
+        .arrival = 1,
+        .source = "127.0.0.1:1",
+        .source_len = 11,
+    };
+    size_t n = msg_encode_tap(buf, sizeof buf, &e);
+    assert_true(n > 0);
+    buf[n] = '\0';
+    struct msg_reply r = tap_through_the_wire(buf, sizeof buf, &e);
+    if (!same_bits(r.q.x, -0.0))
+        fail_msg("-0.0 came back as +0.0 from %s", buf);
+    assert_same_entry(&r, &e);
+}
+
+static void tap_subscribed_round_trips(void **state)
+{
+    (void)state;
+    char buf[MSG_PAYLOAD_DEFAULT];
+    for (int i = 0; i < ROUNDS; i++) {
+        struct msg_id id;
+        random_id(&id);
+        double expires = i % 3 == 0 ? 10 : uniform(0.05, 3600);
+        double rate = i % 5 == 0 ? 0 : i % 5 == 1 ? 1e7 : uniform(0, 1e7);
+        size_t n = msg_encode_tap_subscribed(buf, sizeof buf, expires, rate, &id);
+        assert_true(n > 0);
+        assert_int_equal(msg_encode_tap_subscribed(buf, n - 1, expires, rate, &id), 0);
+        struct msg_reply r = reply_of(buf, n, NULL);
+        assert_int_equal(r.op, MSG_REPLY_SUBSCRIBED);
+        assert_true(r.tap);
+        assert_same_bits(r.expires, expires);
+        assert_same_bits(r.tap_rate, rate);
+        assert_same_id(&r, &id);
+        assert_true(r.hz == 0);
+        assert_int_equal(r.every, 0);
+    }
+    /* the documented reply, and an ordinary subscribed says no tap */
+    struct msg_id id = {"9", 1};
+    size_t n = msg_encode_tap_subscribed(buf, sizeof buf, 10, 10000, &id);
+    buf[n] = '\0';
+    assert_string_equal(buf, "{\"op\":\"subscribed\",\"expires\":10,\"tap\":true,\"rate\":10000,"
+                             "\"id\":9}");
+    struct msg_reply r =
+        reply_of(buf, msg_encode_subscribed(buf, sizeof buf, 10, 60, 1, &id), NULL);
+    assert_int_equal(r.op, MSG_REPLY_SUBSCRIBED);
+    assert_false(r.tap);
+    assert_true(r.tap_rate == 0);
+}
+
 static void every_encoder_reports_exactly_when_it_does_not_fit(void **state)
 {
     (void)state;
@@ -554,6 +870,10 @@ int main(void)
         cmocka_unit_test(names_carry_the_next_cursor),
         cmocka_unit_test(stats_round_trip_with_nested_counters),
         cmocka_unit_test(stats_carry_texts_and_switches),
+        cmocka_unit_test(tap_entries_round_trip_bit_exact),
+        cmocka_unit_test(tap_entries_with_and_without_their_optional_fields_round_trip),
+        cmocka_unit_test(a_negative_zero_in_a_tap_entry_keeps_its_sign),
+        cmocka_unit_test(tap_subscribed_round_trips),
         cmocka_unit_test(every_encoder_reports_exactly_when_it_does_not_fit),
         cmocka_unit_test(out_of_range_integers_in_a_reply_are_bad_value),
     };
