@@ -16,6 +16,8 @@ add_library(orientctl_lib STATIC
   cmd_tf.c      # tf
   cmd_tree.c    # tree
   cmd_keygen.c  # keygen
+  cmd_tap.c     # tap, record
+  cmd_replay.c  # replay
 )
 target_include_directories(orientctl_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(orientctl_lib PUBLIC orient_static PRIVATE orient_options)

@@ -51,6 +51,10 @@ enum cli_opt_id {
     OPT_DETACH,
     OPT_VELOCITY,
     OPT_FOLLOW,
+    OPT_SPEED,
+    OPT_LOOP,
+    OPT_RENAME,
+    OPT_CONFIG,
 };
 
 #define BIT(o) (UINT64_C(1) << (o))
@@ -86,6 +90,8 @@ static const struct cli_opt command_opts[] = {
     {"--pos", 0, 3, OPT_POS},           {"--translate", 0, 3, OPT_TRANSLATE},
     {"--parent", 0, 1, OPT_PARENT},     {"--detach", 0, 0, OPT_DETACH},
     {"--velocity", 0, 0, OPT_VELOCITY}, {"--follow", 'f', 0, OPT_FOLLOW},
+    {"--speed", 0, 1, OPT_SPEED},       {"--loop", 0, 0, OPT_LOOP},
+    {"--rename", 0, 1, OPT_RENAME},     {"--config", 0, 0, OPT_CONFIG},
 };
 
 #define N_ELEMS(a) (sizeof(a) / sizeof((a)[0]))
@@ -215,10 +221,13 @@ static const struct cli_command commands[] = {
      "Deletes NAME and waits for the ack. Prints nothing on success (-v: a confirmation;\n"
      "--json: the ack). An unknown NAME is the daemon's error unknown_name (exit 1).\n",
      0, cmd_delete, 1},
-    {"stats", 0, 0, "stats", "show the daemon's counters",
-     "Prints the daemon's counters as a table, one 'key value' line each, nested counters as\n"
-     "'group.key' (e.g. rejected.bad_json). --json prints the daemon's reply as received.\n",
-     0, cmd_stats, 0},
+    {"stats", 0, 0, "stats [--config]", "show the daemon's counters",
+     "Prints the daemon's counters, its version and the settings in force as a table, one\n"
+     "'key value' line each, nested ones as 'group.key' (e.g. rejected.bad_json,\n"
+     "settings.mode). --json prints the daemon's reply as received.\n"
+     "  --config                 print only the settings, as an orientd configuration file\n"
+     "                           ('key = value' lines; settings that are unset are left out)\n",
+     BIT(OPT_CONFIG), cmd_stats, 0},
     {"ping", 0, 0, "ping [--count N]", "measure the round-trip time",
      "Sends ping and prints one line per pong:\n"
      "  pong HOST PORT rtt_ms=MS t=DAEMON_CLOCK_SECONDS\n"
@@ -287,6 +296,53 @@ static const struct cli_command commands[] = {
      "  --hz N                   frames per second to subscribe at\n"
      "  -d, --duration S         stop after S seconds\n",
      BIT(OPT_HZ) | BIT(OPT_DURATION) | BIT(OPT_LOCAL) | BIT(OPT_VELOCITY), cmd_monitor, 0},
+    {"tap", 0, CLI_MAX_GLOBS, "tap [GLOB...] [--count N] [--duration S]",
+     "print every update the daemon applies, as it arrives",
+     "Subscribes to the daemon's raw tap (like redis-cli MONITOR; needs the admin permission\n"
+     "when orientd has keys) and prints each set, rotate and delete the moment it is\n"
+     "applied to an object matching the GLOBs (default all), one line each:\n"
+     "  ARRIVAL SOURCE KEY KIND NAME [W X Y Z [p X Y Z] parent P mode M] [seq S] [t T]\n"
+     "      [teleport] [dropped D]\n"
+     "ARRIVAL is the daemon's clock when the datagram arrived (s); SOURCE the sender's\n"
+     "address; KEY the key that signed it, '-' for none; KIND set, rotate or delete. W X Y Z\n"
+     "and p X Y Z are the local target the update made (a rotate's composition), P the parent\n"
+     "('-' for a root), S and T the sender's seq and t when it sent them. 'dropped D': D\n"
+     "updates before this one were not tapped (the daemon's --tap-rate). --json: each entry as\n"
+     "received, one per line (NDJSON). Ends on Ctrl-C, after N entries or S seconds.\n"
+     "  -c, --count N            stop after N entries\n"
+     "  -d, --duration S         stop after S seconds\n",
+     BIT(OPT_COUNT) | BIT(OPT_DURATION), cmd_tap, 0},
+    {"record", 1, CLI_MAX_POS, "record FILE [GLOB...] [--count N] [--duration S]",
+     "record every applied update to a file, for replay",
+     "Writes the daemon's raw tap (see tap) for the objects matching the GLOBs (default all)\n"
+     "to FILE ('-' for standard output), NDJSON: a header line\n"
+     "  {\"orientd_record\":1,\"date\":\"2026-12-15T11:40:00Z\",\"version\":\"0.1.0\",\n"
+     "   \"host\":..,\"port\":..,\"globs\":[..]}\n"
+     "(the date in UTC, the daemon's version from stats), then one tap entry per line as the\n"
+     "daemon sent it, with its arrival time, exact numbers and the sender's seq and t. Ends on\n"
+     "Ctrl-C, SIGTERM, after N entries or S seconds, and says on stderr how many entries were\n"
+     "written and how many the daemon's --tap-rate dropped (a replay lacks those).\n"
+     "  -c, --count N            stop after N entries\n"
+     "  -d, --duration S         stop after S seconds\n",
+     BIT(OPT_COUNT) | BIT(OPT_DURATION), cmd_record, 0},
+    {"replay", 1, 1, "replay FILE [--speed X] [--loop] [--rename FROM=TO]... [--duration S]",
+     "send a recording's updates with their original timing",
+     "Reads a file written by record and sends its updates to the daemon (any daemon: -H,\n"
+     "-p) with the timing of their arrival, each as a set of the target it made (q, p,\n"
+     "parent, mode, teleport) or a delete. An update sent with seq is sent with a new seq,\n"
+     "counting from 1 per object through the whole replay (loops included), so that the\n"
+     "daemon accepts it; one sent with t gets the recorded sample time ('at', on the\n"
+     "recording daemon's clock) relative to the first, divided by the speed and continued\n"
+     "across loops, so that interp spaces the samples as they were. The first update waits\n"
+     "for an ack (exit 3 without a daemon); errors the daemon sends back are printed and\n"
+     "make the exit status 1. Ends after the last update, on Ctrl-C or after S seconds.\n"
+     "  --speed X                play X times as fast (default 1; 0 < X <= 1000)\n"
+     "  --loop                   start again after the last update, until Ctrl-C\n"
+     "  --rename FROM=TO         names (and parents) that start with FROM start with TO\n"
+     "                           instead (repeatable, the first match wins), e.g.\n"
+     "                           --rename arm/=replay/arm/\n"
+     "  -d, --duration S         stop after S seconds\n",
+     BIT(OPT_SPEED) | BIT(OPT_LOOP) | BIT(OPT_RENAME) | BIT(OPT_DURATION), cmd_replay, 0},
     {"spin", 1, 1, "spin NAME --axis X Y Z --dps RATE [--hz 30] [--duration S] [--mode M]",
      "send a steadily rotating orientation",
      "Sends NAME a rotation about the axis at RATE degrees per second, --hz times a second,\n"
@@ -541,6 +597,21 @@ static int apply_tree_move(struct parse *p, const char *parent)
     return CLI_OK;
 }
 
+/* --rename FROM=TO: FROM a name prefix (1..64 bytes), TO a prefix that may be empty; whether a
+ * renamed name is valid is checked against the recording (replay). */
+static int apply_rename(struct parse *p, const char *v)
+{
+    struct cli_args *a = p->a;
+    const char *eq = strchr(v, '=');
+    if (a->n_rename == CLI_MAX_RENAMES)
+        return usage(p, "--rename: at most %d", CLI_MAX_RENAMES);
+    if (eq == NULL || eq == v || eq - v > MSG_NAME_MAX || strlen(eq + 1) > MSG_NAME_MAX)
+        return usage(p, "--rename: \"%.48s\" is not FROM=TO (name prefixes of 1 to %d bytes)", v,
+                     MSG_NAME_MAX);
+    a->rename[a->n_rename++] = v;
+    return CLI_OK;
+}
+
 static int apply_command_opt(struct parse *p, enum cli_opt_id id, const char *const *vals)
 {
     struct cli_args *a = p->a;
@@ -620,6 +691,16 @@ static int apply_command_opt(struct parse *p, enum cli_opt_id id, const char *co
     case OPT_FOLLOW:
         a->follow = true;
         return CLI_OK;
+    case OPT_SPEED:
+        return parse_positive(p, "--speed", vals[0], 1000, &a->speed);
+    case OPT_LOOP:
+        a->loop = true;
+        return CLI_OK;
+    case OPT_RENAME:
+        return apply_rename(p, vals[0]);
+    case OPT_CONFIG:
+        a->show_config = true;
+        return CLI_OK;
     default:
         break;
     }
@@ -677,6 +758,7 @@ static void set_defaults(struct cli_args *a)
     a->host = CLI_DEFAULT_HOST;
     a->port = CLI_DEFAULT_PORT;
     a->timeout_ms = CLI_DEFAULT_TIMEOUT_MS;
+    a->speed = 1.0;
     memcpy(a->orient.order, "ZYX", 4);
 }
 

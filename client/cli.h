@@ -29,6 +29,8 @@ enum cli_status {
 #define CLI_DEFAULT_TIMEOUT_MS 1000
 /* Globs a watch or monitor may name: the codec's filter limit. */
 #define CLI_MAX_GLOBS MSG_FILTER_MAX
+/* replay --rename options at most. */
+#define CLI_MAX_RENAMES 16
 /* Positionals any command takes at most: keygen's NAME and 16 permissions. */
 #define CLI_MAX_POS (1 + MSG_FILTER_MAX)
 /* list's bounds: orientd examines up to 1024 objects a page and holds at most 16,777,216
@@ -75,6 +77,17 @@ struct cli_args {
 
     /* watch, monitor: frames carry omega and vel (--velocity) */
     bool velocity;
+    /* tap, record: the session subscribes to the raw tap; its GLOBs are pos[glob_first..]
+     * (record's FILE comes first). Set by the command, not by the command line. */
+    bool tap;
+    int glob_first;
+    /* replay: --speed (1 = as recorded), --loop, --rename FROM=TO (prefixes, first match wins) */
+    double speed;
+    bool loop;
+    const char *rename[CLI_MAX_RENAMES];
+    int n_rename;
+    /* stats --config: the settings in force as a configuration file */
+    bool show_config;
     /* tf: repeat the lookup at --hz (--follow) */
     bool follow;
 

@@ -31,4 +31,10 @@ int cmd_keygen(const struct cli_args *args);
 int cmd_watch(const struct cli_args *args);
 int cmd_monitor(const struct cli_args *args);
 
+/* cmd_tap.c: print the daemon's raw tap (tap), or write it to a file (record).
+ * cmd_replay.c: send a recording's updates again with their timing. */
+int cmd_tap(const struct cli_args *args);
+int cmd_record(const struct cli_args *args);
+int cmd_replay(const struct cli_args *args);
+
 #endif /* ORIENT_CLIENT_CMD_H */

@@ -325,34 +325,95 @@ int cmd_delete(const struct cli_args *args)
 struct stat_row {
     char key[STATS_KEY_MAX];
     double value;
+    const char *text; /* a string or boolean (version, settings.mode): into the reply; else NULL */
 };
 
 struct stats_ctx {
     struct stat_row rows[STATS_ROWS_MAX];
-    size_t n;
+    char texts[MSG_DATAGRAM_MAX]; /* the texts, NUL-terminated one after the other */
+    size_t n, texts_len;
     size_t dropped;
 };
 
+static struct stat_row *stats_row(struct stats_ctx *s, const char *key)
+{
+    if (s->n == STATS_ROWS_MAX) {
+        s->dropped++;
+        return NULL;
+    }
+    struct stat_row *r = &s->rows[s->n++];
+    snprintf(r->key, STATS_KEY_MAX, "%s", key);
+    r->text = NULL;
+    return r;
+}
+
 static void stats_on_stat(void *ctx, const char *key, double value)
 {
+    struct stat_row *r = stats_row(ctx, key);
+    if (r)
+        r->value = value;
+}
+
+static void stats_on_text(void *ctx, const char *key, const char *value)
+{
     struct stats_ctx *s = ctx;
-    if (s->n == STATS_ROWS_MAX) {
+    size_t n = strlen(value) + 1;
+    if (s->texts_len + n > sizeof s->texts) { /* cannot happen: the texts come from one reply */
         s->dropped++;
         return;
     }
-    snprintf(s->rows[s->n].key, STATS_KEY_MAX, "%s", key);
-    s->rows[s->n++].value = value;
+    struct stat_row *r = stats_row(s, key);
+    if (r == NULL)
+        return;
+    r->text = memcpy(s->texts + s->texts_len, value, n);
+    s->texts_len += n;
 }
 
-static void print_stat_value(double v)
+static void print_stat_value(const struct stat_row *r)
 {
     char num[OUT_NUM_MAX];
-    if (v == floor(v) && fabs(v) < 9007199254740992.0) { /* an exact integer: no exponent */
+    double v = r->value;
+    if (r->text) {
+        out_text(stdout, r->text, strlen(r->text));
+        fputc('\n', stdout);
+    } else if (isnan(v)) {
+        printf("-\n");                                          /* null: unset */
+    } else if (v == floor(v) && fabs(v) < 9007199254740992.0) { /* exact integer: no exponent */
         printf("%.0f\n", v);
-        return;
+    } else {
+        out_num(num, v);
+        printf("%s\n", num);
     }
-    out_num(num, v);
-    printf("%s\n", num);
+}
+
+/* stats --config: the settings in force as orientd reads a --config file, "key = value"; a
+ * setting that is unset (null) is left out, so the file means what the daemon runs with. */
+static void print_config(const struct stats_ctx *s)
+{
+    static const char prefix[] = "settings.";
+    printf("# orientd settings in force, from orientctl stats --config\n");
+    for (size_t i = 0; i < s->n; i++) {
+        const struct stat_row *r = &s->rows[i];
+        if (strncmp(r->key, prefix, sizeof prefix - 1) != 0 || (!r->text && isnan(r->value)))
+            continue;
+        if (strcmp(r->key + sizeof prefix - 1, "config") == 0)
+            continue; /* the file itself: not a setting a file can hold */
+        printf("%s = ", r->key + sizeof prefix - 1);
+        print_stat_value(r);
+    }
+}
+
+static void print_table(const struct stats_ctx *s)
+{
+    int width = KEY_WIDTH;
+    for (size_t i = 0; i < s->n; i++) {
+        int n = (int)strlen(s->rows[i].key) + 2;
+        width = n > width ? n : width;
+    }
+    for (size_t i = 0; i < s->n; i++) {
+        printf("%-*s", width, s->rows[i].key);
+        print_stat_value(&s->rows[i]);
+    }
 }
 
 int cmd_stats(const struct cli_args *args)
@@ -360,25 +421,20 @@ int cmd_stats(const struct cli_args *args)
     struct msg_request req = {.op = MSG_OP_STATS};
     struct query *q = NULL;
     int rc = one_request(args, &req, MSG_REPLY_STATS, &q);
-    if (rc == CLI_OK && args->json) {
+    if (rc == CLI_OK && args->json && !args->show_config) {
         out_raw_line(stdout, q->reply, q->len);
     } else if (rc == CLI_OK) {
         struct stats_ctx *s = calloc(1, sizeof *s);
-        struct msg_reply_handlers h = {.ctx = s, .stat = stats_on_stat};
+        struct msg_reply_handlers h = {.ctx = s, .stat = stats_on_stat, .stat_text = stats_on_text};
         const char *detail = NULL;
         if (!s || msg_parse_reply(q->reply, q->len, &q->rep, &h, &detail) != MSG_OK) {
             fprintf(stderr, "orientctl: stats: cannot read the reply: %s\n",
                     s ? detail : "out of memory");
             rc = CLI_EDAEMON;
-        }
-        int width = KEY_WIDTH;
-        for (size_t i = 0; s && i < s->n; i++) {
-            int n = (int)strlen(s->rows[i].key) + 2;
-            width = n > width ? n : width;
-        }
-        for (size_t i = 0; rc == CLI_OK && i < s->n; i++) {
-            printf("%-*s", width, s->rows[i].key);
-            print_stat_value(s->rows[i].value);
+        } else if (args->show_config) {
+            print_config(s);
+        } else {
+            print_table(s);
         }
         if (s && s->dropped)
             fprintf(stderr, "orientctl: stats: %zu more counters not shown\n", s->dropped);

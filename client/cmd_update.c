@@ -10,20 +10,6 @@
 #include "report.h"
 
 /* The end of a command that waited for one reply: the exit status, with the message. */
-static int reply_status(struct conn *c, enum conn_result r, const struct msg_reply *rep,
-                        const char *what)
-{
-    if (r != CONN_REPLY) {
-        report_no_reply(c, r, what);
-        return CLI_ENOREPLY;
-    }
-    if (rep->op != MSG_REPLY_ACK) {
-        report_error(rep);
-        return CLI_EDAEMON;
-    }
-    return CLI_OK;
-}
-
 /* Fills the tree move of an update: --parent NAME (a valid name: cli_parse checked it),
  * --detach, or neither (the parent stays). */
 static void build_parent(const struct cli_args *a, struct msg_update *u)
@@ -105,7 +91,7 @@ static int run_update(const struct cli_args *a, enum msg_op op)
     size_t len = 0;
     struct msg_reply rep;
     enum conn_result r = conn_call(&c, &req, reply, sizeof reply, &len, &rep);
-    rc = reply_status(&c, r, &rep, msg_op_name(op));
+    rc = report_ack(&c, r, &rep, msg_op_name(op));
     if (rc == CLI_OK && a->json)
         out_raw_line(stdout, reply, len);
     if (rc == CLI_OK && a->verbose)
@@ -240,7 +226,7 @@ static void spin_on_first_ack(struct conn *c, enum conn_result r, const char *bu
 {
     struct spin *s = ctx;
     (void)buf, (void)len;
-    int rc = reply_status(c, r, rep, "spin");
+    int rc = report_ack(c, r, rep, "spin");
     if (rc != CLI_OK) {
         spin_stop(s, rc);
         return;

@@ -5,6 +5,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "cli.h"
 #include "output.h"
 
 void report_no_reply(const struct conn *c, enum conn_result result, const char *what)
@@ -71,4 +72,17 @@ void report_trace(struct conn *c, const int *verbose)
     conn_set_trace(c, print_trace, (void *)verbose);
     if (*verbose >= 2)
         fprintf(stderr, "orientctl: %s port %u is %s\n", c->host, (unsigned)c->port, c->peer_text);
+}
+
+int report_ack(struct conn *c, enum conn_result r, const struct msg_reply *rep, const char *what)
+{
+    if (r != CONN_REPLY) {
+        report_no_reply(c, r, what);
+        return CLI_ENOREPLY;
+    }
+    if (rep->op != MSG_REPLY_ACK) {
+        report_error(rep);
+        return CLI_EDAEMON;
+    }
+    return CLI_OK;
 }

@@ -13,6 +13,11 @@ void report_no_reply(const struct conn *c, enum conn_result result, const char *
 /* Prints a daemon error reply ("orientctl: orientd error unknown_name: detail") to stderr. */
 void report_error(const struct msg_reply *rep);
 
+/* The exit status of a request that wants an ack: CLI_OK for an ack; else what was wrong is
+ * printed (as report_no_reply or report_error; what names the request) and the status is
+ * CLI_ENOREPLY or CLI_EDAEMON. */
+int report_ack(struct conn *c, enum conn_result r, const struct msg_reply *rep, const char *what);
+
 /* Prints why conn_open(c, host, port) failed with rc (c->open_err names the step). */
 void report_open_failed(const struct conn *c, const char *host, uint16_t port, int rc);
 

@@ -153,14 +153,17 @@ static int build_subscribe(const struct cli_args *a, struct msg_request *sub)
 {
     memset(sub, 0, sizeof *sub);
     sub->op = MSG_OP_SUBSCRIBE;
-    for (int i = 0; i < a->npos; i++) {
+    for (int i = a->glob_first; i < a->npos; i++) {
         size_t n = strlen(a->pos[i]);
+        struct msg_glob *g = &sub->filters[sub->n_filters++];
         if (n == 0 || n > MSG_GLOB_MAX)
             return cli_usage_error(a, "GLOB must be 1 to %d bytes", MSG_GLOB_MAX);
-        memcpy(sub->filters[i].text, a->pos[i], n + 1);
-        sub->filters[i].len = (uint8_t)n;
+        memcpy(g->text, a->pos[i], n + 1);
+        g->len = (uint8_t)n;
     }
-    sub->n_filters = (size_t)a->npos;
+    sub->tap = a->tap;
+    if (a->tap) /* a tap has no rate, space or velocities: every update as it arrives */
+        return CLI_OK;
     sub->has_hz = a->hz > 0;
     sub->hz = a->hz;
     sub->sub_space = a->local ? MSG_SPACE_LOCAL : MSG_SPACE_WORLD;

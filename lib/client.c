@@ -177,7 +177,7 @@ static void on_frame(struct stream *st, const char *buf, size_t len, const struc
 {
     orient_client *c = ctx;
     (void)st;
-    if (c->subscribed)
+    if (c->subscribed && hdr->op == MSG_REPLY_STATE) /* a stray tap entry is not a frame */
         assembly_part(&c->assembly, buf, len, hdr, uv_hrtime());
 }
 

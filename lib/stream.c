@@ -92,7 +92,7 @@ static void on_datagram(struct conn *c, const char *buf, size_t len, const struc
 {
     struct stream *s = ctx;
     (void)c;
-    if (rep->op == MSG_REPLY_STATE)
+    if (rep->op == MSG_REPLY_STATE || rep->op == MSG_REPLY_TAP)
         s->on_frame(s, buf, len, rep, s->ctx);
     else if (rep->op == MSG_REPLY_ERROR)
         s->on_event(s, STREAM_ERROR, CONN_REPLY, rep, s->ctx);

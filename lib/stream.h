@@ -36,7 +36,8 @@ enum stream_event {
     STREAM_ERROR
 };
 
-/* A state frame: buf/len the datagram (valid during the call), hdr its parsed header. */
+/* A state frame, or a tap entry for a tap subscription (hdr->op says which): buf/len the
+ * datagram (valid during the call), hdr its parsed header. */
 typedef void (*stream_frame_cb)(struct stream *s, const char *buf, size_t len,
                                 const struct msg_reply *hdr, void *ctx);
 typedef void (*stream_event_cb)(struct stream *s, enum stream_event ev, enum conn_result r,

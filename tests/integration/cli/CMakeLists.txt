@@ -13,6 +13,7 @@ set(ORIENT_CLI_TESTS
   commands  # set rotate get list delete stats ping send; exits 1 and 3; handshake; IPv6
   watch     # watch, spin, monitor; Ctrl-C; NDJSON; --local and --velocity
   poses     # set/rotate --pos --translate --parent --detach, get's world pose, tf, tree
+  record    # tap, record, replay: a recording replayed into a fresh daemon, the same trajectory
   fake)     # against a scripted fake daemon: out-of-range numbers, list paging races
 foreach(t ${ORIENT_CLI_TESTS})
   add_test(NAME cli_${t}

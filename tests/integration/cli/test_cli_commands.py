@@ -4,9 +4,11 @@ handshake done transparently; IPv6, host names and $ORIENT_HOST/$ORIENT_PORT; a 
 expires at once never hangs; monitor of a daemon without objects."""
 import json
 import math
+import os
 import re
 import socket
 import subprocess
+import tempfile
 import unittest
 
 import clitest
@@ -225,14 +227,45 @@ class Commands(unittest.TestCase):
         for line in r.lines():
             self.assertRegex(line, r"^\S+ +\S+$")
             k, v = line.split()
-            rows[k] = float(v)
+            rows[k] = v
         for key in ("objects", "subscribers", "ticks", "uptime", "rejected.bad_json"):
-            self.assertIn(key, rows)
+            float(rows[key])
+        self.assertEqual(rows["version"], run("--version").out.split()[-1])
+        self.assertIn(rows["settings.mode"], ("snap", "follow", "interp"))
+        self.assertEqual(rows["settings.keys"], "-")  # unset
+        self.assertEqual(rows["settings.state-reset"], "false")
         widths = {len(l) - len(l.split()[-1]) for l in r.lines()}
         self.assertEqual(len(widths), 1, "the value column is not aligned")
         j = json.loads(self.ok("--json", "stats").out)
         self.assertEqual(j["op"], "stats")
         self.assertIn("objects", j)
+
+    def test_stats_config_is_a_file_orientd_runs_with_the_same_settings(self):
+        flags = ["--mode", "interp", "--smoothing-ms", "0.1", "--anonymous", "read:public/*",
+                 "--anonymous", "admin", "--tap-rate", "77", "--log-level", "warn"]
+        with Daemon(*flags) as d1:
+            r = run("-p", d1.port, "stats", "--config")
+            self.assertEqual(r.rc, 0, r)
+            with d1.client() as c:
+                want = c.stats()["settings"]
+        lines = [l for l in r.lines() if not l.startswith("#")]
+        for l in lines:
+            self.assertRegex(l, r"^[a-z-]+ = \S(.*\S)?$")
+        keys = [l.split()[0] for l in lines]
+        self.assertNotIn("keys", keys)  # unset: left out
+        self.assertNotIn("config", keys)
+        self.assertIn("anonymous = read:public/* admin", lines)
+        path = os.path.join(tempfile.mkdtemp(prefix="orient-cfg-"), "orientd.conf")
+        with open(path, "w") as f:
+            f.write(r.out.replace("port = %d" % d1.port, "port = 0"))
+        with Daemon("--config", path) as d2:
+            with d2.client() as c:
+                got = c.stats()["settings"]
+        os.unlink(path)
+        os.rmdir(os.path.dirname(path))
+        for k in want:
+            if k not in ("port", "config"):
+                self.assertEqual(got[k], want[k], k)
 
     def test_ping_prints_the_round_trip_time_per_pong(self):
         r = self.ok("ping", "--count", "3")
