@@ -107,6 +107,10 @@ static void take_cookie(struct conn *c, const struct msg_reply *rep)
 static int arm(struct conn *c)
 {
     c->pend.sent_ns = uv_hrtime();
+    /* The loop's clock is cached at its last turn: a client that did not poll for longer than
+     * the timeout would otherwise start a timer that is already due (its request "timed out"
+     * before the reply could come). */
+    uv_update_time(&c->loop);
     return uv_timer_start(&c->timer, on_timeout, c->timeout_ms, 0);
 }
 

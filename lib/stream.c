@@ -14,6 +14,7 @@ void stream_renew_after(struct stream *s, double after_s)
         ms = 1;
     if (ms > STREAM_RENEW_MAX_S * 1e3)
         ms = STREAM_RENEW_MAX_S * 1e3;
+    uv_update_time(&s->c->loop); /* from now, not from the loop's last turn */
     uv_timer_start(&s->renew, on_renew_timer, (uint64_t)ms, 0);
 }
 
