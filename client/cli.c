@@ -263,39 +263,48 @@ static const struct cli_command commands[] = {
          BIT(OPT_LOCAL) | BIT(OPT_VELOCITY),
      cmd_watch, 0},
     {"monitor", 0, CLI_MAX_GLOBS,
-     "monitor [GLOB...] [--local] [--velocity] [--hz N] [--duration S]",
+     "monitor [GLOB...] [--local] [--velocity] [--hz N] [--duration S] [--euler ORDER] [--deg]",
      "a live per-object table, refreshed every second",
-     "Subscribes and, once a second, shows one row per object:\n"
+     "Subscribes and, once a second, shows the daemon's counters from stats (objects,\n"
+     "moving, subscribers, ticks, overruns, send_drops, uptime), then one row per object:\n"
      "  NAME UPD/S FRM/S LOST AGE W X Y Z\n"
-     "UPD/S: frames per second that changed its pose; FRM/S: frames per second that carried\n"
-     "it; LOST: frames missed since the start while it was moving (gaps in the tick\n"
-     "numbers, counting only the ticks on this subscriber's schedule: one frame every\n"
-     "tick_hz / hz ticks); AGE: seconds since its pose last changed in the frames\n"
-     "received, or for one not seen changing, since its last update (the daemon's age, asked\n"
-     "with get, 32 objects a second; '-' or null until known, and if the daemon's age is\n"
-     "negative or absurd); then W X Y Z (world, or with --local in the parent's frame).\n"
-     "Below a row, indented lines 'KEY VALUE...' follow where they apply:\n"
+     "UPD/S: its publish rate, the updates a second the daemon applied to it (the growth of\n"
+     "get's 'updates' between two gets of it; objects are asked in turn, 32 a second, so with\n"
+     "more than 32 the rate spans more than a second; '-' until known); FRM/S: frames a second\n"
+     "that carried it; LOST: frames missed since the start while it was moving (gaps in the\n"
+     "tick numbers, counting only the ticks on this subscriber's schedule: one frame every\n"
+     "tick_hz / hz ticks); AGE: seconds since its pose last changed in the frames received,\n"
+     "or for one not seen changing, since its last update (the daemon's age, from the same\n"
+     "gets; '-' or null until known, and if the daemon's age is negative or absurd); then\n"
+     "W X Y Z (world, or with --local in the parent's frame), or with --euler ORDER the three\n"
+     "Euler angles A B C instead (radians, or degrees with --deg). Rows are laid out for 80\n"
+     "columns (numbers rounded: get and watch give them exactly); on a terminal every line is\n"
+     "cut at the terminal's width, as top does, and the screen is redrawn; otherwise tables\n"
+     "are separated by a blank line. Below a row, indented lines 'KEY VALUE...' follow where\n"
+     "they apply:\n"
      "  p      X Y Z     the position, for an object that has one\n"
      "  parent NAME      with --local: the parent, '-' for a root\n"
      "  omega  X Y Z     with --velocity: angular velocity (rad/s; 0 when settled)\n"
      "  vel    X Y Z     with --velocity: linear velocity (m/s)\n"
-     "The summary row '(all)' gives the totals (LOST: every frame missed) and the daemon's\n"
-     "counters from stats (objects, moving, subscribers, ticks, overruns, send_drops,\n"
-     "uptime). On a terminal the screen is redrawn; otherwise tables are separated by a\n"
-     "blank line. --json: one object per second instead:\n"
+     "The summary row '(all)' gives the totals (LOST: every frame missed).\n"
+     "--json: one object per second instead:\n"
      "  "
      "{\"t\":..,\"frames_per_s\":..,\"frames\":..,\"tick\":LAST,\"lost\":..,\"objects\":[{\"name\":"
      "..,\n"
-     "   \"updates_per_s\":..,\"frames_per_s\":..,\"lost\":..,\"age\":..,\"q\":[w,x,y,z]}],\n"
-     "   \"stats\":{<the daemon's counters, nested keys joined with '.'>}}\n"
-     "with \"p\" in an object that has a position, \"parent\" (a name or null) with --local,\n"
-     "\"omega\" and \"vel\" with --velocity.\n"
+     "   \"updates_per_s\":..,\"changes_per_s\":..,\"frames_per_s\":..,\"lost\":..,\"age\":..,\n"
+     "   \"q\":[w,x,y,z]}],\"stats\":{<the daemon's counters, nested keys joined with '.'>}}\n"
+     "(changes_per_s: frames a second that changed its pose) with \"euler\":[a,b,c] with\n"
+     "--euler, \"p\" in an object that has a position, \"parent\" (a name or null) with\n"
+     "--local, \"omega\" and \"vel\" with --velocity.\n"
      "Ends, unsubscribing, on Ctrl-C or after S seconds.\n"
      "  --local                  local poses and parents (\"space\":\"local\")\n"
      "  --velocity               velocities (\"velocity\":true)\n"
      "  --hz N                   frames per second to subscribe at\n"
-     "  -d, --duration S         stop after S seconds\n",
-     BIT(OPT_HZ) | BIT(OPT_DURATION) | BIT(OPT_LOCAL) | BIT(OPT_VELOCITY), cmd_monitor, 0},
+     "  -d, --duration S         stop after S seconds\n"
+     "  --euler ORDER, --deg     Euler angles instead of the quaternion (e.g. ZYX, xyz)\n",
+     BIT(OPT_HZ) | BIT(OPT_DURATION) | BIT(OPT_LOCAL) | BIT(OPT_VELOCITY) | BIT(OPT_SHOW_EULER) |
+         BIT(OPT_DEG),
+     cmd_monitor, 0},
     {"tap", 0, CLI_MAX_GLOBS, "tap [GLOB...] [--count N] [--duration S]",
      "print every update the daemon applies, as it arrives",
      "Subscribes to the daemon's raw tap (like redis-cli MONITOR; needs the admin permission\n"

@@ -1,22 +1,29 @@
-/* client/cmd_monitor.c: monitor: a live table of a subscription, refreshed once a second: per
- * object the updates and frames per second seen, frames lost, age and orientation (with, below
- * its row, the position, parent and velocities when it has them or they were asked for), and a
- * summary row with the subscription's totals and the daemon's own counters from stats.
+/* client/cmd_monitor.c: monitor: a live table of a subscription, refreshed once a second, as
+ * tf2_monitor and top are: the daemon's own counters from stats, then per object its publish
+ * rate (updates a second the daemon applied), the frames a second that carried it, frames lost,
+ * age and orientation (or Euler angles; with, below its row, the position, parent and
+ * velocities when it has them or they were asked for), and a summary row with the totals. Rows
+ * fit 80 columns; on a terminal every line is cut at its width, as top does.
  *
  * Losses are gaps in the tick numbers: frames come every `every` ticks (the subscribed reply
  * says), so a jump of k * every ticks means k - 1 frames did not arrive. They are charged to
  * the objects the frame before the gap carried (the ones that were moving, hence would have
  * been in the missing frames too).
  *
- * Ages: a frame says nothing of when an object was last updated, so the age of an object is
- * the time since its orientation last changed in the frames received; for one not seen
- * changing yet (a settled object in the first full frame) it is the daemon's age from a get,
- * asked for at most MONITOR_PROBES_PER_S objects a second, one request at a time after the
- * stats, so renewals are never starved. Until then, and for good if the daemon's age is out
- * of range (negative, over MONITOR_AGE_MAX_S, infinite), the age is unknown ("-", null). */
+ * Probes: a frame says nothing of how often an object is updated or when it last was, so
+ * monitor asks: a get of each object in turn, at most MONITOR_PROBES_PER_S a second, one
+ * request at a time after the stats (renewals are never starved). The publish rate is the
+ * growth of the get's "updates" counter between two probes of the object over the time between
+ * them (so over about a second when there are up to MONITOR_PROBES_PER_S objects, longer with
+ * more); unknown ("-", null) until the second probe, and again after the object is recreated.
+ * The age is the time since the orientation last changed in the frames received; for one not
+ * seen changing yet (a settled object in the first full frame) the daemon's age from a probe.
+ * Until then, and for good if the daemon's age is out of range (negative, over
+ * MONITOR_AGE_MAX_S, infinite), the age is unknown. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/ioctl.h>
 #include <unistd.h>
 
 #include "cmd.h"
@@ -27,8 +34,12 @@
 #define MONITOR_REFRESH_MS   1000
 #define MONITOR_STATS_MAX    128
 #define MONITOR_STAT_KEY_MAX 64
-/* gets for the age of objects not seen changing, per refresh: ~0.2 ms each on loopback */
+/* gets for the rates and ages, per refresh: ~0.2 ms each on loopback */
 #define MONITOR_PROBES_PER_S 32
+/* The width rows are laid out for, and a terminal's when it does not say. */
+#define MONITOR_COLUMNS 80
+/* The name column: longer names push their row to the right (a terminal cuts it). */
+#define MONITOR_NAME_WIDTH 20
 /* The oldest age taken from a get (s): ~31 years. A negative, larger or infinite one (the reply
  * parser accepts any JSON number) stays unknown instead of reaching a conversion to integer
  * nanoseconds, which would be undefined behaviour. */
@@ -50,7 +61,11 @@ struct mon_obj {
     vec3 omega, vel;               /* the last velocities (--velocity; zero when not carried) */
     uint64_t changed_ns;           /* uv_hrtime when q last changed (or was last updated) */
     bool age_known;                /* changed_ns is known: a change seen, or the daemon's age */
-    bool age_asked;                /* a get for its age was sent */
+    bool probed;                   /* a probe answered: probe_ns and probe_updates hold */
+    uint64_t probe_ns;             /* uv_hrtime of the last probe's answer */
+    uint64_t probe_updates;        /* ...and the daemon's "updates" counter then */
+    bool rate_known;               /* pub_rate holds: two probes answered */
+    double pub_rate;               /* updates a second the daemon applied, between two probes */
     uint64_t frames_sec;           /* frames that carried it */
     uint64_t changes_sec;          /* frames that changed q */
     uint64_t lost;                 /* frames it missed since the start */
@@ -79,15 +94,17 @@ struct monitor {
     bool tty;
     void **sorted; /* objtab_sorted: struct mon_obj entries */
     size_t sorted_cap;
-    size_t probe_cursor;  /* next slot to look at for an unknown age */
-    unsigned probes_left; /* this second's budget of age gets */
+    size_t probe_cursor;  /* next slot to probe (the probes go round the table) */
+    size_t scan_left;     /* slots this pass may still look at (a pass: once round) */
+    unsigned probes_left; /* this second's budget of gets */
+    int columns;          /* the terminal's width; 0: not a terminal, lines are not cut */
     bool oom;
 };
 
 /* ---- Frames ---------------------------------------------------------------------------- */
 
 static void ask_stats(struct monitor *m);
-static void ask_age(struct monitor *m);
+static void ask_probe(struct monitor *m);
 
 static void charge_gap(struct monitor *m, uint64_t missed)
 {
@@ -166,8 +183,10 @@ static void monitor_on_removed(void *ctx, const char *name, size_t len)
     struct monitor *m = ctx;
     bool created;
     struct mon_obj *e = objtab_get(&m->tab, name, len, &created);
-    if (e)
+    if (e) {
         e->removed = true;
+        e->probed = e->rate_known = false; /* a new object of that name counts from 0 */
+    }
 }
 
 static void monitor_on_frame(struct session *s, const char *buf, size_t len,
@@ -212,7 +231,8 @@ static void on_stats(struct conn *c, enum conn_result r, const char *buf, size_t
         }
     }
     session_request_finished(m->s);
-    ask_age(m);
+    m->scan_left = m->tab.cap; /* a pass of probes over the objects known now */
+    ask_probe(m);
 }
 
 static void ask_stats(struct monitor *m)
@@ -232,50 +252,67 @@ static const struct monitor_stat *find_stat(const struct monitor *m, const char 
     return NULL;
 }
 
-/* ---- Ages of objects not seen changing ---------------------------------------------------- */
+/* ---- Probes: publish rates and ages ---------------------------------------------------- */
 
-static void on_age(struct conn *c, enum conn_result r, const char *buf, size_t len,
-                   const struct msg_reply *rep, void *ctx)
+static void take_probe(struct mon_obj *e, const struct msg_reply *rep)
+{
+    uint64_t now = uv_hrtime();
+    if (!e->age_known && rep->age >= 0 && rep->age <= MONITOR_AGE_MAX_S) {
+        uint64_t age_ns = (uint64_t)(rep->age * 1e9);
+        e->changed_ns = now > age_ns ? now - age_ns : 0;
+        e->age_known = true;
+    }
+    if (e->probed && now > e->probe_ns && rep->updates >= e->probe_updates) {
+        e->pub_rate =
+            (double)(rep->updates - e->probe_updates) / ((double)(now - e->probe_ns) / 1e9);
+        e->rate_known = true;
+    }
+    e->probed = true;
+    e->probe_ns = now;
+    e->probe_updates = rep->updates;
+}
+
+static void on_probe(struct conn *c, enum conn_result r, const char *buf, size_t len,
+                     const struct msg_reply *rep, void *ctx)
 {
     struct monitor *m = ctx;
     (void)c, (void)buf, (void)len;
     if (r == CONN_REPLY && rep->op == MSG_REPLY_OBJECT) {
         struct mon_obj *e = objtab_find(&m->tab, rep->name, rep->name_len);
-        if (e && !e->age_known && rep->age >= 0 && rep->age <= MONITOR_AGE_MAX_S) {
-            uint64_t now = uv_hrtime(), age_ns = (uint64_t)(rep->age * 1e9);
-            e->changed_ns = now > age_ns ? now - age_ns : 0;
-            e->age_known = true;
-        }
+        if (e && !e->removed)
+            take_probe(e, rep);
     }
     session_request_finished(m->s);
-    ask_age(m);
+    ask_probe(m);
 }
 
-/* The next entry whose age is unknown and not yet asked for, from the cursor on; NULL at the
- * end of the table (the cursor starts over on the next refresh). */
-static struct mon_obj *next_unknown_age(struct monitor *m)
+/* The next object to probe, going round the table from the cursor; NULL when this pass has
+ * looked at every slot. */
+static struct mon_obj *next_probe(struct monitor *m)
 {
-    for (; m->probe_cursor < m->tab.cap; m->probe_cursor++) {
-        struct mon_obj *e = objtab_slot(&m->tab, m->probe_cursor);
-        if (e && !e->age_known && !e->age_asked && !e->removed)
+    while (m->scan_left > 0) {
+        m->scan_left--;
+        if (m->probe_cursor >= m->tab.cap)
+            m->probe_cursor = 0;
+        struct mon_obj *e = objtab_slot(&m->tab, m->probe_cursor++);
+        if (e && !e->removed)
             return e;
     }
     return NULL;
 }
 
-static void ask_age(struct monitor *m)
+static void ask_probe(struct monitor *m)
 {
     if (m->probes_left == 0 || m->s->stopping || m->c->pend.active)
         return;
-    struct mon_obj *e = next_unknown_age(m);
+    struct mon_obj *e = next_probe(m);
     if (!e)
         return;
     struct msg_request req = {.op = MSG_OP_GET,
                               .u = {.op = MSG_OP_GET, .name_len = e->key.name_len}};
     memcpy(req.u.name, e->key.name, e->key.name_len + 1);
-    e->age_asked = true;
     m->probes_left--;
-    (void)conn_start(m->c, &req, on_age, m);
+    (void)conn_start(m->c, &req, on_probe, m);
 }
 
 /* ---- Output ---------------------------------------------------------------------------- */
@@ -285,55 +322,153 @@ static double rate(uint64_t n, double secs)
     return secs > 0 ? (double)n / secs : 0.0;
 }
 
+/* A line of the table: cut at the terminal's width (as top does), else whole. */
+static void put_line(const struct monitor *m, const char *line, int len)
+{
+    if (len < 0)
+        return;
+    if (m->columns > 0 && len > m->columns)
+        len = m->columns;
+    fwrite(line, 1, (size_t)len, stdout);
+    fputc('\n', stdout);
+}
+
+/* An indented line below an object's row, "  KEY    X Y Z" (a vector) or "  KEY    TEXT". */
+static void print_extra(const struct monitor *m, const char *key, const vec3 *v, const char *text)
+{
+    char line[256];
+    FILE *f = fmemopen(line, sizeof line, "w");
+    if (f == NULL)
+        return;
+    fprintf(f, "  %-6s ", key);
+    if (v)
+        out_vec3(f, *v, 0);
+    else
+        fputs(text, f);
+    long len = ftell(f);
+    fclose(f);
+    put_line(m, line, len < (long)sizeof line ? (int)len : (int)sizeof line - 1);
+}
+
 /* The indented lines below an object's row (cli.c documents them): each at most 80 columns
  * for numbers of up to 14 characters (a frame's 9 decimals below 10,000) and any name. */
 static void print_extras(const struct monitor *m, const struct mon_obj *e)
 {
-    if (e->has_p) {
-        printf("  %-6s ", "p");
-        out_vec3(stdout, e->p, 0);
-        fputc('\n', stdout);
-    }
+    if (e->has_p)
+        print_extra(m, "p", &e->p, NULL);
     if (m->a->local)
-        printf("  %-6s %s\n", "parent", e->parent[0] ? e->parent : "-");
+        print_extra(m, "parent", NULL, e->parent[0] ? e->parent : "-");
     if (m->a->velocity) {
-        printf("  %-6s ", "omega");
-        out_vec3(stdout, e->omega, 0);
-        printf("\n  %-6s ", "vel");
-        out_vec3(stdout, e->vel, 0);
-        fputc('\n', stdout);
+        print_extra(m, "omega", &e->omega, NULL);
+        print_extra(m, "vel", &e->vel, NULL);
     }
+}
+
+/* The 4 orientation columns: W X Y Z, or with --euler the angles A B C (degrees with --deg). */
+static int orientation_cols(const struct monitor *m, quat q, char *dst, size_t cap)
+{
+    vec3 e;
+    const char *seq = m->a->show_euler;
+    if (seq[0] && quat_to_euler(seq, q, &e, NULL)) {
+        double k = m->a->deg ? QUAT_RAD_TO_DEG : 1.0;
+        return snprintf(dst, cap, m->a->deg ? " %8.2f %8.2f %8.2f" : " %8.4f %8.4f %8.4f", e.x * k,
+                        e.y * k, e.z * k);
+    }
+    return snprintf(dst, cap, " %6.3f %6.3f %6.3f %6.3f", q.w, q.x, q.y, q.z);
+}
+
+static void fmt_rate(char *dst, size_t cap, bool known, double v)
+{
+    if (!known)
+        snprintf(dst, cap, "-");
+    else
+        snprintf(dst, cap, v < 1e5 ? "%.1f" : "%.0f", v);
+}
+
+/* The daemon's counters, first, as top's summary lines are: "daemon: key=value ...", wrapped
+ * at MONITOR_COLUMNS onto lines indented under the first value. */
+static void print_daemon_lines(const struct monitor *m)
+{
+    static const char lead[] = "daemon:";
+    char line[MONITOR_COLUMNS + 1], item[2 * OUT_NUM_MAX], num[OUT_NUM_MAX];
+    int len = snprintf(line, sizeof line, "%s", lead);
+    for (size_t i = 0; i < sizeof summary_keys / sizeof summary_keys[0]; i++) {
+        const struct monitor_stat *st = find_stat(m, summary_keys[i]);
+        if (!st)
+            continue;
+        if (strcmp(st->key, "uptime") == 0)
+            snprintf(num, sizeof num, "%.1f", st->value);
+        else
+            out_num(num, st->value);
+        int n = snprintf(item, sizeof item, " %s=%s", st->key, num);
+        if (len > (int)sizeof lead - 1 && len + n > MONITOR_COLUMNS) {
+            put_line(m, line, len);
+            len = snprintf(line, sizeof line, "%*s", (int)sizeof lead - 1, "");
+        }
+        len += snprintf(line + len, sizeof line - (size_t)len, "%s", item);
+        if (len >= (int)sizeof line)
+            len = (int)sizeof line - 1; /* one absurd value: cut, as the terminal would */
+    }
+    put_line(m, line, len);
+}
+
+static void print_header(const struct monitor *m)
+{
+    char line[256];
+    const char *seq = m->a->show_euler;
+    int len = snprintf(line, sizeof line, "%-*s %7s %7s %6s %7s", MONITOR_NAME_WIDTH, "NAME",
+                       "UPD/S", "FRM/S", "LOST", "AGE");
+    if (seq[0])
+        len +=
+            snprintf(line + len, sizeof line - (size_t)len, " %8c %8c %8c", seq[0], seq[1], seq[2]);
+    else
+        len +=
+            snprintf(line + len, sizeof line - (size_t)len, " %6s %6s %6s %6s", "W", "X", "Y", "Z");
+    put_line(m, line, len);
+}
+
+static void print_row(const struct monitor *m, const struct mon_obj *e, double secs, uint64_t now)
+{
+    char line[256], upd[16], age[16] = "-";
+    fmt_rate(upd, sizeof upd, e->rate_known, e->pub_rate);
+    if (e->age_known) {
+        double a = (double)(now - e->changed_ns) / 1e9;
+        snprintf(age, sizeof age, a < 1000 ? "%.3f" : "%.0f", a);
+    }
+    int len =
+        snprintf(line, sizeof line, "%-*s %7s %7.1f %6llu %7s", MONITOR_NAME_WIDTH, e->key.name,
+                 upd, rate(e->frames_sec, secs), (unsigned long long)e->lost, age);
+    len += orientation_cols(m, e->q, line + len, sizeof line - (size_t)len);
+    put_line(m, line, len);
 }
 
 static void print_human(struct monitor *m, size_t n, double secs, uint64_t now)
 {
-    char num[OUT_NUM_MAX];
-    if (m->tty)
+    char line[256], upd[16];
+    struct winsize ws;
+    m->columns = 0;
+    if (m->tty) {
         fputs("\033[H\033[J", stdout); /* home, clear: a refreshed screen, not a scroll */
-    printf("%-24s %7s %7s %6s %9s  %s\n", "NAME", "UPD/S", "FRM/S", "LOST", "AGE", "W X Y Z");
-    uint64_t changes = 0;
+        bool sized = ioctl(STDOUT_FILENO, TIOCGWINSZ, &ws) == 0 && ws.ws_col > 0;
+        m->columns = sized ? ws.ws_col : MONITOR_COLUMNS;
+    }
+    print_daemon_lines(m);
+    print_header(m);
+    double total = 0;
+    bool known = false;
     for (size_t i = 0; i < n; i++) {
         const struct mon_obj *e = m->sorted[i];
-        changes += e->changes_sec;
-        char age[16] = "-";
-        if (e->age_known)
-            snprintf(age, sizeof age, "%.3f", (double)(now - e->changed_ns) / 1e9);
-        printf("%-24s %7.1f %7.1f %6llu %9s ", e->key.name, rate(e->changes_sec, secs),
-               rate(e->frames_sec, secs), (unsigned long long)e->lost, age);
-        out_quat(stdout, e->q, OUT_NUM_WIDTH);
-        fputc('\n', stdout);
+        total += e->rate_known ? e->pub_rate : 0;
+        known |= e->rate_known;
+        print_row(m, e, secs, now);
         print_extras(m, e);
     }
-    printf("%-24s %7.1f %7.1f %6llu %9s  daemon:", "(all)", rate(changes, secs),
-           rate(m->frames_sec, secs), (unsigned long long)m->lost_total, "");
-    for (size_t i = 0; i < sizeof summary_keys / sizeof summary_keys[0]; i++) {
-        const struct monitor_stat *st = find_stat(m, summary_keys[i]);
-        if (st) {
-            out_num(num, st->value);
-            printf(" %s=%s", st->key, num);
-        }
-    }
-    fputs(m->tty ? "\n" : "\n\n", stdout);
+    fmt_rate(upd, sizeof upd, known, total);
+    int len = snprintf(line, sizeof line, "%-*s %7s %7.1f %6llu", MONITOR_NAME_WIDTH, "(all)", upd,
+                       rate(m->frames_sec, secs), (unsigned long long)m->lost_total);
+    put_line(m, line, len);
+    if (!m->tty)
+        fputc('\n', stdout);
 }
 
 static cJSON *json_row(const struct monitor *m, const struct mon_obj *e, double secs, uint64_t now)
@@ -342,7 +477,11 @@ static cJSON *json_row(const struct monitor *m, const struct mon_obj *e, double 
     if (!o)
         return NULL;
     cJSON_AddStringToObject(o, "name", e->key.name);
-    cJSON_AddNumberToObject(o, "updates_per_s", rate(e->changes_sec, secs));
+    if (e->rate_known)
+        cJSON_AddNumberToObject(o, "updates_per_s", e->pub_rate);
+    else
+        cJSON_AddNullToObject(o, "updates_per_s");
+    cJSON_AddNumberToObject(o, "changes_per_s", rate(e->changes_sec, secs));
     cJSON_AddNumberToObject(o, "frames_per_s", rate(e->frames_sec, secs));
     cJSON_AddNumberToObject(o, "lost", (double)e->lost);
     if (e->age_known)
@@ -350,6 +489,11 @@ static cJSON *json_row(const struct monitor *m, const struct mon_obj *e, double 
     else
         cJSON_AddNullToObject(o, "age");
     cJSON_AddItemToObject(o, "q", out_json_quat(e->q));
+    vec3 a;
+    if (m->a->show_euler[0] && quat_to_euler(m->a->show_euler, e->q, &a, NULL)) {
+        double k = m->a->deg ? QUAT_RAD_TO_DEG : 1.0;
+        cJSON_AddItemToObject(o, "euler", out_json_vec3(vec3_scale(a, k)));
+    }
     if (e->has_p)
         cJSON_AddItemToObject(o, "p", out_json_vec3(e->p));
     if (m->a->local && e->parent[0])
@@ -437,7 +581,6 @@ static void on_refresh(uv_timer_t *t)
     }
     reset_window(m, now);
     m->probes_left = MONITOR_PROBES_PER_S;
-    m->probe_cursor = 0;
     if (m->oom) {
         fprintf(stderr, "orientctl: monitor: out of memory\n");
         session_stop(m->s, CLI_ENOREPLY);

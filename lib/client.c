@@ -172,12 +172,49 @@ ORIENT_EXTERN const char *orient_last_detail(orient_client *c)
 
 /* ---- The subscription ------------------------------------------------------------------ */
 
+/* A tap entry as orient_tap_entry tells it (strings borrowed from the parsed reply). */
+static void deliver_tap(orient_client *c, const struct msg_reply *r)
+{
+    static const enum orient_tap_kind kinds[] = {[MSG_OP_SET] = ORIENT_TAP_SET,
+                                                 [MSG_OP_ROTATE] = ORIENT_TAP_ROTATE,
+                                                 [MSG_OP_DELETE] = ORIENT_TAP_DELETE};
+    static const enum orient_mode modes[] = {[MSG_MODE_SNAP] = ORIENT_MODE_SNAP,
+                                             [MSG_MODE_FOLLOW] = ORIENT_MODE_FOLLOW,
+                                             [MSG_MODE_INTERP] = ORIENT_MODE_INTERP};
+    orient_tap_entry e = {
+        .kind = kinds[r->entry.kind],
+        .name = r->name,
+        .q = {r->q.w, r->q.x, r->q.y, r->q.z},
+        .p = {r->p.x, r->p.y, r->p.z},
+        .parent = r->has_parent ? r->parent : NULL,
+        .mode = r->entry.kind == MSG_OP_DELETE ? ORIENT_MODE_DEFAULT : modes[r->mode],
+        .flags = (r->entry.has_p ? ORIENT_TAP_P : 0u) | (r->has_seq ? ORIENT_TAP_SEQ : 0u) |
+                 (r->entry.has_t ? ORIENT_TAP_T : 0u) |
+                 (r->entry.teleport ? ORIENT_TAP_TELEPORT : 0u) |
+                 (r->entry.has_key ? ORIENT_TAP_KEY : 0u),
+        .seq = r->seq,
+        .t = r->entry.t,
+        .at = r->entry.at,
+        .arrival = r->entry.arrival,
+        .source = r->entry.source,
+        .key = r->entry.has_key ? r->entry.key : NULL,
+        .dropped = r->entry.dropped,
+    };
+    c->tap_entries++;
+    if (c->on_tap)
+        c->on_tap(c, &e, c->tap_data);
+}
+
 static void on_frame(struct stream *st, const char *buf, size_t len, const struct msg_reply *hdr,
                      void *ctx)
 {
     orient_client *c = ctx;
     (void)st;
-    if (c->subscribed && hdr->op == MSG_REPLY_STATE) /* a stray tap entry is not a frame */
+    if (!c->subscribed)
+        return;
+    if (c->tapping && hdr->op == MSG_REPLY_TAP)
+        deliver_tap(c, hdr);
+    else if (!c->tapping && hdr->op == MSG_REPLY_STATE)
         assembly_part(&c->assembly, buf, len, hdr, uv_hrtime());
 }
 
@@ -200,6 +237,8 @@ static void granted(orient_client *c)
 {
     double hz = c->stream.hz;
     c->silence_s = hz > 0 && 3.0 / hz > CLIENT_SILENCE_MIN_S ? 3.0 / hz : CLIENT_SILENCE_MIN_S;
+    if (c->tapping) /* a quiet tap is a quiet daemon: its renewals keep it, not silence */
+        c->silence_s = STREAM_RENEW_MAX_S;
     assembly_set_rate(&c->assembly, hz, c->stream.every);
     if (c->stream.new_cookie) /* a new cookie: perhaps a new daemon */
         c->assembly.suspect = true;
@@ -236,7 +275,9 @@ static int build_subscribe(struct msg_request *req, const char *const *globs, si
     memset(req, 0, sizeof *req);
     req->op = MSG_OP_SUBSCRIBE;
     if (n > ORIENT_GLOBS_MAX || (n && !globs) ||
-        (hz != 0 && !(hz >= MSG_HZ_MIN && hz <= MSG_HZ_MAX)))
+        (hz != 0 && !(hz >= MSG_HZ_MIN && hz <= MSG_HZ_MAX)) ||
+        (flags & ~(unsigned)(ORIENT_SUB_LOCAL | ORIENT_SUB_VELOCITY | ORIENT_SUB_TAP)) ||
+        ((flags & ORIENT_SUB_TAP) && (flags != ORIENT_SUB_TAP || hz != 0)))
         return ORIENT_EINVAL;
     for (size_t i = 0; i < n; i++) {
         size_t len = globs[i] ? strlen(globs[i]) : 0;
@@ -250,6 +291,7 @@ static int build_subscribe(struct msg_request *req, const char *const *globs, si
     req->hz = hz;
     req->sub_space = flags & ORIENT_SUB_LOCAL ? MSG_SPACE_LOCAL : MSG_SPACE_WORLD;
     req->velocity = (flags & ORIENT_SUB_VELOCITY) != 0;
+    req->tap = (flags & ORIENT_SUB_TAP) != 0;
     return 0;
 }
 
@@ -267,6 +309,7 @@ ORIENT_EXTERN int orient_subscribe_ex(orient_client *c, const char *const *globs
     world_clear(&c->world);
     assembly_reset(&c->assembly);
     c->world.local = req.sub_space == MSG_SPACE_LOCAL;
+    c->tapping = req.tap;
     c->stream.sub = req;
     rc = client_result(c, conn_call(&c->conn, &req, NULL, 0, NULL, &rep), &rep,
                        MSG_REPLY_SUBSCRIBED);
@@ -373,7 +416,7 @@ ORIENT_EXTERN int orient_timeout(orient_client *c)
 
 ORIENT_EXTERN int orient_poll(orient_client *c, int timeout_ms)
 {
-    uint64_t frames = c->assembly.frames;
+    uint64_t frames = c->assembly.frames + c->tap_entries;
     uint64_t end = uv_hrtime() + (uint64_t)(timeout_ms > 0 ? timeout_ms : 0) * 1000000u;
     for (;;) {
         client_turn(c);
@@ -382,7 +425,7 @@ ORIENT_EXTERN int orient_poll(orient_client *c, int timeout_ms)
             c->renew_error = 0;
             return rc;
         }
-        if (c->assembly.frames != frames || timeout_ms == 0)
+        if (c->assembly.frames + c->tap_entries != frames || timeout_ms == 0)
             break;
         int wait = orient_timeout(c);
         if (timeout_ms > 0) {
@@ -395,7 +438,7 @@ ORIENT_EXTERN int orient_poll(orient_client *c, int timeout_ms)
         struct pollfd p = {.fd = orient_fd(c), .events = POLLIN};
         (void)poll(&p, 1, wait);
     }
-    uint64_t n = c->assembly.frames - frames;
+    uint64_t n = c->assembly.frames + c->tap_entries - frames;
     return n > INT32_MAX ? INT32_MAX : (int)n;
 }
 
@@ -409,6 +452,12 @@ ORIENT_EXTERN void orient_on_change(orient_client *c, orient_change_cb cb, void 
 {
     c->on_change = cb;
     c->change_data = data;
+}
+
+ORIENT_EXTERN void orient_on_tap(orient_client *c, orient_tap_cb cb, void *data)
+{
+    c->on_tap = cb;
+    c->tap_data = data;
 }
 
 /* ---- The world ------------------------------------------------------------------------- */

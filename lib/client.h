@@ -47,8 +47,10 @@ struct orient_client {
     struct stream stream;
     struct world world;
     struct assembly assembly;
-    bool subscribed; /* a subscription is wanted: renew it, recover it */
-    int renew_error; /* a renewal's refusal, returned once by orient_poll */
+    bool subscribed;      /* a subscription is wanted: renew it, recover it */
+    bool tapping;         /* ...and it is a tap: entries, no frames, no world */
+    uint64_t tap_entries; /* tap entries delivered */
+    int renew_error;      /* a renewal's refusal, returned once by orient_poll */
     double silence_s;
     uint64_t last_rx_ns;    /* uv_hrtime of the last datagram from the daemon */
     uint64_t last_renew_ns; /* ...of the last renewal sent */
@@ -62,6 +64,8 @@ struct orient_client {
     void *frame_data;
     orient_change_cb on_change;
     void *change_data;
+    orient_tap_cb on_tap;
+    void *tap_data;
     struct orient_uv_handles *uv;
     char scratch[MSG_DATAGRAM_MAX]; /* one item's encoding, to measure it */
 };

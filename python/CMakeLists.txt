@@ -9,6 +9,7 @@ set(ORIENT_PY_TESTS
   subscription  # frames, renewal, cookie expiry, lapse, restart, a lossy relay
   assembly      # a scripted fake daemon: lost, reordered, late parts; keyframes; restarts
   auth          # orientd --keys: key files, permissions, signed streams
+  tap           # the raw tap: entries, filters, renewal, the rate's losses, admin only
   doctests)     # the docstrings and python/README.md
 foreach(t ${ORIENT_PY_TESTS})
   add_test(NAME py_${t}

@@ -27,8 +27,10 @@ from .errors import ERROR_CODES, Error, KeyFileError, Timeout
 from .pose import Pose, from_xyzw, to_xyzw
 from .protocol import UNCHANGED
 from .subscription import Frame, Subscription
+from .tap import Tap, TapEntry
 
 __version__ = "0.1.0"
 
-__all__ = ["Client", "Batch", "BatchResult", "Subscription", "Frame", "Pose", "Error",
-           "Timeout", "KeyFileError", "ERROR_CODES", "UNCHANGED", "from_xyzw", "to_xyzw"]
+__all__ = ["Client", "Batch", "BatchResult", "Subscription", "Frame", "Tap", "TapEntry", "Pose",
+           "Error", "Timeout", "KeyFileError", "ERROR_CODES", "UNCHANGED", "from_xyzw",
+           "to_xyzw"]

@@ -410,6 +410,22 @@ class Client:
         self._subscriptions.append(sub)
         return sub
 
+    def tap(self, *globs):
+        """A Tap: every update the daemon applies to a name matching globs (all without any),
+        as it applies it, like redis-cli MONITOR (admin permission with --keys). See Tap.
+
+        >>> with orient.Client() as c:
+        ...     with c.tap("doc/tap/*") as tap:
+        ...         c.set("doc/tap/a", q=(0, 1, 0, 0), seq=7, ack=True)
+        ...         e = tap.poll(timeout=2)
+        >>> e.kind, e.name, e.q, e.seq
+        ('set', 'doc/tap/a', (0.0, 1.0, 0.0, 0.0), 7)
+        """
+        from .tap import Tap
+        t = Tap(self, globs)
+        self._subscriptions.append(t)
+        return t
+
 
 class BatchResult:
     """What a batch did: applied and failures (items, counted by the daemon; None without

@@ -222,6 +222,72 @@ static void moving_objects_are_predicted_from_their_velocities(void **state)
     orientd_stop(&d);
 }
 
+struct tap_log {
+    size_t n;
+    orient_tap_entry e[8];
+    char names[8][ORIENT_NAME_MAX + 1];
+};
+
+static void on_tap(orient_client *c, const orient_tap_entry *e, void *data)
+{
+    struct tap_log *log = data;
+    (void)c;
+    if (log->n == 8)
+        return;
+    snprintf(log->names[log->n], sizeof log->names[0], "%s", e->name);
+    log->e[log->n] = *e;
+    log->e[log->n].name = log->names[log->n]; /* borrowed for the call: kept here */
+    log->e[log->n].parent = log->e[log->n].source = log->e[log->n].key = NULL;
+    log->n++;
+}
+
+static void a_tap_delivers_every_applied_update(void **state)
+{
+    (void)state;
+    struct orientd d;
+    orientd_start(&d, NULL, "--sub-timeout", "1", NULL);
+    orient_client *pub = open_to(&d), *tap = open_to(&d);
+    const char *const globs[] = {"t/*"};
+    assert_int_equal(orient_subscribe_ex(tap, globs, 1, 30, ORIENT_SUB_TAP), ORIENT_EINVAL);
+    assert_int_equal(orient_subscribe_ex(tap, globs, 1, 0, ORIENT_SUB_TAP | ORIENT_SUB_LOCAL),
+                     ORIENT_EINVAL);
+    struct tap_log log = {0};
+    orient_on_tap(tap, on_tap, &log);
+    assert_int_equal(orient_subscribe_ex(tap, globs, 1, 0, ORIENT_SUB_TAP), 0);
+    orient_pose p = {.q = {0, 0, 0, 2}, .p = {1, 2, 3}, .flags = ORIENT_POSE_P};
+    struct orient_update u = {.flags = ORIENT_UPDATE_SEQ | ORIENT_UPDATE_T | ORIENT_UPDATE_ACK,
+                              .seq = 9,
+                              .t = 4.25,
+                              .mode = ORIENT_MODE_SNAP};
+    assert_int_equal(orient_set(pub, "t/a", &p, &u), 0);
+    assert_int_equal(orient_set(pub, "elsewhere", &p, NULL), 0);
+    assert_int_equal(orient_delete(pub, "t/a"), 0);
+    double t0 = now_s();
+    while (log.n < 2 && now_s() - t0 < 5)
+        assert_true(orient_poll(tap, 50) >= 0);
+    assert_int_equal(log.n, 2);
+    const orient_tap_entry *e = &log.e[0];
+    assert_int_equal(e->kind, ORIENT_TAP_SET);
+    assert_string_equal(e->name, "t/a");
+    assert_true(e->q[0] == 0 && e->q[3] == 1 && e->p[2] == 3); /* normalized, exactly */
+    assert_int_equal(e->mode, ORIENT_MODE_SNAP);
+    assert_int_equal(e->flags, ORIENT_TAP_P | ORIENT_TAP_SEQ | ORIENT_TAP_T);
+    assert_true(e->seq == 9 && e->t == 4.25 && e->at <= e->arrival);
+    assert_int_equal(log.e[1].kind, ORIENT_TAP_DELETE);
+    assert_int_equal(orient_count(tap), 0); /* a tap fills no world */
+    /* a quiet tap outlives its 1 s expiry: the renewals keep it */
+    for (t0 = now_s(); now_s() - t0 < 1.6;)
+        assert_true(orient_poll(tap, 100) >= 0);
+    /* pub has not run its loop for 1.6 s, more than its timeout: the request still waits */
+    assert_int_equal(orient_set(pub, "t/b", &p, &u), 0);
+    for (t0 = now_s(); log.n < 3 && now_s() - t0 < 5;)
+        assert_true(orient_poll(tap, 50) >= 0);
+    assert_string_equal(log.names[2], "t/b");
+    orient_close(pub);
+    orient_close(tap);
+    orientd_stop(&d);
+}
+
 static void signed_requests_need_their_key(void **state)
 {
     (void)state;
@@ -268,6 +334,7 @@ int main(void)
         cmocka_unit_test(a_libuv_loop_runs_the_client),
         cmocka_unit_test(moving_objects_are_predicted_from_their_velocities),
         cmocka_unit_test(signed_requests_need_their_key),
+        cmocka_unit_test(a_tap_delivers_every_applied_update),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -219,9 +219,43 @@ struct orient_options {
 
 /* orient_subscribe_ex flags. */
 enum {
-    ORIENT_SUB_LOCAL = 1 << 0,   /* local poses, each with its parent, instead of world poses */
-    ORIENT_SUB_VELOCITY = 1 << 1 /* frames carry omega and vel of moving objects */
+    ORIENT_SUB_LOCAL = 1 << 0,    /* local poses, each with its parent, instead of world poses */
+    ORIENT_SUB_VELOCITY = 1 << 1, /* frames carry omega and vel of moving objects */
+    /* The raw tap instead of frames (PROTOCOL.md "tap"; admin with --keys): every update the
+     * daemon applies, the moment it applies it, to orient_on_tap's callback. The world stays
+     * empty. Alone: with hz or another flag it is ORIENT_EINVAL. */
+    ORIENT_SUB_TAP = 1 << 2
 };
+
+/* A tap entry's kind, and orient_tap_entry.flags. */
+enum orient_tap_kind { ORIENT_TAP_SET = 1, ORIENT_TAP_ROTATE, ORIENT_TAP_DELETE };
+enum {
+    ORIENT_TAP_P = 1 << 0,        /* p is given (the object has a position) */
+    ORIENT_TAP_SEQ = 1 << 1,      /* the sender sent seq */
+    ORIENT_TAP_T = 1 << 2,        /* the sender sent t */
+    ORIENT_TAP_TELEPORT = 1 << 3, /* the update teleported */
+    ORIENT_TAP_KEY = 1 << 4       /* it was signed: key names the key */
+};
+
+/* One update the daemon applied, as a tap tells it. For SET and ROTATE: q and p are the local
+ * target it made (a rotate's composition; a set of them reproduces it), parent the parent after
+ * it (NULL: a root), mode the object's. seq and t as the sender sent them; at the sample time
+ * and arrival the arrival, both on the daemon's clock (s); source "host:port"; dropped: entries
+ * the daemon's --tap-rate lost just before this one. Strings are borrowed for the call. */
+typedef struct orient_tap_entry {
+    enum orient_tap_kind kind;
+    const char *name;
+    double q[4];
+    double p[3];
+    const char *parent;
+    enum orient_mode mode;
+    unsigned flags; /* ORIENT_TAP_* */
+    uint32_t seq;
+    double t, at, arrival;
+    const char *source;
+    const char *key;
+    uint64_t dropped;
+} orient_tap_entry;
 
 /* One assembled state frame, as orient_frame_cb is told of it. */
 typedef struct orient_frame {
@@ -253,6 +287,8 @@ typedef void (*orient_frame_cb)(orient_client *c, const orient_frame *f, void *d
  * pose are borrowed for the call. Called for each change as its frame is applied. */
 typedef void (*orient_change_cb)(orient_client *c, const char *name, const orient_pose *pose,
                                  void *data);
+/* A tap entry arrived (called from orient_poll, in the order they came). */
+typedef void (*orient_tap_cb)(orient_client *c, const orient_tap_entry *e, void *data);
 /* orient_foreach's visitor: return 0 to go on, anything else to stop (orient_foreach returns
  * it). */
 typedef int (*orient_visit_cb)(const char *name, const orient_pose *pose, void *data);
@@ -343,7 +379,7 @@ ORIENT_EXTERN int orient_ping(orient_client *c, double *rtt_s, double *daemon_t)
  * at once when nothing has arrived for a while (3 frame intervals, at least 0.5 s), and after a
  * daemon restart, without the caller doing anything. */
 ORIENT_EXTERN int orient_subscribe(orient_client *c, const char *const *globs, size_t n, double hz);
-/* As orient_subscribe, with ORIENT_SUB_* flags (local poses, velocities). */
+/* As orient_subscribe, with ORIENT_SUB_* flags (local poses, velocities, or the raw tap). */
 ORIENT_EXTERN int orient_subscribe_ex(orient_client *c, const char *const *globs, size_t n,
                                       double hz, unsigned flags);
 
@@ -362,20 +398,23 @@ ORIENT_EXTERN int orient_timeout(orient_client *c);
 
 /* Does the client's work: receives what arrived, renews, answers challenges, assembles frames
  * by tick and applies them to the world (calling the frame and change callbacks). Waits at
- * most timeout_ms (0: never waits; -1: until a frame) for at least one frame, and returns the
- * number of frames applied (>= 0). A renewal the daemon refused (ORIENT_EFORBIDDEN after a key
- * change, ORIENT_ETOO_MANY_SUBSCRIBERS after a restart) is returned once as a negative error;
- * it is tried again a second later. Assembly: a tick's parts are applied together, in tick
- * order; a part still missing when a newer frame is complete, or after 2 frame intervals (at
- * least 0.2 s), is given up: its objects keep their previous state, and it is counted
- * (parts_lost). A late datagram changes only the objects no newer frame described; a complete
- * keyframe is the whole world (objects it does not list are removed). */
+ * most timeout_ms (0: never waits; -1: until a frame) for at least one frame (or tap entry),
+ * and returns the number of frames applied, or of tap entries delivered (>= 0). A renewal the
+ * daemon refused (ORIENT_EFORBIDDEN after a key change, ORIENT_ETOO_MANY_SUBSCRIBERS after a
+ * restart) is returned once as a negative error; it is tried again a second later. Assembly: a
+ * tick's parts are applied together, in tick order; a part still missing when a newer frame is
+ * complete, or after 2 frame intervals (at least 0.2 s), is given up: its objects keep their
+ * previous state, and it is counted (parts_lost). A late datagram changes only the objects no newer
+ * frame described; a complete keyframe is the whole world (objects it does not list are removed).
+ */
 ORIENT_EXTERN int orient_poll(orient_client *c, int timeout_ms);
 
 /* Calls cb for each frame applied (NULL: none). */
 ORIENT_EXTERN void orient_on_frame(orient_client *c, orient_frame_cb cb, void *data);
 /* Calls cb for each object changed or removed (NULL: none). */
 ORIENT_EXTERN void orient_on_change(orient_client *c, orient_change_cb cb, void *data);
+/* Calls cb for each entry of a tap (ORIENT_SUB_TAP; NULL: none). */
+ORIENT_EXTERN void orient_on_tap(orient_client *c, orient_tap_cb cb, void *data);
 
 /* ---- The world state (the subscriber's) ------------------------------------------------ */
 

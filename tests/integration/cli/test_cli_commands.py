@@ -382,10 +382,11 @@ class EmptyDaemon(unittest.TestCase):
                     self.assertEqual(line["objects"], [], r)
                     self.assertEqual(line["stats"]["objects"], 0, r)
                 else:
-                    # each table a header and the summary row, no object rows
-                    kinds = [l.split()[0] for l in r.lines()]
-                    self.assertEqual(kinds[:2], ["NAME", "(all)"], r)
-                    self.assertEqual(set(kinds), {"NAME", "(all)"}, r)
+                    # each table the daemon's counters, a header and the summary row, no
+                    # object rows
+                    kinds = [l.split()[0] for l in r.lines() if not l.startswith(" ")]
+                    self.assertEqual(kinds[:3], ["daemon:", "NAME", "(all)"], r)
+                    self.assertEqual(set(kinds), {"daemon:", "NAME", "(all)"}, r)
                     self.assertIn("objects=0", r.out)
 
 

@@ -66,8 +66,10 @@ class OutOfRangeNumbers(unittest.TestCase):
             r = run("-p", d.port, *args, "monitor", "--duration", "2.2")
             clitest.check_clean(self, r.err)
             self.assertEqual(r.rc, 0, r)
-            asked = sorted(q["name"] for q in d.ops("get"))
-        self.assertEqual(asked, sorted(AGES))  # every age was asked for, once
+            asked = [q["name"] for q in d.ops("get")]
+        # every object probed (for its age and publish rate) once a pass, a pass a second
+        self.assertEqual(sorted(set(asked)), sorted(AGES))
+        self.assertTrue(all(1 <= asked.count(n) <= 3 for n in AGES), asked)
         return r
 
     def test_monitor_shows_a_negative_huge_or_infinite_age_as_unknown_in_json(self):
@@ -81,7 +83,9 @@ class OutOfRangeNumbers(unittest.TestCase):
 
     def test_monitor_shows_a_negative_huge_or_infinite_age_as_a_dash_in_its_table(self):
         r = self.monitor()
-        head, *rows, summary = r.out.strip().split("\n\n")[-1].split("\n")
+        block = r.out.strip().split("\n\n")[-1].split("\n")
+        self.assertTrue(block[0].startswith("daemon: objects=4"), block)
+        head, *rows, summary = block[1:]
         self.assertEqual(head.split()[4], "AGE")
         ages = {row.split()[0]: row.split()[4] for row in rows}
         self.assertEqual(sorted(ages), sorted(AGES))

@@ -2,6 +2,7 @@
 --count, --duration, removed names, Ctrl-C unsubscribing), spin as a source that watch sees
 turning at its rate, and monitor's per-second table and JSON lines; positions, --local (local
 poses and parents) and --velocity (omega and vel of moving objects) in both."""
+import fcntl
 import json
 import math
 import os
@@ -9,7 +10,9 @@ import pty
 import re
 import select
 import signal
+import struct
 import subprocess
+import termios
 import time
 import unittest
 
@@ -362,7 +365,7 @@ class Monitor(unittest.TestCase):
             self.assertEqual(last["lost"], 0)
             (row,) = last["objects"]
             self.assertEqual(row["name"], "mo/a")
-            self.assertGreater(row["updates_per_s"], 10)
+            self.assertAlmostEqual(row["updates_per_s"], 25, delta=5)  # the spin's --hz
             self.assertAlmostEqual(row["frames_per_s"], 50, delta=10)
             self.assertLess(row["age"], 0.5)
             self.assertAlmostEqual(qnorm(row["q"]), 1.0, places=8)
@@ -411,6 +414,8 @@ class Monitor(unittest.TestCase):
         with Daemon() as d:
             run("-p", d.port, "set", "mtty/a", "--quat", "1", "0", "0", "0")
             master, slave = pty.openpty()
+            # a 40-column terminal: every line is cut at its width, as top does
+            fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 40, 0, 0))
             p = subprocess.Popen([clitest.ORIENTCTL, "-p", str(d.port), "monitor", "--duration",
                                   "1.2"], stdin=subprocess.DEVNULL, stdout=slave,
                                  stderr=subprocess.PIPE, env=clitest.child_env(None))
@@ -436,6 +441,9 @@ class Monitor(unittest.TestCase):
             self.assertEqual(rc, 0)
             self.assertTrue(out.startswith(b"\x1b[H\x1b[J"), out[:80])
             self.assertIn(b"mtty/a", out)
+            lines = out.replace(b"\x1b[H\x1b[J", b"").split(b"\r\n")
+            self.assertIn(b"NAME                   UPD/S   FRM/S   L", lines)
+            self.assertTrue(all(len(l) <= 40 for l in lines), lines)
 
     def test_monitor_prints_a_table_with_a_summary_row(self):
         with Daemon() as d:
@@ -445,14 +453,34 @@ class Monitor(unittest.TestCase):
             clitest.check_clean(self, m.err)
             blocks = [b.split("\n") for b in m.out.strip().split("\n\n")]
             self.assertIn(len(blocks), (2, 3), m.out)
-            self.assertIn("daemon: objects=1 ", blocks[0][-1])  # counters from the first table
-            head, row, summary = blocks[-1]
-            self.assertEqual(head.split()[:5], ["NAME", "UPD/S", "FRM/S", "LOST", "AGE"])
+            self.assertIn("daemon: objects=1 ", blocks[0][0])  # counters from the first table
+            block = blocks[-1]
+            k = next(i for i, l in enumerate(block) if l.startswith("NAME"))
+            daemon, (head, row, summary) = " ".join(block[:k]), block[k:]
+            self.assertTrue(daemon.startswith("daemon: objects=1 "), block)
+            self.assertIn("subscribers=1", daemon)
+            self.assertIn("uptime=", daemon)
+            self.assertEqual(head.split(), ["NAME", "UPD/S", "FRM/S", "LOST", "AGE", "W", "X",
+                                            "Y", "Z"])
             self.assertEqual(row.split()[0], "mt/a")
+            self.assertEqual(row.split()[1], "0.0")  # set once: no updates a second since
             self.assertEqual(len(row.split()), 9)
             self.assertTrue(summary.startswith("(all) "))
-            self.assertIn("daemon: objects=1 ", summary)
-            self.assertIn("subscribers=1", summary)
+            self.assertTrue(all(len(l) <= 80 for l in block), block)
+
+    def test_monitor_euler_shows_the_angles_in_the_order_given(self):
+        with Daemon() as d:
+            run("-p", d.port, "set", "me/a", "--euler", "30", "-20", "10", "--order", "ZYX",
+                "--deg")
+            m = run("-p", d.port, "monitor", "--euler", "ZYX", "--deg", "--duration", "1.2")
+            self.assertEqual(m.rc, 0, m)
+            block = m.out.strip().split("\n\n")[-1].split("\n")
+            k = next(i for i, l in enumerate(block) if l.startswith("NAME"))
+            self.assertEqual(block[k].split()[5:], ["Z", "Y", "X"])
+            self.assertEqual([float(v) for v in block[k + 1].split()[5:]], [30, -20, 10])
+            j = run("-p", d.port, "--json", "monitor", "--euler", "zyx", "--duration", "1.2")
+            (row,) = json.loads(j.lines()[-1])["objects"]
+            self.assertEqual(len(row["euler"]), 3)
 
 
 def cross(a, b):
@@ -516,6 +544,7 @@ class Velocity(unittest.TestCase):
         self.assertEqual((still["omega"], still["vel"]), ([0, 0, 0], [0, 0, 0]))
         m = self.ctl("monitor", "wv/*", "--local", "--velocity", "--duration", "1.3")
         block = m.out.strip().split("\n\n")[-1].split("\n")
+        block = block[next(i for i, l in enumerate(block) if l.startswith("NAME")):]
         names = [l.split()[0] for l in block]
         self.assertEqual(names, ["NAME", "wv/hub", "p", "parent", "omega", "vel",
                                  "wv/hub/rim", "p", "parent", "omega", "vel",
@@ -527,7 +556,8 @@ class Velocity(unittest.TestCase):
         self.assertGreater(hub_omega[2], 0.01)
         # without them: the table as it always was
         m = self.ctl("monitor", "wv/still", "--duration", "1.3")
-        self.assertEqual([l.split()[0] for l in m.out.strip().split("\n\n")[-1].split("\n")],
+        block = m.out.strip().split("\n\n")[-1].split("\n")
+        self.assertEqual([l.split()[0] for l in block if not l.startswith(("daemon:", " "))],
                          ["NAME", "wv/still", "(all)"])
 
 

@@ -1,0 +1,200 @@
+"""orient.tap: the daemon's raw tap, every update as it is applied (PROTOCOL.md "tap").
+
+A Tap (made by Client.tap()) is a subscription with "tap":true: instead of frames, orientd
+sends one entry for each set, rotate and delete it applies to a matching name, the moment it
+applies it, with the pose the update made, the sender's seq and t, the sample time, the
+arrival time, the source and the key. It needs the admin permission when the daemon has keys,
+and carries only the names the key may read. At most 8 taps per daemon; each gets at most
+--tap-rate entries a second, and an entry after a loss says how many were lost (`dropped`).
+
+Like a Subscription it has its own socket and works while it is read: poll(), iteration,
+entries(). It renews itself at half its `expires`. Not thread-safe; close it to unsubscribe.
+"""
+import collections
+import time
+
+from . import protocol
+from .errors import Error
+
+__all__ = ["Tap", "TapEntry"]
+
+# After a renewal was refused with an error, try again this much later.
+RENEW_AFTER_ERROR_S = 1.0
+
+
+def _vec(v, n):
+    return tuple(float(c) for c in v) if isinstance(v, list) and len(v) == n else None
+
+
+class TapEntry:
+    """One applied update. kind: "set", "rotate" or "delete"; name; for set and rotate, q
+    (w, x, y, z), p (x, y, z) or None for an object without a position, parent (None: a root)
+    and mode: the local target the update made (a set of them reproduces it); teleport; seq and
+    t as the sender sent them (None when absent); at, the sample time on the daemon's clock;
+    arrival, the daemon's clock when it arrived; source "host:port"; key (None: unsigned);
+    dropped, entries lost to the rate just before this one. raw: the datagram."""
+
+    __slots__ = ("kind", "name", "q", "p", "parent", "mode", "teleport", "seq", "t", "at",
+                 "arrival", "source", "key", "dropped", "raw")
+
+    def __init__(self, msg, raw):
+        self.kind, self.name, self.raw = msg["kind"], msg["name"], raw
+        self.q, self.p = _vec(msg.get("q"), 4), _vec(msg.get("p"), 3)
+        self.parent, self.mode = msg.get("parent"), msg.get("mode")
+        self.teleport = msg.get("teleport") is True
+        self.seq, self.t = msg.get("seq"), msg.get("t")
+        self.at, self.arrival = float(msg["at"]), float(msg["arrival"])
+        self.source, self.key = msg["source"], msg.get("key")
+        self.dropped = int(msg.get("dropped", 0))
+
+    def __repr__(self):
+        return "<orient.TapEntry %s %s at %r>" % (self.kind, self.name, self.arrival)
+
+
+class Tap:
+    """The entries of a raw tap (see the module). Attributes: expires and rate as the daemon
+    granted them; entry_count (entries read); dropped (entries the daemon's rate lost, as the
+    entries told); renewals; errors (error replies that answered nothing)."""
+
+    def __init__(self, client, globs):
+        if len(globs) == 1 and not isinstance(globs[0], str):
+            globs = tuple(globs[0])
+        msg = {"op": "subscribe", "tap": True}
+        flt = protocol.filter_field(globs)
+        if flt is not None:
+            msg["filter"] = flt
+        self._msg = msg
+        self._client = client
+        self._ready = collections.deque()
+        self.errors = collections.deque(maxlen=256)
+        self.entry_count = self.dropped = self.renewals = 0
+        self.expires = self.rate = None
+        self.closed = False
+        self._renewal = None
+        self._error = None
+        self._renew_at = 0.0
+        self._conn = client._connection(self._on_datagram)
+        try:
+            self._granted(self._conn.call(self._msg))
+        except BaseException:
+            self._conn.close()
+            raise
+
+    def __repr__(self):
+        return "<orient.Tap %s%s>" % (self._msg.get("filter", "*"),
+                                      " closed" if self.closed else "")
+
+    def poll(self, timeout=None):
+        """The next TapEntry, waiting at most timeout seconds (None: until one comes); None when
+        the timeout passes or the tap is closed. Raises orient.Error once for a renewal the
+        daemon refused."""
+        end = None if timeout is None else time.monotonic() + timeout
+        while True:
+            if self._ready:
+                return self._ready.popleft()
+            if self.closed:
+                return None
+            if self._error is not None:
+                e, self._error = self._error, None
+                raise e
+            now = time.monotonic()
+            self._conn.expire(now)
+            self._maintain(now)
+            if self._ready or self._error is not None:
+                continue
+            wake = [now + 1.0]
+            if self._renewal is None:
+                wake.append(self._renew_at)
+            if end is not None:
+                wake.append(end)
+            d = self._conn.next_deadline()
+            if d is not None:
+                wake.append(d)
+            got = self._conn.receive(max(0.0, min(wake) - now))
+            if not got and end is not None and time.monotonic() >= end:
+                return None
+
+    def __iter__(self):
+        return self
+
+    def __next__(self):
+        while not self.closed:
+            e = self.poll(None)
+            if e is not None:
+                return e
+        raise StopIteration
+
+    def entries(self, count=None, duration=None):
+        """Yields entries until count have come, duration seconds have passed, or the tap is
+        closed."""
+        end = None if duration is None else time.monotonic() + duration
+        n = 0
+        while not self.closed and (count is None or n < count):
+            left = None if end is None else end - time.monotonic()
+            if left is not None and left <= 0:
+                return
+            e = self.poll(left)
+            if e is not None:
+                n += 1
+                yield e
+
+    def close(self):
+        """Ends the tap (one unsubscribe; no answer is no error) and closes the socket."""
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            if self._renewal is not None:
+                self._conn.cancel(self._renewal)
+            self._conn.wait(self._conn.start({"op": "unsubscribe"}, retry=False))
+        except OSError:
+            pass
+        finally:
+            self._conn.close()
+            try:
+                self._client._subscriptions.remove(self)
+            except ValueError:
+                pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+    def _granted(self, req):
+        r = req.reply
+        if r.get("op") != "subscribed" or r.get("tap") is not True:
+            raise Error("internal", "a tap was answered %r" % (r,), req.id)
+        exp, rate = r.get("expires"), r.get("rate")
+        self.expires = float(exp) if isinstance(exp, (int, float)) and exp > 0 else 1.0
+        self.rate = float(rate) if isinstance(rate, (int, float)) else None
+        self._renew_at = req.sent_at + self.expires / 2
+
+    def _maintain(self, now):
+        r = self._renewal
+        if r is not None and r.done:
+            self._renewal = None
+            if r.error is not None:
+                self._error = r.error
+                self._renew_at = now + RENEW_AFTER_ERROR_S
+            else:
+                self._granted(r)
+        elif r is None and now >= self._renew_at:
+            self._renewal = self._conn.start(self._msg, retry=True, retries=None)
+            self.renewals += 1
+
+    def _on_datagram(self, msg, raw):
+        op = msg.get("op")
+        if op == "tap":
+            try:
+                e = TapEntry(msg, raw)
+            except (KeyError, TypeError, ValueError):
+                return      # a malformed entry: nothing the daemon sends
+            self.entry_count += 1
+            self.dropped += e.dropped
+            self._ready.append(e)
+        elif op == "error":
+            self.errors.append(Error(msg.get("code", "internal"), msg.get("detail", ""),
+                                     msg.get("id")))
