@@ -5,13 +5,16 @@
 #include "config.h"
 
 #include "keyfile.h"
+#include "numfmt.h"
 
 #include <arpa/inet.h>
 #include <sys/socket.h>
 #include <errno.h>
 #include <getopt.h>
 #include <math.h>
+#include <stdarg.h>
 #include <stddef.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -25,6 +28,8 @@ enum opt_kind {
     K_LEVEL,
     K_PATH,
     K_PERMS,
+    K_BOOL,   /* no value on the command line; true or false in the file */
+    K_CONFIG, /* --config FILE: read before the other flags */
     K_HELP,
     K_VERSION
 };
@@ -73,6 +78,8 @@ static const struct opt_spec specs[] = {
      "full frame interval (0 = always full)"},
     {"rate-limit", 0, K_DOUBLE, OFF(rate_limit), 0, 1e8, "N",
      "datagrams/s per source, burst 1 s worth (0 = off)"},
+    {"tap-rate", 0, K_DOUBLE, OFF(tap_rate), 0, 1e7, "N",
+     "entries/s per tap, burst 1 s worth (0 = no limit)"},
     {"max-sources", 0, K_U32, OFF(max_sources), 16, 16777216, "N",
      "source addresses remembered (LRU)"},
     {"max-request", 0, K_U32, OFF(max_request), 256, MSG_DATAGRAM_MAX, "BYTES",
@@ -85,6 +92,12 @@ static const struct opt_spec specs[] = {
     {"keys", 0, K_PATH, OFF(keys), 0, 0, "FILE", "authenticate clients with these keys"},
     {"anonymous", 0, K_PERMS, OFF(anonymous), 0, 0, "PERMS",
      "with --keys: what a request without a key may do"},
+    {"state", 0, K_PATH, OFF(state), 0, 0, "FILE", "keep the objects in this file across restarts"},
+    {"snapshot-ms", 0, K_DOUBLE, OFF(snapshot_ms), 10, 3600e3, "MS",
+     "with --state: snapshot this often when something changed"},
+    {"state-reset", 0, K_BOOL, OFF(state_reset), 0, 0, NULL,
+     "with --state: move a bad file aside and start empty"},
+    {"config", 0, K_CONFIG, OFF(config_file), 0, 0, "FILE", "read settings from this file first"},
     {"help", 'h', K_HELP, 0, 0, 0, NULL, "print this help and exit"},
     {"version", 'V', K_VERSION, 0, 0, 0, NULL, "print the version and exit"},
 };
@@ -124,15 +137,18 @@ void config_defaults(struct config *cfg)
     cfg->max_subscribers = 1024;
     cfg->keyframe_ms = 1000;
     cfg->rate_limit = 10000;
+    cfg->tap_rate = 10000;
     cfg->max_sources = 65536;
     cfg->max_request = MSG_REQUEST_MAX_DEFAULT;
     cfg->payload_size = MSG_PAYLOAD_DEFAULT;
     cfg->rcvbuf = 4u << 20; /* 4 MiB: ~40,000 datagrams of 100 bytes of burst */
     cfg->log_level = LOG_INFO;
+    cfg->snapshot_ms = 1000;
 }
 
-/* The default of spec s, as text, taken from a defaults struct so it cannot drift. */
-static void format_default(const struct opt_spec *s, const struct config *d, char *buf, size_t cap)
+/* The value of spec s in d, as text (its default when d holds the defaults, so --help cannot
+ * drift from them). */
+static void format_value(const struct opt_spec *s, const struct config *d, char *buf, size_t cap)
 {
     const char *base = (const char *)d;
     switch (s->kind) {
@@ -149,9 +165,12 @@ static void format_default(const struct opt_spec *s, const struct config *d, cha
         snprintf(buf, cap, "%lu",
                  (unsigned long)*(const uint32_t *)(const void *)(base + s->offset));
         break;
-    case K_DOUBLE:
-        snprintf(buf, cap, "%g", *(const double *)(const void *)(base + s->offset));
+    case K_DOUBLE: {
+        char t[NUMFMT_MAX + 1];
+        t[numfmt_double(t, *(const double *)(const void *)(base + s->offset))] = '\0';
+        snprintf(buf, cap, "%s", t);
         break;
+    }
     case K_MODE:
         snprintf(buf, cap, "%s", msg_mode_name(d->mode));
         break;
@@ -160,7 +179,14 @@ static void format_default(const struct opt_spec *s, const struct config *d, cha
         break;
     case K_PATH:
     case K_PERMS:
-        snprintf(buf, cap, "%s", "none");
+    case K_CONFIG: {
+        const char *v = (const char *)d + s->offset;
+        snprintf(buf, cap, "%s", v[0] ? v : "none");
+        break;
+    }
+    case K_BOOL:
+        snprintf(buf, cap, "%s",
+                 *(const bool *)(const void *)((const char *)d + s->offset) ? "on" : "off");
         break;
     default:
         buf[0] = '\0';
@@ -171,9 +197,11 @@ void config_usage(FILE *out)
 {
     struct config d;
     config_defaults(&d);
-    fprintf(out, "usage: orientd [OPTION]...\n"
-                 "Holds named orientations, smooths them on a fixed tick and broadcasts them to\n"
-                 "subscribers over UDP (JSON datagrams; see docs/PROTOCOL.md).\n\n");
+    /* GNU's layout (Usage:, a paragraph, Options:), which help2man turns into the man page */
+    fprintf(out, "Usage: orientd [OPTION]...\n\n"
+                 "Holds named poses, smooths them on a fixed tick and broadcasts them to\n"
+                 "subscribers over UDP (JSON datagrams; see docs/PROTOCOL.md).\n\n"
+                 "Options:\n");
     for (size_t i = 0; i < N_SPECS; i++) {
         const struct opt_spec *s = &specs[i];
         char flag[64], def[64];
@@ -184,7 +212,7 @@ void config_usage(FILE *out)
             snprintf(flag, sizeof flag, "    --%s%s%s", s->name, s->arg ? " " : "",
                      s->arg ? s->arg : "");
         }
-        format_default(s, &d, def, sizeof def);
+        format_value(s, &d, def, sizeof def);
         if (def[0]) {
             fprintf(out, "  %-30s %s (default %s)\n", flag, s->help, def);
         } else {
@@ -195,8 +223,55 @@ void config_usage(FILE *out)
             "\nWithout --keys anyone who can send it a datagram may change and read everything:\n"
             "serve only a trusted network then. PERMS are read:GLOB, write:GLOB or admin,\n"
             "separated by spaces or commas (the flag may be repeated).\n"
-            "SIGINT or SIGTERM stops it cleanly; SIGHUP rereads --keys. Exit status: 0 ok,\n"
-            "1 runtime error, 2 usage error.\n");
+            "A --config file holds the same settings, one per line: key = value, the key a\n"
+            "flag's long name (smoothing-ms = 50); # begins a comment; the flags override it.\n"
+            "SIGINT or SIGTERM stops it cleanly; SIGHUP reloads --config, the flags and --keys.\n"
+            "Exit status: 0 ok, 1 runtime error, 2 usage error.\n");
+}
+
+bool config_flag_value(const struct config *cfg, size_t i, char *buf, size_t cap)
+{
+    if (!config_flag_has_default(i) || cap == 0)
+        return false;
+    format_value(&specs[i], cfg, buf, cap);
+    return true;
+}
+
+bool config_flag_get(const struct config *cfg, size_t i, struct config_value *out)
+{
+    if (!config_flag_has_default(i))
+        return false;
+    const struct opt_spec *s = &specs[i];
+    const char *field = (const char *)cfg + s->offset;
+    struct config_value v = {.type = CONFIG_NUMBER};
+    switch (s->kind) {
+    case K_PORT:
+        v.number = cfg->port;
+        break;
+    case K_UINT:
+        v.number = *(const unsigned *)(const void *)field;
+        break;
+    case K_U32:
+        v.number = *(const uint32_t *)(const void *)field;
+        break;
+    case K_DOUBLE:
+        v.number = *(const double *)(const void *)field;
+        break;
+    case K_BOOL:
+        v = (struct config_value){.type = CONFIG_SWITCH, .on = *(const bool *)(const void *)field};
+        break;
+    case K_MODE:
+        v = (struct config_value){.type = CONFIG_TEXT, .text = msg_mode_name(cfg->mode)};
+        break;
+    case K_LEVEL:
+        v = (struct config_value){.type = CONFIG_TEXT, .text = log_level_name(cfg->log_level)};
+        break;
+    default: /* bind, paths, perms */
+        v = (struct config_value){.type = CONFIG_TEXT, .text = field[0] ? field : NULL};
+        break;
+    }
+    *out = v;
+    return true;
 }
 
 static bool parse_double(const char *s, double *out)
@@ -211,8 +286,22 @@ static bool parse_double(const char *s, double *out)
     return true;
 }
 
-/* Parses and range-checks one value into cfg; false (with one line on err) if it is bad. */
-static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg, FILE *err)
+/* One line on err about a bad value: "orientd: [FILE:LINE: ]--flag value: why". */
+__attribute__((format(printf, 5, 6))) static void
+bad(FILE *err, const char *where, const struct opt_spec *s, const char *arg, const char *fmt, ...)
+{
+    va_list ap;
+    fprintf(err, "orientd: %s%s--%s %s: ", where ? where : "", where ? ": " : "", s->name, arg);
+    va_start(ap, fmt);
+    vfprintf(err, fmt, ap);
+    va_end(ap);
+    fputc('\n', err);
+}
+
+/* Parses and range-checks one value into cfg; false (with one line on err) if it is bad. where
+ * is "FILE:LINE" for a value from --config, NULL for one from the command line. */
+static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg, FILE *err,
+                  const char *where)
 {
     char *base = (char *)cfg;
     double v;
@@ -221,7 +310,7 @@ static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg,
         unsigned char tmp[16];
         if (strlen(arg) > CONFIG_BIND_MAX ||
             (inet_pton(AF_INET, arg, tmp) != 1 && inet_pton(AF_INET6, arg, tmp) != 1)) {
-            fprintf(err, "orientd: --bind %s: not a numeric IPv4 or IPv6 address\n", arg);
+            bad(err, where, s, arg, "not a numeric IPv4 or IPv6 address");
             return false;
         }
         memcpy(cfg->bind, arg, strlen(arg) + 1); /* fits: checked above */
@@ -229,13 +318,21 @@ static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg,
     }
     case K_MODE:
         if (!msg_mode_from_name(arg, strlen(arg), &cfg->mode)) {
-            fprintf(err, "orientd: --mode %s: expected snap, follow or interp\n", arg);
+            bad(err, where, s, arg, "expected snap, follow or interp");
             return false;
         }
         return true;
+    case K_BOOL:
+        if (strcmp(arg, "true") != 0 && strcmp(arg, "false") != 0) {
+            bad(err, where, s, arg, "expected true or false");
+            return false;
+        }
+        *(bool *)(void *)(base + s->offset) = arg[0] == 't';
+        return true;
     case K_PATH:
+    case K_CONFIG:
         if (strlen(arg) == 0 || strlen(arg) > CONFIG_PATH_MAX) {
-            fprintf(err, "orientd: --%s: a path of 1 to %d bytes\n", s->name, CONFIG_PATH_MAX);
+            bad(err, where, s, arg, "a path of 1 to " CONFIG_STR(CONFIG_PATH_MAX) " bytes");
             return false;
         }
         memcpy(base + s->offset, arg, strlen(arg) + 1); /* fits: checked above */
@@ -247,7 +344,7 @@ static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg,
         char *dst = base + s->offset;
         size_t have = strlen(dst);
         if (have + 1 + strlen(arg) > CONFIG_PERMS_MAX) {
-            fprintf(err, "orientd: --%s: too long\n", s->name);
+            bad(err, where, s, arg, "too long");
             return false;
         }
         if (have > 0) {
@@ -255,14 +352,14 @@ static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg,
         }
         memcpy(dst + have, arg, strlen(arg) + 1); /* fits: checked above */
         if (!keyfile_parse_perms(dst, &perms, why, sizeof why)) {
-            fprintf(err, "orientd: --%s %s: %s\n", s->name, arg, why);
+            bad(err, where, s, arg, "%s", why);
             return false;
         }
         return true;
     }
     case K_LEVEL:
         if (!log_level_parse(arg, &cfg->log_level)) {
-            fprintf(err, "orientd: --log-level %s: expected error, warn, info or debug\n", arg);
+            bad(err, where, s, arg, "expected error, warn, info or debug");
             return false;
         }
         return true;
@@ -272,16 +369,16 @@ static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg,
     bool integral = s->kind != K_DOUBLE;
     /* Ports and counts are decimal digits only: strtod would take "0x10" as 16 and "1e3". */
     if (integral && arg[strspn(arg, "0123456789")] != '\0') {
-        fprintf(err, "orientd: --%s %s: not a decimal integer\n", s->name, arg);
+        bad(err, where, s, arg, "not a decimal integer");
         return false;
     }
     if (!parse_double(arg, &v)) {
-        fprintf(err, "orientd: --%s %s: not a number\n", s->name, arg);
+        bad(err, where, s, arg, "not a number");
         return false;
     }
     if ((integral && v != floor(v)) || v < s->min || v > s->max) {
-        fprintf(err, "orientd: --%s %s: out of range (%s%g to %g)\n", s->name, arg,
-                integral ? "an integer, " : "", s->min, s->max);
+        bad(err, where, s, arg, "out of range (%s%g to %g)", integral ? "an integer, " : "", s->min,
+            s->max);
         return false;
     }
     switch (s->kind) {
@@ -301,10 +398,9 @@ static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg,
     return true;
 }
 
-enum config_result config_parse(struct config *cfg, int argc, char **argv, FILE *out, FILE *err)
+/* The long options of the table, and its short ones in getopt's form. */
+static void getopt_tables(struct option *longopts, char *shortopts)
 {
-    struct option longopts[N_SPECS + 1];
-    char shortopts[2 * N_SPECS + 2];
     size_t ns = 0;
     shortopts[ns++] = ':'; /* report a missing argument as ':' so the message can name it */
     for (size_t i = 0; i < N_SPECS; i++) {
@@ -320,8 +416,134 @@ enum config_result config_parse(struct config *cfg, int argc, char **argv, FILE 
     }
     shortopts[ns] = '\0';
     longopts[N_SPECS] = (struct option){NULL, 0, NULL, 0};
+}
 
+/* The flag getopt_long returned as c, or NULL. */
+static const struct opt_spec *spec_of(int c)
+{
+    if (c >= 256 && c < 256 + (int)N_SPECS) {
+        return &specs[c - 256];
+    }
+    for (size_t i = 0; i < N_SPECS; i++) {
+        if (specs[i].short_name == c) {
+            return &specs[i];
+        }
+    }
+    return NULL;
+}
+
+/* The flag named key in a --config file (not help, version or config itself), or NULL. */
+static const struct opt_spec *spec_named(const char *key)
+{
+    for (size_t i = 0; i < N_SPECS; i++) {
+        enum opt_kind k = specs[i].kind;
+        if (k != K_HELP && k != K_VERSION && k != K_CONFIG && strcmp(specs[i].name, key) == 0) {
+            return &specs[i];
+        }
+    }
+    return NULL;
+}
+
+/* Cuts a comment off: from a '#' at the start of the line or after a space or a tab (so that a
+ * value may hold a '#' of its own, as in "a#b"). */
+static void strip_comment(char *s)
+{
+    for (char *p = s; *p != '\0'; p++) {
+        if (*p == '#' && (p == s || p[-1] == ' ' || p[-1] == '\t')) {
+            *p = '\0';
+            return;
+        }
+    }
+}
+
+static char *trim(char *s)
+{
+    while (*s == ' ' || *s == '\t') {
+        s++;
+    }
+    size_t n = strlen(s);
+    while (n > 0 && (s[n - 1] == ' ' || s[n - 1] == '\t' || s[n - 1] == '\n' || s[n - 1] == '\r')) {
+        s[--n] = '\0';
+    }
+    return s;
+}
+
+/* Reads the --config file at path into cfg; false after one line on err naming the file and the
+ * line. */
+static bool load_file(struct config *cfg, const char *path, FILE *err)
+{
+    FILE *f = fopen(path, "r");
+    if (f == NULL) {
+        fprintf(err, "orientd: --config %s: %s\n", path, strerror(errno));
+        return false;
+    }
+    char line[CONFIG_LINE_MAX + 2], where[CONFIG_PATH_MAX + 16];
+    bool ok = true;
+    for (unsigned n = 1; ok && fgets(line, sizeof line, f) != NULL; n++) {
+        snprintf(where, sizeof where, "%s:%u", path, n);
+        size_t len = strlen(line);
+        if (len > CONFIG_LINE_MAX && line[len - 1] != '\n') {
+            fprintf(err, "orientd: %s: longer than " CONFIG_STR(CONFIG_LINE_MAX) " bytes\n", where);
+            ok = false;
+            break;
+        }
+        strip_comment(line);
+        char *p = trim(line);
+        if (*p == '\0') {
+            continue;
+        }
+        char *eq = strchr(p, '=');
+        if (eq == NULL) {
+            fprintf(err, "orientd: %s: expected key = value\n", where);
+            ok = false;
+            break;
+        }
+        *eq = '\0';
+        char *key = trim(p), *value = trim(eq + 1);
+        const struct opt_spec *s = spec_named(key);
+        if (s == NULL) {
+            fprintf(err, "orientd: %s: unknown key \"%s\" (keys are the long flags)\n", where, key);
+            ok = false;
+        } else {
+            ok = apply(s, value, cfg, err, where);
+        }
+    }
+    if (ok && ferror(f)) {
+        fprintf(err, "orientd: --config %s: %s\n", path, strerror(errno));
+        ok = false;
+    }
+    fclose(f);
+    return ok;
+}
+
+/* The first pass over argv: only --config, whose file is read before the other flags so that
+ * they override it. Everything else waits for the second pass (and its errors). */
+static bool read_config_flag(struct config *cfg, int argc, char **argv, const struct option *lo,
+                             const char *so, FILE *err)
+{
+    opterr = 0;
+    optind = 1;
+    int c;
+    while ((c = getopt_long(argc, argv, so, lo, NULL)) != -1) {
+        const struct opt_spec *s = c == '?' || c == ':' ? NULL : spec_of(c);
+        if (s != NULL && s->kind == K_CONFIG) {
+            if (!apply(s, optarg, cfg, err, NULL) || !load_file(cfg, optarg, err)) {
+                return false;
+            }
+        }
+    }
+    return true;
+}
+
+enum config_result config_parse(struct config *cfg, int argc, char **argv, FILE *out, FILE *err)
+{
+    struct option longopts[N_SPECS + 1];
+    char shortopts[2 * N_SPECS + 2];
+    getopt_tables(longopts, shortopts);
     config_defaults(cfg);
+    if (!read_config_flag(cfg, argc, argv, longopts, shortopts, err)) {
+        return CONFIG_USAGE;
+    }
     opterr = 0;
     optind = 1;
     for (;;) {
@@ -335,16 +557,7 @@ enum config_result config_parse(struct config *cfg, int argc, char **argv, FILE 
                     c == ':' ? "needs a value" : "unknown option");
             return CONFIG_USAGE;
         }
-        const struct opt_spec *s = NULL;
-        if (c >= 256) {
-            s = &specs[c - 256];
-        } else {
-            for (size_t i = 0; i < N_SPECS; i++) {
-                if (specs[i].short_name == c) {
-                    s = &specs[i];
-                }
-            }
-        }
+        const struct opt_spec *s = spec_of(c);
         if (s == NULL) {
             return CONFIG_USAGE;
         }
@@ -356,7 +569,10 @@ enum config_result config_parse(struct config *cfg, int argc, char **argv, FILE 
             fprintf(out, "orientd %s\n", ORIENT_VERSION);
             return CONFIG_EXIT;
         }
-        if (!apply(s, optarg, cfg, err)) {
+        if (s->kind == K_CONFIG) {
+            continue; /* read in the first pass */
+        }
+        if (!apply(s, s->kind == K_BOOL ? "true" : optarg, cfg, err, NULL)) {
             return CONFIG_USAGE;
         }
     }

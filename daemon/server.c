@@ -12,17 +12,28 @@
 
 /* ---- The UDP transport ---------------------------------------------------------------- */
 
-/* The reply sink's send: one datagram now, or a counted drop when the socket will not take it. */
-static void udp_reply(const struct reply_sink *sink, const struct netaddr *to, size_t len)
+/* One datagram now, or a counted drop when the socket will not take it. */
+static void udp_send(struct server *s, const struct netaddr *to, const char *buf, size_t len)
 {
-    struct server *s = sink->ctx;
-    uv_buf_t b = uv_buf_init(sink->buf, (unsigned)len);
+    uv_buf_t b = uv_buf_init((char *)buf, (unsigned)len);
     if (uv_udp_try_send(&s->udp, &b, 1, &to->u.sa) >= 0) {
         s->st.stats.datagrams_out++;
         s->st.stats.bytes_out += len;
     } else {
         s->st.stats.send_drops++;
     }
+}
+
+/* The reply sink's send. */
+static void udp_reply(const struct reply_sink *sink, const struct netaddr *to, size_t len)
+{
+    udp_send(sink->ctx, to, sink->buf, len);
+}
+
+/* The tap sink's send: an entry goes out as a reply does. */
+static void udp_tap(void *ctx, const struct netaddr *to, const char *buf, size_t len)
+{
+    udp_send(ctx, to, buf, len);
 }
 
 static void on_alloc(uv_handle_t *h, size_t suggested, uv_buf_t *buf)
@@ -76,6 +87,43 @@ static const struct {
     {SIGPWR, "SIGPWR", SIG_LOG_ONLY},     {SIGXFSZ, "SIGXFSZ", SIG_LOG_ONLY},
 };
 
+void server_set_command_line(struct server *s, int argc, char **argv)
+{
+    s->argc = argc;
+    s->argv = argv;
+}
+
+/* SIGHUP: the configuration again (the file, then the flags), or only the keys without a
+ * command line. What the parser says about a bad file goes to the log, and nothing changes. */
+static void reload(struct server *s)
+{
+    if (s->argv == NULL) {
+        (void)state_reload(&s->st);
+        return;
+    }
+    notify_reloading(&s->notify);
+    char *msg = NULL;
+    size_t len = 0;
+    FILE *err = open_memstream(&msg, &len);
+    struct config fresh;
+    enum config_result r =
+        err != NULL ? config_parse(&fresh, s->argc, s->argv, err, err) : CONFIG_USAGE;
+    if (err != NULL)
+        fclose(err);
+    if (r != CONFIG_RUN) {
+        log_write(&s->st.log, LOG_ERROR, "reload: not reloaded, the settings stay: %.*s",
+                  (int)(len > 0 && msg[len - 1] == '\n' ? len - 1 : len), msg ? msg : "");
+    } else {
+        double was = s->st.cfg.snapshot_ms;
+        unsigned n = state_apply_config(&s->st, &fresh);
+        if (s->persist_ready && s->st.cfg.snapshot_ms != was)
+            persist_set_interval(&s->persist, s->st.cfg.snapshot_ms / 1000.0);
+        log_write(&s->st.log, LOG_INFO, "reload: %u setting(s) changed", n);
+    }
+    free(msg);
+    notify_reloaded(&s->notify);
+}
+
 static void on_signal(uv_signal_t *sig, int signum)
 {
     struct server *s = sig->data;
@@ -88,7 +136,7 @@ static void on_signal(uv_signal_t *sig, int signum)
         break;
     case SIG_RELOAD:
         log_write(&s->st.log, LOG_INFO, "%s: reloading", name);
-        (void)state_reload(&s->st); /* it logs the outcome; a bad file leaves the old keys */
+        reload(s); /* it logs the outcome; a bad file leaves the old settings and keys */
         break;
     case SIG_LOG_ONLY:
         log_write(&s->st.log, LOG_WARN, "%s: ignored", name);
@@ -102,6 +150,13 @@ static void on_signal(uv_signal_t *sig, int signum)
         raise(signum);
         break;
     }
+}
+
+/* After each tick: the watchdog and the status for systemd. */
+static void on_tick_done(void *ctx, uint64_t now_ns)
+{
+    struct server *s = ctx;
+    notify_tick(&s->notify, now_ns, store_count(&s->st.store), sub_count(&s->st.subs));
 }
 
 static void on_ticker_failed(void *ctx)
@@ -202,6 +257,10 @@ int server_init(struct server *s, const struct config *cfg, FILE *log_out)
     if (state_init(&s->st, cfg, log_out, uv_hrtime()) != 0) {
         return -1;
     }
+    if (cfg->state[0] != '\0' &&
+        persist_load(&s->st, cfg->state, cfg->state_reset, state_clock(&s->st, uv_hrtime())) != 0) {
+        return -1; /* persist_load said why, naming the file */
+    }
     s->rbuf = malloc((size_t)SERVER_RECV_CHUNKS * SERVER_RECV_CHUNK);
     s->reply = malloc(MSG_DATAGRAM_MAX);
     if (s->rbuf == NULL || s->reply == NULL) {
@@ -209,6 +268,7 @@ int server_init(struct server *s, const struct config *cfg, FILE *log_out)
         return -1;
     }
     s->sink = (struct reply_sink){s->reply, MSG_DATAGRAM_MAX, false, udp_reply, s};
+    tap_set_sink(&s->st.taps, &(struct tap_sink){udp_tap, s});
     int rc = uv_loop_init(&s->loop);
     if (rc != 0) {
         log_write(&s->st.log, LOG_ERROR, "event loop: %s", uv_strerror(rc));
@@ -223,6 +283,17 @@ int server_init(struct server *s, const struct config *cfg, FILE *log_out)
     s->ticker_ready = true; /* from here ticker_close is due, even if its init fails */
     if (ticker_init(&s->ticker, &s->loop, &s->st, s->fd, on_ticker_failed, s) != 0) {
         return -1;
+    }
+    char where[80];
+    snprintf(where, sizeof where, "udp://%s:%u", s->host, (unsigned)s->port);
+    notify_init(&s->notify, &s->st.log, where);
+    ticker_after(&s->ticker, on_tick_done, s);
+    if (cfg->state[0] != '\0') {
+        s->persist_ready = true;
+        if (persist_init(&s->persist, &s->loop, &s->st, cfg->state, cfg->snapshot_ms / 1000.0) !=
+            0) {
+            return -1;
+        }
     }
     for (size_t i = 0; i < SERVER_SIGNALS; i++) {
         uv_signal_init(&s->loop, &s->signals[i]);
@@ -243,6 +314,9 @@ int server_run(struct server *s)
     if (rc == 0) {
         rc = ticker_start(&s->ticker);
     }
+    if (rc == 0 && s->persist_ready) {
+        rc = persist_start(&s->persist);
+    }
     if (rc != 0) {
         log_write(&s->st.log, LOG_ERROR, "start: %s", uv_strerror(rc));
         server_stop(s);
@@ -256,7 +330,11 @@ int server_run(struct server *s)
               "listening on udp://%s:%u: tick %u Hz, mode %s, payload %lu bytes, request max %lu",
               s->host, (unsigned)s->port, cfg->tick_hz, msg_mode_name(cfg->mode),
               (unsigned long)cfg->payload_size, (unsigned long)cfg->max_request);
+    notify_ready(&s->notify, uv_hrtime(), store_count(&s->st.store), sub_count(&s->st.subs));
     uv_run(&s->loop, UV_RUN_DEFAULT);
+    if (s->persist_ready) {
+        (void)persist_final(&s->persist); /* logged either way; the exit stays clean */
+    }
     const struct stats *st = &s->st.stats;
     log_write(&s->st.log, LOG_INFO, "stopped after %llu ticks, %llu datagrams in, %llu out",
               (unsigned long long)st->ticks, (unsigned long long)st->datagrams_in,
@@ -277,10 +355,14 @@ void server_stop(struct server *s)
         return;
     }
     s->stopping = true;
+    notify_stopping(&s->notify);
     /* Every handle that was initialized has its loop pointer set; closing them all lets uv_run
      * return as soon as their close callbacks have run (next loop iteration). */
     if (s->ticker_ready) {
         ticker_stop(&s->ticker);
+    }
+    if (s->persist_ready) {
+        persist_stop(&s->persist);
     }
     for (size_t i = 0; i < SERVER_SIGNALS; i++) {
         close_handle((uv_handle_t *)&s->signals[i]);
@@ -301,6 +383,10 @@ void server_close(struct server *s)
     if (s->ticker_ready) {
         ticker_close(&s->ticker); /* its poll handle closed in the uv_run above */
         s->ticker_ready = false;
+    }
+    if (s->persist_ready) {
+        persist_close(&s->persist);
+        s->persist_ready = false;
     }
     if (s->state_ready) {
         state_close(&s->st);

@@ -8,8 +8,9 @@
  * sends through uv_udp_try_send (never blocking; a full buffer drops and counts), and the
  * ticker's frames go out on the same socket with sendmmsg.
  *
- * Lifecycle: server_init (binds; nothing printed), server_run (prints the listening line, runs
- * until a signal or server_stop), server_close (frees everything; also after a failed init). */
+ * Lifecycle: server_init (loads --state, binds; nothing printed), server_run (prints the
+ * listening line, tells systemd READY=1, runs until a signal or server_stop), server_close
+ * (frees everything; also after a failed init). */
 #ifndef ORIENTD_SERVER_H
 #define ORIENTD_SERVER_H
 
@@ -20,6 +21,8 @@
 
 #include "config.h"
 #include "handle.h"
+#include "notify.h"
+#include "persist.h"
 #include "state.h"
 #include "ticker.h"
 
@@ -40,7 +43,14 @@ struct server {
 
     struct state st;
     struct ticker ticker;
-    bool state_ready, ticker_ready;
+    struct persist persist; /* --state: ready only with it */
+    struct notify notify;   /* systemd: sends nothing without NOTIFY_SOCKET */
+    bool state_ready, ticker_ready, persist_ready;
+
+    /* The command line, for SIGHUP to read --config again with the flags over it (NULL: only
+     * the key file is read again). Borrowed from main. */
+    int argc;
+    char **argv;
 
     /* The bound address, for the listening line and logs: "127.0.0.1" or "[::1]". */
     char host[64];
@@ -57,6 +67,11 @@ struct server {
  * with SO_RCVBUF raised (the size obtained is logged), the ticker and the signal handles. Logs
  * to log_out (borrowed; stderr in the daemon). 0, or -1 after logging why (call server_close). */
 int server_init(struct server *s, const struct config *cfg, FILE *log_out);
+
+/* Keeps argc/argv (borrowed, for the life of s) so that SIGHUP parses them again: the --config
+ * file read afresh and the flags over it, applied as state_apply_config says. Without this call
+ * SIGHUP only reads the key file again. */
+void server_set_command_line(struct server *s, int argc, char **argv);
 
 /* Prints `orientd listening on udp://HOST:PORT` to stdout (flushed), starts receiving and
  * ticking, and runs the loop until SIGINT, SIGTERM or server_stop. 0 on a clean stop, -1 if the

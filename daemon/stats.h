@@ -11,6 +11,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "config.h"
 #include "msg.h"
 
 /* Histogram layout: values below 2^STATS_HIST_LINEAR_BITS us get a bucket each; above, every
@@ -57,10 +58,14 @@ struct stats {
     uint64_t challenges;              /* challenges sent */
     uint64_t suppressed;              /* replies not sent: even a challenge exceeded 3x */
     uint64_t frames,
-        frame_datagrams;       /* frames encoded (one per group per frame tick), parts sent */
-    uint64_t ticks, overruns;  /* overruns: ticks that started more than half a period late or
-                                  ran longer than a period (ticker.h); the schedule restarts */
-    uint64_t sub_expired;      /* subscriptions that timed out */
+        frame_datagrams;      /* frames encoded (one per group per frame tick), parts sent */
+    uint64_t ticks, overruns; /* overruns: ticks that started more than half a period late or
+                                 ran longer than a period (ticker.h); the schedule restarts */
+    uint64_t sub_expired;     /* subscriptions that timed out */
+    /* --state (persist.h): snapshots written, failures, the last one's size and durations, and
+     * the objects loaded at start */
+    uint64_t snapshots, snapshot_errors, snapshot_bytes, state_loaded;
+    double snapshot_build_ms, snapshot_write_ms;
     struct stats_hist tick_us; /* tick durations, microseconds, since start */
     struct stats_window tick_us_recent;
 };
@@ -68,6 +73,9 @@ struct stats {
 /* Keys listed in the stats reply: the first of the key file, so that the reply stays a
  * datagram (about 70 bytes each); "keys_total" says how many there are. */
 #define STATS_KEYS_MAX 64
+/* Entries the settings object may take: its BEGIN and END and one per flag (a test checks the
+ * flag table fits). */
+#define STATS_SETTINGS_MAX 48
 
 /* What the stats reply says of one key (keyring.h). */
 struct stats_key {
@@ -79,11 +87,15 @@ struct stats_key {
 /* Current values the server reads at reply time. */
 struct stats_gauges {
     uint64_t objects, moving, subscribers, groups, sources;
+    uint64_t taps, tap_entries, tap_dropped; /* live taps; entries sent, and lost to the rate */
     double uptime_s;
     uint32_t rcvbuf; /* the SO_RCVBUF the kernel gave us, bytes */
     bool auth;       /* --keys is on: the keys are listed */
+    bool state;      /* --state is on: its counters are listed */
     const struct stats_key *keys;
     size_t n_keys, keys_total;
+    const char *version;      /* the daemon's, e.g. "0.1.0" */
+    const struct config *cfg; /* the effective settings (after SIGHUP); NULL: not listed */
 };
 
 /* Zeroes every counter. */
@@ -100,9 +112,9 @@ const struct stats_hist *stats_window_hist(const struct stats_window *w);
  * 0 for an empty histogram. */
 uint64_t stats_hist_quantile(const struct stats_hist *h, double p);
 
-/* Encodes the stats reply: counters, the gauges, tick p50/p99/max in us since start and over the
- * recent window (tick_us_recent, with its tick count). Returns the bytes
- * written, or 0 if it does not fit cap (msg_encode_stats). */
+/* Encodes the stats reply: the version, counters, the gauges, tick p50/p99/max in us since
+ * start and over the recent window (tick_us_recent, with its tick count), and the settings by
+ * flag name. Returns the bytes written, or 0 if it does not fit cap (msg_encode_stats). */
 size_t stats_encode(const struct stats *st, const struct stats_gauges *g, char *buf, size_t cap,
                     const struct msg_id *id);
 

@@ -14,6 +14,7 @@ void stream_renew_after(struct stream *s, double after_s)
         ms = 1;
     if (ms > STREAM_RENEW_MAX_S * 1e3)
         ms = STREAM_RENEW_MAX_S * 1e3;
+    uv_update_time(&s->c->loop); /* from now, not from the loop's last turn */
     uv_timer_start(&s->renew, on_renew_timer, (uint64_t)ms, 0);
 }
 
@@ -92,7 +93,7 @@ static void on_datagram(struct conn *c, const char *buf, size_t len, const struc
 {
     struct stream *s = ctx;
     (void)c;
-    if (rep->op == MSG_REPLY_STATE)
+    if (rep->op == MSG_REPLY_STATE || rep->op == MSG_REPLY_TAP)
         s->on_frame(s, buf, len, rep, s->ctx);
     else if (rep->op == MSG_REPLY_ERROR)
         s->on_event(s, STREAM_ERROR, CONN_REPLY, rep, s->ctx);
