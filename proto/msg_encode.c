@@ -309,14 +309,14 @@ size_t msg_encode_tap_subscribed(char *buf, size_t cap, double expires, double r
 }
 
 /* ,"key":[a,b,c] with every component exact */
-/* A number exactly, its sign too: numfmt writes -0.0 as "0", which is right for people and
- * wrong for a recording that must replay to the last bit. */
+/* A number exactly, its sign too (numfmt_double writes -0.0 as "0", right for people and wrong
+ * for a recording that must replay to the last bit), in one snprintf: the tap writes ten of
+ * them for every update. */
 static void put_num(struct jw *w, double v)
 {
-    if (v == 0.0 && signbit(v))
-        jw_lit(w, "-0");
-    else
-        jw_double(w, v);
+    char t[NUMFMT_MAX];
+    size_t n = numfmt_exact(t, v);
+    jw_raw(w, t, n);
 }
 
 static void put_exact(struct jw *w, const char *key, const double *v, int n)

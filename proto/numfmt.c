@@ -131,6 +131,22 @@ size_t numfmt_unit(char *dst, double v)
     return (size_t)(end - dst);
 }
 
+size_t numfmt_exact(char *dst, double v)
+{
+    if (!isfinite(v)) {
+        memcpy(dst, "null", 4);
+        return 4;
+    }
+    if (v == floor(v) && fabs(v) < 9007199254740992.0 && (v != 0.0 || !signbit(v)))
+        return numfmt_i64(dst, (int64_t)v); /* integers (most positions, seq-like times) */
+    char tmp[NUMFMT_MAX];
+    int n = snprintf(tmp, sizeof tmp, "%.17g", v);
+    if (n <= 0 || (size_t)n >= sizeof tmp)
+        return 0; /* cannot happen: a finite double is at most 24 bytes at %.17g */
+    memcpy(dst, tmp, (size_t)n);
+    return (size_t)n;
+}
+
 size_t numfmt_double(char *dst, double v)
 {
     if (!isfinite(v)) {

@@ -31,8 +31,14 @@ size_t numfmt_fixed(char *dst, double v, unsigned decimals);
 /* A quaternion component (any |v| <= 1 + a little): numfmt_fixed with NUMFMT_UNIT_DECIMALS. */
 size_t numfmt_unit(char *dst, double v);
 
-/* Any double: exact integers below 2^53 as integers, else 17 significant digits (round trip);
- * NaN and Inf as "null" (JSON has neither). Uses snprintf: not for the frame path. */
+/* Any double: exact integers below 2^53 as integers, else the shortest of 15, 16 or 17
+ * significant digits that reads back as v; -0.0 as "0"; NaN and Inf as "null" (JSON has
+ * neither). Up to three snprintf and strtod calls: for replies people read, not a hot path. */
 size_t numfmt_double(char *dst, double v);
+
+/* Any double exactly, in one snprintf ("%.17g": 17 significant digits always read back as the
+ * same binary64), its sign included ("-0"); NaN and Inf as "null". About a third of
+ * numfmt_double's cost, for the tap, which writes ten numbers for every update. */
+size_t numfmt_exact(char *dst, double v);
 
 #endif /* ORIENT_NUMFMT_H */

@@ -703,8 +703,8 @@ static void tap_entries_with_and_without_their_optional_fields_round_trip(void *
     buf[n] = '\0';
     static const char bare_text[] =
         "{\"op\":\"tap\",\"kind\":\"set\",\"name\":\"arm/wrist\","
-        "\"q\":[0.9238795325112867,0,0.3826834323650898,0],\"parent\":null,\"mode\":\"snap\","
-        "\"at\":12.003118,\"arrival\":12.004001,\"source\":\"127.0.0.1:51234\"}";
+        "\"q\":[0.92387953251128674,0,0.38268343236508978,0],\"parent\":null,\"mode\":\"snap\","
+        "\"at\":12.003118000000001,\"arrival\":12.004001000000001,\"source\":\"127.0.0.1:51234\"}";
     assert_string_equal(buf, bare_text);
     r = tap_through_the_wire(buf, sizeof buf, &bare);
     assert_same_entry(&r, &bare);

@@ -212,6 +212,45 @@ static void doubles_round_trip_exactly_and_shortly(void **state)
     assert_true(strtod(a, NULL) == 9007199254740993.0 * 4);
 }
 
+/* numfmt_exact: one snprintf, every double back bit for bit, -0 with its sign. */
+static void exact_reads_back_every_double_bit_for_bit(void **state)
+{
+    (void)state;
+    char a[NUMFMT_MAX + 1];
+    uint64_t x = 0x9E3779B97F4A7C15u; /* a fixed seed: splitmix64 over raw bit patterns */
+    for (int i = 0; i < 200000; i++) {
+        uint64_t z = (x += 0x9E3779B97F4A7C15u);
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9u;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBu;
+        z ^= z >> 31;
+        double v;
+        memcpy(&v, &z, sizeof v);
+        size_t n = numfmt_exact(a, v);
+        assert_true(n > 0 && n <= 24);
+        a[n] = '\0';
+        if (!isfinite(v)) {
+            assert_string_equal(a, "null");
+            continue;
+        }
+        double back = strtod(a, NULL);
+        assert_memory_equal(&back, &v, sizeof v);
+    }
+    static const struct {
+        double v;
+        const char *text;
+    } cases[] = {{0.0, "0"},
+                 {-0.0, "-0"},
+                 {1.0, "1"},
+                 {-30.0, "-30"},
+                 {0.25, "0.25"},
+                 {0.3, "0.29999999999999999"},
+                 {1e300, "1.0000000000000001e+300"}};
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        a[numfmt_exact(a, cases[i].v)] = '\0';
+        assert_string_equal(a, cases[i].text);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -222,6 +261,7 @@ int main(void)
         cmocka_unit_test(fixed_point_rounds_to_its_decimals),
         cmocka_unit_test(values_beyond_fixed_point_fall_back_to_round_trip_digits),
         cmocka_unit_test(doubles_round_trip_exactly_and_shortly),
+        cmocka_unit_test(exact_reads_back_every_double_bit_for_bit),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
