@@ -225,6 +225,7 @@ static void finish(struct replay *rp, int status)
     uv_signal_stop(&rp->sigint);
     uv_signal_stop(&rp->sigterm);
     conn_cancel(rp->c);
+    uv_stop(&rp->c->loop); /* see session.c's finish: a turn of the loop must not block now */
 }
 
 /* The request of item i in the current loop, with its seq and t rewritten. */

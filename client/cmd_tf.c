@@ -134,7 +134,8 @@ static void tf_stop(struct tf *t, int status)
     uv_timer_stop(&t->duration);
     uv_signal_stop(&t->sigint);
     uv_signal_stop(&t->sigterm);
-    conn_cancel(t->c); /* a reply now goes to no one */
+    conn_cancel(t->c);    /* a reply now goes to no one */
+    uv_stop(&t->c->loop); /* see session.c's finish: a turn of the loop must not block now */
 }
 
 static void tf_tick(uv_timer_t *timer);

@@ -9,6 +9,10 @@
 
 /* ---- Ending ---------------------------------------------------------------------------- */
 
+/* The command's loop runs uv_run(UV_RUN_ONCE) until done. libuv 1.44 runs the due timers at
+ * the top of a turn and then polls: when such a timer ends the session (an unsubscribe that
+ * timed out, late because the process was descheduled), the poll that follows would wait for
+ * ever on the still-open socket. uv_stop makes that poll return at once. */
 static void finish(struct session *s)
 {
     s->done = true;
@@ -16,6 +20,7 @@ static void finish(struct session *s)
     uv_timer_stop(&s->duration);
     uv_signal_stop(&s->sigint);
     uv_signal_stop(&s->sigterm);
+    uv_stop(&s->c->loop);
 }
 
 static void on_unsubscribed(struct session *s, enum conn_result r, const struct msg_reply *rep)

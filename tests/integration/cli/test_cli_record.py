@@ -14,8 +14,9 @@ among the samples, sample i and the fraction u of the way to sample i+1 (interp)
 newest sample applied (snap). Each frame of B is checked against A's recorded samples at B's
 place and each frame of A against B's at A's: the pose of the other daemon's trajectory at the
 same render time. Each daemon's tap (its `at` and `arrival` for every sample) gives the place.
-The samples themselves must come through the replay bit for bit, with seq renumbered and t
-rewritten from `at`.
+Only the samples that had arrived by a frame's time count for it (one late for its render time
+under load shows in the frames after it came). The samples themselves must come through the
+replay bit for bit, with seq renumbered and t rewritten from `at`.
 """
 import json
 import math
@@ -119,29 +120,32 @@ class Samples:
             self.by_name.setdefault(e["name"], []).append(e)
 
     def place(self, name, t_frame, mode):
-        """Where a frame at daemon time t_frame renders: (i, u), or None before the first."""
+        """Where a frame at daemon time t_frame renders, among the samples that had arrived by
+        then (a sample late for its render time is not in the frames before it came): (i, j, u),
+        u of the way from sample i to sample j (indices in the applied order), or None before
+        the first. interp's history is in `at` order (it inserts a sample among the others)."""
         ss = self.by_name[name]
-        if mode == "snap":
-            i = None
-            for j, e in enumerate(ss):
-                if e["arrival"] <= t_frame:
-                    i = j
-            return None if i is None else (i, 0.0)
-        rt = t_frame - DELAY_MS / 1000.0
-        if rt <= ss[0]["at"]:
+        arrived = [k for k, e in enumerate(ss) if e["arrival"] <= t_frame]
+        if not arrived:
             return None
-        for j in range(1, len(ss)):
-            if ss[j]["at"] > rt:
-                a, b = ss[j - 1]["at"], ss[j]["at"]
-                return (j - 1, (rt - a) / (b - a))
-        return (len(ss) - 1, 0.0)  # past the newest: held
+        if mode == "snap":
+            return (arrived[-1], arrived[-1], 0.0)
+        rt = t_frame - DELAY_MS / 1000.0
+        hist = sorted(arrived, key=lambda k: ss[k]["at"])
+        if rt <= ss[hist[0]]["at"]:
+            return None
+        for a, b in zip(hist, hist[1:]):
+            if ss[b]["at"] > rt:
+                ta, tb = ss[a]["at"], ss[b]["at"]
+                return (a, b, (rt - ta) / (tb - ta))
+        return (hist[-1], hist[-1], 0.0)  # past the newest: held
 
     def local_q(self, name, place):
-        i, u = place
+        i, j, u = place
         ss = self.by_name[name]
         if u == 0.0:
             return ss[i]["q"]
-        return slerp(ss[i]["q"], ss[i + 1]["q"], u)
+        return slerp(ss[i]["q"], ss[j]["q"], u)
 
 
 def world_q(name, places, values):
