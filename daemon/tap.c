@@ -61,8 +61,9 @@ static bool compile(struct tap *tp, const struct msg_glob *globs, size_t n,
         return false;
     /* the codec refuses a glob that would not compile; one that slipped through matches nothing
        rather than everything */
+    struct glob_prog *allow_progs = tp->progs != NULL ? tp->progs + n : NULL; /* NULL + 0 is UB */
     if (glob_set_compile(&tp->filter, tp->progs, texts, n) != 0 ||
-        glob_set_compile(&tp->allow, tp->progs + n, texts + n, n_allow) != 0) {
+        glob_set_compile(&tp->allow, allow_progs, texts + n, n_allow) != 0) {
         tp->filter = (struct glob_set){.n = 0, .all = false, .prog = NULL}; /* matches nothing */
     }
     return true;
