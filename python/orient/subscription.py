@@ -179,11 +179,11 @@ class Subscription:
         end = None if timeout is None else time.monotonic() + timeout
         late_reads = 0
         while True:
+            if self.closed:     # frames that came while it was closing are not handed out
+                return None
             self._deliver_changes()
             if self._ready:
                 return self._ready.popleft()
-            if self.closed:
-                return None
             if self._error is not None:
                 e, self._error = self._error, None
                 raise e

@@ -90,10 +90,10 @@ class Tap:
         daemon refused."""
         end = None if timeout is None else time.monotonic() + timeout
         while True:
+            if self.closed:     # entries that came while it was closing are not handed out
+                return None
             if self._ready:
                 return self._ready.popleft()
-            if self.closed:
-                return None
             if self._error is not None:
                 e, self._error = self._error, None
                 raise e
