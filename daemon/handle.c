@@ -215,10 +215,10 @@ static void tell_taps(struct handle_ctx *c, const struct msg_update *u,
 }
 
 /* Applies update u to o (found or just created): maps the sender's time, smooths, records the
- * seq; *made says what it made, for the taps. 0, or a negative error with o unchanged
- * (state.h). */
+ * seq (unless it is a late sample's, older than the newest); *made says what it made, for the
+ * taps. 0, or a negative error with o unchanged (state.h). */
 static int apply_update(struct handle_ctx *c, struct store_object *o, const struct msg_update *u,
-                        struct applied *made)
+                        bool record_seq, struct applied *made)
 {
     struct state *st = c->st;
     double sample_t = c->now;
@@ -237,7 +237,7 @@ static int apply_update(struct handle_ctx *c, struct store_object *o, const stru
         smooth_target(o, &su, &made->q, &made->p);
     }
     int rc = smooth_apply(&st->smooth, &st->store, o, &su, c->now, st->tick + 1);
-    if (rc == 0 && u->has_seq) { /* only now: an update that failed must not use up its seq */
+    if (rc == 0 && u->has_seq && record_seq) { /* only now: a failed update keeps its seq */
         store_seq_record(o, seq_id(c), u->seq);
     }
     return rc;
@@ -301,6 +301,23 @@ static enum msg_err find_parent(struct handle_ctx *c, const struct msg_update *u
     return MSG_OK;
 }
 
+/* interp's late samples (PROTOCOL.md "seq"): a set with t to an interp object whose sample
+ * time is still ahead of the render time is inserted among its samples even when its seq is
+ * older than the newest; seq then rejects only a repeat of the newest, and samples the render
+ * time has passed. Not a rotate (it composes onto the newest target), a teleport, a change of
+ * mode or a move in the tree: those are about the newest state. */
+static bool late_sample(const struct handle_ctx *c, const struct store_object *o,
+                        const struct store_object *parent, const struct msg_update *u)
+{
+    if (u->op != MSG_OP_SET || !u->has_t || u->teleport || o->updates == 0 ||
+        o->mode != MSG_MODE_INTERP || (u->mode != MSG_MODE_DEFAULT && u->mode != o->mode) ||
+        (u->parent != MSG_PARENT_KEEP && parent != o->parent) ||
+        store_seq_is_last(o, seq_id(c), u->seq))
+        return false;
+    double at = clock_map(sender_clock(c), u->t, c->now);
+    return at > c->now - c->st->smooth.interp_delay_s;
+}
+
 /* set and rotate: permission, parent, create or find, stale check, move in the tree, apply.
  * Nothing changes unless the whole update applies (a move is undone if smoothing refuses). */
 static enum msg_err apply_set_rotate(struct handle_ctx *c, const struct msg_update *u,
@@ -322,8 +339,11 @@ static enum msg_err apply_set_rotate(struct handle_ctx *c, const struct msg_upda
                    ? refuse(c, MSG_ERR_TOO_MANY_OBJECTS, "--max-objects reached", detail)
                    : refuse(c, MSG_ERR_INTERNAL, "out of memory", detail);
     }
+    bool late = false;
     if (u->has_seq && !store_seq_newer(o, seq_id(c), u->seq)) {
-        if (!store_seq_resync(o, seq_id(c), u->seq)) {
+        if (late_sample(c, o, parent, u)) {
+            late = true;
+        } else if (!store_seq_resync(o, seq_id(c), u->seq)) {
             st->stats.stale++;
             return refuse(c, MSG_ERR_STALE, "seq is not newer than the last applied one", detail);
         }
@@ -338,7 +358,7 @@ static enum msg_err apply_set_rotate(struct handle_ctx *c, const struct msg_upda
         return e;
     }
     struct applied made;
-    rc = apply_update(c, o, u, &made);
+    rc = apply_update(c, o, u, !late, &made);
     if (rc != 0) { /* o is unchanged; a new object must not stay behind at identity */
         if (created) {
             state_discard_object(st, o);
@@ -353,6 +373,7 @@ static enum msg_err apply_set_rotate(struct handle_ctx *c, const struct msg_upda
         }
         return refuse(c, MSG_ERR_INTERNAL, rc == UV_ENOMEM ? "out of memory" : NULL, detail);
     }
+    st->stats.late_samples += late;
     if (u->op == MSG_OP_SET) {
         st->stats.updates_set++;
     } else {

@@ -156,6 +156,7 @@ size_t stats_encode(const struct stats *st, const struct stats_gauges *g, char *
     s[n++] = END();
     s[n++] = U64("stale", st->stale);
     s[n++] = U64("interp_dropped", st->interp_dropped);
+    s[n++] = U64("late_samples", st->late_samples);
     s[n++] = U64("seq_resyncs", st->seq_resyncs);
     s[n++] = U64("t_refused", st->t_refused);
     s[n++] = U64("rate_limited", st->rate_limited);

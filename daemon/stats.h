@@ -51,6 +51,7 @@ struct stats {
     uint64_t rejected[MSG_ERR_COUNT]; /* rejections by code (index MSG_ERR_*) */
     uint64_t stale;                   /* updates dropped as stale by seq (also in rejected) */
     uint64_t interp_dropped;          /* interp samples dropped by time (also rejected stale) */
+    uint64_t late_samples;            /* interp samples applied although their seq was older */
     uint64_t seq_resyncs;             /* updates accepted as a sender's new counter (store.h) */
     uint64_t t_refused;               /* sender times refused by the clock window (source.h) */
     uint64_t rate_limited;            /* datagrams dropped by the token bucket */

@@ -226,6 +226,12 @@ bool store_seq_newer(const struct store_object *o, uint64_t source_key, uint32_t
     return o->seqs[i].source_key != source_key || msg_seq_newer(seq, o->seqs[i].seq);
 }
 
+bool store_seq_is_last(const struct store_object *o, uint64_t source_key, uint32_t seq)
+{
+    uint32_t i = seq_slot(o, source_key);
+    return source_key != 0 && o->seqs[i].source_key == source_key && o->seqs[i].seq == seq;
+}
+
 void store_seq_record(struct store_object *o, uint64_t source_key, uint32_t seq)
 {
     if (source_key == 0)

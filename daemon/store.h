@@ -169,6 +169,9 @@ void store_seq_record(struct store_object *o, uint64_t source_key, uint32_t seq)
  * stale update (a duplicate or one reordered within the gap; one of a run too short yet). */
 bool store_seq_resync(struct store_object *o, uint64_t source_key, uint32_t seq);
 
+/* True if seq is exactly source_key's last applied seq on o: a repeat of the newest update. */
+bool store_seq_is_last(const struct store_object *o, uint64_t source_key, uint32_t seq);
+
 /* store_seq_newer, then store_seq_record if it is newer: for an update that cannot fail. */
 bool store_seq_accept(struct store_object *o, uint64_t source_key, uint32_t seq);
 

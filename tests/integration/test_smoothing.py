@@ -2,10 +2,11 @@
 and settles (then is no longer sent), snap and teleport are immediate, interp shows the
 slerped sample at now - delay using the sender's timestamps."""
 import math
+import random
 import time
 import unittest
 
-from harness import Daemon, axis_angle, qangle
+from harness import Daemon, axis_angle, qangle, wait_until
 
 TAU = 0.05
 Q0 = axis_angle([0, 0, 1], 0.0)
@@ -155,6 +156,29 @@ class Interp(unittest.TestCase):
                     held += 1
             self.assertGreater(checked, 20, "too few frames between the samples")
             self.assertGreater(held, 0, "never reached (and held) the newest sample")
+
+    def test_reordered_samples_ahead_of_the_render_time_are_all_used(self):
+        """120 samples at 60 Hz, each delayed by 0-60 ms (seeded), so many overtake each other:
+        with interp's 100 ms delay every one is still ahead of the render time when it comes,
+        and none may be refused as stale although seq runs backwards for the overtaken."""
+        rng = random.Random(18)
+        with Daemon("--mode", "interp", "--rate-limit", "0") as d, d.client() as c:
+            start = time.monotonic()
+            plan = sorted((k / 60 + rng.uniform(0, 0.060), k) for k in range(120))
+            for due, k in plan:
+                left = start + due - time.monotonic()
+                if left > 0:
+                    time.sleep(left)
+                c.send({"op": "set", "name": "late/a", "q": axis_angle([0, 0, 1], k / 60 * 1.5),
+                        "seq": k + 1, "t": k / 60})
+            inversions = sum(1 for (_, a), (_, b) in zip(plan, plan[1:]) if b < a)
+            self.assertGreater(inversions, 20)
+            st = wait_until(lambda: (lambda s: s if s["updates"]["set"] == 120 else None)(
+                c.stats()), timeout=5)
+            self.assertIsNotNone(st, c.stats())
+            self.assertEqual(st["stale"], 0)
+            self.assertEqual(st["interp_dropped"], 0)
+            self.assertGreaterEqual(st["late_samples"], inversions // 2)
 
     def test_a_dropped_interp_sample_is_counted_answered_stale_and_not_applied(self):
         with Daemon("--mode", "interp") as d, d.client() as c:

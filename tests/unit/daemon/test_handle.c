@@ -7,6 +7,7 @@
 #include <uv.h>
 
 #include "../malformed_table.h"
+#include "interp.h"
 
 /* Every reply to addr since reply index `from` is at most 3 times len. */
 static void assert_within_budget(const struct dt *t, size_t from, size_t len)
@@ -319,6 +320,56 @@ static void a_proven_transport_is_answered_in_full_without_a_cookie(void **state
     dt_free(t);
 }
 
+/* Sends a set of "s" with seq and t at daemon time now; returns the reply's code (MSG_OK for
+ * an ack). */
+static enum msg_err set_seq_t(struct dt *t, const struct netaddr *a, const char *mode, uint32_t seq,
+                              double st, double now)
+{
+    char req[256];
+    snprintf(req, sizeof req,
+             "{\"op\":\"set\",\"name\":\"s\",\"q\":[1,0,0,%g],\"seq\":%u,\"t\":%.17g,"
+             "\"mode\":\"%s\",\"ack\":true}",
+             st, (unsigned)seq, st, mode);
+    assert_int_equal(dt_send(t, a, req, now), 1);
+    struct msg_reply r = dt_last(t);
+    return r.op == MSG_REPLY_ACK ? MSG_OK : r.code;
+}
+
+static void an_interp_sample_late_but_ahead_of_the_render_time_is_inserted(void **state)
+{
+    (void)state;
+    struct dt *t = dt_new(NULL); /* --interp-delay-ms 100 */
+    struct netaddr a = dt_addr(9201);
+    assert_int_equal(set_seq_t(t, &a, "interp", 1, 0.000, 10.000), MSG_OK);
+    assert_int_equal(set_seq_t(t, &a, "interp", 3, 0.066, 10.066), MSG_OK);
+    /* seq 2 overtaken on the way: its time (10.033) is still ahead of the render time 9.970 */
+    assert_int_equal(set_seq_t(t, &a, "interp", 2, 0.033, 10.070), MSG_OK);
+    assert_int_equal(t->st.stats.late_samples, 1);
+    assert_int_equal(t->st.stats.stale, 0);
+    struct store_object *o = store_find(&t->st.store, "s", 1);
+    const struct interp_history *h = store_history(&t->st.store, o);
+    assert_int_equal(interp_count(h), 3);
+    assert_true(h->s[0].t < h->s[1].t && h->s[1].t < h->s[2].t); /* in time order */
+    assert_true(h->s[1].q.z > 0.03 && h->s[1].q.z < 0.04);       /* the late one, in place */
+    /* a repeat of a late one is a duplicate sample; of the newest, stale; behind rt, stale */
+    assert_int_equal(set_seq_t(t, &a, "interp", 2, 0.033, 10.071), MSG_ERR_STALE);
+    assert_int_equal(set_seq_t(t, &a, "interp", 3, 0.066, 10.072), MSG_ERR_STALE);
+    assert_int_equal(set_seq_t(t, &a, "interp", 2, -0.2, 10.073), MSG_ERR_STALE);
+    assert_int_equal(t->st.stats.late_samples, 1);
+    /* the newest seq stayed the reference: 4 is newer than 3 */
+    assert_int_equal(set_seq_t(t, &a, "interp", 4, 0.1, 10.100), MSG_OK);
+    /* the rule is interp's: in follow an older seq is stale as ever, and so is a rotate */
+    assert_int_equal(set_seq_t(t, &a, "follow", 3, 0.09, 10.101), MSG_ERR_STALE);
+    assert_int_equal(dt_send(t, &a,
+                             "{\"op\":\"rotate\",\"name\":\"s\",\"q\":[1,0,0,0],\"seq\":3,"
+                             "\"t\":0.09,\"ack\":true}",
+                             10.102),
+                     1);
+    assert_int_equal(dt_last(t).code, MSG_ERR_STALE);
+    assert_int_equal(t->st.stats.late_samples, 1);
+    dt_free(t);
+}
+
 static void updates_are_acked_only_when_asked_and_stale_ones_likewise(void **state)
 {
     (void)state;
@@ -529,6 +580,7 @@ int main(void)
         cmocka_unit_test(the_rate_limit_drops_and_answers_at_most_once_a_second),
         cmocka_unit_test(a_proven_transport_is_answered_in_full_without_a_cookie),
         cmocka_unit_test(updates_are_acked_only_when_asked_and_stale_ones_likewise),
+        cmocka_unit_test(an_interp_sample_late_but_ahead_of_the_render_time_is_inserted),
         cmocka_unit_test(the_object_limit_is_too_many_objects_and_leaves_nothing_behind),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
