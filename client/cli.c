@@ -345,7 +345,7 @@ static const struct cli_command commands[] = {
      "across loops, so that interp spaces the samples as they were. The first update waits\n"
      "for an ack (exit 3 without a daemon); errors the daemon sends back are printed and\n"
      "make the exit status 1. Ends after the last update, on Ctrl-C or after S seconds.\n"
-     "  --speed X                play X times as fast (default 1; 0 < X <= 1000)\n"
+     "  --speed X                play X times as fast (default 1; 0.001 <= X <= 1000)\n"
      "  --loop                   start again after the last update, until Ctrl-C\n"
      "  --rename FROM=TO         names (and parents) that start with FROM start with TO\n"
      "                           instead (repeatable, the first match wins), e.g.\n"
@@ -701,7 +701,11 @@ static int apply_command_opt(struct parse *p, enum cli_opt_id id, const char *co
         a->follow = true;
         return CLI_OK;
     case OPT_SPEED:
-        return parse_positive(p, "--speed", vals[0], 1000, &a->speed);
+        if (parse_positive(p, "--speed", vals[0], 1000, &a->speed) != CLI_OK)
+            return CLI_EUSAGE;
+        if (a->speed < 0.001) /* slower would stretch a recording past any timer */
+            return usage(p, "--speed: \"%.48s\" is below 0.001", vals[0]);
+        return CLI_OK;
     case OPT_LOOP:
         a->loop = true;
         return CLI_OK;

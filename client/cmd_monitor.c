@@ -323,10 +323,14 @@ static double rate(uint64_t n, double secs)
 }
 
 /* A line of the table: cut at the terminal's width (as top does), else whole. */
-static void put_line(const struct monitor *m, const char *line, int len)
+/* len is snprintf's: what it would have written, which may pass the buffer (cap bytes) when a
+ * hostile frame sends absurd numbers; only what the buffer holds is written. */
+static void put_line(const struct monitor *m, const char *line, int len, size_t cap)
 {
     if (len < 0)
         return;
+    if ((size_t)len >= cap)
+        len = (int)cap - 1;
     if (m->columns > 0 && len > m->columns)
         len = m->columns;
     fwrite(line, 1, (size_t)len, stdout);
@@ -347,7 +351,7 @@ static void print_extra(const struct monitor *m, const char *key, const vec3 *v,
         fputs(text, f);
     long len = ftell(f);
     fclose(f);
-    put_line(m, line, len < (long)sizeof line ? (int)len : (int)sizeof line - 1);
+    put_line(m, line, len < (long)sizeof line ? (int)len : (int)sizeof line - 1, sizeof line);
 }
 
 /* The indented lines below an object's row (cli.c documents them): each at most 80 columns
@@ -402,14 +406,14 @@ static void print_daemon_lines(const struct monitor *m)
             out_num(num, st->value);
         int n = snprintf(item, sizeof item, " %s=%s", st->key, num);
         if (len > (int)sizeof lead - 1 && len + n > MONITOR_COLUMNS) {
-            put_line(m, line, len);
+            put_line(m, line, len, sizeof line);
             len = snprintf(line, sizeof line, "%*s", (int)sizeof lead - 1, "");
         }
         len += snprintf(line + len, sizeof line - (size_t)len, "%s", item);
         if (len >= (int)sizeof line)
             len = (int)sizeof line - 1; /* one absurd value: cut, as the terminal would */
     }
-    put_line(m, line, len);
+    put_line(m, line, len, sizeof line);
 }
 
 static void print_header(const struct monitor *m)
@@ -424,7 +428,7 @@ static void print_header(const struct monitor *m)
     else
         len +=
             snprintf(line + len, sizeof line - (size_t)len, " %6s %6s %6s %6s", "W", "X", "Y", "Z");
-    put_line(m, line, len);
+    put_line(m, line, len, sizeof line);
 }
 
 static void print_row(const struct monitor *m, const struct mon_obj *e, double secs, uint64_t now)
@@ -439,7 +443,7 @@ static void print_row(const struct monitor *m, const struct mon_obj *e, double s
         snprintf(line, sizeof line, "%-*s %7s %7.1f %6llu %7s", MONITOR_NAME_WIDTH, e->key.name,
                  upd, rate(e->frames_sec, secs), (unsigned long long)e->lost, age);
     len += orientation_cols(m, e->q, line + len, sizeof line - (size_t)len);
-    put_line(m, line, len);
+    put_line(m, line, len, sizeof line);
 }
 
 static void print_human(struct monitor *m, size_t n, double secs, uint64_t now)
@@ -466,7 +470,7 @@ static void print_human(struct monitor *m, size_t n, double secs, uint64_t now)
     fmt_rate(upd, sizeof upd, known, total);
     int len = snprintf(line, sizeof line, "%-*s %7s %7.1f %6llu", MONITOR_NAME_WIDTH, "(all)", upd,
                        rate(m->frames_sec, secs), (unsigned long long)m->lost_total);
-    put_line(m, line, len);
+    put_line(m, line, len, sizeof line);
     if (!m->tty)
         fputc('\n', stdout);
 }

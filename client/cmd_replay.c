@@ -33,6 +33,12 @@
 #define REPLAY_ERRORS_SHOWN 10
 /* Updates sent early when due within this (ns): libuv's timers have millisecond resolution. */
 #define REPLAY_EARLY_NS 500000
+/* Updates sent per turn of the loop at most: one that falls behind (a fast recording at a high
+ * --speed) still lets Ctrl-C, SIGTERM and --duration through. */
+#define REPLAY_BURST_MAX 1000
+/* The longest recording replay takes (s, from first to last arrival): beyond it the times are
+ * absurd (a hostile or damaged file), and the timer arithmetic would overflow. */
+#define REPLAY_SPAN_MAX 1e9
 
 struct replay_item {
     double due;   /* seconds after the first entry, at speed 1 */
@@ -48,9 +54,10 @@ struct replay {
     size_t n, cap;
     uint32_t *seq; /* per object: the last seq sent */
     uint32_t n_objects;
-    double period; /* one loop at speed 1: the span and one mean interval (s) */
-    size_t next;   /* the next item to send */
-    uint64_t loop; /* loops completed */
+    double period;   /* one loop at speed 1: the span and one mean interval (s) */
+    double t_period; /* what t advances by per loop: at least period, and past the last at */
+    size_t next;     /* the next item to send */
+    uint64_t loop;   /* loops completed */
     uint64_t base_ns;
     uint64_t sent, errors;
     uv_timer_t timer, duration;
@@ -208,8 +215,26 @@ static int prepare(struct replay *rp)
         rp->items[i].due -= first;
         rp->items[i].at -= at0;
     }
-    double span = rp->items[rp->n - 1].due;
-    rp->period = rp->n > 1 && span > 0 ? span + span / (double)(rp->n - 1) : 1.0;
+    double span = 0, at_max = 0;
+    bool sane = true;
+    for (size_t i = 0; i < rp->n; i++) {
+        const struct replay_item *it = &rp->items[i];
+        sane &= it->due >= 0 && it->due <= REPLAY_SPAN_MAX && fabs(it->at) <= REPLAY_SPAN_MAX;
+        span = fmax(span, it->due);
+        at_max = fmax(at_max, it->at);
+    }
+    if (!sane) {
+        fprintf(stderr,
+                "orientctl: replay: the recording's times go backwards or span more than "
+                "%g s\n",
+                REPLAY_SPAN_MAX);
+        return CLI_EUSAGE;
+    }
+    double gap = rp->n > 1 && span > 0 ? span / (double)(rp->n - 1) : 1.0;
+    rp->period = span + gap;
+    /* t must keep rising across loops: a first sample mapped before its arrival makes the at
+     * span longer than the arrival span */
+    rp->t_period = fmax(rp->period, at_max + gap);
     return CLI_OK;
 }
 
@@ -237,7 +262,7 @@ static void fill(struct replay *rp, const struct replay_item *it, struct msg_req
     if (it->u.has_seq)
         req->u.seq = ++rp->seq[it->obj];
     if (it->u.has_t)
-        req->u.t = (it->at + (double)rp->loop * rp->period) / rp->a->speed;
+        req->u.t = (it->at + (double)rp->loop * rp->t_period) / rp->a->speed;
 }
 
 static double due_ns(const struct replay *rp, const struct replay_item *it)
@@ -279,7 +304,9 @@ static void on_timer(uv_timer_t *t)
 {
     struct replay *rp = t->data;
     double now = (double)(uv_hrtime() - rp->base_ns);
-    while (rp->next < rp->n && due_ns(rp, &rp->items[rp->next]) <= now + REPLAY_EARLY_NS) {
+    for (int burst = 0; burst < REPLAY_BURST_MAX && rp->next < rp->n &&
+                        due_ns(rp, &rp->items[rp->next]) <= now + REPLAY_EARLY_NS;
+         burst++) {
         bool last = rp->next + 1 == rp->n && !rp->a->loop;
         if (send_next(rp) != 0) {
             finish(rp, CLI_ENOREPLY);
@@ -293,8 +320,11 @@ static void on_timer(uv_timer_t *t)
 
 static void schedule(struct replay *rp)
 {
-    double wait = due_ns(rp, &rp->items[rp->next]) - (double)(uv_hrtime() - rp->base_ns);
-    uv_timer_start(&rp->timer, on_timer, wait > 0 ? (uint64_t)ceil(wait / 1e6) : 0, 0);
+    double wait_ms = (due_ns(rp, &rp->items[rp->next]) - (double)(uv_hrtime() - rp->base_ns)) / 1e6;
+    /* at least 1 ms: libuv runs a 0 ms timer again in the same pass, starving signals; at most
+     * a day (the span is bounded, but --speed 0.001 stretches it) */
+    wait_ms = wait_ms >= 1 ? fmin(ceil(wait_ms), 86400e3) : 1;
+    uv_timer_start(&rp->timer, on_timer, (uint64_t)wait_ms, 0);
 }
 
 static void on_datagram(struct conn *c, const char *buf, size_t len, const struct msg_reply *rep,

@@ -4,9 +4,12 @@
  * to a file as NDJSON (a header line, then each entry exactly as the daemon sent it) for
  * replay (cmd_replay.c). Both run a session (session.h) until Ctrl-C, --count entries or
  * --duration seconds. */
+#include <stdbool.h>
 #include <stdio.h>
 #include <string.h>
 #include <time.h>
+
+#include <cJSON.h>
 
 #include "cmd.h"
 #include "output.h"
@@ -42,8 +45,15 @@ static void print_entry(FILE *f, const struct msg_reply *r)
         [MSG_OP_SET] = "set", [MSG_OP_ROTATE] = "rotate", [MSG_OP_DELETE] = "delete"};
     char arrival[OUT_NUM_MAX];
     out_num(arrival, r->entry.arrival);
-    fprintf(f, "%s %s %s %s %.*s", arrival, r->entry.source, r->entry.has_key ? r->entry.key : "-",
-            kinds[r->entry.kind], (int)r->name_len, r->name);
+    fprintf(f, "%s ", arrival);
+    /* the source and key are the daemon's text, not checked names: escaped for the terminal */
+    out_text(f, r->entry.source, strlen(r->entry.source));
+    fputc(' ', f);
+    if (r->entry.has_key)
+        out_text(f, r->entry.key, strlen(r->entry.key));
+    else
+        fputc('-', f);
+    fprintf(f, " %s %.*s", kinds[r->entry.kind], (int)r->name_len, r->name);
     if (r->entry.kind != MSG_OP_DELETE) {
         const double q[4] = {r->q.w, r->q.x, r->q.y, r->q.z};
         for (size_t i = 0; i < 4; i++)
@@ -67,6 +77,29 @@ static void print_entry(FILE *f, const struct msg_reply *r)
     fputc('\n', f);
 }
 
+/* A recording's line: the entry as the daemon sent it, unless it holds a control byte (JSON
+ * whitespace between tokens, or a hostile daemon's): then cJSON's compact form of the same
+ * entry, so that every line is one line of valid JSON that replay reads. */
+static void record_line(FILE *f, const char *buf, size_t len)
+{
+    bool plain = true;
+    for (size_t i = 0; i < len && plain; i++)
+        plain = (unsigned char)buf[i] >= 0x20;
+    if (plain) {
+        fwrite(buf, 1, len, f);
+        fputc('\n', f);
+        return;
+    }
+    cJSON *j = cJSON_ParseWithLength(buf, len);
+    char *text = j ? cJSON_PrintUnformatted(j) : NULL;
+    if (text) {
+        fputs(text, f);
+        fputc('\n', f);
+    }
+    cJSON_free(text);
+    cJSON_Delete(j);
+}
+
 /* ---- The session ----------------------------------------------------------------------- */
 
 static void on_entry(struct session *s, const char *buf, size_t len, const struct msg_reply *hdr,
@@ -76,7 +109,9 @@ static void on_entry(struct session *s, const char *buf, size_t len, const struc
     if (hdr->op != MSG_REPLY_TAP) /* a state frame meant for an earlier subscription */
         return;
     t->dropped += hdr->entry.dropped;
-    if (t->path || t->a->json)
+    if (t->path)
+        record_line(t->out, buf, len);
+    else if (t->a->json)
         out_raw_line(t->out, buf, len);
     else
         print_entry(t->out, hdr);

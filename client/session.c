@@ -98,7 +98,16 @@ static void subscribed(struct session *s, enum conn_result r, const struct msg_r
         finish(s);
         return;
     }
-    if (s->a->verbose)
+    if (s->a->tap && !rep->tap) { /* a daemon without taps took it for a subscription */
+        fprintf(stderr, "orientctl: orientd at %s port %u does not tap (an older version?)\n",
+                s->c->host, (unsigned)s->c->port);
+        session_stop(s, CLI_EDAEMON); /* and unsubscribe what it granted */
+        return;
+    }
+    if (s->a->verbose && rep->tap)
+        fprintf(stderr, "orientctl: tapped for %g s, at most %g entries a second\n", rep->expires,
+                rep->tap_rate);
+    else if (s->a->verbose)
         fprintf(stderr, "orientctl: subscribed for %g s at %g Hz (every %u ticks)\n", rep->expires,
                 rep->hz, (unsigned)rep->every);
     if (s->stopping) { /* a signal or the last frame came with the subscribed reply */

@@ -29,12 +29,19 @@ void tap_set_sink(struct tap_table *t, const struct tap_sink *sink)
     t->sink = *sink;
 }
 
+/* A tap's burst: a second's worth of entries, and at least one (a rate below 1 a second would
+ * otherwise never gather a whole token). */
+static double burst(double rate)
+{
+    return rate > 1 ? rate : 1;
+}
+
 void tap_set_rate(struct tap_table *t, double rate)
 {
     t->rate = rate;
     for (uint32_t i = 0; i < t->n; i++) {
-        if (t->taps[i].tokens > rate)
-            t->taps[i].tokens = rate;
+        if (t->taps[i].tokens > burst(rate))
+            t->taps[i].tokens = burst(rate);
     }
 }
 
@@ -77,7 +84,7 @@ int tap_subscribe(struct tap_table *t, const struct netaddr *a, const struct msg
     *created = tp == NULL;
     if (tp == NULL && t->n == TAP_MAX)
         return UV_ENOSPC;
-    struct tap fresh = {.addr = *a, .tokens = t->rate, .last = now};
+    struct tap fresh = {.addr = *a, .tokens = burst(t->rate), .last = now};
     if (tp != NULL) { /* a renewal keeps its budget and what it has lost so far */
         fresh.tokens = tp->tokens;
         fresh.last = tp->last;
@@ -131,8 +138,8 @@ static bool take(struct tap *tp, double rate, double now)
         return true;
     if (now > tp->last) {
         tp->tokens += (now - tp->last) * rate;
-        if (tp->tokens > rate)
-            tp->tokens = rate;
+        if (tp->tokens > burst(rate))
+            tp->tokens = burst(rate);
         tp->last = now;
     }
     if (tp->tokens < 1)

@@ -8,8 +8,9 @@
  * Costs: with no tap, tap_active is one comparison per update. With taps, an update is matched
  * against each tap's compiled globs (TAP_MAX at most), encoded once and sent once per tap that
  * wants it; nothing is allocated per update (a tap's globs are allocated when it subscribes).
- * A tap over its budget (--tap-rate entries a second, a burst of one second's worth) loses the
- * entry, counted in stats and told to the tap in the "dropped" field of its next entry. */
+ * A tap over its budget (--tap-rate entries a second, a burst of one second's worth, at least one)
+ * loses the entry, counted in stats and told to the tap in the "dropped" field of its next entry.
+ */
 #ifndef ORIENTD_TAP_H
 #define ORIENTD_TAP_H
 

@@ -315,6 +315,11 @@ ORIENT_EXTERN int orient_subscribe_ex(orient_client *c, const char *const *globs
                        MSG_REPLY_SUBSCRIBED);
     if (rc != 0)
         return rc;
+    if (req.tap && !rep.tap) { /* a daemon without taps took it for a frame subscription */
+        struct msg_request unsub = {.op = MSG_OP_UNSUBSCRIBE};
+        (void)conn_send_only(&c->conn, &unsub);
+        return ORIENT_EPROTO;
+    }
     c->stream.expires = rep.expires > 0 ? rep.expires : 1.0;
     c->stream.hz = rep.hz;
     c->stream.every = rep.every ? rep.every : 1;

@@ -172,7 +172,8 @@ static void on_datagram(struct conn *c, const char *buf, size_t len)
         }
         return;
     }
-    if (rep.op != MSG_REPLY_STATE && c->pend.active) {
+    /* Frames and tap entries carry no id and answer nothing: never take one for a reply. */
+    if (rep.op != MSG_REPLY_STATE && rep.op != MSG_REPLY_TAP && c->pend.active) {
         if (c->pend.raw) {
             finish(c, CONN_REPLY, buf, len, &rep);
             return;

@@ -11,8 +11,8 @@
  * next non-frame datagram with that id (or with none: an error for a datagram whose id could
  * not be read). A `challenge` reply is answered by resending the same request with its cookie,
  * and the cookie is kept for later requests; a bad_cookie (an expired one) clears it and
- * resends once. Everything else that arrives (state frames, unsolicited errors) goes to the
- * datagram handler. One request is outstanding at a time.
+ * resends once. Everything else that arrives (state frames, tap entries, unsolicited errors) goes
+ * to the datagram handler. One request is outstanding at a time.
  *
  * Cookies ride only on the requests that need one: those whose answer may be challenged, and
  * every request of a keyed connection. A fire-and-forget update never carries one, so an

@@ -517,8 +517,8 @@ struct msg_tap_info {
 /* {"op":"tap","kind":"set","name":N,"q":[..],"p":[..],"parent":P|null,"mode":M,"teleport":true,
  *  "seq":S,"t":T,"at":A,"arrival":R,"source":"..","key":K,"dropped":D}: p only with a position,
  * teleport, seq, t, key and dropped only when set; a delete has kind, name, at (its arrival),
- * arrival, source and key. Numbers are written exactly (the shortest text that reads back as the
- * same double), so a replay reproduces the recording to the last bit. */
+ * arrival, source and key. Numbers are written exactly (integers as such, anything else with
+ * %.17g, -0 with its sign), so a replay reproduces the recording to the last bit. */
 size_t msg_encode_tap(char *buf, size_t cap, const struct msg_tap_info *e);
 
 /* {"op":"challenge","cookie":"hex","id":..}; cookie is hex digits (not escaped). */

@@ -442,9 +442,9 @@ static void put_update(struct jw *w, const struct msg_update *u)
         const double q[4] = {u->q.w, u->q.x, u->q.y, u->q.z};
         put_exact(w, ",\"q\":", q, 4);
     }
-    if (u->has_p) {
-        jw_lit(w, rotate ? ",\"dp\":" : ",\"p\":");
-        put_vec3(w, u->p);
+    if (u->has_p) { /* exact, sign of zero included, as q */
+        const double p[3] = {u->p.x, u->p.y, u->p.z};
+        put_exact(w, rotate ? ",\"dp\":" : ",\"p\":", p, 3);
     }
     if (u->parent == MSG_PARENT_NONE)
         jw_lit(w, ",\"parent\":null");

@@ -190,8 +190,8 @@ class Tap:
         if op == "tap":
             try:
                 e = TapEntry(msg, raw)
-            except (KeyError, TypeError, ValueError):
-                return      # a malformed entry: nothing the daemon sends
+            except (KeyError, TypeError, ValueError, OverflowError):
+                return      # a malformed entry ("dropped":1e400 too): nothing orientd sends
             self.entry_count += 1
             self.dropped += e.dropped
             self._ready.append(e)

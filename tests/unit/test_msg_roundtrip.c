@@ -141,6 +141,26 @@ static void updates_round_trip_with_orientation_within_1e_8_rad(void **state)
     print_message("worst orientation error after a round trip: %.3g rad\n", worst);
 }
 
+/* A request's p and t keep every bit, the sign of zero included (a replay of a recording). */
+static void a_requests_numbers_keep_the_sign_of_zero(void **state)
+{
+    (void)state;
+    struct msg_request r;
+    memset(&r, 0, sizeof r);
+    r.op = MSG_OP_SET;
+    r.u.name_len = 1;
+    memcpy(r.u.name, "a", 2);
+    r.u.form = MSG_ORIENT_Q;
+    r.u.q = (quat){1, 0, 0, 0};
+    r.u.has_p = true;
+    r.u.p = (vec3){-0.0, 0.1, -0.0};
+    r.u.has_t = true;
+    r.u.t = -0.0;
+    struct msg_request got = through_the_wire(&r);
+    assert_true(signbit(got.u.p.x) && got.u.p.y == 0.1 && signbit(got.u.p.z));
+    assert_true(got.u.t == 0 && signbit(got.u.t));
+}
+
 static void queries_round_trip(void **state)
 {
     (void)state;
@@ -863,6 +883,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(updates_round_trip_with_orientation_within_1e_8_rad),
+        cmocka_unit_test(a_requests_numbers_keep_the_sign_of_zero),
         cmocka_unit_test(queries_round_trip),
         cmocka_unit_test(ack_error_pong_subscribed_challenge_round_trip),
         cmocka_unit_test(objects_round_trip_within_1e_8_rad),

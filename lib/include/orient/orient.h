@@ -223,7 +223,8 @@ enum {
     ORIENT_SUB_VELOCITY = 1 << 1, /* frames carry omega and vel of moving objects */
     /* The raw tap instead of frames (PROTOCOL.md "tap"; admin with --keys): every update the
      * daemon applies, the moment it applies it, to orient_on_tap's callback. The world stays
-     * empty. Alone: with hz or another flag it is ORIENT_EINVAL. */
+     * empty. Alone: with hz or another flag it is ORIENT_EINVAL; a daemon that does not tap
+     * (an older one) is ORIENT_EPROTO. */
     ORIENT_SUB_TAP = 1 << 2
 };
 

@@ -350,13 +350,18 @@ class TapAndReplayOptions(unittest.TestCase):
         self.assertGreaterEqual(len(got), 6)  # at least two loops
         self.assertEqual([e["name"] for e in got[:6]],
                          ["robot/arm/a", "robot/arm/b", "base"] * 2)
-        period = (src[-1]["arrival"] - src[0]["arrival"]) * 1.5  # the span and a mean interval
+        span = src[-1]["arrival"] - src[0]["arrival"]
+        gap = span / 2  # the mean interval of 3 entries
+        at_max = max(e["at"] - src[0]["at"] for e in src)
+        t_period = max(span + gap, at_max + gap)  # t never goes back at a loop's start
         for j, e in enumerate(got[:6]):
             s = src[j % 3]
             self.assertEqual(e["q"], s["q"])
             self.assertEqual(e["seq"], j // 3 + 1)  # per object, through the loops
-            want = (s["at"] - src[0]["at"] + (j // 3) * period) / 2
+            want = (s["at"] - src[0]["at"] + (j // 3) * t_period) / 2
             self.assertAlmostEqual(e["t"], want, delta=1e-12)
+        ts = [e["t"] for e in got]
+        self.assertEqual(ts, sorted(ts))
 
     def test_replay_refuses_what_is_not_a_recording(self):
         cases = [("", "line 1: empty file"),
@@ -375,6 +380,47 @@ class TapAndReplayOptions(unittest.TestCase):
         r = run("replay", self.path, "--rename", "noequals")
         self.assertEqual(r.rc, 2, r)
         self.assertIn("is not FROM=TO", r.err)
+        r = run("replay", self.path, "--speed", "0.0001")
+        self.assertEqual(r.rc, 2, r)
+        self.assertIn("below 0.001", r.err)
+        # absurd times (a damaged or hostile file) are refused, not scheduled
+        entry = ('{"op":"tap","kind":"set","name":"a","q":[1,0,0,0],"parent":null,'
+                 '"mode":"snap","at":%s,"arrival":%s,"source":"127.0.0.1:1"}\n')
+        for at, arrival in (("0", "0"), ("1e20", "1e20")), (("5", "5"), ("1", "1")):
+            with open(self.path, "w") as f:
+                f.write('{"orientd_record":1}\n' + entry % at + entry % arrival)
+            r = run("-p", 9, "replay", self.path, timeout=5)
+            self.assertEqual(r.rc, 2, r)
+            self.assertIn("times go backwards or span more than", r.err)
+
+    def test_record_keeps_every_entry_through_renewals_under_traffic(self):
+        # A tap entry used to be taken for the answer to the renewal in flight: record stopped
+        # with "unexpected reply" and lost it. A 0.2 s timeout renews five times a second.
+        with Daemon("--sub-timeout", "0.2", "--rate-limit", "0") as d:
+            rec = Background("-p", d.port, "record", self.path)
+            try:
+                wait_tap(self, d)
+                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                end, k = time.monotonic() + 2.0, 0
+                while time.monotonic() < end:
+                    for _ in range(40):  # about 4,000 entries a second
+                        k += 1
+                        s.sendto(json.dumps({"op": "set", "name": "busy/%d" % (k % 50),
+                                             "q": [1, 0, 0, 0]}).encode(), d.addr)
+                    time.sleep(0.01)
+                s.close()
+                wait_tap(self, d, entries=k)
+                rec.signal(signal.SIGINT)
+                r = rec.finish()
+            finally:
+                rec.kill()
+            with d.client() as c:
+                st = c.stats()
+        self.assertEqual(r.rc, 0, r)
+        self.assertNotIn("unexpected", r.err)
+        _, got = read_recording(self.path)
+        self.assertEqual(len(got), st["tap_entries"])
+        self.assertGreater(st["requests"]["subscribe"], 5)  # renewed all along
 
     def test_tap_without_admin_is_forbidden(self):
         keys = os.path.join(self.dir, "keys")

@@ -510,6 +510,28 @@ static void rate_zero_means_no_limit(void **state)
     free(s);
 }
 
+/* A rate below one a second still lets an entry through now and then (its burst is one). */
+static void a_rate_below_one_a_second_still_sends(void **state)
+{
+    (void)state;
+    struct tap_table t;
+    struct seen *s = calloc(1, sizeof *s);
+    assert_non_null(s);
+    tap_table_init(&t, 0.5);
+    hook(&t, s);
+    struct netaddr a = dt_addr(4901);
+    bool created;
+    assert_int_equal(subscribe(&t, &a, NULL, 0, NULL, 0, 1.0, 100, &created), 0);
+    publish(&t, "n", 1.0); /* the burst of one */
+    publish(&t, "n", 1.5); /* a quarter of a token since */
+    assert_int_equal(s->n, 1);
+    publish(&t, "n", 3.5); /* two seconds later: a whole token again */
+    assert_int_equal(s->n, 2);
+    assert_non_null(strstr(s->d[1].data, "\"dropped\":1"));
+    tap_table_close(&t);
+    free(s);
+}
+
 static void lowering_the_rate_caps_each_taps_burst(void **state)
 {
     (void)state;
@@ -1320,6 +1342,7 @@ int main(void)
         cmocka_unit_test(a_tap_over_its_rate_loses_entries_and_the_next_one_says_how_many),
         cmocka_unit_test(each_tap_has_its_own_budget_and_its_own_count_of_losses),
         cmocka_unit_test(rate_zero_means_no_limit),
+        cmocka_unit_test(a_rate_below_one_a_second_still_sends),
         cmocka_unit_test(lowering_the_rate_caps_each_taps_burst),
         cmocka_unit_test(a_renewal_keeps_the_budget_and_the_losses_so_far),
         /* the request path */
