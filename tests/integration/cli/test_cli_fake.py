@@ -10,6 +10,7 @@ import json
 import os
 import re
 import subprocess
+import tempfile
 import unittest
 
 import clitest
@@ -349,6 +350,64 @@ class SendPadding(unittest.TestCase):
         self.assertIn("pad", req)
         # orientctl writes compact ASCII JSON: re-encoded compactly, it is the datagram
         self.assertGreaterEqual(len(json.dumps(req, separators=(",", ":"))), harness.PAD_MIN)
+
+
+# A tap entry whose source and key hold terminal escapes, with a raw newline (legal JSON
+# whitespace) between two of its tokens: what a hostile daemon or a damaged path could send.
+HOSTILE_ENTRY = (b'{"op":"tap","kind":"set","name":"fk/a","q":[1,0,0,0],"parent":null,\n'
+                 b'"mode":"snap","at":1,"arrival":1,"source":"\x1b]0;pwned\x07\x1b[31m",'
+                 b'"key":"\x1b[2J"}')
+
+
+def tapper(entry, tap=True):
+    """An answer function: subscribe gets a tap's subscribed reply (or, tap=False, an ordinary
+    one, as a daemon without taps would answer) and one entry; stats a version."""
+    def answer(req):
+        op = req.get("op")
+        if op == "subscribe" and tap:
+            return ['{"op":"subscribed","expires":10,"tap":true,"rate":100,"id":{id}}', entry]
+        if op == "subscribe":
+            return ['{"op":"subscribed","expires":10,"hz":60,"every":1,"id":{id}}']
+        if op == "stats":
+            return ['{"op":"stats","version":"9.9.9","id":{id}}']
+        return ['{"op":"ack","id":{id}}']
+    return answer
+
+
+class HostileTaps(unittest.TestCase):
+    def test_a_tap_entrys_strings_reach_the_terminal_escaped(self):
+        with FakeDaemon(tapper(HOSTILE_ENTRY)) as d:
+            rc, out, err = run_bytes("-p", d.port, "tap", "--count", 1)
+        self.assertEqual(rc, 0, err)
+        self.assertNotIn(b"\x1b", out)
+        self.assertIn(b"\\x1b]0;pwned\\x07", out)
+        self.assertIn(b" fk/a 1 0 0 0 ", out)
+
+    def test_record_writes_an_entry_with_control_bytes_as_one_line_replay_reads(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            path = os.path.join(tmp, "r.ndjson")
+            with FakeDaemon(tapper(HOSTILE_ENTRY)) as d:
+                r = run("-p", d.port, "record", path, "--count", 1)
+            self.assertEqual(r.rc, 0, r)
+            with open(path, "rb") as f:
+                lines = f.read().split(b"\n")
+            self.assertEqual(len(lines), 3)  # header, entry, the final newline's empty rest
+            self.assertEqual(json.loads(lines[0])["version"], "9.9.9")
+            entry = json.loads(lines[1])
+            self.assertEqual(entry["source"], "\x1b]0;pwned\x07\x1b[31m")
+            with FakeDaemon(tapper(HOSTILE_ENTRY)) as d:
+                r = run("-p", d.port, "replay", path)
+            self.assertEqual(r.rc, 0, r)
+            sets = [q for q in d.requests if q.get("op") == "set"]
+            self.assertEqual([(q["name"], q["q"]) for q in sets], [("fk/a", [1, 0, 0, 0])])
+
+    def test_a_daemon_that_does_not_tap_is_an_error_not_silence(self):
+        with FakeDaemon(tapper(b"", tap=False)) as d:
+            r = run("-p", d.port, "tap", "--count", 1, timeout=10)
+            ops = [q.get("op") for q in d.requests]
+        self.assertEqual(r.rc, 1, r)
+        self.assertIn("does not tap", r.err)
+        self.assertIn("unsubscribe", ops)  # what it granted instead is given back
 
 
 if __name__ == "__main__":
