@@ -29,6 +29,7 @@ import time
 from . import protocol
 from .errors import Error
 from .pose import ORIGIN, Pose
+from .stream import Stream
 
 __all__ = ["Subscription", "Frame"]
 
@@ -88,7 +89,7 @@ def _expires(v):
     return min(float(v), 86400.0)
 
 
-class Subscription:
+class Subscription(Stream):
     """State frames of the objects that match a filter (made by Client.subscribe()).
 
     Attributes:
@@ -212,29 +213,10 @@ class Subscription:
                 if late_reads > LATE_READS_MAX:
                     return None
 
-    def __iter__(self):
-        return self
-
-    def __next__(self):
-        while not self.closed:
-            f = self.poll(None)
-            if f is not None:
-                return f
-        raise StopIteration
-
     def frames(self, count=None, duration=None):
         """Yields frames until count have come, duration seconds have passed, or the
         subscription is closed."""
-        end = None if duration is None else time.monotonic() + duration
-        n = 0
-        while not self.closed and (count is None or n < count):
-            left = None if end is None else end - time.monotonic()
-            if left is not None and left <= 0:
-                return
-            f = self.poll(left)
-            if f is not None:
-                n += 1
-                yield f
+        return self._items(count, duration)
 
     def wait_until(self, pred, timeout=5.0):
         """Reads frames (applying them to world, handing none out) until pred(self) is true;
@@ -247,33 +229,6 @@ class Subscription:
                 return v
             self.poll(left)
             self._ready.clear()
-
-    def close(self):
-        """Unsubscribes (one attempt; no answer is no error) and closes the socket. Safe to
-        call twice."""
-        if self.closed:
-            return
-        self.closed = True
-        try:
-            if self._renewal is not None:
-                self._conn.cancel(self._renewal)
-            req = self._conn.start({"op": "unsubscribe"}, retry=False)
-            self._conn.wait(req)
-        except OSError:
-            pass
-        finally:
-            self._conn.close()
-            try:
-                self._client._subscriptions.remove(self)
-            except ValueError:
-                pass
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-        return False
 
     # ---- Renewal --------------------------------------------------------------------------
 

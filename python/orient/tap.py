@@ -15,6 +15,7 @@ import time
 
 from . import protocol
 from .errors import Error
+from .stream import Stream
 
 __all__ = ["Tap", "TapEntry"]
 
@@ -51,7 +52,7 @@ class TapEntry:
         return "<orient.TapEntry %s %s at %r>" % (self.kind, self.name, self.arrival)
 
 
-class Tap:
+class Tap(Stream):
     """The entries of a raw tap (see the module). Attributes: expires and rate as the daemon
     granted them; entry_count (entries read); dropped (entries the daemon's rate lost, as the
     entries told); renewals; errors (error replies that answered nothing)."""
@@ -114,54 +115,10 @@ class Tap:
             if not got and end is not None and time.monotonic() >= end:
                 return None
 
-    def __iter__(self):
-        return self
-
-    def __next__(self):
-        while not self.closed:
-            e = self.poll(None)
-            if e is not None:
-                return e
-        raise StopIteration
-
     def entries(self, count=None, duration=None):
         """Yields entries until count have come, duration seconds have passed, or the tap is
         closed."""
-        end = None if duration is None else time.monotonic() + duration
-        n = 0
-        while not self.closed and (count is None or n < count):
-            left = None if end is None else end - time.monotonic()
-            if left is not None and left <= 0:
-                return
-            e = self.poll(left)
-            if e is not None:
-                n += 1
-                yield e
-
-    def close(self):
-        """Ends the tap (one unsubscribe; no answer is no error) and closes the socket."""
-        if self.closed:
-            return
-        self.closed = True
-        try:
-            if self._renewal is not None:
-                self._conn.cancel(self._renewal)
-            self._conn.wait(self._conn.start({"op": "unsubscribe"}, retry=False))
-        except OSError:
-            pass
-        finally:
-            self._conn.close()
-            try:
-                self._client._subscriptions.remove(self)
-            except ValueError:
-                pass
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-        return False
+        return self._items(count, duration)
 
     def _granted(self, req):
         r = req.reply
