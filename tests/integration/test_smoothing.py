@@ -80,9 +80,11 @@ class Follow(unittest.TestCase):
             capped = 0
             for (_, t0, s0, _), (_, t1, s1, _) in zip(series, series[1:]):
                 step = qangle(s0, s1)
-                # frames carry t to the microsecond: dt is known within 2 us
+                # frames carry t to the nanosecond: dt is known well within 2 us
                 self.assertLessEqual(step, rate * (t1 - t0 + 2e-6))
-                if qangle(s1, Q1) > 1e-6 and step > 0:
+                # capped wherever follow alone would step further than the cap (it steps all but
+                # exp(-dt/tau) of what is left); the last step, from within the cap, is follow's
+                if qangle(s0, Q1) > rate * (t1 - t0) * 1.001:
                     self.assertAlmostEqual(step, rate * (t1 - t0), delta=rate * 2e-6)
                     capped += 1
             self.assertGreater(capped, 30)  # 1 rad at 2 rad/s: about 50 ticks
