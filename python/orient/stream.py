@@ -2,16 +2,67 @@
 its own socket: iteration (each next item, blocking), a bounded read (_items: count or
 duration), and the end (close: one unsubscribe, no answer is no error; a context manager).
 
-A subclass provides poll(timeout) -> the next item or None, and sets _conn (its connection),
-_client (the Client that made it, whose _subscriptions list holds it), _renewal (a pending
-renewal request or None) and closed.
+It also reads: poll(timeout) runs the connection (timeouts, renewal through the subclass's
+_maintain(now), receiving) until an item is ready in _ready. A subclass sets _conn (its
+connection), _client (the Client that made it, whose _subscriptions list holds it), _renewal
+(a pending renewal request or None), _ready (a deque of items), _error (an Error to raise once,
+or None) and closed, and provides _maintain(now); it may override _before_reading() (before
+items are handed out), _wake_times(now) (more times to wake at) and _received() (a datagram
+came).
 """
 import time
 
 __all__ = ["Stream"]
 
+# poll() past its timeout still reads what is queued (poll(0) drains), up to this many.
+LATE_READS_MAX = 256
+
 
 class Stream:
+    def poll(self, timeout=None):
+        """The next item, waiting at most timeout seconds (None: until one comes); None when the
+        timeout passes or the stream is closed. Raises orient.Error once for a renewal the
+        daemon refused."""
+        end = None if timeout is None else time.monotonic() + timeout
+        late_reads = 0
+        while True:
+            if self.closed:     # items that came while it was closing are not handed out
+                return None
+            self._before_reading()
+            if self._ready:
+                return self._ready.popleft()
+            if self._error is not None:
+                e, self._error = self._error, None
+                raise e
+            now = time.monotonic()
+            self._conn.expire(now)
+            self._maintain(now)
+            if self._ready or self._error is not None:
+                continue
+            wake = [now + 1.0] + self._wake_times(now)
+            if end is not None:
+                wake.append(end)
+            d = self._conn.next_deadline()
+            if d is not None:
+                wake.append(d)
+            if self._conn.receive(max(0.0, min(wake) - now)):
+                self._received()
+            elif end is not None and time.monotonic() >= end:
+                return None     # nothing more queued, and the time is up
+            if end is not None and time.monotonic() >= end:
+                late_reads += 1     # past the time: read what is queued, but not for ever
+                if late_reads > LATE_READS_MAX:
+                    return None
+
+    def _before_reading(self):
+        pass
+
+    def _wake_times(self, now):
+        return []
+
+    def _received(self):
+        pass
+
     def __iter__(self):
         return self
 

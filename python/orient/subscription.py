@@ -40,8 +40,6 @@ SILENCE_MIN_S = 0.5
 # An incomplete frame is given up after this long (at least; 2 frame intervals otherwise) if
 # no newer frame completes first.
 GIVE_UP_MIN_S = 0.2
-# poll() past its timeout still reads what is queued (poll(0) drains), up to this many.
-LATE_READS_MAX = 256
 # After a renewal was refused with an error, try again this much later.
 RENEW_AFTER_ERROR_S = 1.0
 ZERO3 = (0.0, 0.0, 0.0)
@@ -177,41 +175,21 @@ class Subscription(Stream):
         """The next Frame, waiting at most timeout seconds (None: until one comes); None when
         the timeout passes or the subscription is closed. Raises orient.Error once for a
         renewal the daemon refused."""
-        end = None if timeout is None else time.monotonic() + timeout
-        late_reads = 0
-        while True:
-            if self.closed:     # frames that came while it was closing are not handed out
-                return None
-            self._deliver_changes()
-            if self._ready:
-                return self._ready.popleft()
-            if self._error is not None:
-                e, self._error = self._error, None
-                raise e
-            now = time.monotonic()
-            self._conn.expire(now)
-            self._maintain(now)
-            if self._ready or self._error is not None:
-                continue
-            wake = [now + 1.0]
-            if self._renewal is None:   # a pending one wakes us through its deadline
-                wake.append(min(self._renew_at,
-                                max(self._last_rx, self._last_renew) + self._silence))
-            if end is not None:
-                wake.append(end)
-            d = self._conn.next_deadline()
-            if d is not None:
-                wake.append(d)
-            if self._pending:
-                wake.append(min(a.first_at for a in self._pending.values()) + self._give_up)
-            if self._conn.receive(max(0.0, min(wake) - now)):
-                self._last_rx = time.monotonic()
-            elif end is not None and time.monotonic() >= end:
-                return None     # nothing more queued, and the time is up
-            if end is not None and time.monotonic() >= end:
-                late_reads += 1     # past the time: read what is queued, but not for ever
-                if late_reads > LATE_READS_MAX:
-                    return None
+        return Stream.poll(self, timeout)
+
+    def _before_reading(self):
+        self._deliver_changes()
+
+    def _wake_times(self, now):
+        wake = []
+        if self._renewal is None:   # a pending one wakes us through its deadline
+            wake.append(min(self._renew_at, max(self._last_rx, self._last_renew) + self._silence))
+        if self._pending:
+            wake.append(min(a.first_at for a in self._pending.values()) + self._give_up)
+        return wake
+
+    def _received(self):
+        self._last_rx = time.monotonic()
 
     def frames(self, count=None, duration=None):
         """Yields frames until count have come, duration seconds have passed, or the

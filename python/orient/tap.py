@@ -11,7 +11,6 @@ Like a Subscription it has its own socket and works while it is read: poll(), it
 entries(). It renews itself at half its `expires`. Not thread-safe; close it to unsubscribe.
 """
 import collections
-import time
 
 from . import protocol
 from .errors import Error
@@ -89,31 +88,10 @@ class Tap(Stream):
         """The next TapEntry, waiting at most timeout seconds (None: until one comes); None when
         the timeout passes or the tap is closed. Raises orient.Error once for a renewal the
         daemon refused."""
-        end = None if timeout is None else time.monotonic() + timeout
-        while True:
-            if self.closed:     # entries that came while it was closing are not handed out
-                return None
-            if self._ready:
-                return self._ready.popleft()
-            if self._error is not None:
-                e, self._error = self._error, None
-                raise e
-            now = time.monotonic()
-            self._conn.expire(now)
-            self._maintain(now)
-            if self._ready or self._error is not None:
-                continue
-            wake = [now + 1.0]
-            if self._renewal is None:
-                wake.append(self._renew_at)
-            if end is not None:
-                wake.append(end)
-            d = self._conn.next_deadline()
-            if d is not None:
-                wake.append(d)
-            got = self._conn.receive(max(0.0, min(wake) - now))
-            if not got and end is not None and time.monotonic() >= end:
-                return None
+        return Stream.poll(self, timeout)
+
+    def _wake_times(self, now):
+        return [self._renew_at] if self._renewal is None else []
 
     def entries(self, count=None, duration=None):
         """Yields entries until count have come, duration seconds have passed, or the tap is

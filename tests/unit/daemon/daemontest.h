@@ -10,6 +10,10 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "auth.h"
 
 #include "handle.h"
 #include "msg.h"
@@ -234,6 +238,44 @@ static inline size_t dt_tick(struct dt *t, double now, double dt)
     size_t before = t->sent.n;
     tick_run(&t->st, &t->arena, &t->frames, now, dt);
     return t->sent.n - before;
+}
+
+/* ---- Keys ------------------------------------------------------------------------------ */
+
+/* The secret of every key in the tests' key files: 64 hex digits. */
+#define DT_SECRET "000102030405060708090a0b0c0d0e0f101112131415161718191a1b1c1d1e1f"
+
+/* Defaults with the rate limit off and --keys naming a fresh key file (mode 600) that holds
+ * lines ("NAME " DT_SECRET " PERMISSION...\n" each), and --anonymous anonymous. The daemon reads
+ * the file in dt_new; unlink(cfg->keys) after it. */
+static inline void dt_keyed_config(struct config *cfg, const char *lines, const char *anonymous)
+{
+    config_defaults(cfg);
+    cfg->rate_limit = 0;
+    strcpy(cfg->keys, "/tmp/orient-keys-XXXXXX");
+    int fd = mkstemp(cfg->keys);
+    assert_true(fd >= 0);
+    assert_int_equal(write(fd, lines, strlen(lines)), (ssize_t)strlen(lines));
+    assert_int_equal(fchmod(fd, 0600), 0);
+    close(fd);
+    strcpy(cfg->anonymous, anonymous);
+}
+
+/* body (a JSON object without key, ctr, tag) with `cookie` added (when not NULL) and signed as
+ * key with ctr and DT_SECRET, into out (cap bytes); returns out. */
+static inline const char *dt_sign(char *out, size_t cap, const char *body, const char *cookie,
+                                  const char *key, uint64_t ctr)
+{
+    uint8_t secret[AUTH_SECRET_BYTES];
+    assert_true(auth_secret_from_hex(DT_SECRET, 64, secret));
+    size_t n = strlen(body);
+    memcpy(out, body, n);
+    if (cookie != NULL)
+        n = (size_t)snprintf(out + n - 1, cap - n + 1, ",\"cookie\":\"%s\"}", cookie) + n - 1;
+    n = auth_sign(out, n, cap, key, secret, ctr);
+    assert_true(n > 0);
+    out[n] = '\0';
+    return out;
 }
 
 #endif /* ORIENTD_DAEMONTEST_H */

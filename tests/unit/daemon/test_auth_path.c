@@ -5,48 +5,18 @@
  * with a key's address cannot touch the key's seq or clock. */
 #include "daemontest.h"
 
-#include <sys/stat.h>
 #include <unistd.h>
-
-#define SECRET "000102030405060708090a0b0c0d0e0f101112131415161718191a1b1c1d1e1f"
-
-static char keys_path[64];
 
 static struct dt *keyed_daemon(const char *anonymous)
 {
-    strcpy(keys_path, "/tmp/orient-auth-path-XXXXXX");
-    int fd = mkstemp(keys_path);
-    assert_true(fd >= 0);
-    const char *text = "arm " SECRET " write:arm/* read:arm/*\n"
-                       "ops " SECRET " admin read:*\n";
-    assert_int_equal(write(fd, text, strlen(text)), (ssize_t)strlen(text));
-    assert_int_equal(fchmod(fd, 0600), 0);
-    close(fd);
     struct config cfg;
-    config_defaults(&cfg);
-    cfg.rate_limit = 0;
-    strcpy(cfg.keys, keys_path);
-    strcpy(cfg.anonymous, anonymous);
+    dt_keyed_config(&cfg,
+                    "arm " DT_SECRET " write:arm/* read:arm/*\n"
+                    "ops " DT_SECRET " admin read:*\n",
+                    anonymous);
     struct dt *t = dt_new(&cfg);
-    unlink(keys_path);
+    unlink(cfg.keys);
     return t;
-}
-
-/* body (a JSON object without key, ctr, tag) with `cookie` added (when not NULL) and signed as
- * key with ctr, into out; returns it. */
-static const char *sign(char *out, size_t cap, const char *body, const char *cookie,
-                        const char *key, uint64_t ctr)
-{
-    uint8_t secret[AUTH_SECRET_BYTES];
-    assert_true(auth_secret_from_hex(SECRET, 64, secret));
-    size_t n = strlen(body);
-    memcpy(out, body, n);
-    if (cookie != NULL)
-        n = (size_t)snprintf(out + n - 1, cap - n + 1, ",\"cookie\":\"%s\"}", cookie) + n - 1;
-    n = auth_sign(out, n, cap, key, secret, ctr);
-    assert_true(n > 0);
-    out[n] = '\0';
-    return out;
 }
 
 /* Objects made straight in the store (no key here may write every name). */
@@ -67,16 +37,16 @@ static void a_signed_request_with_its_cookie_is_applied_and_counted(void **state
     struct netaddr a = dt_addr(2000);
     char cookie[MSG_COOKIE_HEX_MAX + 1], req[1024];
     dt_cookie(t, &a, 1.0, cookie);
-    sign(req, sizeof req, "{\"op\":\"set\",\"name\":\"arm/a\",\"q\":[1,0,0,0],\"ack\":true}",
-         cookie, "arm", 10);
+    dt_sign(req, sizeof req, "{\"op\":\"set\",\"name\":\"arm/a\",\"q\":[1,0,0,0],\"ack\":true}",
+            cookie, "arm", 10);
     assert_int_equal(dt_send(t, &a, req, 1.0), 1);
     assert_int_equal(dt_last(t).op, MSG_REPLY_ACK);
     const struct keyring_key *k = keyring_find(&t->st.keys, "arm", 3);
     assert_int_equal(k->updates, 1);
     assert_true(k->last_seen == 1.0);
     /* Without a cookie it is challenged (the cookie is inside the tagged bytes), not applied. */
-    sign(req, sizeof req, "{\"op\":\"set\",\"name\":\"arm/b\",\"q\":[1,0,0,0],\"ack\":true}", NULL,
-         "arm", 11);
+    dt_sign(req, sizeof req, "{\"op\":\"set\",\"name\":\"arm/b\",\"q\":[1,0,0,0],\"ack\":true}",
+            NULL, "arm", 11);
     assert_int_equal(dt_send(t, &a, req, 1.0), 1);
     assert_int_equal(dt_last(t).op, MSG_REPLY_CHALLENGE);
     assert_null(store_find(&t->st.store, "arm/b", 5));
@@ -91,7 +61,7 @@ static void a_replayed_altered_or_unknown_request_changes_nothing(void **state)
     char cookie[MSG_COOKIE_HEX_MAX + 1], req[1024];
     dt_cookie(t, &a, 1.0, cookie);
     const char *body = "{\"op\":\"set\",\"name\":\"arm/a\",\"q\":[1,0,0,0],\"ack\":true}";
-    sign(req, sizeof req, body, cookie, "arm", 20);
+    dt_sign(req, sizeof req, body, cookie, "arm", 20);
     assert_int_equal(dt_send(t, &a, req, 1.0), 1);
     assert_int_equal(dt_last(t).op, MSG_REPLY_ACK);
     assert_int_equal(dt_send(t, &a, req, 1.1), 1); /* the same bytes again */
@@ -101,7 +71,7 @@ static void a_replayed_altered_or_unknown_request_changes_nothing(void **state)
     assert_int_equal(dt_send(t, &a, req, 1.0 + 2 * COOKIE_WINDOW_S), 1); /* 30 s later */
     assert_int_equal(dt_last(t).code, MSG_ERR_BAD_COOKIE);
     /* Any byte changed but the tag's digits: bad_auth, the same detail for every one. */
-    sign(req, sizeof req, body, cookie, "arm", 21);
+    dt_sign(req, sizeof req, body, cookie, "arm", 21);
     size_t n = strlen(req);
     struct auth_tagged tag;
     assert_true(auth_find_tag(req, n, &tag));
@@ -119,7 +89,7 @@ static void a_replayed_altered_or_unknown_request_changes_nothing(void **state)
     assert_int_equal(store_find(&t->st.store, "arm/a", 5)->updates, 1);
     assert_true(t->st.stats.rejected[MSG_ERR_BAD_AUTH] > 10);
     /* An unknown key, and a request with only some of key, ctr and tag. */
-    sign(req, sizeof req, body, cookie, "nobody", 22);
+    dt_sign(req, sizeof req, body, cookie, "nobody", 22);
     assert_int_equal(dt_send(t, &a, req, 1.3), 1);
     assert_int_equal(dt_last(t).code, MSG_ERR_BAD_AUTH);
     snprintf(req, sizeof req,
@@ -166,7 +136,7 @@ static void permissions_decide_by_name_for_every_op(void **state)
         {"{\"op\":\"ping\"}", "ops", 0},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
-        sign(req, sizeof req, cases[i].body, cookie, cases[i].key, ctr++);
+        dt_sign(req, sizeof req, cases[i].body, cookie, cases[i].key, ctr++);
         assert_int_equal(dt_send(t, &a, req, 1.0), 1);
         struct msg_reply r = dt_last(t);
         if (cases[i].want == 0) {
@@ -197,7 +167,7 @@ static void a_subscriber_sees_only_what_its_key_may_read(void **state)
     struct netaddr a = dt_addr(2004), anon = dt_addr(2005);
     char cookie[MSG_COOKIE_HEX_MAX + 1], req[1024];
     dt_cookie(t, &a, 1.0, cookie);
-    sign(req, sizeof req, "{\"op\":\"subscribe\"}", cookie, "arm", 1);
+    dt_sign(req, sizeof req, "{\"op\":\"subscribe\"}", cookie, "arm", 1);
     assert_int_equal(dt_send(t, &a, req, 1.0), 1);
     assert_int_equal(dt_last(t).op, MSG_REPLY_SUBSCRIBED);
     dt_cookie(t, &anon, 1.0, cookie);
@@ -224,7 +194,7 @@ static void a_subscriber_sees_only_what_its_key_may_read(void **state)
     /* A key that may read nothing may not subscribe; nor may anonymous without read. */
     struct netaddr o = dt_addr(2006);
     dt_cookie(t, &o, 3.0, cookie);
-    sign(req, sizeof req, "{\"op\":\"subscribe\"}", cookie, "ops", 2);
+    dt_sign(req, sizeof req, "{\"op\":\"subscribe\"}", cookie, "ops", 2);
     assert_int_equal(dt_send(t, &o, req, 3.0), 1);
     assert_int_equal(dt_last(t).op, MSG_REPLY_SUBSCRIBED); /* ops reads everything */
     dt_free(t);
@@ -245,7 +215,7 @@ static void forged_datagrams_from_a_keys_address_cannot_touch_its_seq_or_clock(v
         snprintf(body, sizeof body,
                  "{\"op\":\"set\",\"name\":\"arm/a\",\"q\":[1,0,0,0],\"seq\":%d,\"t\":%g}", s,
                  s * 0.01);
-        sign(req, sizeof req, body, cookie, "arm", ctr++);
+        dt_sign(req, sizeof req, body, cookie, "arm", ctr++);
         if (dt_send(t, &a, req, 100.0 + s * 0.01) != 0)
             fail_msg("signed set %d: %s", s, dt_last_raw(t)->data);
     }
@@ -259,7 +229,7 @@ static void forged_datagrams_from_a_keys_address_cannot_touch_its_seq_or_clock(v
         snprintf(body, sizeof body,
                  "{\"op\":\"set\",\"name\":\"arm/a\",\"q\":[1,0,0,0],\"seq\":%d,\"t\":%g}", s,
                  s * 0.01);
-        sign(req, sizeof req, body, cookie, "arm", ctr++);
+        dt_sign(req, sizeof req, body, cookie, "arm", ctr++);
         dt_send(t, &a, req, 100.0 + s * 0.01);
     }
     /* every signed update applied: 5, plus the 2 forged ones, plus 5 */
@@ -279,18 +249,18 @@ static void a_key_keeps_its_seq_when_its_client_changes_port(void **state)
     struct netaddr a = dt_addr(2008), b = dt_addr(2009);
     char cookie[MSG_COOKIE_HEX_MAX + 1], req[1024];
     dt_cookie(t, &a, 100.0, cookie);
-    sign(req, sizeof req, "{\"op\":\"set\",\"name\":\"arm/p\",\"q\":[1,0,0,0],\"seq\":5}", cookie,
-         "arm", 1);
+    dt_sign(req, sizeof req, "{\"op\":\"set\",\"name\":\"arm/p\",\"q\":[1,0,0,0],\"seq\":5}",
+            cookie, "arm", 1);
     assert_int_equal(dt_send(t, &a, req, 100.0), 0);
     dt_cookie(t, &b, 100.1, cookie);
-    sign(req, sizeof req,
-         "{\"op\":\"set\",\"name\":\"arm/p\",\"q\":[0,1,0,0],\"seq\":4,\"ack\":true}", cookie,
-         "arm", 2);
+    dt_sign(req, sizeof req,
+            "{\"op\":\"set\",\"name\":\"arm/p\",\"q\":[0,1,0,0],\"seq\":4,\"ack\":true}", cookie,
+            "arm", 2);
     assert_int_equal(dt_send(t, &b, req, 100.1), 1);
     assert_int_equal(dt_last(t).code, MSG_ERR_STALE);
-    sign(req, sizeof req,
-         "{\"op\":\"set\",\"name\":\"arm/p\",\"q\":[0,1,0,0],\"seq\":6,\"ack\":true}", cookie,
-         "arm", 3);
+    dt_sign(req, sizeof req,
+            "{\"op\":\"set\",\"name\":\"arm/p\",\"q\":[0,1,0,0],\"seq\":6,\"ack\":true}", cookie,
+            "arm", 3);
     assert_int_equal(dt_send(t, &b, req, 100.2), 1);
     assert_int_equal(dt_last(t).op, MSG_REPLY_ACK);
     assert_int_equal(store_find(&t->st.store, "arm/p", 5)->updates, 2);

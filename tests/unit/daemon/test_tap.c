@@ -8,7 +8,6 @@
  * stats count taps, entries and drops. Time is passed in. */
 #include "daemontest.h"
 
-#include <sys/stat.h>
 #include <unistd.h>
 #include <uv.h>
 
@@ -744,47 +743,18 @@ static void a_ninth_tap_is_too_many_subscribers(void **state)
 }
 
 /* With --keys: the keys of the tests below. */
-#define SECRET "000102030405060708090a0b0c0d0e0f101112131415161718191a1b1c1d1e1f"
-
-static char keys_path[64];
-
 static struct dt *keyed(void)
 {
-    strcpy(keys_path, "/tmp/orient-tap-XXXXXX");
-    int fd = mkstemp(keys_path);
-    assert_true(fd >= 0);
-    const char *text = "arm " SECRET " write:arm/* write:leg/* read:arm/*\n"
-                       "ops " SECRET " admin read:*\n"
-                       "watch " SECRET " admin read:arm/*\n"
-                       "audit " SECRET " admin\n";
-    assert_int_equal(write(fd, text, strlen(text)), (ssize_t)strlen(text));
-    assert_int_equal(fchmod(fd, 0600), 0);
-    close(fd);
     struct config cfg;
-    config_defaults(&cfg);
-    cfg.rate_limit = 0;
-    strcpy(cfg.keys, keys_path);
-    strcpy(cfg.anonymous, "read:*");
+    dt_keyed_config(&cfg,
+                    "arm " DT_SECRET " write:arm/* write:leg/* read:arm/*\n"
+                    "ops " DT_SECRET " admin read:*\n"
+                    "watch " DT_SECRET " admin read:arm/*\n"
+                    "audit " DT_SECRET " admin\n",
+                    "read:*");
     struct dt *t = tapped(&cfg);
-    unlink(keys_path);
+    unlink(cfg.keys);
     return t;
-}
-
-/* body (a JSON object without key, ctr, tag) with `cookie` added (when not NULL) and signed as
- * key with ctr, into out; returns it. */
-static const char *sign(char *out, size_t cap, const char *body, const char *cookie,
-                        const char *key, uint64_t ctr)
-{
-    uint8_t secret[AUTH_SECRET_BYTES];
-    assert_true(auth_secret_from_hex(SECRET, 64, secret));
-    size_t n = strlen(body);
-    memcpy(out, body, n);
-    if (cookie != NULL)
-        n = (size_t)snprintf(out + n - 1, cap - n + 1, ",\"cookie\":\"%s\"}", cookie) + n - 1;
-    n = auth_sign(out, n, cap, key, secret, ctr);
-    assert_true(n > 0);
-    out[n] = '\0';
-    return out;
 }
 
 /* Sends body signed as key (with a fresh cookie) from a at now; returns how many replies. */
@@ -793,7 +763,7 @@ static size_t send_signed(struct dt *t, const struct netaddr *a, const char *bod
 {
     char cookie[MSG_COOKIE_HEX_MAX + 1], req[1024];
     dt_cookie(t, a, now, cookie);
-    sign(req, sizeof req, body, cookie, key, ctr);
+    dt_sign(req, sizeof req, body, cookie, key, ctr);
     return dt_send(t, a, req, now);
 }
 
