@@ -6,6 +6,7 @@
  * --duration seconds. */
 #include <stdbool.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
@@ -167,24 +168,30 @@ static void on_version(void *ctx, const char *key, const char *value)
 /* The daemon's version from stats (32 bytes at most): the header says what recorded it. */
 static int daemon_version(struct conn *c, char version[32])
 {
-    static char reply[MSG_DATAGRAM_MAX];
+    char *reply = malloc(MSG_DATAGRAM_MAX);
     struct msg_request req = {.op = MSG_OP_STATS};
     struct msg_reply rep;
     size_t len = 0;
-    enum conn_result r = conn_call(c, &req, reply, sizeof reply, &len, &rep);
-    if (r != CONN_REPLY) {
-        report_no_reply(c, r, "stats");
+    if (reply == NULL) {
+        fprintf(stderr, "orientctl: out of memory\n");
         return CLI_ENOREPLY;
     }
-    if (rep.op != MSG_REPLY_STATS) {
+    enum conn_result r = conn_call(c, &req, reply, MSG_DATAGRAM_MAX, &len, &rep);
+    int rc = CLI_OK;
+    if (r != CONN_REPLY) {
+        report_no_reply(c, r, "stats");
+        rc = CLI_ENOREPLY;
+    } else if (rep.op != MSG_REPLY_STATS) {
         report_error(&rep);
-        return CLI_EDAEMON;
+        rc = CLI_EDAEMON;
+    } else {
+        struct msg_reply_handlers h = {.ctx = version, .stat_text = on_version};
+        const char *detail = NULL;
+        snprintf(version, 32, "%s", TAP_VERSION_UNKNOWN);
+        (void)msg_parse_reply(reply, len, &rep, &h, &detail); /* parsed once already: it reads */
     }
-    struct msg_reply_handlers h = {.ctx = version, .stat_text = on_version};
-    const char *detail = NULL;
-    snprintf(version, 32, "%s", TAP_VERSION_UNKNOWN);
-    (void)msg_parse_reply(reply, len, &rep, &h, &detail); /* parsed once already: it reads */
-    return CLI_OK;
+    free(reply);
+    return rc;
 }
 
 /* {"orientd_record":1,"date":..,"version":..,"host":..,"port":..,"globs":[..]} */
