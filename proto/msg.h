@@ -61,6 +61,10 @@
 #define MSG_PAYLOAD_MIN     1024
 /* Parts of one frame: "part":[i,n] reserves 5 digits for n so it can be patched in place. */
 #define MSG_PARTS_MAX 65535
+/* An object's own smoothing ("tau_ms" and "delay_ms" in set and rotate): follow's time constant
+ * and interp's delay, in milliseconds, the ranges of --smoothing-ms and --interp-delay-ms. */
+#define MSG_TAU_MS_MAX   3600000
+#define MSG_DELAY_MS_MAX 60000
 /* seq is an unsigned 32-bit serial number (RFC 1982): 0..MSG_SEQ_MAX. */
 #define MSG_SEQ_MAX 4294967295
 /* A subscribe's hz: at least MSG_HZ_MIN (a frame every 10 s; a slower group would make the daemon
@@ -274,6 +278,22 @@ struct msg_glob {
 
 /* ---- Requests -------------------------------------------------------------------------- */
 
+/* One of an object's own smoothing settings, as a set or rotate gives it. */
+enum msg_setting {
+    MSG_SETTING_KEEP = 0, /* absent: the object keeps what it has (a new object: the daemon's) */
+    MSG_SETTING_DAEMON,   /* null: back to the daemon's flag */
+    MSG_SETTING_VALUE,    /* a number of milliseconds */
+    MSG_SETTING_AUTO      /* "auto": the adaptive delay (delay_ms only) */
+};
+
+/* An object's own smoothing: "tau_ms" (follow's time constant: VALUE, DAEMON or KEEP) and
+ * "delay_ms" (interp's delay: VALUE, AUTO, DAEMON or KEEP). The numbers are used with VALUE only,
+ * in 0..MSG_TAU_MS_MAX and 0..MSG_DELAY_MS_MAX. */
+struct msg_smoothing {
+    enum msg_setting tau, delay;
+    double tau_ms, delay_ms;
+};
+
 /* What an update does to its object's place in the transform tree (the wire field "parent"). */
 enum msg_parent {
     MSG_PARENT_KEEP = 0, /* absent: the parent stays (a new object is a root) */
@@ -303,7 +323,8 @@ struct msg_update {
     double t; /* sender's clock, seconds, finite */
     bool teleport;
     enum msg_mode mode;
-    enum msg_space space; /* rotate only (the wire field "frame") */
+    struct msg_smoothing smoothing; /* "tau_ms", "delay_ms" */
+    enum msg_space space;           /* rotate only (the wire field "frame") */
 };
 
 /* A parsed request. Fields not used by op are zero, except filters[] past n_filters (not
@@ -419,10 +440,15 @@ struct msg_object_info {
     double age;        /* seconds since the last update */
     uint64_t updates;  /* updates applied */
     enum msg_mode mode;
+    double tau_ms;   /* follow's time constant in effect (its own, or --smoothing-ms) */
+    double delay_ms; /* interp's delay in effect now (the adapted one when auto) */
+    bool delay_auto; /* the delay adapts (its own "auto", or --interp-delay-ms auto) */
+    double interval_ms, spread_ms; /* auto: the estimator's (delay.h); NaN until measured */
 };
 /* {"op":"object","name":N,"q":[..],"p":[..],"target":[..],"target_p":[..],"world_q":[..],
  *  "world_p":[..],"parent":P|null,"children":c,"omega":[..],"vel":[..],"age":s,"updates":n,
- *  "mode":"..","id":..} */
+ *  "mode":"..","tau_ms":T,"delay_ms":D,"delay":"auto"|"fixed","interval_ms":I,"spread_ms":S,
+ *  "id":..}: interval_ms and spread_ms only when auto and measured. */
 size_t msg_encode_object(char *buf, size_t cap, const struct msg_object_info *obj,
                          const struct msg_id *id);
 
@@ -501,6 +527,7 @@ struct msg_tap_info {
     const char *parent;
     size_t parent_len;
     enum msg_mode mode;
+    struct msg_smoothing smoothing; /* the object's own settings (KEEP where it has none) */
     bool teleport;
     bool has_seq;
     uint32_t seq;
@@ -514,8 +541,9 @@ struct msg_tap_info {
     size_t key_len;
     uint64_t dropped; /* entries this tap lost to its rate since the previous one sent */
 };
-/* {"op":"tap","kind":"set","name":N,"q":[..],"p":[..],"parent":P|null,"mode":M,"teleport":true,
- *  "seq":S,"t":T,"at":A,"arrival":R,"source":"..","key":K,"dropped":D}: p only with a position,
+/* {"op":"tap","kind":"set","name":N,"q":[..],"p":[..],"parent":P|null,"mode":M,"tau_ms":T,
+ *  "delay_ms":D|"auto","teleport":true,"seq":S,"t":T,"at":A,"arrival":R,"source":"..","key":K,
+ *  "dropped":D}: p only with a position, tau_ms and delay_ms only where the object has its own,
  * teleport, seq, t, key and dropped only when set; a delete has kind, name, at (its arrival),
  * arrival, source and key. Numbers are written exactly (integers as such, anything else with
  * %.17g, -0 with its sign), so a replay reproduces the recording to the last bit. */
@@ -621,6 +649,11 @@ struct msg_reply {
     double age;
     uint64_t updates;
     enum msg_mode mode;
+    /* object: tau_ms, delay_ms in effect, delay_auto, interval_ms and spread_ms (NaN if absent);
+     * a tap entry: smoothing */
+    double tau_ms, delay_ms, interval_ms, spread_ms;
+    bool delay_auto;
+    struct msg_smoothing smoothing;
     char from[MSG_NAME_MAX + 1], to[MSG_NAME_MAX + 1]; /* transform */
     bool has_applied;                                  /* the ack of a batch */
     uint32_t applied, failures; /* ...its items applied, and failed (all, listed or not) */

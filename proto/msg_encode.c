@@ -140,7 +140,17 @@ size_t msg_encode_object(char *buf, size_t cap, const struct msg_object_info *ob
     jw_u64(&w, obj->updates);
     jw_lit(&w, ",\"mode\":\"");
     jw_lit(&w, msg_mode_name(obj->mode));
-    jw_raw(&w, "\"", 1);
+    jw_lit(&w, "\",\"tau_ms\":");
+    jw_double(&w, obj->tau_ms);
+    jw_lit(&w, ",\"delay_ms\":");
+    jw_fixed(&w, obj->delay_ms, 3);
+    jw_lit(&w, obj->delay_auto ? ",\"delay\":\"auto\"" : ",\"delay\":\"fixed\"");
+    if (obj->delay_auto && isfinite(obj->interval_ms) && isfinite(obj->spread_ms)) {
+        jw_lit(&w, ",\"interval_ms\":");
+        jw_fixed(&w, obj->interval_ms, 3);
+        jw_lit(&w, ",\"spread_ms\":");
+        jw_fixed(&w, obj->spread_ms, 3);
+    }
     put_id(&w, id);
     jw_raw(&w, "}", 1);
     return jw_done(&w);
@@ -308,7 +318,6 @@ size_t msg_encode_tap_subscribed(char *buf, size_t cap, double expires, double r
     return jw_done(&w);
 }
 
-/* ,"key":[a,b,c] with every component exact */
 /* A number exactly, its sign too (numfmt_double writes -0.0 as "0", right for people and wrong
  * for a recording that must replay to the last bit), in one snprintf: the tap writes ten of
  * them for every update. */
@@ -319,6 +328,7 @@ static void put_num(struct jw *w, double v)
     jw_raw(w, t, n);
 }
 
+/* ,"key":[a,b,c] with every component exact */
 static void put_exact(struct jw *w, const char *key, const double *v, int n)
 {
     jw_lit(w, key);
@@ -329,6 +339,24 @@ static void put_exact(struct jw *w, const char *key, const double *v, int n)
         put_num(w, v[i]);
     }
     jw_raw(w, "]", 1);
+}
+
+/* ,"tau_ms":T and ,"delay_ms":D|"auto"|null, each only where it is not KEEP; numbers exact. */
+static void put_setting(struct jw *w, const char *key, enum msg_setting kind, double ms)
+{
+    if (kind == MSG_SETTING_KEEP)
+        return;
+    jw_lit(w, key);
+    if (kind == MSG_SETTING_VALUE)
+        put_num(w, ms);
+    else
+        jw_lit(w, kind == MSG_SETTING_AUTO ? "\"auto\"" : "null");
+}
+
+static void put_smoothing(struct jw *w, const struct msg_smoothing *s)
+{
+    put_setting(w, ",\"tau_ms\":", s->tau, s->tau_ms);
+    put_setting(w, ",\"delay_ms\":", s->delay, s->delay_ms);
 }
 
 size_t msg_encode_tap(char *buf, size_t cap, const struct msg_tap_info *e)
@@ -354,6 +382,7 @@ size_t msg_encode_tap(char *buf, size_t cap, const struct msg_tap_info *e)
         jw_lit(&w, ",\"mode\":\"");
         jw_lit(&w, msg_mode_name(e->mode));
         jw_raw(&w, "\"", 1);
+        put_smoothing(&w, &e->smoothing);
         if (e->teleport)
             jw_lit(&w, ",\"teleport\":true");
         if (e->has_seq) {
@@ -465,6 +494,7 @@ static void put_update(struct jw *w, const struct msg_update *u)
         jw_lit(w, msg_mode_name(u->mode));
         jw_raw(w, "\"", 1);
     }
+    put_smoothing(w, &u->smoothing);
     if (rotate && u->space == MSG_SPACE_LOCAL)
         jw_lit(w, ",\"frame\":\"local\"");
 }

@@ -54,6 +54,8 @@ enum field {
     F_SPACE,
     F_VELOCITY,
     F_TAP,
+    F_TAU_MS,
+    F_DELAY_MS,
     F_COUNT
 };
 
@@ -90,6 +92,8 @@ static const char *const field_keys[F_COUNT] = {
     [F_SPACE] = "space",
     [F_VELOCITY] = "velocity",
     [F_TAP] = "tap",
+    [F_TAU_MS] = "tau_ms",
+    [F_DELAY_MS] = "delay_ms",
 };
 
 struct parse {
@@ -502,6 +506,45 @@ static enum msg_err parse_mode(struct parse *p, const cJSON *v, enum msg_mode *m
     return MSG_OK;
 }
 
+/* "tau_ms" or "delay_ms": absent (keep), null (the daemon's), a number of ms in 0..max, or, where
+ * auto_ok, "auto". */
+static enum msg_err parse_setting(struct parse *p, const cJSON *v, bool auto_ok, double max,
+                                  enum msg_setting *kind, double *ms, const char *type,
+                                  const char *range)
+{
+    if (v == NULL)
+        return MSG_OK;
+    if (cJSON_IsNull(v)) {
+        *kind = MSG_SETTING_DAEMON;
+        return MSG_OK;
+    }
+    if (auto_ok && cJSON_IsString(v)) {
+        if (strcmp(v->valuestring, "auto") != 0)
+            return fail(p, MSG_ERR_BAD_VALUE, type);
+        *kind = MSG_SETTING_AUTO;
+        return MSG_OK;
+    }
+    enum msg_err e = get_number(p, v, ms, type);
+    if (e)
+        return e;
+    if (!(*ms >= 0 && *ms <= max))
+        return fail(p, MSG_ERR_BAD_VALUE, range);
+    *kind = MSG_SETTING_VALUE;
+    return MSG_OK;
+}
+
+static enum msg_err parse_smoothing(struct parse *p, struct msg_smoothing *s)
+{
+    enum msg_err e = parse_setting(p, p->f[F_TAU_MS], false, MSG_TAU_MS_MAX, &s->tau, &s->tau_ms,
+                                   "tau_ms must be a number or null",
+                                   "tau_ms must be in 0.." MSG_STR(MSG_TAU_MS_MAX));
+    if (e)
+        return e;
+    return parse_setting(p, p->f[F_DELAY_MS], true, MSG_DELAY_MS_MAX, &s->delay, &s->delay_ms,
+                         "delay_ms must be a number, \"auto\" or null",
+                         "delay_ms must be in 0.." MSG_STR(MSG_DELAY_MS_MAX));
+}
+
 static const char name_rule[] = "name must be 1 to " MSG_STR(MSG_NAME_MAX) " of [A-Za-z0-9_.:/-]";
 
 /* "parent": absent (keep), null (detach) or a valid name. */
@@ -555,7 +598,7 @@ static enum msg_err parse_update(struct parse *p, enum msg_op op, struct msg_upd
         out->has_t = true;
     }
     if ((e = get_bool(p, f[F_TELEPORT], &out->teleport, "teleport must be true or false")) ||
-        (e = parse_mode(p, f[F_MODE], &out->mode)))
+        (e = parse_mode(p, f[F_MODE], &out->mode)) || (e = parse_smoothing(p, &out->smoothing)))
         return e;
     if (rotate && f[F_FRAME]) {
         const cJSON *v = f[F_FRAME];

@@ -258,6 +258,24 @@ static enum msg_err finite_num(struct rparse *p, const cJSON *obj, const char *k
     return e;
 }
 
+/* A tap entry's "tau_ms" or "delay_ms": absent (KEEP), a number, or "auto". */
+static enum msg_err tap_setting(struct rparse *p, const cJSON *root, const char *key,
+                                enum msg_setting *kind, double *ms)
+{
+    const cJSON *v = member(root, key);
+    if (v == NULL)
+        return MSG_OK;
+    if (cJSON_IsString(v) && strcmp(v->valuestring, "auto") == 0) {
+        *kind = MSG_SETTING_AUTO;
+        return MSG_OK;
+    }
+    if (!cJSON_IsNumber(v) || !(v->valuedouble >= 0))
+        return rfail(p, MSG_ERR_BAD_VALUE, "tau_ms and delay_ms must be numbers >= 0 or \"auto\"");
+    *kind = MSG_SETTING_VALUE;
+    *ms = v->valuedouble;
+    return MSG_OK;
+}
+
 /* The tap entry's update: kind, then for set and rotate the target, parent, mode, seq and t. */
 static enum msg_err tap_update(struct rparse *p, const cJSON *root, struct msg_reply *out)
 {
@@ -292,7 +310,10 @@ static enum msg_err tap_update(struct rparse *p, const cJSON *root, struct msg_r
         !msg_mode_from_name(v->valuestring, strlen(v->valuestring), &out->mode))
         return rfail(p, MSG_ERR_BAD_VALUE, "mode must be snap, follow or interp");
     out->entry.teleport = cJSON_IsTrue(member(root, "teleport"));
-    return MSG_OK;
+    struct msg_smoothing *s = &out->smoothing;
+    if ((e = tap_setting(p, root, "tau_ms", &s->tau, &s->tau_ms)))
+        return e;
+    return tap_setting(p, root, "delay_ms", &s->delay, &s->delay_ms);
 }
 
 /* A tap entry: {"op":"tap","kind":..,"name":..,..,"at":..,"arrival":..,"source":..}. */
@@ -329,6 +350,21 @@ static enum msg_err reply_id(struct rparse *p, const cJSON *v, struct msg_id *id
     id->text[n] = '\0';
     id->len = (uint8_t)n;
     return MSG_OK;
+}
+
+/* An object reply's smoothing: tau_ms, delay_ms, delay, interval_ms, spread_ms (NaN where absent:
+ * a daemon from before them). */
+static enum msg_err object_smoothing(struct rparse *p, const cJSON *root, struct msg_reply *out)
+{
+    out->tau_ms = out->delay_ms = out->interval_ms = out->spread_ms = NAN;
+    const cJSON *v = member(root, "delay");
+    out->delay_auto = cJSON_IsString(v) && strcmp(v->valuestring, "auto") == 0;
+    enum msg_err e;
+    if ((e = num(p, root, "tau_ms", &out->tau_ms, false)) ||
+        (e = num(p, root, "delay_ms", &out->delay_ms, false)) ||
+        (e = num(p, root, "interval_ms", &out->interval_ms, false)))
+        return e;
+    return num(p, root, "spread_ms", &out->spread_ms, false);
 }
 
 static enum msg_err reply_fields(struct rparse *p, const cJSON *root, struct msg_reply *out)
@@ -395,6 +431,7 @@ static enum msg_err reply_fields(struct rparse *p, const cJSON *root, struct msg
                     out->mode = m;
             }
         }
+        e = object_smoothing(p, root, out);
         break;
     case MSG_REPLY_NAMES:
         e = name_array(p, member(root, "names"), &out->n_names, p->h ? p->h->name : NULL);

@@ -173,6 +173,29 @@ static void update_fields_are_read(void **state)
     parse_ok("{\"op\":\"set\",\"name\":\"a\",\"q\":[1,0,0,0],\"frame\":\"up\"}");
 }
 
+/* "tau_ms" and "delay_ms": absent keeps, null goes back to the daemon's, a number in range is
+ * the object's own, and "auto" is the adaptive delay (delay_ms only); also in a rotate. */
+static void own_smoothing_fields_are_read(void **state)
+{
+    (void)state;
+    struct msg_request r = parse_ok("{\"op\":\"set\",\"name\":\"a\",\"q\":[1,0,0,0]}");
+    assert_int_equal(r.u.smoothing.tau, MSG_SETTING_KEEP);
+    assert_int_equal(r.u.smoothing.delay, MSG_SETTING_KEEP);
+    r = parse_ok("{\"op\":\"set\",\"name\":\"a\",\"q\":[1,0,0,0],\"tau_ms\":250.5,"
+                 "\"delay_ms\":\"auto\"}");
+    assert_int_equal(r.u.smoothing.tau, MSG_SETTING_VALUE);
+    assert_true(r.u.smoothing.tau_ms == 250.5);
+    assert_int_equal(r.u.smoothing.delay, MSG_SETTING_AUTO);
+    r = parse_ok("{\"op\":\"rotate\",\"name\":\"a\",\"q\":[1,0,0,0],\"tau_ms\":null,"
+                 "\"delay_ms\":60000}");
+    assert_int_equal(r.u.smoothing.tau, MSG_SETTING_DAEMON);
+    assert_int_equal(r.u.smoothing.delay, MSG_SETTING_VALUE);
+    assert_true(r.u.smoothing.delay_ms == 60000);
+    r = parse_ok("{\"op\":\"set\",\"name\":\"a\",\"p\":[0,0,0],\"tau_ms\":0,\"delay_ms\":null}");
+    assert_true(r.u.smoothing.tau == MSG_SETTING_VALUE && r.u.smoothing.tau_ms == 0);
+    assert_int_equal(r.u.smoothing.delay, MSG_SETTING_DAEMON);
+}
+
 static void a_64_byte_name_and_every_allowed_byte_are_accepted(void **state)
 {
     (void)state;
@@ -352,6 +375,7 @@ int main(void)
         cmocka_unit_test(a_rotvec_matches_the_exponential_map),
         cmocka_unit_test(all_24_euler_orders_match_quat_from_euler),
         cmocka_unit_test(update_fields_are_read),
+        cmocka_unit_test(own_smoothing_fields_are_read),
         cmocka_unit_test(a_64_byte_name_and_every_allowed_byte_are_accepted),
         cmocka_unit_test(ids_are_kept_as_json_text_to_echo),
         cmocka_unit_test(unknown_fields_are_ignored_and_keys_are_case_sensitive),

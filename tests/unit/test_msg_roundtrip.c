@@ -89,6 +89,32 @@ static struct msg_request through_the_wire(const struct msg_request *req)
     return out;
 }
 
+/* Random own smoothing settings: tau KEEP, DAEMON or VALUE; delay also AUTO. A tap entry's are the
+ * object's own, never DAEMON. */
+static struct msg_smoothing random_smoothing(bool tap)
+{
+    struct msg_smoothing s = {.tau = (enum msg_setting)(next_u64() % 3),
+                              .delay = (enum msg_setting)(next_u64() % 4),
+                              .tau_ms = uniform(0, MSG_TAU_MS_MAX),
+                              .delay_ms = uniform(0, MSG_DELAY_MS_MAX)};
+    if (tap && s.tau == MSG_SETTING_DAEMON)
+        s.tau = MSG_SETTING_KEEP;
+    if (tap && s.delay == MSG_SETTING_DAEMON)
+        s.delay = MSG_SETTING_AUTO;
+    return s;
+}
+
+/* Settings travel exactly: the kind, and the number bit for bit where there is one. */
+static void assert_same_smoothing(const struct msg_smoothing *got, const struct msg_smoothing *want)
+{
+    assert_int_equal(got->tau, want->tau);
+    assert_int_equal(got->delay, want->delay);
+    if (want->tau == MSG_SETTING_VALUE)
+        assert_true(got->tau_ms == want->tau_ms);
+    if (want->delay == MSG_SETTING_VALUE)
+        assert_true(got->delay_ms == want->delay_ms);
+}
+
 static void updates_round_trip_with_orientation_within_1e_8_rad(void **state)
 {
     (void)state;
@@ -113,6 +139,7 @@ static void updates_round_trip_with_orientation_within_1e_8_rad(void **state)
         r.u.teleport = next_u64() & 1;
         r.u.mode = (enum msg_mode)(next_u64() % 4);
         r.u.space = (enum msg_space)(next_u64() % 2);
+        r.u.smoothing = random_smoothing(false);
         struct msg_request got = through_the_wire(&r);
         assert_int_equal(got.op, r.op);
         assert_int_equal(got.id.len, r.id.len);
@@ -137,6 +164,7 @@ static void updates_round_trip_with_orientation_within_1e_8_rad(void **state)
         assert_int_equal(got.u.teleport, r.u.teleport);
         assert_int_equal(got.u.mode, r.u.mode);
         assert_int_equal(got.u.space, r.op == MSG_OP_ROTATE ? r.u.space : MSG_SPACE_WORLD);
+        assert_same_smoothing(&got.u.smoothing, &r.u.smoothing);
     }
     print_message("worst orientation error after a round trip: %.3g rad\n", worst);
 }
@@ -297,7 +325,12 @@ static void objects_round_trip_within_1e_8_rad(void **state)
                                     .target = random_unit(),
                                     .age = uniform(0, 1e5),
                                     .updates = next_u64() >> 12,
-                                    .mode = (enum msg_mode)(1 + next_u64() % 3)};
+                                    .mode = (enum msg_mode)(1 + next_u64() % 3),
+                                    .tau_ms = uniform(0, MSG_TAU_MS_MAX),
+                                    .delay_ms = uniform(0, MSG_DELAY_MS_MAX),
+                                    .delay_auto = next_u64() & 1,
+                                    .interval_ms = uniform(0, 1000),
+                                    .spread_ms = (next_u64() & 1) ? uniform(0, 1000) : NAN};
         struct msg_id id;
         random_id(&id);
         size_t n = msg_encode_object(buf, sizeof buf, &o, &id);
@@ -310,6 +343,15 @@ static void objects_round_trip_within_1e_8_rad(void **state)
         assert_true(fabs(r.age - o.age) <= 5e-7);
         assert_true(r.updates == o.updates);
         assert_int_equal(r.mode, o.mode);
+        assert_true(r.tau_ms == o.tau_ms); /* 17 significant digits */
+        assert_true(fabs(r.delay_ms - o.delay_ms) <= 5e-4);
+        assert_int_equal(r.delay_auto, o.delay_auto);
+        if (o.delay_auto && isfinite(o.spread_ms)) {
+            assert_true(fabs(r.interval_ms - o.interval_ms) <= 5e-4);
+            assert_true(fabs(r.spread_ms - o.spread_ms) <= 5e-4);
+        } else { /* only an adaptive delay that has measured them shows them */
+            assert_true(isnan(r.interval_ms) && isnan(r.spread_ms));
+        }
         assert_same_id(&r, &id);
     }
 }
@@ -601,6 +643,7 @@ static void assert_same_entry(const struct msg_reply *r, const struct msg_tap_in
             assert_memory_equal(r->parent, e->parent, e->parent_len);
         }
         assert_int_equal(r->mode, e->mode);
+        assert_same_smoothing(&r->smoothing, &e->smoothing);
         assert_int_equal(r->entry.teleport, e->teleport);
         assert_int_equal(r->has_seq, e->has_seq);
         if (e->has_seq)
@@ -648,6 +691,7 @@ static void tap_entries_round_trip_bit_exact(void **state)
             .has_p = next_u64() & 1,
             .p = {tap_number(), tap_number(), tap_number()},
             .mode = (enum msg_mode)(1 + next_u64() % 3),
+            .smoothing = random_smoothing(true),
             .teleport = next_u64() & 1,
             .has_seq = next_u64() & 1,
             .seq = (uint32_t)next_u64(),
