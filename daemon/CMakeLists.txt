@@ -11,6 +11,7 @@ add_library(orientd_state STATIC
   store.c
   smooth.c
   interp.c
+  delay.c
   tree.c
   source.c
   clock.c

@@ -24,6 +24,7 @@ enum opt_kind {
     K_UINT,
     K_U32,
     K_DOUBLE,
+    K_DELAY, /* a double, or "auto" (interp_delay_auto) */
     K_MODE,
     K_LEVEL,
     K_PATH,
@@ -63,8 +64,18 @@ static const struct opt_spec specs[] = {
      "follow: linear speed cap, m/s (0 = off)"},
     {"settle-m", 0, K_DOUBLE, OFF(settle_m), 0, 1e6, "M",
      "follow: snap to the target within this distance"},
-    {"interp-delay-ms", 0, K_DOUBLE, OFF(interp_delay_ms), 0, 60e3, "MS",
-     "interp: render at now minus this delay"},
+    {"interp-delay-ms", 0, K_DELAY, OFF(interp_delay_ms), 0, 60e3, "MS|auto",
+     "interp: render at now minus this delay, or adapt it"},
+    {"interp-auto-k", 0, K_DOUBLE, OFF(interp_auto_k), 0, 100, "K",
+     "interp auto: sample intervals of delay"},
+    {"interp-auto-c", 0, K_DOUBLE, OFF(interp_auto_c), 0, 100, "C",
+     "interp auto: spreads of arrival of delay"},
+    {"interp-auto-margin-ms", 0, K_DOUBLE, OFF(interp_auto_margin_ms), 0, 60e3, "MS",
+     "interp auto: added to the delay"},
+    {"interp-auto-min-ms", 0, K_DOUBLE, OFF(interp_auto_min_ms), 0, 60e3, "MS",
+     "interp auto: the shortest delay"},
+    {"interp-auto-max-ms", 0, K_DOUBLE, OFF(interp_auto_max_ms), 0, 60e3, "MS",
+     "interp auto: the longest delay"},
     {"max-extrapolate-ms", 0, K_DOUBLE, OFF(max_extrapolate_ms), 0, 60e3, "MS",
      "interp: extrapolate past the newest sample (0 = hold)"},
     {"max-objects", 0, K_U32, OFF(max_objects), 1, 16777216, "N", "most objects held"},
@@ -130,6 +141,11 @@ void config_defaults(struct config *cfg)
     cfg->settle_rad = 1e-6;
     cfg->settle_m = 1e-6;
     cfg->interp_delay_ms = 100;
+    cfg->interp_auto_k = 1;
+    cfg->interp_auto_c = 1;
+    cfg->interp_auto_margin_ms = 2;
+    cfg->interp_auto_min_ms = 5;
+    cfg->interp_auto_max_ms = 500;
     cfg->max_extrapolate_ms = 0;
     cfg->max_objects = 65536;
     cfg->object_ttl_s = 0;
@@ -165,10 +181,11 @@ static void format_value(const struct opt_spec *s, const struct config *d, char 
         snprintf(buf, cap, "%lu",
                  (unsigned long)*(const uint32_t *)(const void *)(base + s->offset));
         break;
+    case K_DELAY:
     case K_DOUBLE: {
         char t[NUMFMT_MAX + 1];
         t[numfmt_double(t, *(const double *)(const void *)(base + s->offset))] = '\0';
-        snprintf(buf, cap, "%s", t);
+        snprintf(buf, cap, "%s", s->kind == K_DELAY && d->interp_delay_auto ? "auto" : t);
         break;
     }
     case K_MODE:
@@ -256,6 +273,12 @@ bool config_flag_get(const struct config *cfg, size_t i, struct config_value *ou
         break;
     case K_DOUBLE:
         v.number = *(const double *)(const void *)field;
+        break;
+    case K_DELAY:
+        if (cfg->interp_delay_auto)
+            v = (struct config_value){.type = CONFIG_TEXT, .text = "auto"};
+        else
+            v.number = *(const double *)(const void *)field;
         break;
     case K_BOOL:
         v = (struct config_value){.type = CONFIG_SWITCH, .on = *(const bool *)(const void *)field};
@@ -363,10 +386,15 @@ static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg,
             return false;
         }
         return true;
+    case K_DELAY:
+        cfg->interp_delay_auto = strcmp(arg, "auto") == 0;
+        if (cfg->interp_delay_auto)
+            return true;
+        break;
     default:
         break;
     }
-    bool integral = s->kind != K_DOUBLE;
+    bool integral = s->kind != K_DOUBLE && s->kind != K_DELAY;
     /* Ports and counts are decimal digits only: strtod would take "0x10" as 16 and "1e3". */
     if (integral && arg[strspn(arg, "0123456789")] != '\0') {
         bad(err, where, s, arg, "not a decimal integer");
@@ -578,6 +606,11 @@ enum config_result config_parse(struct config *cfg, int argc, char **argv, FILE 
     }
     if (optind < argc) {
         fprintf(err, "orientd: %s: unexpected argument (try --help)\n", argv[optind]);
+        return CONFIG_USAGE;
+    }
+    if (cfg->interp_auto_min_ms > cfg->interp_auto_max_ms) {
+        fprintf(err, "orientd: --interp-auto-min-ms %g is above --interp-auto-max-ms %g\n",
+                cfg->interp_auto_min_ms, cfg->interp_auto_max_ms);
         return CONFIG_USAGE;
     }
     return CONFIG_RUN;

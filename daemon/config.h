@@ -38,7 +38,13 @@ struct config {
     double settle_rad;              /* --settle-rad, default 1e-6 */
     double max_mps;                 /* --max-mps: linear speed cap in m/s, 0 = off */
     double settle_m;                /* --settle-m, default 1e-6 */
-    double interp_delay_ms;         /* --interp-delay-ms, default 100 */
+    double interp_delay_ms;         /* --interp-delay-ms, default 100 (unused when auto) */
+    bool interp_delay_auto;         /* --interp-delay-ms auto: the adaptive delay (delay.h) */
+    double interp_auto_k;           /* --interp-auto-k, default 1 */
+    double interp_auto_c;           /* --interp-auto-c, default 1 */
+    double interp_auto_margin_ms;   /* --interp-auto-margin-ms, default 2 */
+    double interp_auto_min_ms;      /* --interp-auto-min-ms, default 5 */
+    double interp_auto_max_ms;      /* --interp-auto-max-ms, default 500 */
     double max_extrapolate_ms;      /* --max-extrapolate-ms, default 0 (hold) */
     uint32_t max_objects;           /* --max-objects, default 65536 */
     double object_ttl_s;            /* --object-ttl, seconds, default 0 = never */

@@ -208,6 +208,7 @@ static void tell_taps(struct handle_ctx *c, const struct msg_update *u,
         e.p = made->p;
         e.has_p = o->has_p;
         e.mode = o->mode;
+        smooth_own_settings(o, &e.smoothing);
         e.parent = o->parent != NULL ? o->parent->name : NULL;
         e.parent_len = o->parent != NULL ? o->parent->name_len : 0;
     }
@@ -306,7 +307,7 @@ static enum msg_err find_parent(struct handle_ctx *c, const struct msg_update *u
  * older than the newest; seq then rejects only a repeat of the newest, and samples the render
  * time has passed. Not a rotate (it composes onto the newest target), a teleport, a change of
  * mode or a move in the tree: those are about the newest state. */
-static bool late_sample(const struct handle_ctx *c, const struct store_object *o,
+static bool late_sample(const struct handle_ctx *c, struct store_object *o,
                         const struct store_object *parent, const struct msg_update *u)
 {
     if (u->op != MSG_OP_SET || !u->has_t || u->teleport || o->updates == 0 ||
@@ -315,7 +316,7 @@ static bool late_sample(const struct handle_ctx *c, const struct store_object *o
         store_seq_is_last(o, seq_id(c), u->seq))
         return false;
     double at = clock_map(sender_clock(c), u->t, c->now);
-    return at > c->now - c->st->smooth.interp_delay_s;
+    return at > smooth_render_time(&c->st->smooth, o, c->now);
 }
 
 /* set and rotate: permission, parent, create or find, stale check, move in the tree, apply.
@@ -343,11 +344,12 @@ static enum msg_err apply_set_rotate(struct handle_ctx *c, const struct msg_upda
     if (u->has_seq && !store_seq_newer(o, seq_id(c), u->seq)) {
         if (late_sample(c, o, parent, u)) {
             late = true;
-        } else if (!store_seq_resync(o, seq_id(c), u->seq)) {
+        } else if (store_seq_resync(o, seq_id(c), u->seq)) {
+            st->stats.seq_resyncs++; /* the sender's counter restarted (or a forgery pushed ours) */
+        } else {
             st->stats.stale++;
             return refuse(c, MSG_ERR_STALE, "seq is not newer than the last applied one", detail);
         }
-        st->stats.seq_resyncs++; /* the sender's counter restarted (or a forgery pushed ours) */
     }
     struct store_object *old_parent = o->parent;
     if (u->parent != MSG_PARENT_KEEP && parent != o->parent &&
@@ -510,6 +512,13 @@ static void handle_get(struct handle_ctx *c)
         .updates = o->updates,
         .mode = o->mode,
     };
+    struct smooth_info si;
+    smooth_info_of(&c->st->smooth, o, &si);
+    info.tau_ms = si.tau_s * 1000.0;
+    info.delay_ms = si.delay_s * 1000.0;
+    info.delay_auto = si.delay_auto;
+    info.interval_ms = si.interval_s * 1000.0;
+    info.spread_ms = si.spread_s * 1000.0;
     tree_world_pose(o, &info.world_q, &info.world_p);
     tree_world_velocity(o, &info.omega, &info.vel);
     answer(c, msg_encode_object(c->out->buf, c->out->cap, &info, &c->req.id));
@@ -654,6 +663,7 @@ static void handle_stats(struct handle_ctx *c)
         .state = st->cfg.state[0] != 0,
         .version = ORIENT_VERSION,
         .cfg = &st->cfg,
+        .interp_delays = st->interp_delays,
     };
     answer(c, stats_encode(&st->stats, &g, c->out->buf, c->out->cap, &c->req.id));
 }

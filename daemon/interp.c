@@ -14,6 +14,13 @@ void interp_reset(struct interp_history *r)
     r->floor = -INFINITY;
 }
 
+void interp_forget(struct interp_history *r)
+{
+    interp_reset(r);
+    r->clock = (struct delay_clock){0};
+    r->own = (struct interp_own){MSG_SETTING_KEEP, MSG_SETTING_KEEP, 0, 0};
+}
+
 void interp_restart(struct interp_history *r, double t, quat q, vec3 p)
 {
     interp_reset(r);

@@ -24,13 +24,16 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+#include "delay.h"
+#include "msg.h"
 #include "quat.h"
 
 /* Samples per history. The render time lags the newest sample by the interp delay, so the history
  * must reach back delay x sender rate samples: 8 hold every sample of 100 ms at up to 70 Hz; a
  * faster sender's samples are thinned (interp_add_rendering) so that the history still spans the
- * delay, interpolating over gaps of about delay / 7. The history is 8 * 64 + 16 = 528 bytes,
- * allocated only for objects that use interp. */
+ * delay, interpolating over gaps of about delay / 7. The history is 8 * 64 + 16 bytes, with the
+ * render clock and the own settings 608, allocated only for objects that use interp or have
+ * settings of their own. */
 #define INTERP_CAP 8
 
 struct interp_sample {
@@ -39,11 +42,23 @@ struct interp_sample {
     vec3 p;   /* metres */
 };
 
-/* Samples s[0..n-1], strictly increasing in t. The caller owns the memory (store_history). */
+/* An object's own smoothing (a set's "tau_ms" and "delay_ms"): KEEP uses the daemon's flag, VALUE
+ * tau_s or delay_s (seconds), AUTO (the delay only) the adaptive delay. */
+struct interp_own {
+    enum msg_setting tau, delay;
+    double tau_s, delay_s;
+};
+
+/* Samples s[0..n-1], strictly increasing in t. The caller owns the memory (store_history). The
+ * object's render clock and its own smoothing settings travel with its history (one allocation,
+ * made for an object in interp mode or with settings of its own, so store_object stays small);
+ * smooth.c keeps them, and nothing here but interp_forget touches them. */
 struct interp_history {
     struct interp_sample s[INTERP_CAP];
     double floor; /* samples older than this are dropped; -inf unless set by interp_restart */
     uint32_t n;
+    struct delay_clock clock; /* delay.h */
+    struct interp_own own;
 };
 
 /* Why interp_add kept or dropped a sample. */
@@ -54,8 +69,11 @@ enum interp_add_result {
     INTERP_BAD = 3      /* t is not finite: dropped */
 };
 
-/* Empties the history (and clears its floor). */
+/* Empties the history (and clears its floor). The clock and the own settings stay. */
 void interp_reset(struct interp_history *r);
+
+/* interp_reset, and forgets the render clock and the own settings too: for recycled memory. */
+void interp_forget(struct interp_history *r);
 
 /* Empties the history and holds (t, q, p) as its only sample, and from now on drops samples older
  * than t (INTERP_TOO_OLD), so a teleport is not undone by a reordered datagram sent before it. A

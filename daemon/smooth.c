@@ -19,6 +19,8 @@ void smooth_config_default(struct smooth_config *c)
     c->max_m_per_s = 0;
     c->settle_m = SMOOTH_SETTLE_DEFAULT_M;
     c->interp_delay_s = SMOOTH_INTERP_DELAY_DEFAULT;
+    c->interp_delay_auto = false;
+    delay_params_default(&c->delay);
     c->max_extrapolate_s = 0;
     c->default_mode = MSG_MODE_FOLLOW;
 }
@@ -38,6 +40,7 @@ bool smooth_update_from_msg(const struct msg_update *m, double sample_t, struct 
     u->mode = m->mode;
     u->teleport = m->teleport;
     u->sample_t = sample_t;
+    u->smoothing = m->smoothing;
     return true;
 }
 
@@ -101,6 +104,117 @@ static enum msg_mode resolve_mode(const struct smooth_config *c, const struct st
     return valid_mode(c->default_mode) ? c->default_mode : MSG_MODE_FOLLOW;
 }
 
+/* ---- The object's own tau and delay ---------------------------------------------------- */
+
+static const struct interp_own no_own = {MSG_SETTING_KEEP, MSG_SETTING_KEEP, 0, 0};
+
+static const struct interp_own *own_of(const struct store_object *o)
+{
+    return o->history != NULL ? &o->history->own : &no_own;
+}
+
+static double tau_of(const struct smooth_config *c, const struct store_object *o)
+{
+    const struct interp_own *own = own_of(o);
+    return own->tau == MSG_SETTING_VALUE ? own->tau_s : c->tau_s;
+}
+
+static bool delay_auto(const struct smooth_config *c, const struct store_object *o)
+{
+    enum msg_setting d = own_of(o)->delay;
+    return d == MSG_SETTING_AUTO || (d == MSG_SETTING_KEEP && c->interp_delay_auto);
+}
+
+static double delay_fixed(const struct smooth_config *c, const struct store_object *o)
+{
+    const struct interp_own *own = own_of(o);
+    return own->delay == MSG_SETTING_VALUE ? own->delay_s : c->interp_delay_s;
+}
+
+/* Where o's render clock is heading: its fixed delay, or the estimator's goal (NaN, so the clock
+ * holds, until the estimator has measured an interval). */
+static double delay_goal_of(const struct smooth_config *c, const struct store_object *o,
+                            const struct delay_clock *k)
+{
+    return delay_auto(c, o) ? delay_goal(k, &c->delay) : delay_fixed(c, o);
+}
+
+/* The delay a fresh history starts at: the fixed one, or for auto the default fixed delay within
+ * the estimator's bounds (it adapts from there once two samples have come). */
+static double delay_start_of(const struct smooth_config *c, const struct store_object *o)
+{
+    if (delay_auto(c, o))
+        return fmin(fmax(SMOOTH_INTERP_DELAY_DEFAULT, c->delay.min_s), c->delay.max_s);
+    return delay_fixed(c, o);
+}
+
+double smooth_render_time(const struct smooth_config *c, struct store_object *o, double now)
+{
+    if (o->history == NULL)
+        return now - delay_start_of(c, o);
+    struct delay_clock *k = &o->history->clock;
+    return now - delay_advance(k, delay_goal_of(c, o, k), now);
+}
+
+void smooth_info_of(const struct smooth_config *c, const struct store_object *o,
+                    struct smooth_info *out)
+{
+    out->tau_s = tau_of(c, o);
+    out->delay_auto = delay_auto(c, o);
+    out->interval_s = out->spread_s = NAN;
+    if (o->history == NULL || o->mode != MSG_MODE_INTERP) {
+        out->delay_s = delay_start_of(c, o);
+        return;
+    }
+    const struct delay_clock *k = &o->history->clock;
+    out->delay_s = delay_current(k);
+    if (out->delay_auto) {
+        out->interval_s = delay_interval(k);
+        out->spread_s = delay_spread(k);
+    }
+}
+
+void smooth_own_settings(const struct store_object *o, struct msg_smoothing *out)
+{
+    const struct interp_own *own = own_of(o);
+    *out = (struct msg_smoothing){own->tau, own->delay, own->tau_s * 1000.0, own->delay_s * 1000.0};
+}
+
+/* One setting a set or rotate gives (KEEP: unchanged; DAEMON: back to the flag's). */
+static void set_own(enum msg_setting given, double ms, enum msg_setting *own, double *s)
+{
+    if (given == MSG_SETTING_KEEP)
+        return;
+    *own = given == MSG_SETTING_DAEMON ? MSG_SETTING_KEEP : given;
+    *s = given == MSG_SETTING_VALUE ? ms / 1000.0 : 0;
+}
+
+/* Gives o the settings of m, into its history's allocation (made here if m sets one); *was gets
+ * what it had, for restore_own. 0, or UV_ENOMEM with o unchanged. */
+static int apply_own(struct store *s, struct store_object *o, const struct msg_smoothing *m,
+                     struct interp_own *was)
+{
+    *was = *own_of(o);
+    bool sets = m->tau == MSG_SETTING_VALUE || m->delay == MSG_SETTING_VALUE ||
+                m->delay == MSG_SETTING_AUTO;
+    if (o->history == NULL && !sets)
+        return 0; /* nothing of its own to keep or to drop */
+    struct interp_history *h = store_history(s, o);
+    if (h == NULL)
+        return UV_ENOMEM;
+    set_own(m->tau, m->tau_ms, &h->own.tau, &h->own.tau_s);
+    set_own(m->delay, m->delay_ms, &h->own.delay, &h->own.delay_s);
+    return 0;
+}
+
+static void restore_own(struct store_object *o, const struct interp_own *was)
+{
+    if (o->history != NULL)
+        o->history->own = *was;
+}
+
+/* ---- Applying an update ---------------------------------------------------------------- */
+
 struct target {
     quat q;
     vec3 p;
@@ -135,9 +249,11 @@ void smooth_target(const struct store_object *o, const struct smooth_update *u, 
     *p = t.p;
 }
 
-/* Interp: puts the new sample in o's history; the target becomes the newest sample. A teleport
- * restarts the history from its sample (older ones, reordered, are dropped from then on); a new
- * object starts with an empty history; a history that starts in an object already shown elsewhere
+/* Interp: puts the new sample in o's history and feeds its time to the delay estimator; the
+ * target becomes the newest sample. A fresh history (a new object, or a switch into interp)
+ * starts its render clock (delay_start_of). A teleport restarts the history from its sample
+ * (older ones, reordered, are dropped from then on) and keeps the clock; a new object starts
+ * with an empty history; a history that starts in an object already shown elsewhere
  * (a switch from follow or snap) is seeded with shown at the current render time, so the switch
  * blends instead of jumping. A sample the history drops (duplicate time, too old, not finite) is
  * UV_EALREADY with o unchanged: the history is untouched (interp_add_rendering changes nothing
@@ -149,18 +265,25 @@ static int add_sample(const struct smooth_config *c, struct store *s, struct sto
     struct interp_history *history = store_history(s, o);
     if (history == NULL)
         return UV_ENOMEM;
-    double rt = now - c->interp_delay_s;
+    bool fresh = first || o->mode != MSG_MODE_INTERP;
+    struct delay_clock clock = history->clock; /* restored if the sample is dropped */
+    if (fresh)
+        delay_start(&history->clock, delay_start_of(c, o), now);
+    double rt = smooth_render_time(c, o, now);
     if (u->teleport) {
         interp_restart(history, u->sample_t, t.q, t.p);
     } else {
-        if (first || o->mode != MSG_MODE_INTERP) {
+        if (fresh) {
             interp_reset(history);
             if (!first && rt < u->sample_t) /* into an empty history: only a NaN rt is dropped */
                 (void)interp_add(history, rt, o->shown, o->shown_p);
         }
-        if (interp_add_rendering(history, u->sample_t, t.q, t.p, rt) != INTERP_ADDED)
+        if (interp_add_rendering(history, u->sample_t, t.q, t.p, rt) != INTERP_ADDED) {
+            history->clock = clock;
             return UV_EALREADY;
+        }
     }
+    delay_observe(&history->clock, u->sample_t, now);
     uint32_t n = interp_count(history);
     /* empty only if sample_t was not finite */
     o->target = n > 0 ? history->s[n - 1].q : t.q;
@@ -173,6 +296,10 @@ int smooth_apply(const struct smooth_config *c, struct store *s, struct store_ob
 {
     bool first = o->updates == 0;
     enum msg_mode mode = resolve_mode(c, o, u->mode);
+    struct interp_own was;
+    int err = apply_own(s, o, &u->smoothing, &was);
+    if (err != 0)
+        return err;
     struct target target = compose(o, u);
     /* An update that gives neither an orientation nor a position (a change of parent alone)
      * leaves the target where it is, and is no interp sample: one stamped with its arrival
@@ -182,9 +309,11 @@ int smooth_apply(const struct smooth_config *c, struct store *s, struct store_ob
     if (no_sample) {
         /* the target is unchanged: nothing to add */
     } else if (mode == MSG_MODE_INTERP) {
-        int err = add_sample(c, s, o, u, target, now, first);
-        if (err != 0)
+        err = add_sample(c, s, o, u, target, now, first);
+        if (err != 0) {
+            restore_own(o, &was);
             return err;
+        }
     } else {
         o->target = target.q;
         o->target_p = target.p;
@@ -206,21 +335,22 @@ int smooth_apply(const struct smooth_config *c, struct store *s, struct store_ob
     return 0;
 }
 
-/* What one follow step may do, the same for every object of a tick: the fraction of the
- * remaining angle to cover (0: dt unusable, change nothing) and the speed cap in radians for
- * this step (0: off). Computed once per tick by smooth_tick, so expm1 is not paid per object. */
+/* What one follow step may do, the same for every object of a tick with the daemon's tau: the
+ * fraction of the remaining angle to cover (0: dt unusable, change nothing) and the speed cap in
+ * radians for this step (0: off). Computed once per tick by smooth_tick, so expm1 is not paid per
+ * object (only by objects with a tau of their own). */
 struct follow_step {
     double f;
     double cap_rad, cap_m;
     double dt; /* for the velocity */
 };
 
-static struct follow_step follow_step_for(const struct smooth_config *c, double dt)
+static struct follow_step follow_step_for(const struct smooth_config *c, double tau_s, double dt)
 {
     struct follow_step fs = {0, 0, 0, 0};
     if (!(dt > 0) || !isfinite(dt))
         return fs;
-    fs.f = c->tau_s > 0 ? -expm1(-dt / c->tau_s) : 1.0;
+    fs.f = tau_s > 0 ? -expm1(-dt / tau_s) : 1.0;
     if (c->max_rad_per_s > 0)
         fs.cap_rad = c->max_rad_per_s * dt;
     if (c->max_m_per_s > 0)
@@ -360,11 +490,22 @@ static bool step_follow(const struct smooth_config *c, struct store *s, struct s
     return true;
 }
 
+/* The bucket of smooth_delays for a delay of d seconds. */
+static unsigned delay_bucket(double d)
+{
+    unsigned b = 0;
+    for (double edge = 0.005; b < SMOOTH_DELAY_BUCKETS - 1 && !(d <= edge); edge *= 2)
+        b++;
+    return b;
+}
+
 /* Interp: the history's pose at render time; moving while later render times can differ. */
 static bool step_interp(const struct smooth_config *c, struct store *s, struct store_object *o,
-                        double now, uint64_t tick)
+                        double now, uint64_t tick, struct smooth_delays *delays)
 {
-    double rt = now - c->interp_delay_s;
+    double rt = smooth_render_time(c, o, now);
+    if (delays != NULL)
+        delays->count[delay_bucket(now - rt)]++;
     quat q;
     vec3 p, omega, vel;
 
@@ -379,17 +520,20 @@ static bool step_interp(const struct smooth_config *c, struct store *s, struct s
 }
 
 static bool step(const struct smooth_config *c, struct store *s, struct store_object *o, double now,
-                 struct follow_step fs, uint64_t tick)
+                 const struct follow_step *fs, double dt, uint64_t tick,
+                 struct smooth_delays *delays)
 {
     bool moving;
 
     if (o->mode == MSG_MODE_INTERP) {
-        moving = step_interp(c, s, o, now, tick);
+        moving = step_interp(c, s, o, now, tick, delays);
     } else if (o->mode == MSG_MODE_SNAP) {
         show_target(s, o, tick, false);
         moving = false;
+    } else if (o->history != NULL && o->history->own.tau == MSG_SETTING_VALUE) {
+        moving = step_follow(c, s, o, follow_step_for(c, o->history->own.tau_s, dt), tick);
     } else {
-        moving = step_follow(c, s, o, fs, tick);
+        moving = step_follow(c, s, o, *fs, tick);
     }
     if (!moving)
         store_set_moving(s, o, false);
@@ -399,19 +543,22 @@ static bool step(const struct smooth_config *c, struct store *s, struct store_ob
 bool smooth_step(const struct smooth_config *c, struct store *s, struct store_object *o, double now,
                  double dt, uint64_t tick)
 {
-    return step(c, s, o, now, follow_step_for(c, dt), tick);
+    struct follow_step fs = follow_step_for(c, c->tau_s, dt);
+    return step(c, s, o, now, &fs, dt, tick, NULL);
 }
 
 uint32_t smooth_tick(const struct smooth_config *c, struct store *s, double now, double dt,
-                     uint64_t tick)
+                     uint64_t tick, struct smooth_delays *delays)
 {
-    struct follow_step fs = follow_step_for(c, dt);
+    struct follow_step fs = follow_step_for(c, c->tau_s, dt);
     uint32_t changed = 0;
     struct store_object *next;
 
+    if (delays != NULL)
+        *delays = (struct smooth_delays){{0}};
     for (struct store_object *o = store_moving_first(s); o != NULL; o = next) {
         next = store_moving_next(s, o);
-        step(c, s, o, now, fs, tick);
+        step(c, s, o, now, &fs, dt, tick, delays);
         changed += o->shown_tick == tick;
     }
     return changed;

@@ -11,9 +11,13 @@
  *   max_rad_per_s * dt (angle) and max_m_per_s * dt (distance) when those are > 0; within
  *   settle_rad and settle_m of the target shown snaps to it and the object is settled (off the
  *   MOVING list). Slerp and lerp with a fraction in [0, 1] never overshoot.
- * - INTERP: the pose of the interp history at render time now - interp_delay_s (interp.h: slerp
- *   for q, linear for p); the target is the newest sample. The object is moving while the render
- *   time has not passed the newest sample (plus the extrapolation cap).
+ * - INTERP: the pose of the interp history at render time now - d (interp.h: slerp for q, linear
+ *   for p); the target is the newest sample. d is the object's delay, moved by its render clock
+ *   (delay.h) toward a fixed delay or, with auto, the estimator's goal, never jumping. The object
+ *   is moving while the render time has not passed the newest sample (plus the extrapolation
+ *   cap).
+ * Each object may have its own tau and delay (a set's "tau_ms" and "delay_ms", kept with its
+ * interp history: interp.h's struct interp_own); otherwise the daemon's flags apply.
  * A new object (updates == 0) starts at its first target: no swing from identity. A teleport
  * sets shown = target at once in every mode (and restarts an interp history from that sample).
  *
@@ -28,6 +32,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+#include "delay.h"
 #include "msg.h"
 #include "quat.h"
 #include "store.h"
@@ -48,12 +53,14 @@ struct smooth_config {
     double max_m_per_s;         /* follow linear speed cap (m/s); <= 0 = off */
     double settle_m;            /* follow: ...and within this distance */
     double interp_delay_s;      /* interp: render time = now - this */
+    bool interp_delay_auto;     /* interp: the adaptive delay instead (delay.h) */
+    struct delay_params delay;  /* ...its estimator's weights and bounds */
     double max_extrapolate_s;   /* interp: extrapolate past the newest sample at most this long */
     enum msg_mode default_mode; /* for a new object whose update names no mode; never DEFAULT */
 };
 
 /* Fills c with the daemon's defaults: tau 0.1 s, no speed caps, settle 1e-6 rad and 1e-6 m,
- * interp delay 0.1 s, no extrapolation, FOLLOW. */
+ * interp delay 0.1 s (fixed; delay_params_default for auto), no extrapolation, FOLLOW. */
 void smooth_config_default(struct smooth_config *c);
 
 /* What one set or rotate does to an object's target. */
@@ -73,6 +80,7 @@ struct smooth_update {
     bool teleport;      /* shown = target at once, whatever the mode */
     double sample_t;    /* interp: the sample's time on the daemon clock (mapped sender t, or
                            the arrival time when the request has no t) */
+    struct msg_smoothing smoothing; /* the object's own tau and delay, from now on */
 };
 
 /* The local pose u makes from o's current target (a set's own, a rotate's composition,
@@ -80,11 +88,12 @@ struct smooth_update {
  * u. Call before smooth_apply. */
 void smooth_target(const struct store_object *o, const struct smooth_update *u, quat *q, vec3 *p);
 
-/* Fills *u from a parsed set or rotate (op, orientation, p or dp, mode, teleport, frame) and
- * sample_t. False (u untouched) if m is not a set or rotate. */
+/* Fills *u from a parsed set or rotate (op, orientation, p or dp, mode, teleport, frame,
+ * smoothing) and sample_t. False (u untouched) if m is not a set or rotate. */
 bool smooth_update_from_msg(const struct msg_update *m, double sample_t, struct smooth_update *u);
 
-/* Applies u to o at now: sets the mode if given, composes the target, starts a new object at
+/* Applies u to o at now: sets the mode and the object's own tau and delay if given, composes the
+ * target, starts a new object at
  * its target, teleports, or adds an interp sample (not for an update with neither an orientation
  * nor a position, in the object's own mode: its target stays); puts o on the MOVING list if it must
  * move; records a change of shown for tick (the tick whose frame carries it: the next tick when
@@ -103,9 +112,34 @@ int smooth_apply(const struct smooth_config *c, struct store *s, struct store_ob
 bool smooth_step(const struct smooth_config *c, struct store *s, struct store_object *o, double now,
                  double dt, uint64_t tick);
 
+/* Interp objects stepped by one tick, by their delay: at most 5, 10, 20, 40, 80, 160, 320 ms, and
+ * more (stats' interp_delay). */
+#define SMOOTH_DELAY_BUCKETS 8
+struct smooth_delays {
+    uint32_t count[SMOOTH_DELAY_BUCKETS];
+};
+
 /* One tick: smooth_step on every object of the MOVING list (settled ones leave it). Cost grows
- * with the moving objects only. Returns how many objects' shown changed in this tick. */
+ * with the moving objects only. Returns how many objects' shown changed in this tick. delays
+ * (may be NULL) is filled with the interp objects stepped, by delay. */
 uint32_t smooth_tick(const struct smooth_config *c, struct store *s, double now, double dt,
-                     uint64_t tick);
+                     uint64_t tick, struct smooth_delays *delays);
+
+/* An interp object's render time at now: now minus its delay, its render clock advanced to now
+ * (smooth_apply and the tick do the same, so calling it changes nothing they would not). For an
+ * object without a history, now minus the delay it would start with. */
+double smooth_render_time(const struct smooth_config *c, struct store_object *o, double now);
+
+/* The object's own tau and delay as a set would give them (KEEP where it has none): for a tap. */
+void smooth_own_settings(const struct store_object *o, struct msg_smoothing *out);
+
+/* An object's smoothing as get shows it: the tau (s) and delay (s) in effect, whether the delay
+ * adapts, and its estimator's interval and spread (s; NaN unless auto and measured). */
+struct smooth_info {
+    double tau_s, delay_s, interval_s, spread_s;
+    bool delay_auto;
+};
+void smooth_info_of(const struct smooth_config *c, const struct store_object *o,
+                    struct smooth_info *out);
 
 #endif /* ORIENTD_SMOOTH_H */

@@ -14,6 +14,10 @@ static void smoothing_from_config(struct smooth_config *sc, const struct config 
     sc->max_m_per_s = cfg->max_mps;
     sc->settle_m = cfg->settle_m;
     sc->interp_delay_s = cfg->interp_delay_ms / 1000.0;
+    sc->interp_delay_auto = cfg->interp_delay_auto;
+    sc->delay = (struct delay_params){
+        cfg->interp_auto_k, cfg->interp_auto_c, cfg->interp_auto_margin_ms / 1000.0,
+        cfg->interp_auto_min_ms / 1000.0, cfg->interp_auto_max_ms / 1000.0};
     sc->max_extrapolate_s = cfg->max_extrapolate_ms / 1000.0;
     sc->default_mode = cfg->mode;
 }
@@ -99,11 +103,29 @@ int state_reload(struct state *st)
 
 /* The settings SIGHUP may change while orientd runs (state_apply_config). */
 static const char *const live_settings[] = {
-    "mode",        "smoothing-ms", "max-dps",         "settle-rad",
-    "max-mps",     "settle-m",     "interp-delay-ms", "max-extrapolate-ms",
-    "object-ttl",  "sub-timeout",  "keyframe-ms",     "rate-limit",
-    "tap-rate",    "log-level",    "anonymous",       "keys",
-    "snapshot-ms", "config",
+    "mode",
+    "smoothing-ms",
+    "max-dps",
+    "settle-rad",
+    "max-mps",
+    "settle-m",
+    "interp-delay-ms",
+    "interp-auto-k",
+    "interp-auto-c",
+    "interp-auto-margin-ms",
+    "interp-auto-min-ms",
+    "interp-auto-max-ms",
+    "max-extrapolate-ms",
+    "object-ttl",
+    "sub-timeout",
+    "keyframe-ms",
+    "rate-limit",
+    "tap-rate",
+    "log-level",
+    "anonymous",
+    "keys",
+    "snapshot-ms",
+    "config",
 };
 
 static bool is_live(const char *name)
@@ -125,6 +147,12 @@ static void copy_live(struct config *cfg, const struct config *fresh)
     cfg->max_mps = fresh->max_mps;
     cfg->settle_m = fresh->settle_m;
     cfg->interp_delay_ms = fresh->interp_delay_ms;
+    cfg->interp_delay_auto = fresh->interp_delay_auto;
+    cfg->interp_auto_k = fresh->interp_auto_k;
+    cfg->interp_auto_c = fresh->interp_auto_c;
+    cfg->interp_auto_margin_ms = fresh->interp_auto_margin_ms;
+    cfg->interp_auto_min_ms = fresh->interp_auto_min_ms;
+    cfg->interp_auto_max_ms = fresh->interp_auto_max_ms;
     cfg->max_extrapolate_ms = fresh->max_extrapolate_ms;
     cfg->object_ttl_s = fresh->object_ttl_s;
     cfg->sub_timeout_s = fresh->sub_timeout_s;

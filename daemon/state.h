@@ -42,7 +42,8 @@ struct state {
     struct config cfg; /* copied at init; read-only after */
     struct log log;
     struct stats stats;
-    struct smooth_config smooth; /* from cfg */
+    struct smooth_config smooth;        /* from cfg */
+    struct smooth_delays interp_delays; /* the last tick's interp objects by delay (stats) */
     struct store store;
     struct tree_work tree_work; /* tree_compose's scratch */
     struct msg_update *items;   /* room for a batch's items: as many as cfg.max_request holds */

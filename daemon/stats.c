@@ -124,10 +124,29 @@ static size_t settings(const struct config *cfg, struct msg_stat *s)
     return n;
 }
 
+/* "interp_delay_ms":{"objects":N,"le5":..,"le10":..,...,"le320":..,"more":..}: the interp objects
+ * the last tick stepped, by their delay. Returns the entries written into s. */
+static size_t interp_delays(const struct smooth_delays *d, struct msg_stat *s)
+{
+    static const char *const keys[SMOOTH_DELAY_BUCKETS] = {"le5",  "le10",  "le20",  "le40",
+                                                           "le80", "le160", "le320", "more"};
+    uint64_t total = 0;
+    size_t n = 0;
+    for (int i = 0; i < SMOOTH_DELAY_BUCKETS; i++)
+        total += d->count[i];
+    s[n++] = BEGIN("interp_delay_ms");
+    s[n++] = U64("objects", total);
+    for (int i = 0; i < SMOOTH_DELAY_BUCKETS; i++)
+        s[n++] = U64(keys[i], d->count[i]);
+    s[n++] = END();
+    return n;
+}
+
 size_t stats_encode(const struct stats *st, const struct stats_gauges *g, char *buf, size_t cap,
                     const struct msg_id *id)
 {
-    struct msg_stat s[96 + MSG_OP_COUNT + MSG_ERR_COUNT + 5 * STATS_KEYS_MAX + STATS_SETTINGS_MAX];
+    struct msg_stat s[96 + SMOOTH_DELAY_BUCKETS + 3 + MSG_OP_COUNT + MSG_ERR_COUNT +
+                      5 * STATS_KEYS_MAX + STATS_SETTINGS_MAX];
     size_t n = 0;
     if (g->version != NULL)
         s[n++] = STR("version", g->version);
@@ -157,6 +176,7 @@ size_t stats_encode(const struct stats *st, const struct stats_gauges *g, char *
     s[n++] = U64("stale", st->stale);
     s[n++] = U64("interp_dropped", st->interp_dropped);
     s[n++] = U64("late_samples", st->late_samples);
+    n += interp_delays(&g->interp_delays, &s[n]);
     s[n++] = U64("seq_resyncs", st->seq_resyncs);
     s[n++] = U64("t_refused", st->t_refused);
     s[n++] = U64("rate_limited", st->rate_limited);

@@ -13,6 +13,7 @@
 
 #include "config.h"
 #include "msg.h"
+#include "smooth.h"
 
 /* Histogram layout: values below 2^STATS_HIST_LINEAR_BITS us get a bucket each; above, every
  * power of two is split into 2^STATS_HIST_SUB_BITS buckets (relative error under 1/16, 6%),
@@ -97,6 +98,7 @@ struct stats_gauges {
     size_t n_keys, keys_total;
     const char *version;      /* the daemon's, e.g. "0.1.0" */
     const struct config *cfg; /* the effective settings (after SIGHUP); NULL: not listed */
+    struct smooth_delays interp_delays; /* the last tick's interp objects by delay */
 };
 
 /* Zeroes every counter. */

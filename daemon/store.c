@@ -129,7 +129,7 @@ static struct store_object *take_object(struct store *s)
         o->tree = tree;
         o->slot = slot;
         if (history != NULL)
-            interp_reset(history);
+            interp_forget(history);
         if (tree != NULL)
             tree_node_reset(tree);
         return o;
@@ -365,7 +365,7 @@ struct interp_history *store_history(struct store *s, struct store_object *o)
     if (o->history == NULL) {
         o->history = malloc(sizeof *o->history);
         if (o->history != NULL)
-            interp_reset(o->history);
+            interp_forget(o->history);
     }
     return o->history;
 }

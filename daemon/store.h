@@ -16,12 +16,13 @@
  * its peak size. The index is the daemon's keyed hash table (htab.h), so crafted names cannot
  * force collisions.
  *
- * Memory: sizeof(struct store_object) (448 bytes on x86-64, name inline, the local pose with
+ * Memory: sizeof(struct store_object) (456 bytes on x86-64, name inline, the local pose with
  * its position and velocity) plus one to two pointers in the dense array and 1.3 to 2.7 pointers
  * of index per object (both double): about 494 bytes of resident memory per object at 100,000
- * objects, measured (bench/run --only 5). An object in interp mode also holds one struct
- * interp_history (528 bytes), and an object in a tree one struct tree_node (160 bytes), each
- * allocated on first use and kept while the object's memory lives (recycled with it). */
+ * objects, measured (bench/run --only 5). An object in interp mode, or with a tau_ms or delay_ms
+ * of its own, also holds one struct interp_history (608 bytes: samples, render clock, its own
+ * settings), and an object in a tree one struct tree_node (160 bytes), each allocated on first
+ * use and kept while the object's memory lives (recycled with it). */
 #ifndef ORIENTD_STORE_H
 #define ORIENTD_STORE_H
 
@@ -90,7 +91,8 @@ struct store_object {
     struct queue changed;                     /* on the CHANGED list iff shown_tick != 0 */
     struct queue lru;                         /* LRU by last update; oldest at the head */
     struct htab_node node;                    /* in the index; when recycled, the free list */
-    struct interp_history *history;           /* interp samples; NULL until first needed */
+    struct interp_history *history;           /* interp samples, render clock and the object's own
+                                                 smoothing (interp.h); NULL until first needed */
     uint32_t index;                           /* position in the dense array */
     uint32_t slot;      /* stable id of this memory, 0..store_slot_count-1, kept when recycled */
     enum msg_mode mode; /* SNAP, FOLLOW or INTERP (never DEFAULT) */

@@ -281,7 +281,7 @@ void tick_run(struct state *st, struct tick_arena *arena, const struct frame_sin
 {
     st->tick++;
     st->stats.ticks++;
-    smooth_tick(&st->smooth, &st->store, now, dt, st->tick);
+    smooth_tick(&st->smooth, &st->store, now, dt, st->tick, &st->interp_delays);
     expire_objects(st, now);
     tree_compose(&st->store, &st->tree_work, st->tick); /* after both: they change local poses */
     expire_subscriptions(st, now);

@@ -8,6 +8,8 @@ orient_unit_test(NAME test_interp SOURCES test_interp.c LIBS orientd_state)
 orient_unit_test(NAME test_smooth SOURCES test_smooth.c LIBS orientd_state)
 orient_unit_test(NAME test_source SOURCES test_source.c LIBS orientd_state)
 orient_unit_test(NAME test_clock SOURCES test_clock.c LIBS orientd_state)
+orient_unit_test(NAME test_delay SOURCES test_delay.c LIBS orientd_state)
+orient_unit_test(NAME test_own_smoothing SOURCES test_own_smoothing.c LIBS orientd_state)
 orient_unit_test(NAME test_cookie SOURCES test_cookie.c LIBS orientd_state)
 orient_unit_test(NAME test_keyring SOURCES test_keyring.c LIBS orientd_state)
 # The cookie test counts cookie.c's calls to sodium_memcmp (both windows compared every time).

@@ -51,6 +51,9 @@ static void defaults_are_those_of_the_readme(void **state)
     assert_int_equal(c.mode, MSG_MODE_FOLLOW);
     assert_true(c.smoothing_ms == 100 && c.max_dps == 0 && c.settle_rad == 1e-6);
     assert_true(c.interp_delay_ms == 100 && c.max_extrapolate_ms == 0);
+    assert_false(c.interp_delay_auto);
+    assert_true(c.interp_auto_k == 1 && c.interp_auto_c == 1 && c.interp_auto_margin_ms == 2);
+    assert_true(c.interp_auto_min_ms == 5 && c.interp_auto_max_ms == 500);
     assert_int_equal(c.max_objects, 65536);
     assert_true(c.object_ttl_s == 0 && c.sub_timeout_s == 10 && c.keyframe_ms == 1000);
     assert_int_equal(c.max_subscribers, 1024);
@@ -74,6 +77,11 @@ static void every_flag_sets_its_field(void **state)
         {"--max-mps", "2.5"},
         {"--settle-m", "0.01"},
         {"--interp-delay-ms", "20"},
+        {"--interp-auto-k", "1.5"},
+        {"--interp-auto-c", "2"},
+        {"--interp-auto-margin-ms", "3"},
+        {"--interp-auto-min-ms", "8"},
+        {"--interp-auto-max-ms", "250"},
         {"--max-extrapolate-ms", "30"},
         {"--max-objects", "3"},
         {"--object-ttl", "2.5"},
@@ -124,6 +132,9 @@ static void every_flag_sets_its_field(void **state)
     assert_true(c.smoothing_ms == 50 && c.max_dps == 90 && c.settle_rad == 0.001);
     assert_true(c.max_mps == 2.5 && c.settle_m == 0.01);
     assert_true(c.interp_delay_ms == 20 && c.max_extrapolate_ms == 30);
+    assert_false(c.interp_delay_auto);
+    assert_true(c.interp_auto_k == 1.5 && c.interp_auto_c == 2 && c.interp_auto_margin_ms == 3);
+    assert_true(c.interp_auto_min_ms == 8 && c.interp_auto_max_ms == 250);
     assert_int_equal(c.max_objects, 3);
     assert_true(c.object_ttl_s == 2.5 && c.sub_timeout_s == 4 && c.keyframe_ms == 0);
     assert_int_equal(c.max_subscribers, 5);
@@ -171,6 +182,9 @@ static void ranges_accept_their_limits_and_refuse_one_past(void **state)
         {"--log-level", "loud"},
         {"--bind", "localhost"},
         {"--bind", "1.2.3"},
+        {"--interp-delay-ms", "Auto"},
+        {"--interp-delay-ms", "60001"},
+        {"--interp-auto-k", "-1"},
     };
     for (size_t i = 0; i < sizeof ok / sizeof ok[0]; i++) {
         assert_int_equal(parse(&c, &lines, ok[i][0], ok[i][1], NULL), CONFIG_RUN);
@@ -180,6 +194,33 @@ static void ranges_accept_their_limits_and_refuse_one_past(void **state)
         assert_int_equal(parse(&c, &lines, bad[i][0], bad[i][1], NULL), CONFIG_USAGE);
         assert_int_equal(lines, 1);
     }
+}
+
+/* --interp-delay-ms takes a number or auto (and a later number turns auto off again); the
+ * floor of the adaptive delay may not be above its ceiling. */
+static void the_interp_delay_is_a_number_or_auto(void **state)
+{
+    (void)state;
+    struct config c;
+    int lines;
+    assert_int_equal(parse(&c, &lines, "--interp-delay-ms", "auto", NULL), CONFIG_RUN);
+    assert_true(c.interp_delay_auto);
+    char text[32];
+    for (size_t i = 0; i < config_flag_count(); i++) {
+        if (strcmp(config_flag_name(i), "interp-delay-ms") == 0) {
+            assert_true(config_flag_value(&c, i, text, sizeof text));
+            assert_string_equal(text, "auto");
+        }
+    }
+    assert_int_equal(
+        parse(&c, &lines, "--interp-delay-ms", "auto", "--interp-delay-ms", "40", NULL),
+        CONFIG_RUN);
+    assert_false(c.interp_delay_auto);
+    assert_true(c.interp_delay_ms == 40);
+    assert_int_equal(
+        parse(&c, &lines, "--interp-auto-min-ms", "50", "--interp-auto-max-ms", "40", NULL),
+        CONFIG_USAGE);
+    assert_int_equal(lines, 1);
 }
 
 static void usage_errors_are_one_line(void **state)
@@ -336,6 +377,7 @@ int main(void)
         cmocka_unit_test(every_flag_sets_its_field),
         cmocka_unit_test(ranges_accept_their_limits_and_refuse_one_past),
         cmocka_unit_test(usage_errors_are_one_line),
+        cmocka_unit_test(the_interp_delay_is_a_number_or_auto),
         cmocka_unit_test(help_and_version_exit_and_parsing_again_starts_from_defaults),
         cmocka_unit_test(help_names_every_flag_with_a_default),
     };

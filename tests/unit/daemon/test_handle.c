@@ -346,6 +346,7 @@ static void an_interp_sample_late_but_ahead_of_the_render_time_is_inserted(void 
     assert_int_equal(set_seq_t(t, &a, "interp", 2, 0.033, 10.070), MSG_OK);
     assert_int_equal(t->st.stats.late_samples, 1);
     assert_int_equal(t->st.stats.stale, 0);
+    assert_int_equal(t->st.stats.seq_resyncs, 0); /* a late sample is no new counter */
     struct store_object *o = store_find(&t->st.store, "s", 1);
     const struct interp_history *h = store_history(&t->st.store, o);
     assert_int_equal(interp_count(h), 3);

@@ -603,7 +603,7 @@ static void a_tick_steps_only_the_moving_objects(void **state)
             set(f, o, quat_z(1), 0, 1); /* 10 of them move */
     }
     assert_int_equal(store_moving_count(&f->s), 10);
-    assert_int_equal(smooth_tick(&f->c, &f->s, 1 / 60.0, 1 / 60.0, 2), 10);
+    assert_int_equal(smooth_tick(&f->c, &f->s, 1 / 60.0, 1 / 60.0, 2, NULL), 10);
     for (uint32_t i = 0; i < store_count(&f->s); i++) {
         struct store_object *o = store_at(&f->s, i);
         assert_int_equal(o->shown_tick, store_is_moving(o) ? 2 : 1); /* settled ones untouched */
@@ -611,8 +611,8 @@ static void a_tick_steps_only_the_moving_objects(void **state)
     /* Run until all settle: each leaves the list, none is stepped again. */
     uint64_t tick = 2;
     while (store_moving_count(&f->s) > 0)
-        smooth_tick(&f->c, &f->s, 0, 1 / 60.0, ++tick);
-    assert_int_equal(smooth_tick(&f->c, &f->s, 0, 1 / 60.0, ++tick), 0);
+        smooth_tick(&f->c, &f->s, 0, 1 / 60.0, ++tick, NULL);
+    assert_int_equal(smooth_tick(&f->c, &f->s, 0, 1 / 60.0, ++tick, NULL), 0);
     int newest = 0;
     for (struct store_object *o = store_changed_newest(&f->s); o && o->shown_tick >= tick - 1;
          o = store_changed_older(&f->s, o))
@@ -635,13 +635,13 @@ static void random_updates_and_ticks_keep_every_invariant(void **state)
     for (int step = 0; step < 20000; step++) {
         if (step % 2000 == 1999) { /* a quiet spell: everything settles on its target */
             for (int i = 0; i < 300; i++)
-                smooth_tick(&f->c, &f->s, now += 0.02, 0.02, ++tick);
+                smooth_tick(&f->c, &f->s, now += 0.02, 0.02, ++tick, NULL);
             assert_int_equal(store_moving_count(&f->s), 0);
         }
         if (rng_below(&g, 4) == 0) {
             double dt = 0.001 + 0.03 * rng_unit(&g);
             now += dt;
-            smooth_tick(&f->c, &f->s, now, dt, ++tick);
+            smooth_tick(&f->c, &f->s, now, dt, ++tick, NULL);
             uint32_t moving = 0;
             for (uint32_t i = 0; i < store_count(&f->s); i++) {
                 const struct store_object *o = store_at(&f->s, i);
