@@ -33,6 +33,8 @@ static uint64_t wall_ns(void)
 static struct snapshot_object record_of(const struct store_object *o, double now)
 {
     double age = now - o->updated;
+    struct msg_smoothing own;
+    smooth_own_settings(o, &own);
     return (struct snapshot_object){
         .name = o->name,
         .name_len = o->name_len,
@@ -46,6 +48,7 @@ static struct snapshot_object record_of(const struct store_object *o, double now
         .target = o->target,
         .shown_p = o->shown_p,
         .target_p = o->target_p,
+        .own = own,
     };
 }
 
@@ -416,6 +419,8 @@ static int restore(struct state *st, const struct snapshot_object *r, double now
     o->shown_p = r->mode == MSG_MODE_INTERP ? r->target_p : r->shown_p;
     o->updates = r->updates > 0 ? r->updates : 1;
     o->updated = now - r->age;
+    if ((rc = smooth_set_own(&st->store, o, &r->own)) != 0)
+        return rc;
     store_set_moving(&st->store, o, r->mode == MSG_MODE_FOLLOW && !same_pose(o));
     store_mark_changed(&st->store, o, st->tick + 1);
     return 0;

@@ -189,12 +189,8 @@ static void set_own(enum msg_setting given, double ms, enum msg_setting *own, do
     *s = given == MSG_SETTING_VALUE ? ms / 1000.0 : 0;
 }
 
-/* Gives o the settings of m, into its history's allocation (made here if m sets one); *was gets
- * what it had, for restore_own. 0, or UV_ENOMEM with o unchanged. */
-static int apply_own(struct store *s, struct store_object *o, const struct msg_smoothing *m,
-                     struct interp_own *was)
+int smooth_set_own(struct store *s, struct store_object *o, const struct msg_smoothing *m)
 {
-    *was = *own_of(o);
     bool sets = m->tau == MSG_SETTING_VALUE || m->delay == MSG_SETTING_VALUE ||
                 m->delay == MSG_SETTING_AUTO;
     if (o->history == NULL && !sets)
@@ -205,6 +201,14 @@ static int apply_own(struct store *s, struct store_object *o, const struct msg_s
     set_own(m->tau, m->tau_ms, &h->own.tau, &h->own.tau_s);
     set_own(m->delay, m->delay_ms, &h->own.delay, &h->own.delay_s);
     return 0;
+}
+
+/* smooth_set_own, and *was gets what o had, for restore_own. */
+static int apply_own(struct store *s, struct store_object *o, const struct msg_smoothing *m,
+                     struct interp_own *was)
+{
+    *was = *own_of(o);
+    return smooth_set_own(s, o, m);
 }
 
 static void restore_own(struct store_object *o, const struct interp_own *was)

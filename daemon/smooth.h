@@ -130,8 +130,14 @@ uint32_t smooth_tick(const struct smooth_config *c, struct store *s, double now,
  * object without a history, now minus the delay it would start with. */
 double smooth_render_time(const struct smooth_config *c, struct store_object *o, double now);
 
-/* The object's own tau and delay as a set would give them (KEEP where it has none): for a tap. */
+/* The object's own tau and delay as a set would give them (KEEP where it has none): for a tap
+ * and a snapshot. */
 void smooth_own_settings(const struct store_object *o, struct msg_smoothing *out);
+
+/* Gives o the settings of m as a set does (KEEP leaves one, DAEMON drops it; the numbers in range,
+ * as the codec checks), kept with its interp history (allocated here when m sets one). 0, or
+ * UV_ENOMEM with o unchanged. smooth_apply calls it; a snapshot's restore too. */
+int smooth_set_own(struct store *s, struct store_object *o, const struct msg_smoothing *m);
 
 /* An object's smoothing as get shows it: the tau (s) and delay (s) in effect, whether the delay
  * adapts, and its estimator's interval and spread (s; NaN unless auto and measured). */

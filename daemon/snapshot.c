@@ -106,7 +106,8 @@ bool snapshot_add(struct snapshot_writer *w, const struct snapshot_object *o)
     if (!reserve(w, SNAPSHOT_RECORD_MAX))
         return false;
     unsigned char *p = w->buf + w->len;
-    p = put_u8(p, 1); /* an object */
+    bool own = o->own.tau != MSG_SETTING_KEEP || o->own.delay != MSG_SETTING_KEEP;
+    p = put_u8(p, own ? 2u : 1u); /* an object, with its own smoothing or without */
     p = put_bytes(p, o->name, o->name_len);
     p = put_bytes(p, o->parent ? o->parent : "", o->parent ? o->parent_len : 0);
     p = put_u8(p, (unsigned)o->mode);
@@ -118,6 +119,12 @@ bool snapshot_add(struct snapshot_writer *w, const struct snapshot_object *o)
                           o->target.z,  o->target_p.x, o->target_p.y, o->target_p.z};
     for (int i = 0; i < 14; i++)
         p = put_f64(p, v[i]);
+    if (own) {
+        p = put_u8(p, (unsigned)o->own.tau);
+        p = put_f64(p, o->own.tau == MSG_SETTING_VALUE ? o->own.tau_ms : 0);
+        p = put_u8(p, (unsigned)o->own.delay);
+        p = put_f64(p, o->own.delay == MSG_SETTING_VALUE ? o->own.delay_ms : 0);
+    }
     w->len = (size_t)(p - w->buf);
     w->count++;
     hash_new_bytes(w);
@@ -212,8 +219,23 @@ static bool finite_unit(quat q)
     return quat_is_finite(q) && fabs(n - 1.0) < 1e-6;
 }
 
-/* One object record (after its kind byte) into *o; false if it does not parse. */
-static bool read_object(struct cursor *c, struct snapshot_object *o)
+/* One setting of a kind-2 record: a kind this setting may have (KEEP or VALUE, and AUTO where
+ * auto_ok) and, for VALUE, milliseconds in 0..max. False if it does not parse. */
+static bool read_setting(struct cursor *c, bool auto_ok, double max, enum msg_setting *kind,
+                         double *ms)
+{
+    unsigned k = (unsigned)get_uint(c, 1);
+    *ms = get_f64(c);
+    *kind = (enum msg_setting)k;
+    if (!c->ok ||
+        !(k == MSG_SETTING_KEEP || k == MSG_SETTING_VALUE || (auto_ok && k == MSG_SETTING_AUTO)))
+        return false;
+    return k != MSG_SETTING_VALUE || (*ms >= 0 && *ms <= max);
+}
+
+/* One object record (after its kind byte: 2 with its own smoothing) into *o; false if it does not
+ * parse. */
+static bool read_object(struct cursor *c, unsigned kind, struct snapshot_object *o)
 {
     o->name = get_name(c, &o->name_len, false);
     o->parent = get_name(c, &o->parent_len, true);
@@ -231,6 +253,11 @@ static bool read_object(struct cursor *c, struct snapshot_object *o)
     o->shown_p = (vec3){v[4], v[5], v[6]};
     o->target = (quat){v[7], v[8], v[9], v[10]};
     o->target_p = (vec3){v[11], v[12], v[13]};
+    o->own = (struct msg_smoothing){MSG_SETTING_KEEP, MSG_SETTING_KEEP, 0, 0};
+    if (kind == 2 && (!read_setting(c, false, MSG_TAU_MS_MAX, &o->own.tau, &o->own.tau_ms) ||
+                      !read_setting(c, true, MSG_DELAY_MS_MAX, &o->own.delay, &o->own.delay_ms) ||
+                      (o->own.tau == MSG_SETTING_KEEP && o->own.delay == MSG_SETTING_KEEP)))
+        return false;
     for (int i = 4; i < 7; i++) {
         if (!isfinite(v[i]) || !isfinite(v[i + 7]))
             return false;
@@ -241,7 +268,7 @@ static bool read_object(struct cursor *c, struct snapshot_object *o)
 /* The records from c up to the end mark, each handed to each(ctx, o) while it returns true
  * (each NULL: checked only). 0, or the number (from 1) of the first record that does not parse
  * (the end mark counting as one past the last). */
-static uint32_t read_records(struct cursor *c,
+static uint32_t read_records(struct cursor *c, uint32_t version,
                              bool (*each)(void *ctx, const struct snapshot_object *o), void *ctx)
 {
     uint32_t n = 0;
@@ -255,7 +282,7 @@ static uint32_t read_records(struct cursor *c,
             return c->ok && c->p == c->end && count == n ? 0 : n + 1;
         }
         struct snapshot_object o;
-        if (kind != 1 || !read_object(c, &o))
+        if (!(kind == 1 || (kind == 2 && version >= 2)) || !read_object(c, kind, &o))
             return n + 1;
         n++;
         if (go)
@@ -279,7 +306,7 @@ enum snapshot_error snapshot_read(const unsigned char *buf, size_t len,
         return SNAPSHOT_DAMAGED;
     if (*version > SNAPSHOT_VERSION)
         return SNAPSHOT_FUTURE;
-    if (*version != SNAPSHOT_VERSION || len < SNAPSHOT_HEADER + SNAPSHOT_TRAILER)
+    if (*version < 1 || len < SNAPSHOT_HEADER + SNAPSHOT_TRAILER)
         return *version == 0 ? SNAPSHOT_NOT_STATE : SNAPSHOT_DAMAGED;
     unsigned char hash[SNAPSHOT_HASH_BYTES];
     crypto_generichash(hash, sizeof hash, buf, len - SNAPSHOT_HASH_BYTES, NULL, 0);
@@ -292,8 +319,8 @@ enum snapshot_error snapshot_read(const unsigned char *buf, size_t len,
     /* Twice: first every record is checked, then handed over, so a file that does not parse
      * to its end gives the caller nothing at all. */
     struct cursor records = c;
-    if ((*bad_record = read_records(&records, NULL, NULL)) != 0)
+    if ((*bad_record = read_records(&records, *version, NULL, NULL)) != 0)
         return SNAPSHOT_MALFORMED;
-    (void)read_records(&c, each, ctx);
+    (void)read_records(&c, *version, each, ctx);
     return SNAPSHOT_OK;
 }

@@ -3,14 +3,15 @@
  * no I/O here (persist.h does the files), so the format is tested on its own.
  *
  * A snapshot is a 32-byte header (magic "ORIENTST", version, the wall-clock time it was begun),
- * one record per object (name, parent, mode, its position flag, updates, age, and the broadcast
- * and target local poses as exact doubles), and a trailer: an end mark, the number of records,
+ * one record per object (name, parent, mode, its position flag, updates, age, the broadcast and
+ * target local poses as exact doubles, and in version 2 its own tau and delay when it has them),
+ * and a trailer: an end mark, the number of records,
  * and the BLAKE2b-256 hash of every byte before the hash. Numbers are little-endian; doubles are
  * their IEEE-754 bits, so a pose comes back bit for bit.
  *
  * What a snapshot keeps, and why the rest is not needed, is docs/STATE.md's; in short: objects
- * with their local poses, targets, parents and modes. Subscribers, cookies, seq records, sender
- * clock offsets, interp sample histories and key counters are not kept. */
+ * with their local poses, targets, parents, modes and own smoothing settings. Subscribers, cookies,
+ * seq records, sender clock offsets, interp sample histories and key counters are not kept. */
 #ifndef ORIENTD_SNAPSHOT_H
 #define ORIENTD_SNAPSHOT_H
 
@@ -23,13 +24,15 @@
 #include "msg.h"
 #include "quat.h"
 
-#define SNAPSHOT_MAGIC      "ORIENTST"
-#define SNAPSHOT_VERSION    1
+#define SNAPSHOT_MAGIC "ORIENTST"
+/* Written: 2 (version 1 had no own smoothing settings). Read: 1 and 2. */
+#define SNAPSHOT_VERSION    2
 #define SNAPSHOT_HEADER     32
 #define SNAPSHOT_HASH_BYTES 32
 /* The most bytes one record takes: two 64-byte names with their lengths, mode, flags, updates,
- * age and 14 doubles. */
-#define SNAPSHOT_RECORD_MAX (1 + 1 + MSG_NAME_MAX + 1 + MSG_NAME_MAX + 1 + 1 + 8 + 8 + 14 * 8)
+ * age, 14 doubles, and the two settings (a kind byte and a double each). */
+#define SNAPSHOT_RECORD_MAX                                                                        \
+    (1 + 1 + MSG_NAME_MAX + 1 + MSG_NAME_MAX + 1 + 1 + 8 + 8 + 14 * 8 + 2 * (1 + 8))
 /* The trailer: end mark, record count, hash. */
 #define SNAPSHOT_TRAILER (1 + 4 + SNAPSHOT_HASH_BYTES)
 
@@ -45,6 +48,8 @@ struct snapshot_object {
     double age; /* seconds since its last update, >= 0 */
     quat shown, target;
     vec3 shown_p, target_p;
+    /* its own tau (KEEP: none, or VALUE) and delay (KEEP, VALUE or AUTO), in ms */
+    struct msg_smoothing own;
 };
 
 /* A snapshot being written into a caller-owned growable buffer. */

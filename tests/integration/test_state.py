@@ -1,8 +1,8 @@
-"""orientd --state over loopback: objects, poses and parents survive a clean restart exactly; a
-kill -9 at 50 random moments during continuous updates never leaves a corrupt file, and each
-restart loads a snapshot no older than two snapshot intervals; a truncated, a bit-flipped, an
-empty and a foreign file are refused at start (exit 1) with a message naming the file and what is
-wrong; --state-reset moves a bad file aside and starts empty."""
+"""orientd --state over loopback: objects, poses, parents and their own smoothing settings
+survive a clean restart exactly; a kill -9 at 50 random moments during continuous updates never
+leaves a corrupt file, and each restart loads a snapshot no older than two snapshot intervals; a
+truncated, a bit-flipped, an empty and a foreign file are refused at start (exit 1) with a message
+naming the file and what is wrong; --state-reset moves a bad file aside and starts empty."""
 import os
 import random
 import shutil
@@ -63,14 +63,17 @@ class Restart(unittest.TestCase):
             c.request({"op": "set", "name": "base", "q": q, "p": [1.25, -2.5, 1e-9],
                        "ack": True, "id": 1})
             c.request({"op": "set", "name": "tool", "p": [0, 0, 0.3], "parent": "base",
-                       "mode": "follow", "ack": True, "id": 2})
+                       "mode": "follow", "tau_ms": 250.5, "delay_ms": "auto", "ack": True,
+                       "id": 2})
             before = {n: c.handshake({"op": "get", "name": n, "id": "g"}) for n in ("base", "tool")}
+            self.assertEqual((before["tool"]["tau_ms"], before["tool"]["delay"]), (250.5, "auto"))
         # SIGTERM: the last snapshot is written at the stop, whatever the interval
         with start(self.s.path) as d, d.client() as c:
             for n in ("base", "tool"):
                 r = c.handshake({"op": "get", "name": n, "id": "g"})
                 self.assertEqual(r["op"], "object", r)
-                for k in ("q", "p", "target", "target_p", "world_q", "world_p", "parent", "mode"):
+                for k in ("q", "p", "target", "target_p", "world_q", "world_p", "parent", "mode",
+                          "tau_ms", "delay"):
                     self.assertEqual(r[k], before[n][k], (n, k))
             self.assertIn("loaded", d.stderr_text())
 

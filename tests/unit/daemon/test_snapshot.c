@@ -172,6 +172,86 @@ static void other_files_and_newer_versions_are_named(void **state)
 
 /* A record that does not parse, under a hash that matches (a writer's bug, not a disk's): the
  * whole file is refused, naming the record, and nothing of it is read. */
+/* Rewrites the version field and the hash after it, as an orientd of that version would have. */
+static void as_version(struct snapshot_writer *w, size_t len, uint32_t version)
+{
+    for (int i = 0; i < 4; i++)
+        w->buf[8 + i] = (unsigned char)(version >> (8 * i));
+    crypto_generichash(w->buf + len - SNAPSHOT_HASH_BYTES, SNAPSHOT_HASH_BYTES, w->buf,
+                       len - SNAPSHOT_HASH_BYTES, NULL, 0);
+}
+
+/* Version 2: an object's own tau and delay come back exactly (a number, or auto), one without
+ * them has none; a file of version 1 (records without settings) still reads; a settings record
+ * in a version-1 file, or one that gives no setting, an unknown kind or a value out of range,
+ * is malformed. */
+static void own_smoothing_settings_come_back_and_version_1_still_reads(void **state)
+{
+    (void)state;
+    struct rng g = {12};
+    struct snapshot_writer w;
+    snapshot_writer_init(&w);
+    snapshot_begin(&w, 0);
+    struct snapshot_object o = {.name = "cam",
+                                .name_len = 3,
+                                .mode = MSG_MODE_FOLLOW,
+                                .shown = rng_quat(&g),
+                                .target = rng_quat(&g)};
+    assert_true(snapshot_add(&w, &o)); /* none of its own */
+    o.own = (struct msg_smoothing){MSG_SETTING_VALUE, MSG_SETTING_AUTO, 333.25, 0};
+    assert_true(snapshot_add(&w, &o));
+    o.own = (struct msg_smoothing){MSG_SETTING_KEEP, MSG_SETTING_VALUE, 0, 60000};
+    assert_true(snapshot_add(&w, &o));
+    size_t len = snapshot_end(&w);
+    uint32_t version, bad;
+    uint64_t written;
+    struct seen s = {0};
+    assert_int_equal(snapshot_read(w.buf, len, keep, &s, &version, &written, &bad), SNAPSHOT_OK);
+    assert_int_equal(version, 2);
+    assert_int_equal(s.n, 3);
+    assert_true(s.o[0].own.tau == MSG_SETTING_KEEP && s.o[0].own.delay == MSG_SETTING_KEEP);
+    assert_true(s.o[1].own.tau == MSG_SETTING_VALUE && s.o[1].own.tau_ms == 333.25);
+    assert_int_equal(s.o[1].own.delay, MSG_SETTING_AUTO);
+    assert_true(s.o[2].own.tau == MSG_SETTING_KEEP && s.o[2].own.delay == MSG_SETTING_VALUE);
+    assert_true(s.o[2].own.delay_ms == 60000);
+    /* the same bytes claimed by version 1: its second record is of a kind it did not have */
+    as_version(&w, len, 1);
+    assert_int_equal(snapshot_read(w.buf, len, keep, &s, &version, &written, &bad),
+                     SNAPSHOT_MALFORMED);
+    assert_int_equal(bad, 2);
+    snapshot_writer_free(&w);
+    /* a version-1 file of plain records reads */
+    snapshot_writer_init(&w);
+    snapshot_begin(&w, 0);
+    o.own = (struct msg_smoothing){MSG_SETTING_KEEP, MSG_SETTING_KEEP, 0, 0};
+    assert_true(snapshot_add(&w, &o));
+    len = snapshot_end(&w);
+    as_version(&w, len, 1);
+    s.n = 0;
+    assert_int_equal(snapshot_read(w.buf, len, keep, &s, &version, &written, &bad), SNAPSHOT_OK);
+    assert_true(version == 1 && s.n == 1);
+    snapshot_writer_free(&w);
+    /* settings out of range, of a kind a setting cannot have, or none at all */
+    static const struct msg_smoothing wrong[] = {
+        {MSG_SETTING_VALUE, MSG_SETTING_KEEP, MSG_TAU_MS_MAX * 2.0, 0},
+        {MSG_SETTING_KEEP, MSG_SETTING_VALUE, 0, -1},
+        {MSG_SETTING_AUTO, MSG_SETTING_KEEP, 0, 0},
+        {MSG_SETTING_DAEMON, MSG_SETTING_KEEP, 0, 0},
+    };
+    for (size_t i = 0; i < sizeof wrong / sizeof wrong[0]; i++) {
+        snapshot_writer_init(&w);
+        snapshot_begin(&w, 0);
+        o.own = wrong[i];
+        assert_true(snapshot_add(&w, &o));
+        len = snapshot_end(&w);
+        s.n = 0;
+        assert_int_equal(snapshot_read(w.buf, len, keep, &s, &version, &written, &bad),
+                         SNAPSHOT_MALFORMED);
+        assert_int_equal(s.n, 0);
+        snapshot_writer_free(&w);
+    }
+}
+
 static void a_bad_record_under_a_good_hash_reads_nothing(void **state)
 {
     (void)state;
@@ -206,6 +286,7 @@ int main(void)
         cmocka_unit_test(objects_come_back_bit_for_bit_in_order),
         cmocka_unit_test(every_truncation_and_every_flipped_bit_is_refused_and_reads_nothing),
         cmocka_unit_test(other_files_and_newer_versions_are_named),
+        cmocka_unit_test(own_smoothing_settings_come_back_and_version_1_still_reads),
         cmocka_unit_test(a_bad_record_under_a_good_hash_reads_nothing),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
