@@ -1,6 +1,7 @@
 """Smoothing as subscribers see it: follow decays by exp(-dt/tau) per tick without overshoot
 and settles (then is no longer sent), snap and teleport are immediate, interp shows the
-slerped sample at now - delay using the sender's timestamps."""
+slerped sample at now - delay using the sender's timestamps, and the adaptive delay comes
+down to a fast steady sender and covers a jittery late one without ever reversing the motion."""
 import math
 import random
 import time
@@ -158,6 +159,60 @@ class Interp(unittest.TestCase):
                     held += 1
             self.assertGreater(checked, 20, "too few frames between the samples")
             self.assertGreater(held, 0, "never reached (and held) the newest sample")
+
+    def _run_auto(self, name, plan):
+        """Sends plan [(send_at, sample_time)] of a 90 deg/s spin about z, with t, to a daemon in
+        interp auto, subscribed; returns (the object's get reply at the end, its angles in the
+        frames after the first second). The frames wait in the socket's buffer meanwhile."""
+        speed = math.radians(90)
+        with Daemon("--mode", "interp", "--interp-delay-ms", "auto", "--rate-limit", "0",
+                    "--keyframe-ms", "60000") as d, d.client() as c:
+            c.subscribe([name])
+            c.frames(n=1)
+            start = time.monotonic()
+            for due, s in plan:
+                left = start + due - time.monotonic()
+                if left > 0:
+                    time.sleep(left)
+                c.send({"op": "set", "name": name, "t": s, "q": axis_angle([0, 0, 1], speed * s)})
+            frames = c.frames(duration=0.3)
+            g = c.handshake({"op": "get", "name": name, "id": "g"})
+        angles = [2 * math.atan2(f.objects[name][3], f.objects[name][0])
+                  for f in frames if name in f.objects and f.t > frames[0].t + 1.0]
+        return g, angles
+
+    def assert_never_backwards(self, angles):
+        self.assertGreater(len(angles), 30)
+        # differences taken about the circle: q and -q, and 2 pi apart, are one orientation
+        back = [(a, b) for a, b in zip(angles, angles[1:])
+                if math.remainder(b - a, 2 * math.pi) < -1e-9]
+        self.assertEqual(back, [], "the shown motion reversed")
+
+    def test_auto_comes_down_to_a_fast_steady_sender_without_reversing(self):
+        """A 200 Hz robot on loopback: auto starts at 100 ms and comes down toward interval +
+        margin (7 ms; 25 ms allows for a loaded machine's send jitter) within 2.5 s, the shown
+        angle only ever moving forward meanwhile."""
+        plan = [(k * 0.005, k * 0.005) for k in range(500)]
+        g, angles = self._run_auto("lan", plan)
+        self.assertEqual(g["delay"], "auto")
+        self.assertAlmostEqual(g["interval_ms"], 5.0, delta=1.0)
+        self.assertLess(g["delay_ms"], 25)
+        self.assertGreater(g["delay_ms"], 5)
+        self.assert_never_backwards(angles)
+
+    def test_auto_covers_a_jittery_late_sender_without_reversing(self):
+        """30 Hz samples with +-8 ms of jitter, each sent 0-20 ms late (seeded): the delay settles
+        above one interval plus the lateness it saw and well under the fixed 100 ms, and the
+        shown angle only ever moves forward."""
+        rng = random.Random(30)
+        samples = [k / 30 + rng.uniform(-0.008, 0.008) for k in range(1, 90)]
+        plan = sorted((s + rng.uniform(0, 0.020), s) for s in samples)
+        g, angles = self._run_auto("wan", plan)
+        self.assertEqual(g["delay"], "auto")
+        self.assertAlmostEqual(g["interval_ms"], 33.3, delta=4)
+        self.assertGreater(g["delay_ms"], 40)
+        self.assertLess(g["delay_ms"], 95)
+        self.assert_never_backwards(angles)
 
     def test_reordered_samples_ahead_of_the_render_time_are_all_used(self):
         """120 samples at 60 Hz, each delayed by 0-60 ms (seeded), so many overtake each other:
