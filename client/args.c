@@ -1,4 +1,5 @@
-/* client/args.c: strict parsing of numbers and ORIENTATION options (see args.h). */
+/* client/args.c: strict parsing of numbers, ORIENTATION options and smoothing settings (see
+ * args.h). */
 #include "args.h"
 
 #include <errno.h>
@@ -49,6 +50,28 @@ bool args_parse_u64(const char *s, uint64_t min, uint64_t max, uint64_t *out)
     if (errno == ERANGE || *end != '\0' || v < min || v > max)
         return false;
     *out = (uint64_t)v;
+    return true;
+}
+
+bool args_parse_setting(const char *opt, const char *s, double max, bool auto_ok,
+                        enum msg_setting *kind, double *ms, char *err, size_t errcap)
+{
+    double v;
+    if (s != NULL && strcmp(s, "default") == 0) {
+        *kind = MSG_SETTING_DAEMON;
+        return true;
+    }
+    if (s != NULL && auto_ok && strcmp(s, "auto") == 0) {
+        *kind = MSG_SETTING_AUTO;
+        return true;
+    }
+    if (!args_parse_double(s, &v) || !(v >= 0 && v <= max)) {
+        snprintf(err, errcap, "%s: \"%.48s\" is not a number of milliseconds in 0..%.0f%s", opt,
+                 s ? s : "", max, auto_ok ? ", auto or default" : " or default");
+        return false;
+    }
+    *kind = MSG_SETTING_VALUE;
+    *ms = v + 0.0; /* -0 is sent as 0 */
     return true;
 }
 

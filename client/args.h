@@ -1,6 +1,7 @@
-/* client/args.h: orientctl's argument values: strict number parsing and the ORIENTATION forms
+/* client/args.h: orientctl's argument values: strict number parsing, the ORIENTATION forms
  * of set/rotate (--quat, --axis-angle, --rotvec, --euler with --order and --deg), turned into
- * the quaternion the codec sends.
+ * the quaternion the codec sends, and the object's own smoothing settings (--tau-ms,
+ * --delay-ms).
  *
  * Everything here is pure (no I/O, no allocation), so the unit tests can drive it, and every
  * failure comes back as a static one-line message naming the problem, so that invalid numbers
@@ -13,6 +14,7 @@
 
 #include <stddef.h>
 
+#include "msg.h"
 #include "quat.h"
 
 /* Room for one error message: the option, the offending value (cut to 48 bytes) and why. */
@@ -57,6 +59,15 @@ bool args_euler_order(const char *opt, const char *seq, char order[4], char *err
  * False with a message in err for what cannot be sent as a quaternion: no form, or a zero axis
  * with a non-zero angle (the protocol's bad_orientation). */
 bool args_orient_to_quat(const struct args_orient *o, quat *out, char *err, size_t errcap);
+
+/* One of an object's own smoothing settings as typed (--tau-ms, --delay-ms): a finite decimal
+ * number of milliseconds in [0, max] (*kind MSG_SETTING_VALUE, *ms the number; -0 is 0),
+ * "default" (MSG_SETTING_DAEMON: sent as null, back to the daemon's flag) or, where auto_ok,
+ * "auto" (MSG_SETTING_AUTO). False with a message in err naming opt otherwise (e.g.
+ * `--tau-ms: "-1" is not a number of milliseconds in 0..3600000 or default`); *kind and *ms
+ * are then untouched. */
+bool args_parse_setting(const char *opt, const char *s, double max, bool auto_ok,
+                        enum msg_setting *kind, double *ms, char *err, size_t errcap);
 
 /* The number of values each ORIENTATION option takes (0 for ARGS_ORIENT_NONE). */
 int args_orient_arity(enum args_orient_form form);

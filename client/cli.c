@@ -36,6 +36,8 @@ enum cli_opt_id {
     OPT_ORDER,
     OPT_DEG,
     OPT_MODE,
+    OPT_TAU_MS,
+    OPT_DELAY_MS,
     OPT_SEQ,
     OPT_LOCAL,
     OPT_TELEPORT,
@@ -60,8 +62,8 @@ enum cli_opt_id {
 #define BIT(o) (UINT64_C(1) << (o))
 #define ORIENT_OPTS                                                                                \
     (BIT(OPT_QUAT) | BIT(OPT_AXIS_ANGLE) | BIT(OPT_ROTVEC) | BIT(OPT_EULER3) | BIT(OPT_ORDER) |    \
-     BIT(OPT_DEG) | BIT(OPT_MODE) | BIT(OPT_SEQ) | BIT(OPT_TELEPORT) | BIT(OPT_PARENT) |           \
-     BIT(OPT_DETACH))
+     BIT(OPT_DEG) | BIT(OPT_MODE) | BIT(OPT_TAU_MS) | BIT(OPT_DELAY_MS) | BIT(OPT_SEQ) |           \
+     BIT(OPT_TELEPORT) | BIT(OPT_PARENT) | BIT(OPT_DETACH))
 
 struct cli_opt {
     const char *long_name;
@@ -82,7 +84,8 @@ static const struct cli_opt command_opts[] = {
     {"--quat", 0, 4, OPT_QUAT},         {"--axis-angle", 0, 4, OPT_AXIS_ANGLE},
     {"--rotvec", 0, 3, OPT_ROTVEC},     {"--euler", 0, 3, OPT_EULER3},
     {"--order", 0, 1, OPT_ORDER},       {"--deg", 0, 0, OPT_DEG},
-    {"--mode", 0, 1, OPT_MODE},         {"--seq", 0, 1, OPT_SEQ},
+    {"--mode", 0, 1, OPT_MODE},         {"--tau-ms", 0, 1, OPT_TAU_MS},
+    {"--delay-ms", 0, 1, OPT_DELAY_MS}, {"--seq", 0, 1, OPT_SEQ},
     {"--local", 0, 0, OPT_LOCAL},       {"--teleport", 0, 0, OPT_TELEPORT},
     {"--euler", 0, 1, OPT_SHOW_EULER},  {"--hz", 0, 1, OPT_HZ},
     {"--count", 'c', 1, OPT_COUNT},     {"--duration", 'd', 1, OPT_DURATION},
@@ -113,13 +116,19 @@ static const struct cli_opt command_opts[] = {
     "                           update is then in NAME's frame (a cycle is the daemon's error)\n"  \
     "  --detach                 become a root (\"parent\":null), keeping the world pose\n"         \
     "  --mode snap|follow|interp  smoothing of this object (default: the daemon's --mode)\n"       \
+    "  --tau-ms MS|default      follow's time constant for this object (0..3600000 ms);\n"         \
+    "                           default: back to the daemon's --smoothing-ms\n"                    \
+    "  --delay-ms MS|auto|default  interp's delay for this object (0..60000 ms), or auto:\n"       \
+    "                           the adaptive delay; default: back to --interp-delay-ms\n"          \
+    "                           (like --mode, both stay with the object until changed, and\n"      \
+    "                           go with an orientation, a position or a move in the tree)\n"       \
     "  --seq N                  sequence number (0..4294967295); older ones are stale\n"           \
     "  --teleport               jump: the broadcast pose is set at once\n"
 
 static const struct cli_command commands[] = {
     {"set", 1, 1,
-     "set NAME [ORIENTATION] [--pos X Y Z] [--parent P|--detach] [--mode M] [--seq N] "
-     "[--teleport]",
+     "set NAME [ORIENTATION] [--pos X Y Z] [--parent P|--detach] [--mode M] [--tau-ms MS] "
+     "[--delay-ms MS] [--seq N] [--teleport]",
      "replace an object's target pose",
      "Replaces NAME's target orientation, position or both and waits for the daemon's ack.\n"
      "Both are local: in the frame of NAME's parent (the world's for a root); an unknown NAME\n"
@@ -129,7 +138,7 @@ static const struct cli_command commands[] = {
      ORIENT_OPTS | BIT(OPT_POS), cmd_set, 1},
     {"rotate", 1, 1,
      "rotate NAME [ORIENTATION] [--translate X Y Z] [--local] [--parent P|--detach] [--mode M] "
-     "[--seq N]",
+     "[--tau-ms MS] [--delay-ms MS] [--seq N]",
      "compose a rotation and a translation onto an object's target",
      "Composes ORIENTATION (delta) and the translation (dp) onto NAME's target pose and waits\n"
      "for the ack. By default both are in the frame NAME's pose is in (its parent's, the\n"
@@ -160,8 +169,16 @@ static const struct cli_command commands[] = {
      "  age       SECONDS          since the last update\n"
      "  updates   N                updates applied\n"
      "  mode      snap|follow|interp\n"
+     "  tau_ms    MS               follow's time constant in effect: the object's own\n"
+     "                             (set --tau-ms), else the daemon's --smoothing-ms\n"
+     "  delay_ms  MS               interp's delay in effect now: its own (set --delay-ms),\n"
+     "                             else --interp-delay-ms; with auto, where it has adapted to\n"
+     "  delay     auto|fixed       whether that delay adapts to the updates' arrival\n"
+     "  interval_ms MS             with auto, once measured: the interval of its samples\n"
+     "  spread_ms MS               with auto, once measured: the spread of their arrival\n"
      "Local poses are in the parent's frame (the world's for a root). Numbers have enough\n"
-     "digits to round-trip. --json prints the daemon's reply as received.\n"
+     "digits to round-trip; the lines a daemon's reply lacks (an older daemon's) are left\n"
+     "out. --json prints the daemon's reply as received.\n"
      "  --euler ORDER            also show Euler angles in ORDER (e.g. ZYX, xyz)\n"
      "  --deg                    angles in degrees\n",
      BIT(OPT_SHOW_EULER) | BIT(OPT_DEG), cmd_get, 1},
@@ -310,14 +327,16 @@ static const struct cli_command commands[] = {
      "Subscribes to the daemon's raw tap (like redis-cli MONITOR; needs the admin permission\n"
      "when orientd has keys) and prints each set, rotate and delete the moment it is\n"
      "applied to an object matching the GLOBs (default all), one line each:\n"
-     "  ARRIVAL SOURCE KEY KIND NAME [W X Y Z [p X Y Z] parent P mode M] [seq S] [t T]\n"
-     "      [teleport] [dropped D]\n"
+     "  ARRIVAL SOURCE KEY KIND NAME [W X Y Z [p X Y Z] parent P mode M [tau_ms T]\n"
+     "      [delay_ms D|auto]] [seq S] [t T] [teleport] [dropped D]\n"
      "ARRIVAL is the daemon's clock when the datagram arrived (s); SOURCE the sender's\n"
      "address; KEY the key that signed it, '-' for none; KIND set, rotate or delete. W X Y Z\n"
      "and p X Y Z are the local target the update made (a rotate's composition), P the parent\n"
-     "('-' for a root), S and T the sender's seq and t when it sent them. 'dropped D': D\n"
-     "updates before this one were not tapped (the daemon's --tap-rate). --json: each entry as\n"
-     "received, one per line (NDJSON). Ends on Ctrl-C, after N entries or S seconds.\n"
+     "('-' for a root), 'tau_ms T' and 'delay_ms D' the object's own smoothing settings (ms,\n"
+     "or auto: set --tau-ms, --delay-ms) where it has them, S and T the sender's seq and t\n"
+     "when it sent them. 'dropped D': D updates before this one were not tapped (the daemon's\n"
+     "--tap-rate). --json: each entry as received, one per line (NDJSON). Ends on Ctrl-C,\n"
+     "after N entries or S seconds.\n"
      "  -c, --count N            stop after N entries\n"
      "  -d, --duration S         stop after S seconds\n",
      BIT(OPT_COUNT) | BIT(OPT_DURATION), cmd_tap, 0},
@@ -338,13 +357,15 @@ static const struct cli_command commands[] = {
      "send a recording's updates with their original timing",
      "Reads a file written by record and sends its updates to the daemon (any daemon: -H,\n"
      "-p) with the timing of their arrival, each as a set of the target it made (q, p,\n"
-     "parent, mode, teleport) or a delete. An update sent with seq is sent with a new seq,\n"
-     "counting from 1 per object through the whole replay (loops included), so that the\n"
-     "daemon accepts it; one sent with t gets the recorded sample time ('at', on the\n"
-     "recording daemon's clock) relative to the first, divided by the speed and continued\n"
-     "across loops, so that interp spaces the samples as they were. The first update waits\n"
-     "for an ack (exit 3 without a daemon); errors the daemon sends back are printed and\n"
-     "make the exit status 1. Ends after the last update, on Ctrl-C or after S seconds.\n"
+     "parent, mode, tau_ms, delay_ms, teleport; a smoothing setting the entry does not give\n"
+     "is sent as null: the object had none of its own) or a delete. An update sent with seq\n"
+     "is sent with a new seq, counting from 1 per object through the whole replay (loops\n"
+     "included), so that the daemon accepts it; one sent with t gets the recorded sample time\n"
+     "('at', on the recording daemon's clock) relative to the first, divided by the speed and\n"
+     "continued across loops, so that interp spaces the samples as they were. The first\n"
+     "update waits for an ack (exit 3 without a daemon); errors the daemon sends back are\n"
+     "printed and make the exit status 1. Ends after the last update, on Ctrl-C or after S\n"
+     "seconds.\n"
      "  --speed X                play X times as fast (default 1; 0.001 <= X <= 1000)\n"
      "  --loop                   start again after the last update, until Ctrl-C\n"
      "  --rename FROM=TO         names (and parents) that start with FROM start with TO\n"
@@ -650,6 +671,16 @@ static int apply_command_opt(struct parse *p, enum cli_opt_id id, const char *co
         return CLI_OK;
     case OPT_MODE:
         return parse_mode(p, vals[0]);
+    case OPT_TAU_MS:
+        if (!args_parse_setting("--tau-ms", vals[0], MSG_TAU_MS_MAX, false, &a->smoothing.tau,
+                                &a->smoothing.tau_ms, err, sizeof err))
+            return usage(p, "%s", err);
+        return CLI_OK;
+    case OPT_DELAY_MS:
+        if (!args_parse_setting("--delay-ms", vals[0], MSG_DELAY_MS_MAX, true, &a->smoothing.delay,
+                                &a->smoothing.delay_ms, err, sizeof err))
+            return usage(p, "%s", err);
+        return CLI_OK;
     case OPT_SEQ:
         if (!args_parse_u64(vals[0], 0, UINT32_MAX, &n))
             return usage(p, "--seq: \"%.48s\" is not a number in 0..4294967295", vals[0]);

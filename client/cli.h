@@ -66,6 +66,7 @@ struct cli_args {
     /* set, rotate */
     struct args_orient orient;
     enum msg_mode mode;
+    struct msg_smoothing smoothing; /* --tau-ms, --delay-ms; KEEP where not given */
     bool has_seq;
     uint32_t seq;
     bool local;    /* rotate --local (the object's axes); watch/monitor --local (local poses) */

@@ -113,7 +113,19 @@ static void print_vec3(const char *key, vec3 v)
     printf("\n");
 }
 
-/* get's human form (cli.c documents it): local pose, world pose, place in the tree, motion. */
+/* A smoothing number of get (ms), left out when the reply lacks it (NaN: msg_parse_reply). */
+static void print_ms(const char *key, double ms)
+{
+    char num[OUT_NUM_MAX];
+    if (!isfinite(ms))
+        return;
+    out_num(num, ms);
+    print_key(key);
+    printf("%s\n", num);
+}
+
+/* get's human form (cli.c documents it): local pose, world pose, place in the tree, motion,
+ * smoothing. */
 static void print_object(const struct msg_reply *r, const struct cli_args *a)
 {
     char num[OUT_NUM_MAX];
@@ -138,6 +150,14 @@ static void print_object(const struct msg_reply *r, const struct cli_args *a)
     printf("%llu\n", (unsigned long long)r->updates);
     print_key("mode");
     printf("%s\n", msg_mode_name(r->mode));
+    print_ms("tau_ms", r->tau_ms);
+    print_ms("delay_ms", r->delay_ms);
+    if (isfinite(r->delay_ms)) {
+        print_key("delay");
+        printf("%s\n", r->delay_auto ? "auto" : "fixed");
+    }
+    print_ms("interval_ms", r->interval_ms);
+    print_ms("spread_ms", r->spread_ms);
 }
 
 int cmd_get(const struct cli_args *args)

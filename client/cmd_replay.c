@@ -2,8 +2,11 @@
  * daemon again, with the timing of their arrival, scaled by --speed, once or --loop.
  *
  * Each entry becomes a set of the target it made (a rotate's composition: the tap gives the
- * result, so a replay never depends on the state it finds) or a delete. What the receiving
- * daemon needs to accept and place the samples is rewritten consistently:
+ * result, so a replay never depends on the state it finds) with the object's mode and its own
+ * smoothing settings (tau_ms, delay_ms: those the entry gives, and null, the daemon's, for
+ * those it does not, so that the object never keeps one the recording had dropped), or a
+ * delete. What the receiving daemon needs to accept and place the samples is rewritten
+ * consistently:
  *   - seq: an entry that carried one is sent with 1, 2, 3, ... per object over the whole
  *     replay, loops included (the replay is a new sender; its own sequence always advances);
  *   - t: an entry that carried one is sent with its sample time on the recording daemon's
@@ -106,6 +109,13 @@ static bool rename_name(const struct cli_args *a, char *name, size_t *len)
     return true;
 }
 
+/* A setting of a set as the tap entry gives it: the object's own, or none of its own (KEEP in
+ * the entry), which is sent as null so that the replayed object has the daemon's too. */
+static enum msg_setting replayed_setting(enum msg_setting recorded)
+{
+    return recorded == MSG_SETTING_KEEP ? MSG_SETTING_DAEMON : recorded;
+}
+
 /* A tap entry as the update that reproduces it. */
 static bool entry_to_update(const struct cli_args *a, const struct msg_reply *r,
                             struct msg_update *u)
@@ -129,6 +139,9 @@ static bool entry_to_update(const struct cli_args *a, const struct msg_reply *r,
     u->has_t = r->entry.has_t;
     u->teleport = r->entry.teleport;
     u->mode = r->mode;
+    u->smoothing = r->smoothing;
+    u->smoothing.tau = replayed_setting(r->smoothing.tau);
+    u->smoothing.delay = replayed_setting(r->smoothing.delay);
     return !r->has_parent || rename_name(a, u->parent_name, &u->parent_len);
 }
 

@@ -38,8 +38,21 @@ static void put_num(FILE *f, double v)
     fprintf(f, " %s", num);
 }
 
-/* ARRIVAL SOURCE KEY KIND NAME [W X Y Z [p X Y Z] parent P mode M] [seq S] [t T] [teleport]
- * [dropped D]: the fields in the order of the entry, every number exact. */
+/* " tau_ms T" or " delay_ms D|auto": an own setting of the entry's object (none where KEEP). */
+static void put_setting(FILE *f, const char *key, enum msg_setting kind, double ms)
+{
+    if (kind == MSG_SETTING_KEEP)
+        return;
+    fprintf(f, " %s", key);
+    if (kind == MSG_SETTING_AUTO)
+        fputs(" auto", f);
+    else
+        put_num(f, ms);
+}
+
+/* ARRIVAL SOURCE KEY KIND NAME [W X Y Z [p X Y Z] parent P mode M [tau_ms T] [delay_ms D]]
+ * [seq S] [t T] [teleport] [dropped D]: the fields in the order of the entry, every number
+ * exact. */
 static void print_entry(FILE *f, const struct msg_reply *r)
 {
     static const char *const kinds[] = {
@@ -64,6 +77,8 @@ static void print_entry(FILE *f, const struct msg_reply *r)
             put_num(f, r->p.x), put_num(f, r->p.y), put_num(f, r->p.z);
         }
         fprintf(f, " parent %s mode %s", r->has_parent ? r->parent : "-", msg_mode_name(r->mode));
+        put_setting(f, "tau_ms", r->smoothing.tau, r->smoothing.tau_ms);
+        put_setting(f, "delay_ms", r->smoothing.delay, r->smoothing.delay_ms);
     }
     if (r->has_seq)
         fprintf(f, " seq %u", (unsigned)r->seq);

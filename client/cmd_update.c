@@ -49,12 +49,28 @@ static int build_update(const struct cli_args *a, enum msg_op op, struct msg_req
     req->ack = true;
     req->u.teleport = a->teleport;
     req->u.mode = a->mode;
+    req->u.smoothing = a->smoothing;
     req->u.space = a->local ? MSG_SPACE_LOCAL : MSG_SPACE_WORLD;
     return CLI_OK;
 }
 
-/* -v's confirmation: "orientctl: set NAME q W X Y Z p X Y Z parent P: acknowledged", with
- * only the parts the update carried ("dp" for a rotate's translation, "(local)" for --local). */
+/* " tau_ms 250", " delay_ms auto", " tau_ms default": one setting an update carried. */
+static void log_setting(const char *key, enum msg_setting kind, double ms)
+{
+    char num[OUT_NUM_MAX];
+    const char *text = kind == MSG_SETTING_AUTO ? "auto" : "default";
+    if (kind == MSG_SETTING_KEEP)
+        return;
+    if (kind == MSG_SETTING_VALUE) {
+        out_num(num, ms);
+        text = num;
+    }
+    fprintf(stderr, " %s %s", key, text);
+}
+
+/* -v's confirmation: "orientctl: set NAME q W X Y Z p X Y Z parent P tau_ms T delay_ms D:
+ * acknowledged", with only the parts the update carried ("dp" for a rotate's translation,
+ * "(local)" for --local). */
 static void log_update(const struct msg_request *req)
 {
     const struct msg_update *u = &req->u;
@@ -73,6 +89,8 @@ static void log_update(const struct msg_request *req)
         fprintf(stderr, " parent %s", u->parent_name);
     else if (u->parent == MSG_PARENT_NONE)
         fputs(" detached", stderr);
+    log_setting("tau_ms", u->smoothing.tau, u->smoothing.tau_ms);
+    log_setting("delay_ms", u->smoothing.delay, u->smoothing.delay_ms);
     fprintf(stderr, "%s: acknowledged\n", rotate && u->space == MSG_SPACE_LOCAL ? " (local)" : "");
 }
 

@@ -172,6 +172,14 @@ ORIENT_EXTERN const char *orient_last_detail(orient_client *c)
 
 /* ---- The subscription ------------------------------------------------------------------ */
 
+/* An own smoothing setting of a tap entry: KEEP there (none of its own) is DAEMON here. */
+static enum orient_setting tap_setting(enum msg_setting s)
+{
+    return s == MSG_SETTING_VALUE  ? ORIENT_SETTING_VALUE
+           : s == MSG_SETTING_AUTO ? ORIENT_SETTING_AUTO
+                                   : ORIENT_SETTING_DAEMON;
+}
+
 /* A tap entry as orient_tap_entry tells it (strings borrowed from the parsed reply). */
 static void deliver_tap(orient_client *c, const struct msg_reply *r)
 {
@@ -199,6 +207,10 @@ static void deliver_tap(orient_client *c, const struct msg_reply *r)
         .source = r->entry.source,
         .key = r->entry.has_key ? r->entry.key : NULL,
         .dropped = r->entry.dropped,
+        .tau = tap_setting(r->smoothing.tau),
+        .delay = tap_setting(r->smoothing.delay),
+        .tau_ms = r->smoothing.tau == MSG_SETTING_VALUE ? r->smoothing.tau_ms : 0,
+        .delay_ms = r->smoothing.delay == MSG_SETTING_VALUE ? r->smoothing.delay_ms : 0,
     };
     c->tap_entries++;
     if (c->on_tap)

@@ -8,6 +8,11 @@
 
 /* ---- Building an update ---------------------------------------------------------------- */
 
+/* The public ranges of the smoothing settings are the codec's. */
+_Static_assert(ORIENT_TAU_MS_MAX == MSG_TAU_MS_MAX, "ORIENT_TAU_MS_MAX and MSG_TAU_MS_MAX differ");
+_Static_assert(ORIENT_DELAY_MS_MAX == MSG_DELAY_MS_MAX,
+               "ORIENT_DELAY_MS_MAX and MSG_DELAY_MS_MAX differ");
+
 static bool finite_all(const double *v, size_t n)
 {
     for (size_t i = 0; i < n; i++) {
@@ -50,6 +55,34 @@ static int put_vec(struct msg_update *m, const double v[3])
     return 0;
 }
 
+/* One of the object's own smoothing settings, with its flag: VALUE (ms in 0..max), DAEMON (null)
+ * or, where auto_ok, AUTO; without its flag KEEP (absent). */
+static int put_setting(bool given, enum orient_setting kind, double ms, double max, bool auto_ok,
+                       enum msg_setting *out, double *out_ms)
+{
+    if (!given)
+        return 0;
+    switch (kind) {
+    case ORIENT_SETTING_VALUE:
+        if (!isfinite(ms))
+            return ORIENT_ENON_FINITE;
+        if (!(ms >= 0 && ms <= max))
+            return ORIENT_EBAD_VALUE;
+        *out = MSG_SETTING_VALUE;
+        *out_ms = ms + 0.0; /* -0 is sent as 0 */
+        return 0;
+    case ORIENT_SETTING_DAEMON:
+        *out = MSG_SETTING_DAEMON;
+        return 0;
+    case ORIENT_SETTING_AUTO:
+        if (!auto_ok)
+            break;
+        *out = MSG_SETTING_AUTO;
+        return 0;
+    }
+    return ORIENT_EINVAL;
+}
+
 /* The options every update may carry. */
 static int put_options(struct msg_update *m, const struct orient_update *u)
 {
@@ -59,6 +92,14 @@ static int put_options(struct msg_update *m, const struct orient_update *u)
         return ORIENT_ENON_FINITE;
     if ((unsigned)u->mode > ORIENT_MODE_INTERP)
         return ORIENT_EINVAL;
+    struct msg_smoothing *s = &m->smoothing;
+    int rc = put_setting(u->flags & ORIENT_UPDATE_TAU, u->tau, u->tau_ms, ORIENT_TAU_MS_MAX, false,
+                         &s->tau, &s->tau_ms);
+    if (rc == 0)
+        rc = put_setting(u->flags & ORIENT_UPDATE_DELAY, u->delay, u->delay_ms, ORIENT_DELAY_MS_MAX,
+                         true, &s->delay, &s->delay_ms);
+    if (rc != 0)
+        return rc;
     m->has_seq = (u->flags & ORIENT_UPDATE_SEQ) != 0;
     m->seq = u->seq;
     m->has_t = (u->flags & ORIENT_UPDATE_T) != 0;

@@ -258,19 +258,21 @@ static enum msg_err finite_num(struct rparse *p, const cJSON *obj, const char *k
     return e;
 }
 
-/* A tap entry's "tau_ms" or "delay_ms": absent (KEEP), a number, or "auto". */
-static enum msg_err tap_setting(struct rparse *p, const cJSON *root, const char *key,
+/* A tap entry's "tau_ms" or "delay_ms": absent (KEEP), a number, or (where auto_ok: delay_ms)
+ * "auto". */
+static enum msg_err tap_setting(struct rparse *p, const cJSON *root, const char *key, bool auto_ok,
                                 enum msg_setting *kind, double *ms)
 {
     const cJSON *v = member(root, key);
     if (v == NULL)
         return MSG_OK;
-    if (cJSON_IsString(v) && strcmp(v->valuestring, "auto") == 0) {
+    if (auto_ok && cJSON_IsString(v) && strcmp(v->valuestring, "auto") == 0) {
         *kind = MSG_SETTING_AUTO;
         return MSG_OK;
     }
     if (!cJSON_IsNumber(v) || !(v->valuedouble >= 0))
-        return rfail(p, MSG_ERR_BAD_VALUE, "tau_ms and delay_ms must be numbers >= 0 or \"auto\"");
+        return rfail(p, MSG_ERR_BAD_VALUE,
+                     "tau_ms must be a number >= 0, delay_ms one or \"auto\"");
     *kind = MSG_SETTING_VALUE;
     *ms = v->valuedouble;
     return MSG_OK;
@@ -311,9 +313,9 @@ static enum msg_err tap_update(struct rparse *p, const cJSON *root, struct msg_r
         return rfail(p, MSG_ERR_BAD_VALUE, "mode must be snap, follow or interp");
     out->entry.teleport = cJSON_IsTrue(member(root, "teleport"));
     struct msg_smoothing *s = &out->smoothing;
-    if ((e = tap_setting(p, root, "tau_ms", &s->tau, &s->tau_ms)))
+    if ((e = tap_setting(p, root, "tau_ms", false, &s->tau, &s->tau_ms)))
         return e;
-    return tap_setting(p, root, "delay_ms", &s->delay, &s->delay_ms);
+    return tap_setting(p, root, "delay_ms", true, &s->delay, &s->delay_ms);
 }
 
 /* A tap entry: {"op":"tap","kind":..,"name":..,..,"at":..,"arrival":..,"source":..}. */

@@ -170,8 +170,8 @@ class Client:
     # ---- Updates --------------------------------------------------------------------------
 
     def set(self, name, q=None, p=None, parent=UNCHANGED, seq=None, t=None, mode=None,
-            teleport=False, ack=False, *, axis=None, angle=None, rotvec=None, euler=None,
-            order=None, deg=False):
+            teleport=False, ack=False, *, tau_ms=UNCHANGED, delay_ms=UNCHANGED, axis=None,
+            angle=None, rotvec=None, euler=None, order=None, deg=False):
         """Sets the object's target pose, creating the object if it is new.
 
         q is (w, x, y, z), scalar first (from scipy: orient.from_xyzw(r.as_quat())); or give
@@ -181,6 +181,12 @@ class Client:
         out keeps the parent. seq is the per-source sequence number (late or repeated updates
         are dropped as stale), t the sender's clock in seconds, mode "snap", "follow" or
         "interp", teleport=True jumps at once.
+
+        tau_ms and delay_ms give the object its own smoothing, kept like its mode until
+        changed: tau_ms is follow's time constant (0..3600000 ms), delay_ms interp's delay
+        (0..60000 ms, or "auto": the adaptive delay). As with parent, leaving one out keeps
+        what the object has, and None goes back to the daemon's (--smoothing-ms,
+        --interp-delay-ms). They go with an orientation, p or parent, as mode does.
 
         Without ack, nothing comes back (errors reach collect_errors()); with ack=True it
         waits for the daemon's ack and raises orient.Error (stale, unknown_name for a missing
@@ -192,8 +198,16 @@ class Client:
         ...     c.set("doc/hand", p=(0.5, 0, 0), parent="doc/arm", ack=True)
         ...     c.get("doc/hand").world_p
         (0.5, 0.0, 1.0)
+        >>> with orient.Client() as c:
+        ...     c.set("doc/camera", q=(1, 0, 0, 0), tau_ms=300, delay_ms="auto", ack=True)
+        ...     cam = c.get("doc/camera")
+        ...     c.set("doc/camera", p=(0, 0, 2), tau_ms=None, ack=True)   # the delay stays
+        ...     again = c.get("doc/camera")
+        >>> cam.tau_ms, cam.delay_auto, again.tau_ms, again.delay_auto
+        (300, True, 100, True)
         """
-        m = protocol.update_fields("set", name, parent, seq, t, mode, teleport)
+        m = protocol.update_fields("set", name, parent, seq, t, mode, teleport, tau_ms,
+                                   delay_ms)
         has_q = protocol.orientation(m, q, axis, angle, rotvec, euler, order, deg)
         if p is not None:
             m["p"] = protocol.vector(p, 3, "p")
@@ -202,8 +216,9 @@ class Client:
         self._update(m, ack, retry=True)
 
     def rotate(self, name, dq=None, dp=None, frame="world", parent=UNCHANGED, seq=None,
-               t=None, mode=None, teleport=False, ack=False, *, axis=None, angle=None,
-               rotvec=None, euler=None, order=None, deg=False):
+               t=None, mode=None, teleport=False, ack=False, *, tau_ms=UNCHANGED,
+               delay_ms=UNCHANGED, axis=None, angle=None, rotvec=None, euler=None, order=None,
+               deg=False):
         """Composes a delta rotation dq (w, x, y, z), or axis/angle, rotvec or euler/order,
         and a translation dp onto the object's target. frame="world": target = dq * target,
         p += dp (fixed axes of the parent's frame); frame="local": p += rotate(target, dp),
@@ -221,13 +236,14 @@ class Client:
         (0.7071067812, 0.0, 0.0, 0.7071067812)
         """
         m = self._rotate_msg(name, dq, dp, frame, parent, seq, t, mode, teleport, axis,
-                             angle, rotvec, euler, order, deg)
+                             angle, rotvec, euler, order, deg, tau_ms, delay_ms)
         self._update(m, ack, retry=seq is not None)
 
     @staticmethod
     def _rotate_msg(name, dq, dp, frame, parent, seq, t, mode, teleport, axis, angle, rotvec,
-                    euler, order, deg):
-        m = protocol.update_fields("rotate", name, parent, seq, t, mode, teleport)
+                    euler, order, deg, tau_ms=UNCHANGED, delay_ms=UNCHANGED):
+        m = protocol.update_fields("rotate", name, parent, seq, t, mode, teleport, tau_ms,
+                                   delay_ms)
         has_q = protocol.orientation(m, dq, axis, angle, rotvec, euler, order, deg, "dq")
         if dp is not None:
             m["dp"] = protocol.vector(dp, 3, "dp")
@@ -299,20 +315,31 @@ class Client:
     def get(self, name):
         """The object's Pose: q and p its broadcast local pose (in its parent's frame), parent,
         world_q and world_p, target and target_p, omega and vel (world, rad/s and m/s),
-        children, age (s), updates and mode. Raises orient.Error unknown_name.
+        children, age (s), updates and mode; and the smoothing in effect: tau_ms (follow's
+        time constant: its own, else --smoothing-ms), delay_ms (interp's delay now: its own,
+        else --interp-delay-ms), delay_auto (whether that delay adapts), and with
+        delay_auto, once the daemon has measured them, interval_ms and spread_ms (the
+        interval of its samples and the spread of their arrival; None otherwise). Raises
+        orient.Error unknown_name.
 
         >>> with orient.Client() as c:
         ...     c.set("doc/box", q=(0, 0, 0, 1), ack=True)
         ...     box = c.get("doc/box")
         >>> box.name, box.q, box.parent, box.mode
         ('doc/box', (0.0, 0.0, 0.0, 1.0), None, 'follow')
+        >>> box.tau_ms, box.delay_ms, box.delay_auto, box.interval_ms
+        (100, 100, False, None)
         """
         r = self._call({"op": "get", "name": protocol.check_name(name)}).reply
+        delay = r.get("delay")
         return _pose(r, name=r.get("name"), parent=r.get("parent"), omega=r.get("omega"),
                      vel=r.get("vel"), target=r.get("target"), target_p=r.get("target_p"),
                      world_q=r.get("world_q"), world_p=r.get("world_p"),
                      children=r.get("children"), age=r.get("age"),
-                     updates=r.get("updates"), mode=r.get("mode"))
+                     updates=r.get("updates"), mode=r.get("mode"), tau_ms=r.get("tau_ms"),
+                     delay_ms=r.get("delay_ms"),
+                     delay_auto=None if delay is None else delay == "auto",
+                     interval_ms=r.get("interval_ms"), spread_ms=r.get("spread_ms"))
 
     def lookup(self, frm, to):
         """The pose of `to` in the frame of `frm` (tf2's lookupTransform), from the daemon's
@@ -416,10 +443,12 @@ class Client:
 
         >>> with orient.Client() as c:
         ...     with c.tap("doc/tap/*") as tap:
-        ...         c.set("doc/tap/a", q=(0, 1, 0, 0), seq=7, ack=True)
+        ...         c.set("doc/tap/a", q=(0, 1, 0, 0), seq=7, tau_ms=300, ack=True)
         ...         e = tap.poll(timeout=2)
         >>> e.kind, e.name, e.q, e.seq
         ('set', 'doc/tap/a', (0.0, 1.0, 0.0, 0.0), 7)
+        >>> e.tau_ms, e.delay_ms          # its own settings; None: the daemon's
+        (300.0, None)
         """
         from .tap import Tap
         t = Tap(self, globs)
@@ -479,10 +508,11 @@ class Batch:
         return len(self.items)
 
     def set(self, name, q=None, p=None, parent=UNCHANGED, seq=None, t=None, mode=None,
-            teleport=False, *, axis=None, angle=None, rotvec=None, euler=None, order=None,
-            deg=False):
+            teleport=False, *, tau_ms=UNCHANGED, delay_ms=UNCHANGED, axis=None, angle=None,
+            rotvec=None, euler=None, order=None, deg=False):
         """Adds a set (the arguments of Client.set, but ack belongs to the batch)."""
-        m = protocol.update_fields("set", name, parent, seq, t, mode, teleport)
+        m = protocol.update_fields("set", name, parent, seq, t, mode, teleport, tau_ms,
+                                   delay_ms)
         has_q = protocol.orientation(m, q, axis, angle, rotvec, euler, order, deg)
         if p is not None:
             m["p"] = protocol.vector(p, 3, "p")
@@ -491,12 +521,12 @@ class Batch:
         self.items.append(m)
 
     def rotate(self, name, dq=None, dp=None, frame="world", parent=UNCHANGED, seq=None,
-               t=None, mode=None, teleport=False, *, axis=None, angle=None, rotvec=None,
-               euler=None, order=None, deg=False):
+               t=None, mode=None, teleport=False, *, tau_ms=UNCHANGED, delay_ms=UNCHANGED,
+               axis=None, angle=None, rotvec=None, euler=None, order=None, deg=False):
         """Adds a rotate (the arguments of Client.rotate, but ack belongs to the batch)."""
         self.items.append(Client._rotate_msg(name, dq, dp, frame, parent, seq, t, mode,
                                              teleport, axis, angle, rotvec, euler, order,
-                                             deg))
+                                             deg, tau_ms, delay_ms))
         if seq is None:
             self._retry = False
 

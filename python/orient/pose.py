@@ -96,25 +96,30 @@ class Pose:
 
     - Client.get(): q and p are the object's broadcast (smoothed) *local* pose, in its
       parent's frame; world_q/world_p its world pose; target/target_p what was last set;
-      omega/vel its world velocities; children, age (s since the last update), updates, mode.
+      omega/vel its world velocities; children, age (s since the last update), updates, mode;
+      the smoothing in effect: tau_ms, delay_ms (ms), delay_auto (True when the delay
+      adapts), and with delay_auto, once measured, interval_ms and spread_ms.
     - Client.lookup(frm, to): the pose of `to` in the frame of `frm` (parent is frm, name is
       to, t the daemon's clock).
     - Subscription.world and frames: the pose the frames carry, world or local as subscribed;
       parent as last sent; omega/vel with velocity=True, else None.
 
-    Fields that a source does not give are None (omega and vel, and get()'s extras). Poses are
-    immutable and compare equal when every field is equal.
+    Fields that a source does not give are None (omega and vel, get()'s extras, and those an
+    older daemon's get() lacks). Poses are immutable and compare equal when every field is
+    equal.
 
     >>> Pose(q=(1, 0, 0, 0), p=(1, 2, 3)).apply((1, 0, 0))
     (2.0, 2.0, 3.0)
     """
 
     __slots__ = ("name", "q", "p", "parent", "omega", "vel", "t", "target", "target_p",
-                 "world_q", "world_p", "children", "age", "updates", "mode")
+                 "world_q", "world_p", "children", "age", "updates", "mode", "tau_ms",
+                 "delay_ms", "delay_auto", "interval_ms", "spread_ms")
 
     def __init__(self, q=IDENTITY, p=ORIGIN, parent=None, omega=None, vel=None, name=None,
                  t=None, target=None, target_p=None, world_q=None, world_p=None,
-                 children=None, age=None, updates=None, mode=None):
+                 children=None, age=None, updates=None, mode=None, tau_ms=None, delay_ms=None,
+                 delay_auto=None, interval_ms=None, spread_ms=None):
         s = object.__setattr__
         s(self, "q", _floats(q, 4, "q"))
         s(self, "p", _floats(p, 3, "p"))
@@ -131,6 +136,11 @@ class Pose:
         s(self, "age", age)
         s(self, "updates", updates)
         s(self, "mode", mode)
+        s(self, "tau_ms", tau_ms)
+        s(self, "delay_ms", delay_ms)
+        s(self, "delay_auto", delay_auto)
+        s(self, "interval_ms", interval_ms)
+        s(self, "spread_ms", spread_ms)
 
     def __setattr__(self, name, value):
         raise AttributeError("Pose is immutable")

@@ -26,6 +26,8 @@ REQUEST_MAX = 65507             # MSG_REQUEST_MAX_DEFAULT: orientd's default --m
 BATCH_MAX = 4096                # MSG_BATCH_MAX: items per batch datagram
 SEQ_MAX = 4294967295            # MSG_SEQ_MAX
 HZ_MIN, HZ_MAX = 0.1, 1000.0    # MSG_HZ_MIN, MSG_HZ_MAX
+TAU_MS_MAX = 3600000            # MSG_TAU_MS_MAX: an object's own tau_ms is 0..3600000
+DELAY_MS_MAX = 60000            # MSG_DELAY_MS_MAX: its own delay_ms is 0..60000, or "auto"
 COOKIE_HEX_MAX = 64             # MSG_COOKIE_HEX_MAX
 # A request that may be challenged is padded to this many bytes while the client has no
 # cookie (MSG_PAD_MIN): the daemon answers an unproven address with at most 3 times the
@@ -65,8 +67,9 @@ class _Unchanged:
         return "UNCHANGED"
 
 
-# The default of `parent`: send no "parent" field, so the object keeps its parent. None
-# means detach ("parent":null).
+# The default of `parent`, `tau_ms` and `delay_ms`: send no such field, so the object keeps
+# what it has. None sends null: for parent, detach; for tau_ms and delay_ms, back to the
+# daemon's --smoothing-ms and --interp-delay-ms.
 UNCHANGED = _Unchanged()
 
 
@@ -194,7 +197,27 @@ def orientation(fields, q=None, axis=None, angle=None, rotvec=None, euler=None, 
     return True
 
 
-def update_fields(op, name, parent, seq, t, mode, teleport):
+def setting(v, field, limit, auto_ok=False):
+    """The JSON value of an object's own smoothing setting (tau_ms, delay_ms): None (null: the
+    daemon's), a number of ms in 0..limit (an int when integral), or, where auto_ok, "auto".
+    Errors as the daemon's: another string is bad_value ("auto" for tau_ms bad_type), another
+    type bad_type, a number out of range bad_value, NaN or an infinity non_finite."""
+    if v is None:
+        return None
+    if isinstance(v, str):
+        if auto_ok and v == "auto":
+            return v
+        if auto_ok:
+            raise _local("bad_value", '%s is a number of ms, "auto" or None' % field)
+        raise _local("bad_type", "%s must be a number or None" % field)
+    ms = number(v, field)
+    if not 0 <= ms <= limit:
+        raise _local("bad_value", "%s is 0..%d" % (field, limit))
+    return ms           # number() gives -0.0 as 0
+
+
+def update_fields(op, name, parent, seq, t, mode, teleport, tau_ms=UNCHANGED,
+                  delay_ms=UNCHANGED):
     """The fields every set and rotate shares, checked."""
     m = {"op": op, "name": check_name(name)}
     if parent is not UNCHANGED:
@@ -211,6 +234,10 @@ def update_fields(op, name, parent, seq, t, mode, teleport):
         if mode not in MODES:
             raise _local("bad_value", "mode is snap, follow or interp")
         m["mode"] = mode
+    if tau_ms is not UNCHANGED:
+        m["tau_ms"] = setting(tau_ms, "tau_ms", TAU_MS_MAX)
+    if delay_ms is not UNCHANGED:
+        m["delay_ms"] = setting(delay_ms, "delay_ms", DELAY_MS_MAX, auto_ok=True)
     if teleport:
         m["teleport"] = True
     return m

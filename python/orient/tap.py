@@ -26,21 +26,36 @@ def _vec(v, n):
     return tuple(float(c) for c in v) if isinstance(v, list) and len(v) == n else None
 
 
+def _setting(v, auto_ok):
+    """An own smoothing setting of an entry: None (absent: none of its own), a float (ms) or,
+    where auto_ok, "auto"; anything else is a malformed entry (ValueError)."""
+    if v is None or (auto_ok and v == "auto"):
+        return v
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v < float("inf"):
+        raise ValueError("tau_ms and delay_ms are numbers >= 0 or \"auto\"")
+    return float(v)
+
+
 class TapEntry:
     """One applied update. kind: "set", "rotate" or "delete"; name; for set and rotate, q
     (w, x, y, z), p (x, y, z) or None for an object without a position, parent (None: a root)
-    and mode: the local target the update made (a set of them reproduces it); teleport; seq and
-    t as the sender sent them (None when absent); at, the sample time on the daemon's clock;
-    arrival, the daemon's clock when it arrived; source "host:port"; key (None: unsigned);
-    dropped, entries lost to the rate just before this one. raw: the datagram."""
+    and mode: the local target the update made (a set of them reproduces it); tau_ms and
+    delay_ms, the object's own smoothing settings after it (ms, delay_ms also "auto"; None
+    where it has none of its own, so that set(..., tau_ms=e.tau_ms, delay_ms=e.delay_ms)
+    reproduces them too); teleport; seq and t as the sender sent them (None when absent); at,
+    the sample time on the daemon's clock; arrival, the daemon's clock when it arrived; source
+    "host:port"; key (None: unsigned); dropped, entries lost to the rate just before this one.
+    raw: the datagram."""
 
-    __slots__ = ("kind", "name", "q", "p", "parent", "mode", "teleport", "seq", "t", "at",
-                 "arrival", "source", "key", "dropped", "raw")
+    __slots__ = ("kind", "name", "q", "p", "parent", "mode", "tau_ms", "delay_ms", "teleport",
+                 "seq", "t", "at", "arrival", "source", "key", "dropped", "raw")
 
     def __init__(self, msg, raw):
         self.kind, self.name, self.raw = msg["kind"], msg["name"], raw
         self.q, self.p = _vec(msg.get("q"), 4), _vec(msg.get("p"), 3)
         self.parent, self.mode = msg.get("parent"), msg.get("mode")
+        self.tau_ms = _setting(msg.get("tau_ms"), False)
+        self.delay_ms = _setting(msg.get("delay_ms"), True)
         self.teleport = msg.get("teleport") is True
         self.seq, self.t = msg.get("seq"), msg.get("t")
         self.at, self.arrival = float(msg["at"]), float(msg["arrival"])

@@ -1,6 +1,6 @@
 """orient.Client against the real orientd: every request, the errors the daemon answers,
 batches as single datagrams, the handshake, retries that are safe and none that are not,
-timeouts and a refused port."""
+timeouts and a refused port; the objects' own smoothing as get shows it."""
 import math
 import os
 import socket
@@ -125,6 +125,44 @@ class Updates(ClientTest):
         self.assertEqual(str(e), "unknown_name: " + e.detail)
         self.assert_error("unknown_name", self.c.get, "u/del")
         self.assertFalse(self.c.delete_if_exists("u/del"))
+
+
+class Smoothing(ClientTest):
+    ARGS = ("--smoothing-ms", "40")
+
+    def smoothing(self, name):
+        g = self.c.get(name)
+        return g.tau_ms, g.delay_ms, g.delay_auto, g.interval_ms, g.spread_ms
+
+    def test_own_settings_are_kept_until_changed_and_none_goes_back_to_the_daemons(self):
+        self.c.set("sm/a", q=(1, 0, 0, 0), ack=True)
+        self.assertEqual(self.smoothing("sm/a"), (40, 100, False, None, None))
+        self.c.set("sm/a", q=(1, 0, 0, 0), tau_ms=250.5, delay_ms=12.5, ack=True)
+        self.assertEqual(self.smoothing("sm/a"), (250.5, 12.5, False, None, None))
+        self.c.set("sm/a", p=(1, 0, 0), ack=True)       # left out: kept
+        self.assertEqual(self.smoothing("sm/a")[:2], (250.5, 12.5))
+        self.c.rotate("sm/a", axis=(0, 0, 1), angle=0.1, tau_ms=None, seq=1, ack=True)
+        self.assertEqual(self.smoothing("sm/a"), (40, 12.5, False, None, None))
+        self.c.set("sm/a", q=(1, 0, 0, 0), delay_ms="auto", ack=True)
+        self.assertEqual(self.smoothing("sm/a")[2], True)
+        self.c.set("sm/a", q=(1, 0, 0, 0), delay_ms=None, tau_ms=0, ack=True)
+        self.assertEqual(self.smoothing("sm/a"), (0, 100, False, None, None))
+        with self.c.batch(ack=True) as b:
+            b.set("sm/b", q=(1, 0, 0, 0), tau_ms=3600000, delay_ms=60000)
+            b.rotate("sm/b", dq=(1, 0, 0, 0), delay_ms=0, seq=1)
+        self.assertEqual(b.result.failures, 0)
+        self.assertEqual(self.smoothing("sm/b"), (3600000, 0, False, None, None))
+
+    def test_an_adaptive_delay_shows_what_it_measured(self):
+        for i in range(40):     # 100 Hz, with the sender's clock
+            self.c.set("sm/hand", q=(1, 0, 0, 0), t=0.01 * i, mode="interp", delay_ms="auto")
+            time.sleep(0.01)
+        self.c.set("sm/hand", q=(1, 0, 0, 0), t=0.4, ack=True)
+        tau, delay, auto, interval, spread = self.smoothing("sm/hand")
+        self.assertEqual((tau, auto), (40, True))
+        self.assertTrue(5 <= interval <= 40, interval)
+        self.assertGreaterEqual(spread, 0)
+        self.assertTrue(0 < delay <= 500, delay)
 
 
 class Queries(ClientTest):

@@ -3,6 +3,7 @@ PROTOCOL.md's worked example, padding, the checks made before sending, key files
 mathematics (against scipy when it is installed), and Python 3.9 syntax."""
 import ast
 import importlib.util
+import json
 import math
 import os
 import re
@@ -34,7 +35,9 @@ class ConstantsMatchTheCodec(unittest.TestCase):
                               ("HZ_MIN", "MSG_HZ_MIN"), ("HZ_MAX", "MSG_HZ_MAX"),
                               ("COOKIE_HEX_MAX", "MSG_COOKIE_HEX_MAX"),
                               ("PAD_MIN", "MSG_PAD_MIN"), ("AMPLIFICATION", "MSG_AMPLIFICATION"),
-                              ("KEY_NAME_MAX", "MSG_KEY_NAME_MAX"), ("CTR_MAX", "MSG_CTR_MAX")]:
+                              ("KEY_NAME_MAX", "MSG_KEY_NAME_MAX"), ("CTR_MAX", "MSG_CTR_MAX"),
+                              ("TAU_MS_MAX", "MSG_TAU_MS_MAX"),
+                              ("DELAY_MS_MAX", "MSG_DELAY_MS_MAX")]:
             self.assertEqual(getattr(protocol, const), msg_h_define(define), const)
 
     def test_the_error_codes_are_those_of_msg_errors_in_order(self):
@@ -154,6 +157,48 @@ class ChecksBeforeSending(unittest.TestCase):
         self.assert_local("bad_value", self.c.list, ["a*"] * 17)
         self.assert_local("bad_value", self.c.subscribe, hz=0.01)
         self.assert_local("bad_value", self.c.subscribe, space="body")
+
+    def test_smoothing_settings(self):
+        q = (1, 0, 0, 0)
+        self.assert_local("bad_value", self.c.set, "a", q=q, tau_ms=-1)
+        self.assert_local("bad_value", self.c.set, "a", q=q, tau_ms=3600000.5)
+        self.assert_local("bad_type", self.c.set, "a", q=q, tau_ms="auto")  # the delay's only
+        self.assert_local("bad_type", self.c.set, "a", q=q, tau_ms=True)
+        self.assert_local("bad_type", self.c.set, "a", q=q, tau_ms=[5])
+        self.assert_local("non_finite", self.c.set, "a", q=q, tau_ms=math.inf)
+        self.assert_local("non_finite", self.c.rotate, "a", dq=q, delay_ms=math.nan)
+        self.assert_local("bad_value", self.c.rotate, "a", dq=q, delay_ms=60000.001)
+        self.assert_local("bad_value", self.c.rotate, "a", dq=q, delay_ms="Auto")
+        self.assert_local("bad_value", self.c.batch().set, "a", q=q, delay_ms=-0.5)
+        self.assert_local("bad_value", self.c.batch().rotate, "a", dq=q, tau_ms=10 ** 7)
+        # settings alone are no update (the daemon's missing_field too)
+        self.assert_local("missing_field", self.c.set, "a", tau_ms=5)
+        self.assert_local("missing_field", self.c.rotate, "a", delay_ms="auto")
+
+    def test_smoothing_settings_on_the_wire(self):
+        # absent unless given; None is null; numbers go as the shortest JSON
+        q = (1, 0, 0, 0)
+        cases = [({}, {}), ({"tau_ms": 250.5}, {"tau_ms": 250.5}),
+                 ({"tau_ms": 300.0, "delay_ms": "auto"}, {"tau_ms": 300, "delay_ms": "auto"}),
+                 ({"tau_ms": None, "delay_ms": None}, {"tau_ms": None, "delay_ms": None}),
+                 ({"tau_ms": -0.0, "delay_ms": 60000}, {"tau_ms": 0, "delay_ms": 60000}),
+                 ({"delay_ms": orient.UNCHANGED}, {})]
+        for kw, want in cases:
+            for send in (lambda: self.c.set("a", q=q, **kw),
+                         lambda: self.c.rotate("a", dq=q, **kw)):
+                send()
+                (raw,) = support.wait_until(self.silent.received, timeout=2)
+                got = json.loads(raw)
+                self.assertEqual({k: v for k, v in got.items() if k.endswith("_ms")}, want, kw)
+                self.assertNotIn(b'_ms":-', raw)
+        b = self.c.batch()
+        b.set("a", q=q, tau_ms=7, delay_ms="auto")
+        b.rotate("a", dq=q, tau_ms=None, seq=1)
+        b.send()
+        (raw,) = support.wait_until(self.silent.received, timeout=2)
+        items = json.loads(raw)["items"]
+        self.assertEqual([(i.get("tau_ms", "-"), i.get("delay_ms", "-")) for i in items],
+                         [(7, "auto"), (None, "-")])
 
     def test_a_batch_item_too_large_for_the_request_limit_is_refused_and_kept(self):
         b = self.c.batch(max_bytes=256)

@@ -1,5 +1,6 @@
 """orient.Tap against the real orientd: every applied set, rotate, batch item and delete as an
-entry with the exact pose, the sender's seq and t, the times and the source; filters; renewal
+entry with the exact pose, the object's own smoothing, the sender's seq and t, the times and
+the source; filters; renewal
 under a short --sub-timeout; the rate's counted losses; admin only with --keys."""
 import math
 import os
@@ -56,6 +57,35 @@ class Taps(unittest.TestCase):
         self.assertEqual(got[2].parent, "tp/a")
         self.assertIsNone(got[3].q)
         self.assertGreaterEqual(got[3].arrival, got[0].arrival)
+
+    def test_an_entry_gives_the_objects_own_smoothing_settings_after_the_update(self):
+        t = self.tap("sm/*")
+        self.c.set("sm/a", q=(1, 0, 0, 0), tau_ms=300, delay_ms="auto", ack=True)
+        self.c.rotate("sm/a", axis=(0, 0, 1), angle=0.5, delay_ms=12.5, seq=1, ack=True)
+        with self.c.batch(ack=True) as b:
+            b.set("sm/a", q=(1, 0, 0, 0), tau_ms=None)
+            b.set("sm/a", q=(1, 0, 0, 0), delay_ms=None)
+        self.c.delete("sm/a")
+        got = list(t.entries(count=5, duration=3))
+        self.assertEqual([(e.kind, e.tau_ms, e.delay_ms) for e in got],
+                         [("set", 300.0, "auto"), ("rotate", 300.0, 12.5), ("set", None, 12.5),
+                          ("set", None, None), ("delete", None, None)])
+        # a set of an entry's settings gives an object the same
+        e = got[1]
+        self.c.set("sm/copy", q=e.q, mode=e.mode, tau_ms=e.tau_ms, delay_ms=e.delay_ms, ack=True)
+        g = self.c.get("sm/copy")
+        self.assertEqual((g.tau_ms, g.delay_ms, g.delay_auto), (300, 12.5, False))
+
+    def test_a_malformed_setting_makes_the_entry_malformed(self):
+        from orient.tap import TapEntry
+        base = {"kind": "set", "name": "x", "q": [1, 0, 0, 0], "parent": None, "mode": "snap",
+                "at": 1, "arrival": 1, "source": "127.0.0.1:1"}
+        for bad in ({"tau_ms": "auto"}, {"tau_ms": -1}, {"delay_ms": "Auto"}, {"delay_ms": True},
+                    {"tau_ms": float("inf")}, {"delay_ms": [5]}):
+            with self.assertRaises(ValueError, msg=bad):
+                TapEntry(dict(base, **bad), b"")
+        e = TapEntry(dict(base, tau_ms=5, delay_ms="auto"), b"")
+        self.assertEqual((e.tau_ms, e.delay_ms), (5.0, "auto"))
 
     def test_a_tap_renews_itself_and_counts_what_the_rate_lost(self):
         t = self.tap("rate/*")

@@ -71,14 +71,30 @@ static void answer(struct fake *f, const char *buf, size_t len, const struct soc
     if (req.op == MSG_OP_BATCH) {
         f->batches++;
         f->batch_items += (int)req.n_items;
+        for (size_t i = 0; i < req.n_items; i++) {
+            if (f->items[i].op == MSG_OP_SET || f->items[i].op == MSG_OP_ROTATE) {
+                f->updates++;
+                f->last = f->items[i];
+            }
+        }
+    } else if (req.op == MSG_OP_SET || req.op == MSG_OP_ROTATE) {
+        f->updates++;
+        f->last = req.u;
     }
     if (msg_op_may_be_challenged(req.op) && !cookie_ok(f, &req, from, id))
         return;
-    if (req.op == MSG_OP_SUBSCRIBE) {
+    if (req.op == MSG_OP_SUBSCRIBE && req.tap) {
+        f->subscribes++;
+        f->subscribed = true;
+        reply(f, from, "{\"op\":\"subscribed\",\"expires\":%g,\"tap\":true,\"rate\":1000%s}",
+              f->expires, id);
+    } else if (req.op == MSG_OP_SUBSCRIBE) {
         f->subscribes++;
         f->subscribed = true;
         reply(f, from, "{\"op\":\"subscribed\",\"expires\":%g,\"hz\":10,\"every\":1%s}", f->expires,
               id);
+    } else if (req.op == MSG_OP_GET && f->object[0]) {
+        reply(f, from, "{\"op\":\"object\",%s%s}", f->object, id);
     } else if (req.op == MSG_OP_UNSUBSCRIBE) {
         f->unsubscribes++;
         f->subscribed = false;
@@ -160,6 +176,22 @@ void fake_silence(struct fake *f, bool silent)
     pthread_mutex_lock(&f->mu);
     f->silent = silent;
     pthread_mutex_unlock(&f->mu);
+}
+
+void fake_object(struct fake *f, const char *members)
+{
+    pthread_mutex_lock(&f->mu);
+    snprintf(f->object, sizeof f->object, "%s", members);
+    pthread_mutex_unlock(&f->mu);
+}
+
+int fake_last(struct fake *f, struct msg_update *out)
+{
+    pthread_mutex_lock(&f->mu);
+    *out = f->last;
+    int n = f->updates;
+    pthread_mutex_unlock(&f->mu);
+    return n;
 }
 
 int fake_count(struct fake *f, const int *counter)

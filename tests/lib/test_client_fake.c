@@ -2,8 +2,9 @@
  * (fakeorient.h), for what a real orientd does only under loss or by chance: parts lost and
  * reordered, a keyframe in the middle of the stream, removals and late datagrams, cookies that
  * expire under a renewing subscription, a daemon that goes away and comes back as a new
- * instance; and the client's own checks, batches split to the datagram size, and the error
- * table. Every wait has a deadline. */
+ * instance; and the client's own checks, batches split to the datagram size, the error table,
+ * the objects' own smoothing settings as sent, and as a get reply and tap entries give them
+ * (an older daemon's too). Every wait has a deadline. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -336,6 +337,175 @@ static void every_error_has_a_name(void **state)
     assert_string_equal(orient_version(), ORIENT_VERSION);
 }
 
+/* The update the fake received last, after one more came. */
+static struct msg_update sent(struct fixture *x, int *count)
+{
+    struct msg_update m;
+    double start = now_s();
+    while (fake_last(&x->f, &m) == *count && now_s() - start < 2)
+        orient_poll(x->c, 10);
+    assert_int_equal(fake_last(&x->f, &m), *count + 1);
+    (*count)++;
+    return m;
+}
+
+static void the_objects_own_smoothing_is_sent_as_given_and_checked_first(void **state)
+{
+    struct fixture *x = *state;
+    orient_pose p = {.q = {1, 0, 0, 0}};
+    int n = 0;
+    struct orient_update u = {.flags = ORIENT_UPDATE_TAU | ORIENT_UPDATE_DELAY | ORIENT_UPDATE_ACK,
+                              .tau_ms = 300,
+                              .delay = ORIENT_SETTING_AUTO};
+    assert_int_equal(orient_set(x->c, "cam", &p, &u), 0);
+    struct msg_update m = sent(x, &n);
+    assert_true(m.smoothing.tau == MSG_SETTING_VALUE && m.smoothing.tau_ms == 300);
+    assert_int_equal(m.smoothing.delay, MSG_SETTING_AUTO);
+    u = (struct orient_update){.flags = ORIENT_UPDATE_TAU | ORIENT_UPDATE_DELAY,
+                               .tau = ORIENT_SETTING_DAEMON,
+                               .delay_ms = ORIENT_DELAY_MS_MAX};
+    assert_int_equal(orient_set(x->c, "cam", &p, &u), 0);
+    m = sent(x, &n);
+    assert_int_equal(m.smoothing.tau, MSG_SETTING_DAEMON);
+    assert_true(m.smoothing.delay == MSG_SETTING_VALUE && m.smoothing.delay_ms == 60000);
+    double dq[4] = {0, 0, 0, 1};
+    u = (struct orient_update){.flags = ORIENT_UPDATE_DELAY, .delay = ORIENT_SETTING_DAEMON};
+    assert_int_equal(orient_rotate(x->c, "cam", dq, &u), 0);
+    m = sent(x, &n);
+    assert_true(m.op == MSG_OP_ROTATE && m.smoothing.tau == MSG_SETTING_KEEP);
+    assert_int_equal(m.smoothing.delay, MSG_SETTING_DAEMON);
+    assert_int_equal(orient_set(x->c, "cam", &p, NULL), 0); /* without them: kept */
+    m = sent(x, &n);
+    assert_true(m.smoothing.tau == MSG_SETTING_KEEP && m.smoothing.delay == MSG_SETTING_KEEP);
+    /* a batch's items carry their own */
+    assert_int_equal(orient_batch_begin(x->c, ORIENT_UPDATE_ACK), 0);
+    u = (struct orient_update){.flags = ORIENT_UPDATE_TAU, .tau_ms = -0.0};
+    assert_int_equal(orient_set(x->c, "cam", &p, &u), 0);
+    assert_int_equal(orient_batch_end(x->c), 1);
+    m = sent(x, &n);
+    assert_true(m.smoothing.tau == MSG_SETTING_VALUE && m.smoothing.tau_ms == 0);
+    assert_false(signbit(m.smoothing.tau_ms)); /* sent as 0 */
+    /* refused before sending: the ranges, NaN, auto for tau, settings that are none */
+    struct {
+        unsigned flags;
+        enum orient_setting tau, delay;
+        double tau_ms, delay_ms;
+        int want;
+    } bad[] = {
+        {ORIENT_UPDATE_TAU, ORIENT_SETTING_VALUE, 0, -1, 0, ORIENT_EBAD_VALUE},
+        {ORIENT_UPDATE_TAU, ORIENT_SETTING_VALUE, 0, ORIENT_TAU_MS_MAX + 0.5, 0, ORIENT_EBAD_VALUE},
+        {ORIENT_UPDATE_TAU, ORIENT_SETTING_VALUE, 0, NAN, 0, ORIENT_ENON_FINITE},
+        {ORIENT_UPDATE_TAU, ORIENT_SETTING_VALUE, 0, INFINITY, 0, ORIENT_ENON_FINITE},
+        {ORIENT_UPDATE_TAU, ORIENT_SETTING_AUTO, 0, 0, 0, ORIENT_EINVAL},
+        {ORIENT_UPDATE_TAU, (enum orient_setting)7, 0, 0, 0, ORIENT_EINVAL},
+        {ORIENT_UPDATE_DELAY, 0, ORIENT_SETTING_VALUE, 0, 60000.001, ORIENT_EBAD_VALUE},
+        {ORIENT_UPDATE_DELAY, 0, ORIENT_SETTING_VALUE, 0, -1e-9, ORIENT_EBAD_VALUE},
+        {ORIENT_UPDATE_DELAY, 0, (enum orient_setting) - 1, 0, 0, ORIENT_EINVAL},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        u = (struct orient_update){.flags = bad[i].flags,
+                                   .tau = bad[i].tau,
+                                   .delay = bad[i].delay,
+                                   .tau_ms = bad[i].tau_ms,
+                                   .delay_ms = bad[i].delay_ms};
+        assert_int_equal(orient_set(x->c, "cam", &p, &u), bad[i].want);
+        assert_int_equal(orient_rotate(x->c, "cam", dq, &u), bad[i].want);
+    }
+    /* without their flag the fields are not looked at */
+    u = (struct orient_update){.tau = ORIENT_SETTING_AUTO, .tau_ms = NAN, .delay_ms = -5};
+    assert_int_equal(orient_set(x->c, "cam", &p, &u), 0);
+    m = sent(x, &n);
+    assert_true(m.smoothing.tau == MSG_SETTING_KEEP && m.smoothing.delay == MSG_SETTING_KEEP);
+    /* settings alone are nothing to set */
+    p.flags = ORIENT_POSE_NO_Q;
+    u = (struct orient_update){.flags = ORIENT_UPDATE_TAU, .tau_ms = 5};
+    assert_int_equal(orient_set(x->c, "cam", &p, &u), ORIENT_EMISSING_FIELD);
+    assert_int_equal(orient_rotate(x->c, "cam", NULL, &u), ORIENT_EMISSING_FIELD);
+    assert_int_equal(fake_last(&x->f, &m), n); /* nothing more was sent */
+}
+
+#define OBJECT_POSE                                                                                \
+    "\"name\":\"cam\",\"q\":[0,1,0,0],\"p\":[1,2,3],\"target\":[0,0,1,0],\"target_p\":[4,5,6],"    \
+    "\"world_q\":[0,0,0,1],\"world_p\":[7,8,9],\"parent\":\"rig\",\"children\":2,"                 \
+    "\"omega\":[0,0,0.5],\"vel\":[1,0,0],\"age\":0.25,\"updates\":17,\"mode\":\"interp\""
+
+static void get_info_gives_every_field_and_the_smoothing_in_effect(void **state)
+{
+    struct fixture *x = *state;
+    orient_object_info o;
+    fake_object(&x->f, OBJECT_POSE ",\"tau_ms\":250.5,\"delay_ms\":63.108,\"delay\":\"auto\","
+                                   "\"interval_ms\":33.301,\"spread_ms\":27.612");
+    assert_int_equal(orient_get_info(x->c, "cam", &o), 0);
+    assert_true(o.world.q[3] == 1 && o.world.p[2] == 9 && o.world.omega[2] == 0.5);
+    assert_string_equal(o.world.parent, "rig");
+    assert_int_equal(o.world.flags, ORIENT_POSE_P | ORIENT_POSE_PARENT | ORIENT_POSE_VELOCITY);
+    assert_true(o.q[1] == 1 && o.p[0] == 1 && o.target[2] == 1 && o.target_p[2] == 6);
+    assert_true(o.children == 2 && o.age == 0.25 && o.updates == 17);
+    assert_int_equal(o.mode, ORIENT_MODE_INTERP);
+    assert_true(o.tau_ms == 250.5 && o.delay_ms == 63.108 && o.delay_auto);
+    assert_true(o.interval_ms == 33.301 && o.spread_ms == 27.612);
+    /* a fixed delay: no estimate */
+    fake_object(&x->f, OBJECT_POSE ",\"tau_ms\":100,\"delay_ms\":100,\"delay\":\"fixed\"");
+    assert_int_equal(orient_get_info(x->c, "cam", &o), 0);
+    assert_true(o.tau_ms == 100 && o.delay_ms == 100 && !o.delay_auto);
+    assert_true(isnan(o.interval_ms) && isnan(o.spread_ms));
+    /* a daemon from before the objects' own smoothing: NaN */
+    fake_object(&x->f, OBJECT_POSE);
+    assert_int_equal(orient_get_info(x->c, "cam", &o), 0);
+    assert_true(isnan(o.tau_ms) && isnan(o.delay_ms) && !o.delay_auto);
+    assert_true(o.updates == 17);
+    orient_pose g; /* orient_get reads the same reply */
+    assert_int_equal(orient_get(x->c, "cam", &g), 0);
+    assert_true(g.p[0] == 7 && strcmp(g.parent, "rig") == 0);
+    assert_int_equal(orient_get_info(x->c, "cam", NULL), ORIENT_EINVAL);
+    assert_int_equal(orient_get_info(x->c, NULL, &o), ORIENT_EINVAL);
+    assert_int_equal(orient_get_info(x->c, "bad name", &o), ORIENT_EBAD_NAME);
+}
+
+struct taps {
+    size_t n;
+    orient_tap_entry e[4];
+};
+
+static void on_tap(orient_client *c, const orient_tap_entry *e, void *data)
+{
+    struct taps *t = data;
+    (void)c;
+    if (t->n < 4) {
+        t->e[t->n] = *e;
+        t->e[t->n].name = t->e[t->n].parent = t->e[t->n].source = t->e[t->n].key = NULL;
+        t->n++;
+    }
+}
+
+static void tap_entries_give_the_objects_own_settings(void **state)
+{
+    struct fixture *x = *state;
+    struct taps t = {0};
+    orient_on_tap(x->c, on_tap, &t);
+    assert_int_equal(orient_subscribe_ex(x->c, NULL, 0, 0, ORIENT_SUB_TAP), 0);
+#define ENTRY(kind, extra)                                                                         \
+    "{\"op\":\"tap\",\"kind\":\"" kind "\",\"name\":\"cam\",\"q\":[1,0,0,0],\"parent\":null,"      \
+    "\"mode\":\"interp\"" extra ",\"at\":1,\"arrival\":1,\"source\":\"127.0.0.1:1\"}"
+    fake_send(&x->f, ENTRY("set", ",\"tau_ms\":300,\"delay_ms\":\"auto\""));
+    fake_send(&x->f, ENTRY("rotate", ",\"delay_ms\":12.5"));
+    fake_send(&x->f, ENTRY("set", ""));
+#undef ENTRY
+    fake_send(&x->f, "{\"op\":\"tap\",\"kind\":\"delete\",\"name\":\"cam\",\"at\":2,"
+                     "\"arrival\":2,\"source\":\"127.0.0.1:1\"}");
+    double start = now_s();
+    while (t.n < 4 && now_s() - start < 2)
+        assert_true(orient_poll(x->c, 10) >= 0);
+    assert_int_equal(t.n, 4);
+    assert_true(t.e[0].tau == ORIENT_SETTING_VALUE && t.e[0].tau_ms == 300);
+    assert_true(t.e[0].delay == ORIENT_SETTING_AUTO && t.e[0].delay_ms == 0);
+    assert_true(t.e[1].tau == ORIENT_SETTING_DAEMON && t.e[1].tau_ms == 0);
+    assert_true(t.e[1].delay == ORIENT_SETTING_VALUE && t.e[1].delay_ms == 12.5);
+    assert_true(t.e[2].tau == ORIENT_SETTING_DAEMON && t.e[2].delay == ORIENT_SETTING_DAEMON);
+    assert_int_equal(t.e[3].kind, ORIENT_TAP_DELETE);
+    assert_true(t.e[3].tau == ORIENT_SETTING_DAEMON && t.e[3].delay == ORIENT_SETTING_DAEMON);
+}
+
 int main(void)
 {
 #define T(f) cmocka_unit_test_setup_teardown(f, setup, teardown)
@@ -350,6 +520,9 @@ int main(void)
         T(batches_are_split_to_the_datagram_size),
         T(bad_input_is_refused_before_anything_is_sent),
         T(every_error_has_a_name),
+        T(the_objects_own_smoothing_is_sent_as_given_and_checked_first),
+        T(get_info_gives_every_field_and_the_smoothing_in_effect),
+        T(tap_entries_give_the_objects_own_settings),
     };
 #undef T
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -1,7 +1,8 @@
 /* tests/lib/test_client_orientd.c: liborient against the real orientd ($ORIENTD): what one
  * client publishes another sees (batches, parents, deletes), get and lookup, frames of many
  * parts assembled whole, a daemon killed and started again on its port, the libuv integration,
- * prediction from velocities, and signed requests under --keys. Every wait has a deadline. */
+ * prediction from velocities, signed requests under --keys, and the objects' own smoothing set,
+ * read back (orient_get_info) and tapped. Every wait has a deadline. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -325,6 +326,74 @@ static void signed_requests_need_their_key(void **state)
     rmdir(dir);
 }
 
+static void the_objects_own_smoothing_is_set_read_back_and_tapped(void **state)
+{
+    (void)state;
+    struct orientd d;
+    orientd_start(&d, NULL, "--smoothing-ms", "40", "--interp-delay-ms", "auto", NULL);
+    orient_client *pub = open_to(&d), *tap = open_to(&d);
+    const char *const globs[] = {"own/*"};
+    struct tap_log log = {0};
+    orient_on_tap(tap, on_tap, &log);
+    assert_int_equal(orient_subscribe_ex(tap, globs, 1, 0, ORIENT_SUB_TAP), 0);
+    orient_pose p = {.q = {1, 0, 0, 0}};
+    orient_object_info o;
+    struct orient_update u = {.flags = ORIENT_UPDATE_ACK};
+    assert_int_equal(orient_set(pub, "own/cam", &p, &u), 0); /* the daemon's */
+    assert_int_equal(orient_get_info(pub, "own/cam", &o), 0);
+    assert_true(o.tau_ms == 40 && o.delay_auto && o.updates == 1);
+    assert_int_equal(o.mode, ORIENT_MODE_FOLLOW);
+    u = (struct orient_update){.flags = ORIENT_UPDATE_ACK | ORIENT_UPDATE_TAU | ORIENT_UPDATE_DELAY,
+                               .tau_ms = 250.5,
+                               .delay_ms = 12.5};
+    assert_int_equal(orient_set(pub, "own/cam", &p, &u), 0);
+    assert_int_equal(orient_get_info(pub, "own/cam", &o), 0);
+    assert_true(o.tau_ms == 250.5 && o.delay_ms == 12.5 && !o.delay_auto);
+    assert_true(isnan(o.interval_ms) && isnan(o.spread_ms));
+    double dq[4] = {0, 0, 0, 1};
+    u = (struct orient_update){.flags = ORIENT_UPDATE_ACK | ORIENT_UPDATE_TAU,
+                               .tau = ORIENT_SETTING_DAEMON};
+    assert_int_equal(orient_rotate(pub, "own/cam", dq, &u), 0);
+    assert_int_equal(orient_get_info(pub, "own/cam", &o), 0);
+    assert_true(o.tau_ms == 40 && o.delay_ms == 12.5 && !o.delay_auto); /* the delay kept */
+    assert_true(fabs(o.target[3]) == 1);
+    /* out of range: the client's check, the daemon's rule */
+    u = (struct orient_update){.flags = ORIENT_UPDATE_ACK | ORIENT_UPDATE_DELAY,
+                               .delay_ms = ORIENT_DELAY_MS_MAX + 1};
+    assert_int_equal(orient_set(pub, "own/cam", &p, &u), ORIENT_EBAD_VALUE);
+    /* an interp object of its own auto delay, fed at 100 Hz with t, in batches */
+    for (int i = 0; i < 40; i++) {
+        u = (struct orient_update){.flags = ORIENT_UPDATE_T | ORIENT_UPDATE_DELAY,
+                                   .t = 0.01 * i,
+                                   .mode = ORIENT_MODE_INTERP,
+                                   .delay = ORIENT_SETTING_AUTO};
+        assert_int_equal(orient_batch_begin(pub, i == 39 ? ORIENT_UPDATE_ACK : 0), 0);
+        assert_int_equal(orient_set(pub, "own/hand", &p, &u), 0);
+        assert_int_equal(orient_batch_end(pub), 1);
+        nanosleep(&(struct timespec){.tv_nsec = 10000000}, NULL);
+    }
+    assert_int_equal(orient_get_info(pub, "own/hand", &o), 0);
+    assert_int_equal(o.mode, ORIENT_MODE_INTERP);
+    assert_true(o.delay_auto && o.tau_ms == 40);
+    assert_true(o.interval_ms >= 5 && o.interval_ms <= 40 && o.spread_ms >= 0);
+    assert_true(o.delay_ms > 0 && o.delay_ms <= 500);
+    /* the tap gave each set and rotate the settings the object had after it */
+    double t0 = now_s();
+    while (log.n < 5 && now_s() - t0 < 5)
+        assert_true(orient_poll(tap, 50) >= 0);
+    assert_true(log.n >= 5);
+    assert_true(log.e[0].tau == ORIENT_SETTING_DAEMON && log.e[0].delay == ORIENT_SETTING_DAEMON);
+    assert_true(log.e[1].tau == ORIENT_SETTING_VALUE && log.e[1].tau_ms == 250.5);
+    assert_true(log.e[1].delay == ORIENT_SETTING_VALUE && log.e[1].delay_ms == 12.5);
+    assert_int_equal(log.e[2].kind, ORIENT_TAP_ROTATE);
+    assert_true(log.e[2].tau == ORIENT_SETTING_DAEMON && log.e[2].delay_ms == 12.5);
+    assert_string_equal(log.names[3], "own/hand");
+    assert_true(log.e[3].tau == ORIENT_SETTING_DAEMON && log.e[3].delay == ORIENT_SETTING_AUTO);
+    orient_close(pub);
+    orient_close(tap);
+    orientd_stop(&d);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -335,6 +404,7 @@ int main(void)
         cmocka_unit_test(moving_objects_are_predicted_from_their_velocities),
         cmocka_unit_test(signed_requests_need_their_key),
         cmocka_unit_test(a_tap_delivers_every_applied_update),
+        cmocka_unit_test(the_objects_own_smoothing_is_set_read_back_and_tapped),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -909,6 +909,11 @@ static void out_of_range_integers_in_a_reply_are_bad_value(void **state)
         "{\"op\":\"subscribed\",\"expires\":10,\"every\":1e20}",
         ("{\"op\":\"object\",\"name\":\"a\",\"q\":[1,0,0,0],\"target\":[1,0,0,0],"
          "\"updates\":1e30}"),
+        /* a tap entry's own settings: auto is a delay's only, and none is negative */
+        ("{\"op\":\"tap\",\"kind\":\"set\",\"name\":\"a\",\"q\":[1,0,0,0],\"mode\":\"follow\","
+         "\"tau_ms\":\"auto\",\"at\":1,\"arrival\":1,\"source\":\"127.0.0.1:1\"}"),
+        ("{\"op\":\"tap\",\"kind\":\"set\",\"name\":\"a\",\"q\":[1,0,0,0],\"mode\":\"follow\","
+         "\"delay_ms\":-1,\"at\":1,\"arrival\":1,\"source\":\"127.0.0.1:1\"}"),
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         struct msg_reply r;

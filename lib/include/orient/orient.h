@@ -69,6 +69,10 @@ ORIENT_EXTERN const char *orient_version(void);
 #define ORIENT_BATCH_BYTES_DEFAULT 65507
 /* A key's secret is 32 bytes (64 hex digits in a key file). */
 #define ORIENT_SECRET_BYTES 32
+/* The ranges of an object's own smoothing settings (orient_update.tau_ms and delay_ms, in ms):
+ * those of the daemon's --smoothing-ms and --interp-delay-ms. */
+#define ORIENT_TAU_MS_MAX   3600000
+#define ORIENT_DELAY_MS_MAX 60000
 
 /* ---- Errors ---------------------------------------------------------------------------- */
 
@@ -185,6 +189,16 @@ enum orient_mode {
     ORIENT_MODE_INTERP
 };
 
+/* One of an object's own smoothing settings (PROTOCOL.md "set": "tau_ms" and "delay_ms"):
+ * follow's time constant tau, and interp's delay. Like the mode they stay with the object until
+ * an update changes them. */
+enum orient_setting {
+    ORIENT_SETTING_VALUE = 0, /* its own number of milliseconds (tau_ms, delay_ms) */
+    ORIENT_SETTING_DAEMON,    /* none of its own: the daemon's --smoothing-ms or
+                                 --interp-delay-ms (sent as null: back to the daemon's) */
+    ORIENT_SETTING_AUTO       /* delay only: the adaptive delay ("auto") */
+};
+
 /* orient_update.flags. */
 enum {
     ORIENT_UPDATE_SEQ = 1 << 0,      /* seq is given: late and repeated updates are dropped */
@@ -192,16 +206,28 @@ enum {
     ORIENT_UPDATE_TELEPORT = 1 << 2, /* jump: the broadcast pose becomes the target at once */
     ORIENT_UPDATE_LOCAL = 1 << 3,    /* orient_rotate: in the object's own axes, not its frame's */
     ORIENT_UPDATE_DP = 1 << 4,       /* orient_rotate: dp is a translation (m) */
-    ORIENT_UPDATE_ACK = 1 << 5       /* BLOCKING: wait for the daemon's ack (or error) */
+    ORIENT_UPDATE_ACK = 1 << 5,      /* BLOCKING: wait for the daemon's ack (or error) */
+    ORIENT_UPDATE_TAU = 1 << 6,      /* tau and tau_ms are given: the object's own follow tau */
+    ORIENT_UPDATE_DELAY = 1 << 7     /* delay and delay_ms are given: its own interp delay */
 };
 
-/* What an update asks for beyond the pose; NULL where one is taken means all zero. */
+/* What an update asks for beyond the pose; NULL where one is taken means all zero. Without
+ * ORIENT_UPDATE_TAU (ORIENT_UPDATE_DELAY) the object keeps the tau (delay) it has. */
 struct orient_update {
     unsigned flags; /* ORIENT_UPDATE_* */
     uint32_t seq;   /* with ORIENT_UPDATE_SEQ: per name and sender, +1 per update (RFC 1982) */
     double t;       /* with ORIENT_UPDATE_T: seconds, any origin, finite */
     enum orient_mode mode;
     double dp[3]; /* with ORIENT_UPDATE_DP (orient_rotate) */
+    /* With ORIENT_UPDATE_TAU: tau VALUE (the zero value), tau_ms in 0..ORIENT_TAU_MS_MAX
+     * (follow's time constant for this object; 0 reaches the target at the next tick), or DAEMON
+     * (back to the daemon's); AUTO is ORIENT_EINVAL. */
+    enum orient_setting tau;
+    double tau_ms;
+    /* With ORIENT_UPDATE_DELAY: delay VALUE, delay_ms in 0..ORIENT_DELAY_MS_MAX (interp's delay
+     * for this object), AUTO (the adaptive delay) or DAEMON (back to the daemon's). */
+    enum orient_setting delay;
+    double delay_ms;
 };
 
 /* How orient_open sets the client up: orient_options_init fills the defaults, then change what
@@ -240,7 +266,9 @@ enum {
 
 /* One update the daemon applied, as a tap tells it. For SET and ROTATE: q and p are the local
  * target it made (a rotate's composition; a set of them reproduces it), parent the parent after
- * it (NULL: a root), mode the object's. seq and t as the sender sent them; at the sample time
+ * it (NULL: a root), mode the object's, tau and delay its own smoothing settings after it
+ * (VALUE with tau_ms, delay_ms; AUTO; DAEMON where it has none of its own: a set of them, DAEMON
+ * as such, reproduces its settings too). seq and t as the sender sent them; at the sample time
  * and arrival the arrival, both on the daemon's clock (s); source "host:port"; dropped: entries
  * the daemon's --tap-rate lost just before this one. Strings are borrowed for the call. */
 typedef struct orient_tap_entry {
@@ -256,7 +284,32 @@ typedef struct orient_tap_entry {
     const char *source;
     const char *key;
     uint64_t dropped;
+    enum orient_setting tau, delay; /* DAEMON for a DELETE */
+    double tau_ms, delay_ms;        /* with VALUE (ms); 0 otherwise */
 } orient_tap_entry;
+
+/* One object as the daemon holds it now (orient_get_info; PROTOCOL.md "get"). Local poses are
+ * in the parent's frame (the world's for a root). From a daemon older than the objects' own
+ * smoothing, tau_ms and delay_ms are NaN too. */
+typedef struct orient_object_info {
+    /* what orient_get gives: the broadcast world pose, parent (borrowed, see Memory) and world
+     * velocities (flags ORIENT_POSE_P | ORIENT_POSE_PARENT | ORIENT_POSE_VELOCITY) */
+    orient_pose world;
+    double q[4], p[3];             /* the broadcast (smoothed) local pose */
+    double target[4], target_p[3]; /* the target local pose: what updates last made */
+    uint32_t children;             /* objects whose parent it is */
+    double age;                    /* seconds since its last update */
+    uint64_t updates;              /* updates applied to it */
+    enum orient_mode mode;         /* its mode (DEFAULT only if the daemon did not say) */
+    double tau_ms; /* follow's time constant in effect: its own, or --smoothing-ms */
+    /* interp's delay in effect now (ms): its own, --interp-delay-ms, or with delay_auto where
+     * the adaptive delay stands at the moment */
+    double delay_ms;
+    int delay_auto; /* non-zero: the delay adapts (its own "auto", or --interp-delay-ms auto) */
+    /* with delay_auto, once measured: the estimator's sample interval and arrival spread (ms);
+     * NaN otherwise */
+    double interval_ms, spread_ms;
+} orient_object_info;
 
 /* One assembled state frame, as orient_frame_cb is told of it. */
 typedef struct orient_frame {
@@ -322,8 +375,11 @@ ORIENT_EXTERN void orient_close(orient_client *c);
  * ORIENT_UPDATE_ACK waits for the answer (BLOCKING) and returns 0 or the daemon's error
  * (ORIENT_ESTALE, ORIENT_EUNKNOWN_NAME for a parent that does not exist, ...). Bad input is
  * caught before anything is sent: ORIENT_EBAD_NAME for a name (or parent), ORIENT_EINVAL for a
- * NULL argument, ORIENT_ENON_FINITE for a NaN or infinite number, ORIENT_EZERO_QUATERNION. In
- * a batch (orient_batch_begin) the update joins the batch instead (no ack of its own). */
+ * NULL argument or a mode or setting that is not one (tau AUTO), ORIENT_ENON_FINITE for a NaN or
+ * infinite number, ORIENT_EBAD_VALUE for a tau_ms or delay_ms out of its range,
+ * ORIENT_EZERO_QUATERNION, ORIENT_EMISSING_FIELD for nothing to set (ORIENT_POSE_NO_Q alone:
+ * the smoothing settings go with a pose, as mode does). In a batch (orient_batch_begin) the
+ * update joins the batch instead (no ack of its own). */
 ORIENT_EXTERN int orient_set(orient_client *c, const char *name, const orient_pose *pose,
                              const struct orient_update *u);
 
@@ -360,6 +416,12 @@ ORIENT_EXTERN int orient_batch_end(orient_client *c);
  * into the client (see Memory). BLOCKING. 0, ORIENT_EUNKNOWN_NAME, ORIENT_ETIMEDOUT,
  * ORIENT_EFORBIDDEN, ... */
 ORIENT_EXTERN int orient_get(orient_client *c, const char *name, orient_pose *out);
+
+/* Everything the daemon says of the object (orient_object_info): its poses, place in the tree,
+ * motion, mode, and the smoothing in effect. out->world.parent points into the client (see
+ * Memory). BLOCKING. 0, ORIENT_EINVAL (out or name NULL), ORIENT_EBAD_NAME,
+ * ORIENT_EUNKNOWN_NAME, ORIENT_ETIMEDOUT, ORIENT_EFORBIDDEN, ... */
+ORIENT_EXTERN int orient_get_info(orient_client *c, const char *name, orient_object_info *out);
 
 /* The pose of `to` in the frame of `from`, as tf2's lookupTransform (q and p; flags
  * ORIENT_POSE_P). BLOCKING. 0, ORIENT_EUNKNOWN_NAME, ORIENT_ETIMEDOUT, ... */

@@ -1,7 +1,8 @@
 /* tests/integration/cli/test_cli_args.c: unit tests (cmocka) of orientctl's argument parsing:
  * strict numbers, the ORIENTATION forms and their quaternions, Euler sequences, and cli_parse's
  * handling of negative values, option placement, the environment and usage errors; the pose
- * options of set and rotate, tf's two names and --follow, watch's and monitor's spaces. */
+ * options of set and rotate and their own smoothing settings, tf's two names and --follow,
+ * watch's and monitor's spaces. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -438,6 +439,87 @@ static void tree_takes_globs_and_no_options_of_its_own(void **state)
     assert_usage(&p, "--local is not an option of tree");
 }
 
+static void a_setting_is_milliseconds_in_range_auto_for_the_delay_or_default(void **state)
+{
+    (void)state;
+    char err[ARGS_ERR_MAX];
+    enum msg_setting k = MSG_SETTING_KEEP;
+    double ms = -1;
+    assert_true(
+        args_parse_setting("--tau-ms", "250.5", MSG_TAU_MS_MAX, false, &k, &ms, err, sizeof err));
+    assert_true(k == MSG_SETTING_VALUE && ms == 250.5);
+    assert_true(
+        args_parse_setting("--tau-ms", "3600000", MSG_TAU_MS_MAX, false, &k, &ms, err, sizeof err));
+    assert_true(ms == MSG_TAU_MS_MAX);
+    assert_true(
+        args_parse_setting("--tau-ms", "-0", MSG_TAU_MS_MAX, false, &k, &ms, err, sizeof err));
+    assert_true(ms == 0 && !signbit(ms)); /* sent as 0, not -0 */
+    assert_true(
+        args_parse_setting("--tau-ms", "default", MSG_TAU_MS_MAX, false, &k, &ms, err, sizeof err));
+    assert_int_equal(k, MSG_SETTING_DAEMON);
+    assert_true(
+        args_parse_setting("--delay-ms", "auto", MSG_DELAY_MS_MAX, true, &k, &ms, err, sizeof err));
+    assert_int_equal(k, MSG_SETTING_AUTO);
+    assert_true(
+        args_parse_setting("--delay-ms", "1e-3", MSG_DELAY_MS_MAX, true, &k, &ms, err, sizeof err));
+    assert_true(k == MSG_SETTING_VALUE && ms == 1e-3);
+    static const char *bad[] = {"-1",   "3600000.5", "1e999", "nan", "inf", "",
+                                "Auto", "DEFAULT",   "null",  "5ms", " 5"};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        k = MSG_SETTING_KEEP;
+        assert_false(args_parse_setting("--tau-ms", bad[i], MSG_TAU_MS_MAX, false, &k, &ms, err,
+                                        sizeof err));
+        assert_int_equal(k, MSG_SETTING_KEEP); /* untouched */
+        assert_non_null(strstr(err, "--tau-ms: \""));
+        assert_non_null(strstr(err, "is not a number of milliseconds in 0..3600000 or default"));
+    }
+    assert_false(args_parse_setting("--tau-ms", "auto", MSG_TAU_MS_MAX, false, &k, &ms, err,
+                                    sizeof err)); /* auto is the delay's only */
+    assert_false(args_parse_setting("--delay-ms", "60000.001", MSG_DELAY_MS_MAX, true, &k, &ms, err,
+                                    sizeof err));
+    assert_string_equal(err, "--delay-ms: \"60000.001\" is not a number of milliseconds in "
+                             "0..60000, auto or default");
+    assert_false(
+        args_parse_setting("--delay-ms", NULL, MSG_DELAY_MS_MAX, true, &k, &ms, err, sizeof err));
+}
+
+static void set_and_rotate_take_the_objects_own_smoothing(void **state)
+{
+    (void)state;
+    struct parsed p;
+    parse(&p, NULL, NULL, "set", "cam", "--quat", "1", "0", "0", "0", "--tau-ms", "300",
+          "--delay-ms=auto", NULL);
+    assert_int_equal(p.rc, CLI_OK);
+    assert_true(p.a.smoothing.tau == MSG_SETTING_VALUE && p.a.smoothing.tau_ms == 300);
+    assert_int_equal(p.a.smoothing.delay, MSG_SETTING_AUTO);
+    parse(&p, NULL, NULL, "rotate", "cam", "--rotvec", "0", "0", "1", "--delay-ms", "12.5",
+          "--tau-ms", "default", NULL);
+    assert_int_equal(p.rc, CLI_OK);
+    assert_int_equal(p.a.smoothing.tau, MSG_SETTING_DAEMON);
+    assert_true(p.a.smoothing.delay == MSG_SETTING_VALUE && p.a.smoothing.delay_ms == 12.5);
+    parse(&p, NULL, NULL, "set", "cam", "--pos", "1", "2", "3", NULL); /* absent: kept */
+    assert_int_equal(p.rc, CLI_OK);
+    assert_true(p.a.smoothing.tau == MSG_SETTING_KEEP && p.a.smoothing.delay == MSG_SETTING_KEEP);
+    parse(&p, NULL, NULL, "set", "cam", "--tau-ms", "1", "--tau-ms", "2", "--detach", NULL);
+    assert_int_equal(p.rc, CLI_OK); /* like --mode: the last one given */
+    assert_true(p.a.smoothing.tau_ms == 2);
+    parse(&p, NULL, NULL, "set", "cam", "--tau-ms", "-5", "--detach", NULL); /* a value */
+    assert_usage(&p, "--tau-ms: \"-5\" is not a number of milliseconds in 0..3600000");
+    parse(&p, NULL, NULL, "rotate", "cam", "--rotvec", "0", "0", "1", "--delay-ms", "60001", NULL);
+    assert_usage(&p, "--delay-ms: \"60001\" is not a number of milliseconds in 0..60000, auto");
+    parse(&p, NULL, NULL, "set", "cam", "--tau-ms", "auto", "--detach", NULL);
+    assert_usage(&p, "--tau-ms: \"auto\" is not a number");
+    parse(&p, NULL, NULL, "set", "cam", "--delay-ms", NULL);
+    assert_usage(&p, "--delay-ms needs 1 value");
+    parse(&p, NULL, NULL, "set", "cam", "--delay-ms", "auto", NULL); /* a setting alone */
+    assert_usage(&p, "set needs an orientation");
+    parse(&p, NULL, NULL, "get", "cam", "--tau-ms", "5", NULL);
+    assert_usage(&p, "--tau-ms is not an option of get");
+    parse(&p, NULL, NULL, "spin", "s", "--axis", "0", "0", "1", "--dps", "9", "--delay-ms", "5",
+          NULL);
+    assert_usage(&p, "--delay-ms is not an option of spin");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -459,6 +541,8 @@ int main(void)
         cmocka_unit_test(tf_takes_two_names_and_follow_takes_the_rate_and_the_end),
         cmocka_unit_test(watch_and_monitor_take_local_and_velocity),
         cmocka_unit_test(tree_takes_globs_and_no_options_of_its_own),
+        cmocka_unit_test(a_setting_is_milliseconds_in_range_auto_for_the_delay_or_default),
+        cmocka_unit_test(set_and_rotate_take_the_objects_own_smoothing),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

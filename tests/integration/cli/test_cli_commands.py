@@ -1,5 +1,6 @@
 """orientctl's request/reply commands against a real orientd: set, rotate, get, list, delete,
-stats, ping and send, in human and --json form; the exit statuses 0, 1 and 3; the cookie
+stats, ping and send, in human and --json form; an object's own smoothing (set/rotate --tau-ms
+and --delay-ms) and the smoothing get shows in effect; the exit statuses 0, 1 and 3; the cookie
 handshake done transparently; IPv6, host names and $ORIENT_HOST/$ORIENT_PORT; a timeout that
 expires at once never hangs; monitor of a daemon without objects."""
 import json
@@ -9,6 +10,7 @@ import re
 import socket
 import subprocess
 import tempfile
+import time
 import unittest
 
 import clitest
@@ -129,6 +131,84 @@ class Commands(unittest.TestCase):
         self.assertEqual(g["op"], "object")
         self.assertEqual(g["name"], "get/j")
         self.assertLess(qangle(g["q"], [0, 1, 0, 0]), EPS)
+
+    # ---- the object's own smoothing ---------------------------------------------------------
+
+    def smoothing(self, name):
+        """get's smoothing lines: {key: value} of tau_ms, delay_ms, delay, interval_ms and
+        spread_ms (those it printed)."""
+        k = parse_keys(self.ok("get", name).out)
+        keys = ("tau_ms", "delay_ms", "delay", "interval_ms", "spread_ms")
+        return {key: k[key][0] for key in keys if key in k}
+
+    def test_get_shows_the_daemons_smoothing_until_the_object_has_its_own(self):
+        q = ["--quat", "1", "0", "0", "0"]
+        self.ok("set", "own/a", *q)
+        self.assertEqual(self.smoothing("own/a"),
+                         {"tau_ms": "100", "delay_ms": "100", "delay": "fixed"})
+        r = self.ok("-v", "set", "own/a", *q, "--tau-ms", "250.5", "--delay-ms", "12.5")
+        self.assertIn("set own/a q 1 0 0 0 tau_ms 250.5 delay_ms 12.5: acknowledged", r.err)
+        self.assertEqual(self.smoothing("own/a"),
+                         {"tau_ms": "250.5", "delay_ms": "12.5", "delay": "fixed"})
+        # an update without them keeps them, like the mode
+        self.ok("set", "own/a", "--pos", "1", "0", "0")
+        self.assertEqual(self.smoothing("own/a")["tau_ms"], "250.5")
+        r = self.ok("-v", "rotate", "own/a", "--rotvec", "0", "0", "0.1", "--tau-ms", "default")
+        self.assertIn(" tau_ms default: acknowledged", r.err)
+        self.assertEqual(self.smoothing("own/a"),
+                         {"tau_ms": "100", "delay_ms": "12.5", "delay": "fixed"})
+        self.ok("set", "own/a", *q, "--delay-ms", "auto")
+        got = self.smoothing("own/a")
+        self.assertEqual((got["tau_ms"], got["delay"]), ("100", "auto"))
+        self.assertNotIn("interval_ms", got)  # nothing measured yet: a follow object
+        self.ok("set", "own/a", *q, "--delay-ms", "default", "--tau-ms", "0")
+        self.assertEqual(self.smoothing("own/a"),
+                         {"tau_ms": "0", "delay_ms": "100", "delay": "fixed"})
+        g = json.loads(self.ok("--json", "get", "own/a").out)
+        self.assertEqual((g["tau_ms"], g["delay_ms"], g["delay"]), (0, 100, "fixed"))
+
+    def test_the_daemon_refuses_nothing_orientctl_sends_at_the_limits(self):
+        q = ["--quat", "1", "0", "0", "0"]
+        self.ok("set", "own/max", *q, "--tau-ms", "3600000", "--delay-ms", "60000")
+        self.assertEqual(self.smoothing("own/max"),
+                         {"tau_ms": "3600000", "delay_ms": "60000", "delay": "fixed"})
+        self.ok("rotate", "own/max", "--rotvec", "0", "0", "0.1", "--tau-ms", "0", "--delay-ms",
+                "0")
+        self.assertEqual(self.smoothing("own/max"),
+                         {"tau_ms": "0", "delay_ms": "0", "delay": "fixed"})
+
+    def test_get_shows_the_adaptive_delays_interval_and_spread_once_measured(self):
+        with Daemon("--interp-delay-ms", "auto", "--smoothing-ms", "40") as d, d.client() as c:
+            def get(name):
+                r = run("-p", d.port, "get", name)
+                clitest.check_clean(self, r.err)
+                self.assertEqual(r.rc, 0, r)
+                return parse_keys(r.out)
+
+            c.request({"op": "set", "name": "auto/a", "q": [1, 0, 0, 0], "ack": True, "id": 1})
+            k = get("auto/a")  # the daemon's: auto, not yet measured
+            self.assertEqual((k["tau_ms"], k["delay"]), (["40"], ["auto"]))
+            self.assertNotIn("interval_ms", k)
+            for i in range(40):  # 100 Hz with the sender's clock
+                c.send({"op": "set", "name": "auto/a", "q": axis_angle([0, 0, 1], 0.01 * i),
+                        "t": 0.01 * i, "mode": "interp"})
+                time.sleep(0.01)
+            ack = c.request({"op": "set", "name": "auto/a", "q": [1, 0, 0, 0], "t": 0.4,
+                             "ack": True, "id": 2})
+            self.assertEqual(ack["op"], "ack", ack)
+            k = get("auto/a")
+            self.assertEqual((k["mode"], k["delay"]), (["interp"], ["auto"]))
+            self.assertTrue(5 <= float(k["interval_ms"][0]) <= 40, k)
+            self.assertGreaterEqual(float(k["spread_ms"][0]), 0)
+            self.assertTrue(0 < float(k["delay_ms"][0]) <= 500, k)
+            # its own fixed delay ends the estimate's lines
+            r = run("-p", d.port, "set", "auto/a", "--quat", "1", "0", "0", "0", "--delay-ms",
+                    "30")
+            self.assertEqual(r.rc, 0, r)
+            k = get("auto/a")
+            self.assertEqual(k["delay"], ["fixed"])
+            self.assertNotIn("interval_ms", k)
+            self.assertNotIn("spread_ms", k)
 
     def test_get_of_an_unknown_name_exits_1_with_the_code_on_stderr(self):
         r = self.ctl("get", "no/such")

@@ -5,7 +5,8 @@ double-to-integer conversion (undefined behaviour, reported by the sanitizer bui
 paging where a real daemon would need a race: the cursor deleted between pages, empty pages that
 still say more, a "next" cursor that is not the page's last name, a daemon that says more for
 ever; text from the daemon with terminal control characters, which must reach the terminal
-escaped; and the padding of a tiny raw request (send)."""
+escaped; the padding of a tiny raw request (send); get of a daemon from before the objects' own
+smoothing, and the smoothing settings replay sends."""
 import json
 import os
 import re
@@ -408,6 +409,49 @@ class HostileTaps(unittest.TestCase):
         self.assertEqual(r.rc, 1, r)
         self.assertIn("does not tap", r.err)
         self.assertIn("unsubscribe", ops)  # what it granted instead is given back
+
+
+class Smoothing(unittest.TestCase):
+    def test_get_of_an_older_daemon_leaves_out_the_smoothing_it_does_not_send(self):
+        old = ('{"op":"object","name":"old/a","q":[1,0,0,0],"p":[0,0,0],"target":[1,0,0,0],'
+               '"target_p":[0,0,0],"world_q":[1,0,0,0],"world_p":[0,0,0],"parent":null,'
+               '"children":0,"omega":[0,0,0],"vel":[0,0,0],"age":1,"updates":2,"mode":"interp"'
+               '%s,"id":{id}}')
+        cases = [("", {}),
+                 (',"tau_ms":1e999,"delay_ms":33.5,"delay":"auto","interval_ms":10,'
+                  '"spread_ms":1e999', {"delay_ms": ["33.5"], "delay": ["auto"],
+                                        "interval_ms": ["10"]})]
+        for extra, want in cases:
+            with FakeDaemon(lambda req: [old % extra]) as d:
+                r = run("-p", d.port, "get", "old/a")
+            clitest.check_clean(self, r.err)
+            self.assertEqual(r.rc, 0, r)
+            k = clitest.parse_keys(r.out)
+            self.assertEqual(k["mode"], ["interp"])  # the last line of an older daemon's get
+            self.assertEqual({key: v for key, v in k.items() if key in (
+                "tau_ms", "delay_ms", "delay", "interval_ms", "spread_ms")}, want, extra)
+
+    def test_replay_sends_the_recorded_settings_and_null_where_an_entry_has_none(self):
+        entry = ('{"op":"tap","kind":"%s","name":"rs/a","q":[1,0,0,0],"parent":null,'
+                 '"mode":"interp"%s,"at":%d,"arrival":%d,"source":"127.0.0.1:1"}\n')
+        entries = [("set", ',"tau_ms":300,"delay_ms":"auto"'), ("rotate", ',"delay_ms":12.5'),
+                   ("set", ""), ("set", ',"tau_ms":0.25')]
+        with tempfile.TemporaryDirectory() as tmp:
+            path = os.path.join(tmp, "r.ndjson")
+            with open(path, "w") as f:
+                f.write('{"orientd_record":1}\n')
+                for i, (kind, extra) in enumerate(entries):
+                    f.write(entry % (kind, extra, i, i))
+                f.write('{"op":"tap","kind":"delete","name":"rs/a","at":4,"arrival":4,'
+                        '"source":"127.0.0.1:1"}\n')
+            with FakeDaemon(lambda req: ['{"op":"ack","id":{id}}']) as d:
+                r = run("-p", d.port, "replay", path, "--speed", 100)
+                clitest.check_clean(self, r.err)
+                self.assertEqual(r.rc, 0, r)
+                got = [(q["op"], q.get("tau_ms", "absent"), q.get("delay_ms", "absent"))
+                       for q in d.requests]
+        self.assertEqual(got, [("set", 300, "auto"), ("set", None, 12.5), ("set", None, None),
+                               ("set", 0.25, None), ("delete", "absent", "absent")])
 
 
 if __name__ == "__main__":

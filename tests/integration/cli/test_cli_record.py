@@ -318,6 +318,75 @@ class TapAndReplayOptions(unittest.TestCase):
         self.assertEqual(lines[2].split()[3:], ["delete", "arm/base"])
         self.assertGreater(float(lines[1].split()[0]), float(lines[0].split()[0]))
 
+    def test_tap_prints_the_objects_own_smoothing_where_it_has_some(self):
+        q = ["--quat", 1, 0, 0, 0]
+        with Daemon() as d:
+            tap = Background("-p", d.port, "tap", "s/*", "--count", "4")
+            try:
+                wait_tap(self, d)
+                for extra in (["--tau-ms", 300, "--delay-ms", "auto"], ["--delay-ms", 12.5],
+                              ["--tau-ms", "default", "--delay-ms", "default"]):
+                    r = run("-p", d.port, "set", "s/a", *q, *extra)
+                    self.assertEqual(r.rc, 0, r)
+                r = run("-p", d.port, "rotate", "s/a", "--rotvec", 0, 0, 0.5, "--tau-ms", 0.25)
+                self.assertEqual(r.rc, 0, r)
+                r = tap.finish()
+            finally:
+                tap.kill()
+        self.assertEqual(r.rc, 0, r)
+        tails = [l.split(" mode ")[1] for l in r.lines()]
+        self.assertEqual(tails, ["follow tau_ms 300 delay_ms auto",
+                                 "follow tau_ms 300 delay_ms 12.5",
+                                 "follow",
+                                 "follow tau_ms 0.25"])
+
+    def test_replay_gives_each_object_the_recorded_smoothing(self):
+        # s/a gets its own settings, changes one and drops both; s/b keeps its tau; s/c never
+        # has any. The replay's daemon gave s/c a tau of its own before: the replay's null
+        # (the recording's "none of its own") takes it back to the daemon's.
+        q = ["--quat", 1, 0, 0, 0]
+        updates = [("s/a", ["--tau-ms", 300, "--delay-ms", "auto"]), ("s/b", ["--tau-ms", 7]),
+                   ("s/c", []), ("s/a", ["--delay-ms", 12.5]),
+                   ("s/a", ["--tau-ms", "default", "--delay-ms", "default"]), ("s/b", [])]
+        with Daemon() as d:
+            rec = Background("-p", d.port, "record", self.path, "--count", len(updates))
+            try:
+                wait_tap(self, d)
+                for name, extra in updates:
+                    r = run("-p", d.port, "set", name, *q, *extra)
+                    self.assertEqual(r.rc, 0, r)
+                r = rec.finish()
+            finally:
+                rec.kill()
+            self.assertEqual(r.rc, 0, r)
+        _, src = read_recording(self.path)
+        self.assertEqual([(e.get("tau_ms"), e.get("delay_ms")) for e in src],
+                         [(300, "auto"), (7, None), (None, None), (300, 12.5), (None, None),
+                          (7, None)])
+        out = os.path.join(self.dir, "out.ndjson")
+        with Daemon() as d:
+            self.assertEqual(run("-p", d.port, "set", "s/c", *q, "--tau-ms", 999).rc, 0)
+            rec = Background("-p", d.port, "record", out, "--count", len(updates))
+            try:
+                wait_tap(self, d)
+                r = run("-p", d.port, "replay", self.path, "--speed", 10)
+                self.assertEqual(r.rc, 0, r)
+                rr = rec.finish()
+            finally:
+                rec.kill()
+            self.assertEqual(rr.rc, 0, rr)
+            tau = {}
+            for name in ("s/a", "s/b", "s/c"):
+                g = run("-p", d.port, "--json", "get", name)
+                self.assertEqual(g.rc, 0, g)
+                g = json.loads(g.out)
+                tau[name] = (g["tau_ms"], g["delay_ms"], g["delay"])
+        _, got = read_recording(out)
+        self.assertEqual([(e["name"], e.get("tau_ms"), e.get("delay_ms")) for e in got],
+                         [(e["name"], e.get("tau_ms"), e.get("delay_ms")) for e in src])
+        self.assertEqual(tau, {"s/a": (100, 100, "fixed"), "s/b": (7, 100, "fixed"),
+                               "s/c": (100, 100, "fixed")})
+
     def test_replay_speed_rename_and_loop(self):
         with Daemon() as d:
             rec = Background("-p", d.port, "record", self.path, "--count", 3)

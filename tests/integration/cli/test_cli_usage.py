@@ -50,6 +50,18 @@ class Help(unittest.TestCase):
             self.assertIn("--detach", run(c, "--help").out)
         self.assertIn("--pos X Y Z", run("set", "--help").out)
         self.assertIn("--translate X Y Z", run("rotate", "--help").out)
+        for c in ("set", "rotate"):
+            h = run(c, "--help").out
+            self.assertIn("[--tau-ms MS] [--delay-ms MS]", h)  # the synopsis
+            self.assertIn("--tau-ms MS|default", h)
+            self.assertIn("--delay-ms MS|auto|default", h)
+            self.assertIn("0..3600000 ms", h)
+            self.assertIn("0..60000 ms", h)
+        for key in ("tau_ms", "delay_ms", "delay     auto|fixed", "interval_ms", "spread_ms"):
+            self.assertIn(key, run("get", "--help").out)
+        self.assertIn("[tau_ms T]", run("tap", "--help").out)
+        self.assertIn("[delay_ms D|auto]", run("tap", "--help").out)
+        self.assertIn("tau_ms, delay_ms", run("replay", "--help").out)
 
     def test_version_prints_the_version(self):
         r = run("--version")
@@ -132,6 +144,25 @@ class UsageErrors(unittest.TestCase):
         (["tf", "a", "b", "--local"], "--local is not an option of tf"),
         (["tree", "--local"], "--local is not an option of tree"),
         (["tree", "--hz", "5"], "--hz is not an option of tree"),
+        (["set", "a", "--quat", "1", "0", "0", "0", "--tau-ms", "-1"],
+         '--tau-ms: "-1" is not a number of milliseconds in 0..3600000 or default'),
+        (["set", "a", "--quat", "1", "0", "0", "0", "--tau-ms", "3600001"],
+         '"3600001" is not a number of milliseconds'),
+        (["set", "a", "--quat", "1", "0", "0", "0", "--tau-ms", "auto"],
+         '--tau-ms: "auto" is not a number'),
+        (["set", "a", "--quat", "1", "0", "0", "0", "--tau-ms", "nan"], '"nan" is not a number'),
+        (["set", "a", "--quat", "1", "0", "0", "0", "--tau-ms", "1e999"],
+         '"1e999" is not a number'),
+        (["set", "a", "--quat", "1", "0", "0", "0", "--tau-ms"], "--tau-ms needs 1 value"),
+        (["rotate", "a", "--rotvec", "0", "0", "1", "--delay-ms", "60000.5"],
+         '--delay-ms: "60000.5" is not a number of milliseconds in 0..60000, auto or default'),
+        (["rotate", "a", "--rotvec", "0", "0", "1", "--delay-ms", "Auto"], '"Auto" is not a'),
+        (["rotate", "a", "--rotvec", "0", "0", "1", "--delay-ms=null"], '"null" is not a'),
+        (["set", "a", "--tau-ms", "50"], "set needs an orientation"),
+        (["rotate", "a", "--delay-ms", "auto"], "rotate needs an orientation"),
+        (["get", "a", "--tau-ms", "5"], "--tau-ms is not an option of get"),
+        (["spin", "s", "--axis", "0", "0", "1", "--dps", "9", "--delay-ms", "5"],
+         "--delay-ms is not an option of spin"),
     ]
 
     def test_bad_command_lines_exit_2_with_one_line_and_send_nothing(self):
@@ -195,6 +226,40 @@ class UsageErrors(unittest.TestCase):
                 self.assertEqual((got["name"], got["ack"]), ("a", True))
                 extra = {k: v for k, v in got.items() if k not in ("op", "name", "ack", "id")}
                 self.assertEqual(extra, want, args)
+        finally:
+            s.close()
+
+    def test_the_smoothing_settings_are_sent_as_numbers_auto_or_null(self):
+        # --tau-ms and --delay-ms as "tau_ms" and "delay_ms": a number, "auto", or null for
+        # default; absent when not given (the object keeps its own)
+        q = ["--quat", "1", "0", "0", "0"]
+        cases = [
+            (["set", "a"] + q + ["--tau-ms", "250.5"], {"tau_ms": 250.5}),
+            (["set", "a"] + q + ["--tau-ms", "0", "--delay-ms", "60000"],
+             {"tau_ms": 0, "delay_ms": 60000}),
+            (["set", "a"] + q + ["--delay-ms", "auto", "--tau-ms", "default"],
+             {"delay_ms": "auto", "tau_ms": None}),
+            (["set", "a", "--pos", "1", "2", "3", "--delay-ms=default"],
+             {"p": [1, 2, 3], "delay_ms": None}),
+            (["rotate", "a", "--rotvec", "0", "0", "0.5", "--tau-ms", "3600000", "--delay-ms",
+              "12.5"], {"q": None, "tau_ms": 3600000, "delay_ms": 12.5}),
+            (["set", "a", "--detach", "--tau-ms", "-0"], {"parent": None, "tau_ms": 0}),
+            (["set", "a"] + q, {}),
+        ]
+        s = Silent()
+        try:
+            for args, want in cases:
+                r = run("-p", s.port, "--timeout", "50", *args)
+                self.assertEqual(r.rc, 3, (args, r))  # parsed, sent, unanswered
+                (raw,) = s.received()
+                got = json.loads(raw)
+                for k in ("tau_ms", "delay_ms"):
+                    self.assertEqual(got.get(k, "absent"), want.get(k, "absent"), (args, got))
+                self.assertNotIn(b'_ms":-', raw)  # -0 goes as 0
+                if "p" in want:
+                    self.assertEqual(got["p"], want["p"])
+                if "parent" in want:
+                    self.assertIsNone(got["parent"])
         finally:
             s.close()
 
