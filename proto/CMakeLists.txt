@@ -4,6 +4,7 @@ add_library(orient_proto STATIC
   numfmt.c
   msg.c
   msg_parse.c
+  msg_fast.c
   msg_encode.c
   msg_frame.c
   msg_reply.c

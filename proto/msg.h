@@ -378,9 +378,16 @@ struct msg_request {
  * too_large. Returns MSG_OK and fills *out, or an error code with a static detail string in
  * *detail (may be NULL). On error, out->op and out->id are still set when they could be read, so
  * the reply can echo the id. Never crashes; allocates only cJSON's tree and frees it before
- * returning. This is the daemon's per-datagram call. */
+ * returning. This is the daemon's per-datagram call. Plain requests (a set or rotate, a small
+ * batch) take a fast path that builds the same tree without cJSON (proto/msg_fast.h); the result
+ * is the same either way. */
 enum msg_err msg_parse_request(const char *buf, size_t len, size_t max_len, struct msg_request *out,
                                struct msg_update *items, size_t items_cap, const char **detail);
+
+/* msg_parse_request through cJSON alone: the reference the fast path is tested against. */
+enum msg_err msg_parse_request_reference(const char *buf, size_t len, size_t max_len,
+                                         struct msg_request *out, struct msg_update *items,
+                                         size_t items_cap, const char **detail);
 
 /* Encodes a request (the client's side): op, id, and the fields that op uses; a set/rotate
  * carries its orientation as "q":[w,x,y,z] unless its form is NONE, a batch its items[0..n_items)

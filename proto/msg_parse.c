@@ -13,6 +13,7 @@
 
 #include "glob.h"
 #include "jsonw.h"
+#include "msg_fast.h"
 
 _Static_assert(MSG_GLOB_ELEMENTS_MAX == GLOB_ELEMENTS_MAX,
                "the codec's glob limit is the matcher's");
@@ -368,7 +369,7 @@ static enum msg_err parse_q_named(struct parse *p, const cJSON *v, quat *q)
         return fail(p, MSG_ERR_DUPLICATE_KEY, "q has a duplicate key");
     if (n != 4)
         return fail(p, MSG_ERR_BAD_ORIENTATION, bad);
-    double c[4];
+    double c[4] = {0, 0, 0, 0}; /* four distinct keys of w, x, y, z set all four */
     for (const cJSON *m = v->child; m; m = m->next) {
         const char *k = m->string;
         int i = k[0] == 'w' ? 0 : k[0] == 'x' ? 1 : k[0] == 'y' ? 2 : k[0] == 'z' ? 3 : -1;
@@ -875,8 +876,36 @@ static enum msg_err parse_object(struct parse *p, const cJSON *root, struct msg_
     return parse_fields(p, out);
 }
 
-enum msg_err msg_parse_request(const char *buf, size_t len, size_t max_len, struct msg_request *out,
-                               struct msg_update *items, size_t items_cap, const char **detail)
+/* The tree of buf by cJSON, and its checks: what follows the value, the strings, an object. */
+static enum msg_err parse_with_cjson(struct parse *p, const char *buf, size_t len,
+                                     struct msg_request *out)
+{
+    const char *end = NULL;
+    cJSON *root = cJSON_ParseWithLengthOpts(buf, len, &end, false);
+    if (root == NULL)
+        return fail(p, MSG_ERR_BAD_JSON, "not valid JSON");
+    size_t used = (size_t)(end - buf);
+    enum msg_err e = MSG_OK;
+    for (size_t i = used; i < len && e == MSG_OK; i++) {
+        if (!is_ws(buf[i]))
+            e = fail(p, MSG_ERR_BAD_JSON, "trailing bytes after the JSON value");
+    }
+    if (e == MSG_OK)
+        e = scan_strings(p, buf, used);
+    if (e == MSG_OK && !cJSON_IsObject(root))
+        e = fail(p, MSG_ERR_NOT_OBJECT, "a request must be a JSON object");
+    if (e == MSG_OK)
+        e = parse_object(p, root, out);
+    cJSON_Delete(root);
+    return e;
+}
+
+/* msg_parse_request, with the fast path (msg_fast.h) tried first when fast. Its tree is an object
+ * of plain ASCII strings with nothing after it, so the checks of parse_with_cjson hold for it by
+ * construction, and parse_object gives what it gives cJSON's identical tree. */
+static enum msg_err parse_request(const char *buf, size_t len, size_t max_len,
+                                  struct msg_request *out, struct msg_update *items,
+                                  size_t items_cap, const char **detail, bool fast)
 {
     struct parse p = {.detail = ""};
     enum msg_err e;
@@ -892,27 +921,24 @@ enum msg_err msg_parse_request(const char *buf, size_t len, size_t max_len, stru
     } else if (buf == NULL || len == 0) {
         e = fail(&p, MSG_ERR_BAD_JSON, "empty datagram");
     } else {
-        const char *end = NULL;
-        cJSON *root = cJSON_ParseWithLengthOpts(buf, len, &end, false);
-        if (root == NULL) {
-            e = fail(&p, MSG_ERR_BAD_JSON, "not valid JSON");
-        } else {
-            size_t used = (size_t)(end - buf);
-            e = MSG_OK;
-            for (size_t i = used; i < len && e == MSG_OK; i++) {
-                if (!is_ws(buf[i]))
-                    e = fail(&p, MSG_ERR_BAD_JSON, "trailing bytes after the JSON value");
-            }
-            if (e == MSG_OK)
-                e = scan_strings(&p, buf, used);
-            if (e == MSG_OK && !cJSON_IsObject(root))
-                e = fail(&p, MSG_ERR_NOT_OBJECT, "a request must be a JSON object");
-            if (e == MSG_OK)
-                e = parse_object(&p, root, out);
-            cJSON_Delete(root);
-        }
+        struct msg_fast_arena arena;
+        const cJSON *root = fast ? msg_fast_parse(buf, len, &arena) : NULL;
+        e = root != NULL ? parse_object(&p, root, out) : parse_with_cjson(&p, buf, len, out);
     }
     if (detail)
         *detail = e ? p.detail : "";
     return e;
+}
+
+enum msg_err msg_parse_request(const char *buf, size_t len, size_t max_len, struct msg_request *out,
+                               struct msg_update *items, size_t items_cap, const char **detail)
+{
+    return parse_request(buf, len, max_len, out, items, items_cap, detail, true);
+}
+
+enum msg_err msg_parse_request_reference(const char *buf, size_t len, size_t max_len,
+                                         struct msg_request *out, struct msg_update *items,
+                                         size_t items_cap, const char **detail)
+{
+    return parse_request(buf, len, max_len, out, items, items_cap, detail, false);
 }

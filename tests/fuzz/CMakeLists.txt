@@ -3,7 +3,7 @@
 # the same targets are also built as libFuzzer binaries (see tests/fuzz/README.md).
 set(FUZZ_CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus)
 
-foreach(target fuzz_msg_request fuzz_msg_reply)
+foreach(target fuzz_msg_request fuzz_msg_reply fuzz_msg_fast)
   add_executable(${target}_replay ${target}.c replay_main.c)
   target_link_libraries(${target}_replay PRIVATE orient_proto orient_options)
   add_test(NAME ${target}_corpus_replay COMMAND ${target}_replay ${FUZZ_CORPUS})
@@ -42,7 +42,7 @@ if(ORIENT_FUZZ)
   add_test(NAME fuzz_request_path_libfuzzer_corpus
     COMMAND fuzz_request_path -runs=0 ${FUZZ_PATH_CORPUS})
   set_tests_properties(fuzz_request_path_libfuzzer_corpus PROPERTIES TIMEOUT 120)
-  foreach(target fuzz_msg_request fuzz_msg_reply)
+  foreach(target fuzz_msg_request fuzz_msg_reply fuzz_msg_fast)
     add_executable(${target} ${target}.c ${proto_sources})
     target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/proto)
     target_compile_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined

@@ -13,6 +13,12 @@ orient_unit_test(NAME test_msg_malformed SOURCES test_msg_malformed.c)
 target_compile_definitions(test_msg_malformed PRIVATE
   MALFORMED_TABLE="${PROJECT_SOURCE_DIR}/tests/fuzz/malformed.txt")
 orient_unit_test(NAME test_msg_parse SOURCES test_msg_parse.c)
+# The fast path against cJSON (tests/fuzz/msg_fast_diff.h, shared with its fuzz target).
+orient_unit_test(NAME test_msg_fast SOURCES test_msg_fast.c)
+target_compile_definitions(test_msg_fast PRIVATE
+  MALFORMED_TABLE="${PROJECT_SOURCE_DIR}/tests/fuzz/malformed.txt"
+  FUZZ_CORPUS="${PROJECT_SOURCE_DIR}/tests/fuzz/corpus")
+target_include_directories(test_msg_fast PRIVATE ${PROJECT_SOURCE_DIR}/tests/fuzz)
 orient_unit_test(NAME test_msg_roundtrip SOURCES test_msg_roundtrip.c)
 orient_unit_test(NAME test_msg_frame SOURCES test_msg_frame.c)
 orient_unit_test(NAME test_numfmt SOURCES test_numfmt.c)

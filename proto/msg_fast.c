@@ -1,0 +1,335 @@
+/* proto/msg_fast.c: the fast path's one-pass reader and its exact number reader (msg_fast.h).
+ *
+ * The number reader: a strict JSON number is m x 10^e with m the (at most 19) significant digits.
+ * For e in -19..19 the value is an exact ratio or product of two 64-bit integers, so it is rounded
+ * once, to nearest with ties to even, in 128-bit integer arithmetic: exactly what a correct strtod
+ * does. Anything else (more digits, larger exponents) declines, and cJSON's strtod reads it. */
+#include "msg_fast.h"
+
+#include <float.h>
+#include <limits.h>
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+__extension__ typedef unsigned __int128 u128; /* GCC and Clang on 64-bit targets */
+
+/* ---- Numbers ---------------------------------------------------------------------------- */
+
+/* The longest number cJSON reads whole: it copies at most 63 bytes for strtod, so a longer one
+ * would parse differently there; the fast path leaves it to cJSON. */
+#define NUMBER_MAX 63
+#define DIGITS_MAX 19 /* significant digits that fit a uint64_t */
+#define EXP10_MAX  19 /* 10^19 < 2^64 */
+
+static const uint64_t pow10_u64[EXP10_MAX + 1] = {1ull,
+                                                  10ull,
+                                                  100ull,
+                                                  1000ull,
+                                                  10000ull,
+                                                  100000ull,
+                                                  1000000ull,
+                                                  10000000ull,
+                                                  100000000ull,
+                                                  1000000000ull,
+                                                  10000000000ull,
+                                                  100000000000ull,
+                                                  1000000000000ull,
+                                                  10000000000000ull,
+                                                  100000000000000ull,
+                                                  1000000000000000ull,
+                                                  10000000000000000ull,
+                                                  100000000000000000ull,
+                                                  1000000000000000000ull,
+                                                  10000000000000000000ull};
+
+static int bitlen(u128 v)
+{
+    uint64_t hi = (uint64_t)(v >> 64), lo = (uint64_t)v;
+    if (hi != 0)
+        return 128 - __builtin_clzll(hi);
+    return lo != 0 ? 64 - __builtin_clzll(lo) : 0;
+}
+
+/* n x 2^e (n > 0) rounded to the nearest double, ties to even: the top 53 bits of n, rounded on
+ * the rest. Exact for the normal range, which is all a 19-digit m x 10^(-19..19) reaches. */
+static double round_scaled(u128 n, int e)
+{
+    int shift = bitlen(n) - 53;
+    if (shift <= 0)
+        return ldexp((double)(uint64_t)n, e); /* exact: n < 2^53 */
+    u128 mant = n >> shift, rest = n & (((u128)1 << shift) - 1), half = (u128)1 << (shift - 1);
+    if (rest > half || (rest == half && (mant & 1)))
+        mant++; /* 2^53 after a carry is still exact */
+    return ldexp((double)(uint64_t)mant, e + shift);
+}
+
+/* floor(n / d) and its remainder, for a quotient that fits 64 bits: one divq on x86-64 (the
+ * generic 128-bit division is a library call several times slower). */
+static uint64_t div_128_64(u128 n, uint64_t d, uint64_t *rem)
+{
+#if defined(__x86_64__)
+    uint64_t q, r;
+    __asm__("divq %4" : "=a"(q), "=d"(r) : "a"((uint64_t)n), "d"((uint64_t)(n >> 64)), "rm"(d));
+    *rem = r;
+    return q;
+#else
+    *rem = (uint64_t)(n % d);
+    return (uint64_t)(n / d);
+#endif
+}
+
+/* Powers of ten exact as doubles (up to 10^22 < 2^53 x 2^22). */
+static const double pow10_exact[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+                                     1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+                                     1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+
+/* m x 10^e10, m > 0, |e10| <= EXP10_MAX. With m < 2^53 both operands are exact doubles and one
+ * IEEE operation rounds correctly (Clinger's fast path). Otherwise a product is exact in 128 bits,
+ * and a quotient q of m 2^s by 10^k (s such that q has 63 or 64 bits) carries a sticky bit for
+ * the remainder, below the rounding position, so that a tie is a tie only when it is exact. */
+static double scale10(uint64_t m, int e10)
+{
+    if (FLT_EVAL_METHOD == 0 && m < (1ull << 53)) /* doubles evaluated as doubles: not x87 */
+        return e10 >= 0 ? (double)m * pow10_exact[e10] : (double)m / pow10_exact[-e10];
+    if (e10 >= 0)
+        return round_scaled((u128)m * pow10_u64[e10], 0);
+    uint64_t d = pow10_u64[-e10], r;
+    int s = 63 + bitlen(d) - bitlen(m); /* q = m 2^s / d in [2^62, 2^64) */
+    uint64_t q = div_128_64((u128)m << s, d, &r);
+    return round_scaled(((u128)q << 1) | (r != 0), -s - 1);
+}
+
+static bool is_digit(char c)
+{
+    return c >= '0' && c <= '9';
+}
+
+size_t msg_fast_number(const char *s, size_t n, double *out)
+{
+    size_t i = 0;
+    bool neg = i < n && s[i] == '-';
+    i += neg;
+    if (i >= n || !is_digit(s[i]))
+        return 0;
+    uint64_t m = 0;
+    int digits = 0, e10 = 0;
+    bool fits = true;
+    if (s[i] == '0') {
+        i++;
+    } else {
+        for (; i < n && is_digit(s[i]); i++) {
+            if (digits < DIGITS_MAX)
+                m = m * 10 + (uint64_t)(s[i] - '0'), digits++;
+            else
+                fits = false;
+        }
+    }
+    if (i < n && s[i] == '.') {
+        if (++i >= n || !is_digit(s[i]))
+            return 0;
+        for (; i < n && is_digit(s[i]); i++) {
+            if (m == 0 && s[i] == '0') {
+                e10--; /* a leading zero of the fraction: not a significant digit */
+            } else if (digits < DIGITS_MAX) {
+                m = m * 10 + (uint64_t)(s[i] - '0'), digits++, e10--;
+            } else {
+                fits = false;
+            }
+        }
+    }
+    if (i < n && (s[i] == 'e' || s[i] == 'E')) {
+        i++;
+        bool eneg = i < n && s[i] == '-';
+        i += i < n && (s[i] == '-' || s[i] == '+');
+        if (i >= n || !is_digit(s[i]))
+            return 0;
+        int x = 0;
+        for (; i < n && is_digit(s[i]); i++)
+            x = x < 100000 ? x * 10 + (s[i] - '0') : x;
+        e10 += eneg ? -x : x;
+    }
+    if (i > NUMBER_MAX)
+        return 0;
+    if (m == 0) { /* zero whatever the exponent, with its sign */
+        *out = neg ? -0.0 : 0.0;
+        return i;
+    }
+    if (!fits || e10 < -EXP10_MAX || e10 > EXP10_MAX)
+        return 0;
+    double v = scale10(m, e10);
+    *out = neg ? -v : v;
+    return i;
+}
+
+/* ---- The tree ---------------------------------------------------------------------------- */
+
+struct reader {
+    const char *p, *end;
+    struct msg_fast_arena *a;
+};
+
+static bool is_ws(char c)
+{
+    return c == ' ' || c == '\t' || c == '\n' || c == '\r';
+}
+
+static void skip_ws(struct reader *r)
+{
+    while (r->p < r->end && is_ws(*r->p))
+        r->p++;
+}
+
+static cJSON *new_node(struct reader *r, int type)
+{
+    if (r->a->n_nodes == MSG_FAST_NODES)
+        return NULL;
+    cJSON *n = &r->a->nodes[r->a->n_nodes++];
+    memset(n, 0, sizeof *n);
+    n->type = type;
+    return n;
+}
+
+/* A plain string (r->p at its opening quote): printable ASCII without escapes, copied with a NUL
+ * into the arena. NULL for anything else. */
+static char *read_string(struct reader *r)
+{
+    const char *s = r->p + 1, *q = s;
+    while (q < r->end && *q != '"') {
+        unsigned char c = (unsigned char)*q;
+        if (c < 0x20 || c > 0x7E || c == '\\')
+            return NULL;
+        q++;
+    }
+    size_t n = (size_t)(q - s);
+    if (q == r->end || r->a->n_text + n + 1 > MSG_FAST_TEXT)
+        return NULL;
+    char *t = r->a->text + r->a->n_text;
+    memcpy(t, s, n);
+    t[n] = '\0';
+    r->a->n_text += n + 1;
+    r->p = q + 1;
+    return t;
+}
+
+/* Appends child to parent's list as cJSON links it (first->prev is the last). */
+static void append(cJSON *parent, cJSON **last, cJSON *child)
+{
+    if (*last == NULL) {
+        parent->child = child;
+    } else {
+        (*last)->next = child;
+        child->prev = *last;
+    }
+    *last = child;
+    parent->child->prev = child;
+}
+
+static cJSON *read_value(struct reader *r, int depth);
+
+/* The members or elements of a container after its opening bracket, to its closing one. */
+static bool read_items(struct reader *r, cJSON *c, bool object, int depth)
+{
+    char close = object ? '}' : ']';
+    cJSON *last = NULL;
+    skip_ws(r);
+    if (r->p < r->end && *r->p == close) {
+        r->p++;
+        return true;
+    }
+    for (;;) {
+        char *key = NULL;
+        skip_ws(r);
+        if (object) {
+            if (r->p >= r->end || *r->p != '"' || (key = read_string(r)) == NULL)
+                return false;
+            skip_ws(r);
+            if (r->p >= r->end || *r->p != ':')
+                return false;
+            r->p++;
+            skip_ws(r);
+        }
+        cJSON *v = read_value(r, depth + 1);
+        if (v == NULL)
+            return false;
+        v->string = key;
+        append(c, &last, v);
+        skip_ws(r);
+        if (r->p >= r->end)
+            return false;
+        char d = *r->p++;
+        if (d == close)
+            return true;
+        if (d != ',')
+            return false;
+    }
+}
+
+/* true, false or null, whole. */
+static cJSON *read_literal(struct reader *r)
+{
+    static const struct {
+        const char *text;
+        int type;
+    } lit[] = {{"true", cJSON_True}, {"false", cJSON_False}, {"null", cJSON_NULL}};
+    for (size_t i = 0; i < sizeof lit / sizeof lit[0]; i++) {
+        size_t n = strlen(lit[i].text);
+        if ((size_t)(r->end - r->p) >= n && memcmp(r->p, lit[i].text, n) == 0) {
+            cJSON *v = new_node(r, lit[i].type);
+            if (v != NULL && lit[i].type == cJSON_True)
+                v->valueint = 1;
+            r->p += n;
+            return v;
+        }
+    }
+    return NULL;
+}
+
+/* A number, with valueint as cJSON sets it (saturated). */
+static cJSON *read_number(struct reader *r)
+{
+    double d;
+    size_t n = msg_fast_number(r->p, (size_t)(r->end - r->p), &d);
+    cJSON *v = n > 0 ? new_node(r, cJSON_Number) : NULL;
+    if (v == NULL)
+        return NULL;
+    v->valuedouble = d;
+    v->valueint = d >= INT_MAX ? INT_MAX : d <= (double)INT_MIN ? INT_MIN : (int)d;
+    r->p += n;
+    return v;
+}
+
+static cJSON *read_value(struct reader *r, int depth)
+{
+    if (r->p >= r->end || depth > MSG_FAST_DEPTH)
+        return NULL;
+    char c = *r->p;
+    cJSON *v;
+    if (c == '{' || c == '[') {
+        r->p++;
+        v = new_node(r, c == '{' ? cJSON_Object : cJSON_Array);
+        return v != NULL && read_items(r, v, c == '{', depth) ? v : NULL;
+    }
+    if (c == '"') {
+        char *s = read_string(r);
+        v = s != NULL ? new_node(r, cJSON_String) : NULL;
+        if (v != NULL)
+            v->valuestring = s;
+        return v;
+    }
+    if (c == '-' || is_digit(c))
+        return read_number(r);
+    return read_literal(r);
+}
+
+const cJSON *msg_fast_parse(const char *buf, size_t len, struct msg_fast_arena *a)
+{
+    a->n_nodes = a->n_text = 0; /* before the reader takes a: the arena is fresh stack memory */
+    struct reader r = {buf, buf + len, a};
+    skip_ws(&r);
+    if (r.p >= r.end || *r.p != '{') /* a request is an object; the rest is cJSON's to judge */
+        return NULL;
+    const cJSON *root = read_value(&r, 1);
+    skip_ws(&r);
+    return root != NULL && r.p == r.end ? root : NULL;
+}
