@@ -78,22 +78,57 @@ static bool lower_hex(const char *hex, size_t len, char *out)
     return true;
 }
 
-bool cookie_check(const struct cookie_key *key, const struct netaddr *a, const char *hex,
-                  size_t len, double now)
+/* The check itself on got (lower-case hex): 0 if it is neither window's cookie, else the end of
+ * its validity on the daemon clock (the end of the window after the one it was made in). */
+static double check_windows(const struct cookie_key *key, const struct netaddr *a,
+                            const char got[COOKIE_HEX_LEN], double now)
 {
-    char got[COOKIE_HEX_LEN], cur[COOKIE_HEX_LEN + 1], prev[COOKIE_HEX_LEN + 1];
+    char cur[COOKIE_HEX_LEN + 1], prev[COOKIE_HEX_LEN + 1];
     int64_t w;
 
-    if (hex == NULL || len != COOKIE_HEX_LEN || !lower_hex(hex, len, got))
-        return false;
     if (a == NULL || !window_of(now, &w))
-        return false;
+        return 0;
     make_hex(key, a, w, cur);
     make_hex(key, a, w - 1, prev);
     /* Both comparisons always run and their results are combined without short-circuits, so the
      * time taken says nothing about which window matched. Window -1 (asked for in window 0) was
      * never issued: its match is masked out rather than skipped. */
     int ok_cur = sodium_memcmp(got, cur, COOKIE_HEX_LEN) == 0;
-    int ok_prev = sodium_memcmp(got, prev, COOKIE_HEX_LEN) == 0;
-    return (ok_cur | (ok_prev & (w > 0))) != 0;
+    int ok_prev = (sodium_memcmp(got, prev, COOKIE_HEX_LEN) == 0) & (w > 0);
+    if (!(ok_cur | ok_prev))
+        return 0;
+    return (double)(w + (ok_cur ? 2 : 1)) * COOKIE_WINDOW_S;
+}
+
+bool cookie_check(const struct cookie_key *key, const struct netaddr *a, const char *hex,
+                  size_t len, double now)
+{
+    char got[COOKIE_HEX_LEN];
+    if (hex == NULL || len != COOKIE_HEX_LEN || !lower_hex(hex, len, got))
+        return false;
+    return check_windows(key, a, got, now) > 0;
+}
+
+void cookie_memo_init(struct cookie_memo *m)
+{
+    memset(m->hex, 0, sizeof m->hex);
+    m->until = -INFINITY;
+}
+
+bool cookie_check_memo(const struct cookie_key *key, struct cookie_memo *m, const struct netaddr *a,
+                       const char *hex, size_t len, double now)
+{
+    char got[COOKIE_HEX_LEN];
+    if (hex == NULL || len != COOKIE_HEX_LEN || !lower_hex(hex, len, got))
+        return false;
+    /* now < until also refuses a clock gone back before the memo's window: NaN compares false */
+    if (now < m->until && now >= m->until - 2 * COOKIE_WINDOW_S &&
+        sodium_memcmp(got, m->hex, COOKIE_HEX_LEN) == 0)
+        return true;
+    double until = check_windows(key, a, got, now);
+    if (!(until > 0))
+        return false;
+    memcpy(m->hex, got, COOKIE_HEX_LEN);
+    m->until = until;
+    return true;
 }

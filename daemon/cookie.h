@@ -46,4 +46,23 @@ size_t cookie_make(const struct cookie_key *key, const struct netaddr *a, double
 bool cookie_check(const struct cookie_key *key, const struct netaddr *a, const char *hex,
                   size_t len, double now);
 
+/* The cookie an address last proved itself with, and until when it stays valid: kept by its
+ * source (source.h), so that the address's next datagrams are checked with one constant-time
+ * comparison instead of two keyed hashes (about 5,000 instructions each time). Only the exact
+ * cookie the check accepted is remembered, for the address it was made for, and only for as long
+ * as cookie_check itself would accept it, so the memo never accepts what cookie_check refuses. */
+struct cookie_memo {
+    char hex[COOKIE_HEX_LEN]; /* lower-case */
+    double until;             /* daemon clock; -inf (or anything <= now): nothing remembered */
+};
+
+/* An empty memo. */
+void cookie_memo_init(struct cookie_memo *m);
+
+/* cookie_check, answered from m when the cookie is the one m holds and still valid; a cookie that
+ * cookie_check accepts is remembered in m. Same result as cookie_check for the same arguments,
+ * provided m is used for address a only. */
+bool cookie_check_memo(const struct cookie_key *key, struct cookie_memo *m, const struct netaddr *a,
+                       const char *hex, size_t len, double now);
+
 #endif /* ORIENTD_COOKIE_H */

@@ -890,7 +890,8 @@ void handle_datagram(struct state *st, const struct reply_sink *out, const struc
         return;
     }
     if (c.req.cookie_len > 0 && !c.validated) {
-        c.validated = cookie_check(&st->cookie, from, c.req.cookie, c.req.cookie_len, now);
+        c.validated = cookie_check_memo(&st->cookie, &c.src->cookie, from, c.req.cookie,
+                                        c.req.cookie_len, now);
         c.bad_cookie = !c.validated;
     }
     if (!authenticate(&c, buf)) {

@@ -77,6 +77,7 @@ static void fill_new(const struct source_table *t, struct source *s, const struc
     s->work_refilled = now;
     s->rate_error_sent = -INFINITY;
     clock_init(&s->clock);
+    cookie_memo_init(&s->cookie);
 }
 
 struct source *source_lookup_or_add(struct source_table *t, const struct netaddr *a, double now)

@@ -19,6 +19,7 @@
 #include <stdint.h>
 
 #include "clock.h"
+#include "cookie.h"
 #include "htab.h"
 #include "netaddr.h"
 #include "queue.h"
@@ -45,6 +46,7 @@ struct source {
     double refilled;           /* daemon time the bucket was last refilled */
     double rate_error_sent;    /* daemon time of the last rate_limited error; -inf never */
     struct clock_offset clock; /* its sender clock's offset, for interp (clock.h) */
+    struct cookie_memo cookie; /* the cookie it last proved itself with (cookie.h) */
 };
 
 /* The table. Embed it anywhere; it must not move after init (its list is circular through it).

@@ -226,6 +226,49 @@ static void every_check_compares_both_windows(void **state)
     }
 }
 
+/* The memo: a proven cookie's next checks cost one comparison and no hash (sodium_memcmp once,
+ * crypto_generichash never: the memcmp count shows it, both windows would be two), up to the end of
+ * its validity and not a moment past it. */
+static void a_remembered_cookie_is_checked_with_one_comparison(void **state)
+{
+    const struct cookie_key *k = *state;
+    struct sockaddr_in a = v4("127.0.0.1", 5000);
+    char c[COOKIE_HEX_LEN + 1];
+    cookie_make(k, NA(a), 16.0, c); /* window 1: valid in windows 1 and 2, until 45 s */
+    struct cookie_memo m;
+    cookie_memo_init(&m);
+    memcmp_calls = 0;
+    assert_true(cookie_check_memo(k, &m, NA(a), c, COOKIE_HEX_LEN, 16.0));
+    assert_int_equal(memcmp_calls, 2); /* the first: the full check */
+    for (double now = 16.5; now < 45.0; now += 0.5) {
+        memcmp_calls = 0;
+        assert_true(cookie_check_memo(k, &m, NA(a), c, COOKIE_HEX_LEN, now));
+        assert_int_equal(memcmp_calls, 1);
+    }
+    assert_false(cookie_check_memo(k, &m, NA(a), c, COOKIE_HEX_LEN, 45.0)); /* expired */
+    assert_false(cookie_check_memo(k, &m, NA(a), c, COOKIE_HEX_LEN, 14.0)); /* before it was made */
+}
+
+/* Whatever sequence of cookies, addresses and times a memo sees, it answers as cookie_check. */
+static void the_memo_agrees_with_the_check(void **state)
+{
+    const struct cookie_key *k = *state;
+    struct sockaddr_in a = v4("127.0.0.1", 5000), b = v4("127.0.0.1", 5001);
+    char cookies[6][COOKIE_HEX_LEN + 1];
+    for (int i = 0; i < 6; i++) /* of a and b, in windows 0, 1, 2 */
+        cookie_make(k, i < 3 ? NA(a) : NA(b), 15.0 * (i % 3) + 1, cookies[i]);
+    struct cookie_memo m;
+    cookie_memo_init(&m);
+    uint64_t x = 12345;
+    for (int i = 0; i < 20000; i++) {
+        x = x * 6364136223846793005ull + 1442695040888963407ull;
+        double now = (double)((x >> 33) % 6000) / 100.0; /* 0..60 s, back and forth */
+        const char *c = cookies[(x >> 20) % 6];
+        bool want = cookie_check(k, NA(a), c, COOKIE_HEX_LEN, now);
+        assert_int_equal(cookie_check_memo(k, &m, NA(a), c, COOKIE_HEX_LEN, now), want);
+    }
+}
+
 static void close_wipes_the_key_and_accepts_null(void **state)
 {
     (void)state;
@@ -255,6 +298,8 @@ int main(void)
         T(no_address_or_an_unusable_time_gets_no_cookie),
         T(the_first_window_has_no_previous_one),
         T(every_check_compares_both_windows),
+        T(a_remembered_cookie_is_checked_with_one_comparison),
+        T(the_memo_agrees_with_the_check),
 #undef T
         cmocka_unit_test(close_wipes_the_key_and_accepts_null),
     };
