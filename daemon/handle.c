@@ -882,8 +882,8 @@ void handle_datagram(struct state *st, const struct reply_sink *out, const struc
         return;
     }
     const char *detail = NULL;
-    enum msg_err e =
-        msg_parse_request(buf, len, st->cfg.max_request, &c.req, st->items, st->items_cap, &detail);
+    enum msg_err e = msg_parse_request_in(st->parse_arena, buf, len, st->cfg.max_request, &c.req,
+                                          st->items, st->items_cap, &detail);
     if (e != MSG_OK) {
         log_reject(&c, buf, e, detail);
         reply_error(&c, e, detail);

@@ -62,6 +62,8 @@ int state_init(struct state *st, const struct config *cfg, FILE *log_out, uint64
         st->items_cap = MSG_BATCH_MAX;
     if ((st->items = calloc(st->items_cap, sizeof *st->items)) == NULL)
         return failed(st, "batch items", UV_ENOMEM);
+    if ((st->parse_arena = msg_parse_arena_new(cfg->max_request)) == NULL)
+        return failed(st, "parser arena", UV_ENOMEM);
     return 0;
 }
 
@@ -70,6 +72,8 @@ void state_close(struct state *st)
     free(st->items);
     st->items = NULL;
     st->items_cap = 0;
+    msg_parse_arena_free(st->parse_arena);
+    st->parse_arena = NULL;
     tree_work_close(&st->tree_work);
     tap_table_close(&st->taps);
     if (st->subs_ready)

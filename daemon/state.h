@@ -48,6 +48,7 @@ struct state {
     struct tree_work tree_work; /* tree_compose's scratch */
     struct msg_update *items;   /* room for a batch's items: as many as cfg.max_request holds */
     size_t items_cap;
+    struct msg_parse_arena *parse_arena; /* the parser's fast path, sized for --max-request */
     struct source_table sources;
     struct cookie_key cookie;
     struct keyring keys; /* --keys and --anonymous; without them everyone may do everything */

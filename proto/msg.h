@@ -384,6 +384,20 @@ struct msg_request {
 enum msg_err msg_parse_request(const char *buf, size_t len, size_t max_len, struct msg_request *out,
                                struct msg_update *items, size_t items_cap, const char **detail);
 
+/* Memory for the fast path, for requests of up to max_len bytes (32 bytes per byte of max_len:
+ * 2 MiB for the largest datagram), so that every plain request of that size, a batch of 4096
+ * items too, takes it. The owner frees it with msg_parse_arena_free (NULL is accepted). NULL if
+ * malloc fails. */
+struct msg_parse_arena;
+struct msg_parse_arena *msg_parse_arena_new(size_t max_len);
+void msg_parse_arena_free(struct msg_parse_arena *a);
+
+/* msg_parse_request with the caller's arena a (from msg_parse_arena_new(max_len or more); NULL:
+ * the small one on the stack). The daemon's per-datagram call. */
+enum msg_err msg_parse_request_in(struct msg_parse_arena *a, const char *buf, size_t len,
+                                  size_t max_len, struct msg_request *out, struct msg_update *items,
+                                  size_t items_cap, const char **detail);
+
 /* msg_parse_request through cJSON alone: the reference the fast path is tested against. */
 enum msg_err msg_parse_request_reference(const char *buf, size_t len, size_t max_len,
                                          struct msg_request *out, struct msg_update *items,

@@ -6,10 +6,13 @@
  * does. Anything else (more digits, larger exponents) declines, and cJSON's strtod reads it. */
 #include "msg_fast.h"
 
+#include "msg.h"
+
 #include <float.h>
 #include <limits.h>
 #include <math.h>
 #include <stdint.h>
+#include <stdlib.h>
 #include <string.h>
 
 __extension__ typedef unsigned __int128 u128; /* GCC and Clang on 64-bit targets */
@@ -164,9 +167,35 @@ size_t msg_fast_number(const char *s, size_t n, double *out)
 
 /* ---- The tree ---------------------------------------------------------------------------- */
 
+struct msg_parse_arena *msg_parse_arena_new(size_t max_len)
+{
+    struct msg_parse_arena *a = calloc(1, sizeof *a);
+    if (a == NULL)
+        return NULL;
+    /* every value but the last takes at least two bytes ("0,"), every string its quotes */
+    a->nodes_cap = max_len / 2 + 1;
+    a->text_cap = max_len + 1;
+    a->nodes = malloc(a->nodes_cap * sizeof *a->nodes);
+    a->text = malloc(a->text_cap);
+    if (a->nodes == NULL || a->text == NULL) {
+        msg_parse_arena_free(a);
+        return NULL;
+    }
+    return a;
+}
+
+void msg_parse_arena_free(struct msg_parse_arena *a)
+{
+    if (a == NULL)
+        return;
+    free(a->nodes);
+    free(a->text);
+    free(a);
+}
+
 struct reader {
     const char *p, *end;
-    struct msg_fast_arena *a;
+    struct msg_parse_arena *a;
 };
 
 static bool is_ws(char c)
@@ -182,7 +211,7 @@ static void skip_ws(struct reader *r)
 
 static cJSON *new_node(struct reader *r, int type)
 {
-    if (r->a->n_nodes == MSG_FAST_NODES)
+    if (r->a->n_nodes == r->a->nodes_cap)
         return NULL;
     cJSON *n = &r->a->nodes[r->a->n_nodes++];
     memset(n, 0, sizeof *n);
@@ -202,7 +231,7 @@ static char *read_string(struct reader *r)
         q++;
     }
     size_t n = (size_t)(q - s);
-    if (q == r->end || r->a->n_text + n + 1 > MSG_FAST_TEXT)
+    if (q == r->end || n + 1 > r->a->text_cap - r->a->n_text)
         return NULL;
     char *t = r->a->text + r->a->n_text;
     memcpy(t, s, n);
@@ -322,7 +351,7 @@ static cJSON *read_value(struct reader *r, int depth)
     return read_literal(r);
 }
 
-const cJSON *msg_fast_parse(const char *buf, size_t len, struct msg_fast_arena *a)
+const cJSON *msg_fast_parse(const char *buf, size_t len, struct msg_parse_arena *a)
 {
     a->n_nodes = a->n_text = 0; /* before the reader takes a: the arena is fresh stack memory */
     struct reader r = {buf, buf + len, a};

@@ -903,8 +903,8 @@ static enum msg_err parse_with_cjson(struct parse *p, const char *buf, size_t le
 /* msg_parse_request, with the fast path (msg_fast.h) tried first when fast. Its tree is an object
  * of plain ASCII strings with nothing after it, so the checks of parse_with_cjson hold for it by
  * construction, and parse_object gives what it gives cJSON's identical tree. */
-static enum msg_err parse_request(const char *buf, size_t len, size_t max_len,
-                                  struct msg_request *out, struct msg_update *items,
+static enum msg_err parse_request(struct msg_parse_arena *arena, const char *buf, size_t len,
+                                  size_t max_len, struct msg_request *out, struct msg_update *items,
                                   size_t items_cap, const char **detail, bool fast)
 {
     struct parse p = {.detail = ""};
@@ -921,8 +921,11 @@ static enum msg_err parse_request(const char *buf, size_t len, size_t max_len,
     } else if (buf == NULL || len == 0) {
         e = fail(&p, MSG_ERR_BAD_JSON, "empty datagram");
     } else {
-        struct msg_fast_arena arena;
-        const cJSON *root = fast ? msg_fast_parse(buf, len, &arena) : NULL;
+        cJSON nodes[MSG_FAST_STACK_NODES];
+        char text[MSG_FAST_STACK_TEXT];
+        struct msg_parse_arena on_stack = {nodes, text, MSG_FAST_STACK_NODES, MSG_FAST_STACK_TEXT,
+                                           0,     0};
+        const cJSON *root = fast ? msg_fast_parse(buf, len, arena ? arena : &on_stack) : NULL;
         e = root != NULL ? parse_object(&p, root, out) : parse_with_cjson(&p, buf, len, out);
     }
     if (detail)
@@ -933,12 +936,19 @@ static enum msg_err parse_request(const char *buf, size_t len, size_t max_len,
 enum msg_err msg_parse_request(const char *buf, size_t len, size_t max_len, struct msg_request *out,
                                struct msg_update *items, size_t items_cap, const char **detail)
 {
-    return parse_request(buf, len, max_len, out, items, items_cap, detail, true);
+    return parse_request(NULL, buf, len, max_len, out, items, items_cap, detail, true);
+}
+
+enum msg_err msg_parse_request_in(struct msg_parse_arena *a, const char *buf, size_t len,
+                                  size_t max_len, struct msg_request *out, struct msg_update *items,
+                                  size_t items_cap, const char **detail)
+{
+    return parse_request(a, buf, len, max_len, out, items, items_cap, detail, true);
 }
 
 enum msg_err msg_parse_request_reference(const char *buf, size_t len, size_t max_len,
                                          struct msg_request *out, struct msg_update *items,
                                          size_t items_cap, const char **detail)
 {
-    return parse_request(buf, len, max_len, out, items, items_cap, detail, false);
+    return parse_request(NULL, buf, len, max_len, out, items, items_cap, detail, false);
 }

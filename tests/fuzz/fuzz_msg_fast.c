@@ -35,10 +35,20 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (buf == NULL)
         return 0;
     memcpy(buf, data, size);
+    /* each input twice: with the small arena on the stack and with the daemon's kind */
+    diff.arena = NULL;
     enum msg_err code;
     const char *why;
     if (!fast_diff_agrees(&diff, buf, size, 4096, &code, &why)) {
         fprintf(stderr, "fast path and cJSON disagree: %s\n", why);
+        abort();
+    }
+    static struct msg_parse_arena *big;
+    if (big == NULL && (big = msg_parse_arena_new(4096)) == NULL)
+        abort();
+    diff.arena = big;
+    if (!fast_diff_agrees(&diff, buf, size, 4096, &code, &why)) {
+        fprintf(stderr, "fast path (large arena) and cJSON disagree: %s\n", why);
         abort();
     }
     check_number(buf, size);

@@ -12,10 +12,12 @@
 
 #include "msg.h"
 
-/* What both sides need; static, as the daemon's are (a batch's items are 4096 of them). */
+/* What both sides need; static, as the daemon's are (a batch's items are 4096 of them). arena:
+ * the fast path's memory (msg_parse_request_in); NULL for the small one on the stack. */
 struct fast_diff {
     struct msg_request a, b;
     struct msg_update items_a[MSG_BATCH_MAX], items_b[MSG_BATCH_MAX];
+    struct msg_parse_arena *arena;
 };
 
 /* Parses the len bytes at buf both ways (with limit max_len) and compares. True if they agree;
@@ -26,7 +28,8 @@ static inline bool fast_diff_agrees(struct fast_diff *d, const char *buf, size_t
     memset(&d->a, 0, sizeof d->a);
     memset(&d->b, 0, sizeof d->b); /* the parser zeroes each batch item it fills */
     const char *da = NULL, *db = NULL;
-    enum msg_err ea = msg_parse_request(buf, len, max_len, &d->a, d->items_a, MSG_BATCH_MAX, &da);
+    enum msg_err ea =
+        msg_parse_request_in(d->arena, buf, len, max_len, &d->a, d->items_a, MSG_BATCH_MAX, &da);
     enum msg_err eb =
         msg_parse_request_reference(buf, len, max_len, &d->b, d->items_b, MSG_BATCH_MAX, &db);
     *code = eb;

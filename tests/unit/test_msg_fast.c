@@ -218,10 +218,14 @@ static void the_fuzz_corpus_parses_the_same(void **state)
     assert_true(files > 100);
 }
 
-/* A random number in one of the forms clients send, or something that is not quite one. */
-static int put_number(char *p, size_t cap)
+/* A random number in one of the forms clients send, or (unless plain) something that is not quite
+ * one. */
+static int put_number(char *p, size_t cap, bool plain)
 {
-    switch (below(9)) {
+    unsigned form = below(9);
+    if (plain && form == 5)
+        form = 0;
+    switch (form) {
     case 0:
         return snprintf(p, cap, "%.17g", ((double)(next_u64() >> 11) * 0x1.0p-53) * 2 - 1);
     case 1:
@@ -243,22 +247,23 @@ static int put_number(char *p, size_t cap)
     }
 }
 
-/* One random field of a set or rotate into p (a leading comma included). */
-static int put_field(char *p, size_t cap)
+/* One random field of a set or rotate into p (a leading comma included); plain: no escapes,
+ * non-ASCII or numbers outside the JSON grammar, so that its request can take the fast path. */
+static int put_field(char *p, size_t cap, bool plain)
 {
     static const char *const names[] = {"a",        "arm/wrist", "p017/head", "x:y.z-1_2",
                                         "bad name", "",          "ünï",       "a\\\"b"};
     int n = 0;
     switch (below(14)) {
     case 0:
-        return snprintf(p, cap, ",\"name\":\"%s\"", names[below(8)]);
+        return snprintf(p, cap, ",\"name\":\"%s\"", names[below(plain ? 6 : 8)]);
     case 1:
     case 2: {
         unsigned k = below(8) ? 4 : below(6);
         n = snprintf(p, cap, ",\"q\":[");
         for (unsigned i = 0; i < k; i++) {
             n += i ? snprintf(p + n, cap - (size_t)n, ",") : 0;
-            n += put_number(p + n, cap - (size_t)n);
+            n += put_number(p + n, cap - (size_t)n, plain);
         }
         return n + snprintf(p + n, cap - (size_t)n, "]");
     }
@@ -266,14 +271,14 @@ static int put_field(char *p, size_t cap)
         n = snprintf(p, cap, ",\"%s\":[", below(2) ? "p" : "dp");
         for (int i = 0; i < 3; i++) {
             n += i ? snprintf(p + n, cap - (size_t)n, ",") : 0;
-            n += put_number(p + n, cap - (size_t)n);
+            n += put_number(p + n, cap - (size_t)n, plain);
         }
         return n + snprintf(p + n, cap - (size_t)n, "]");
     case 4:
         n = snprintf(
             p, cap, ",\"%s\":",
             (const char *const[]){"seq", "t", "tau_ms", "delay_ms", "id", "angle", "hz"}[below(7)]);
-        return n + put_number(p + n, cap - (size_t)n);
+        return n + put_number(p + n, cap - (size_t)n, plain);
     case 5:
         return snprintf(p, cap, ",\"%s\":%s",
                         (const char *const[]){"ack", "teleport", "deg"}[below(3)],
@@ -301,12 +306,12 @@ static int put_field(char *p, size_t cap)
 }
 
 /* A set, rotate or delete object: {"op":..,"name":.., fields}. */
-static int put_update(char *p, size_t cap, bool item)
+static int put_update(char *p, size_t cap, bool item, bool plain)
 {
     const char *op = (const char *const[]){"set", "rotate", "delete", "get"}[below(item ? 3 : 4)];
     int n = snprintf(p, cap, "{\"op\":\"%s\",\"name\":\"obj/%02u\"", op, below(100));
     for (unsigned i = below(6); i > 0; i--)
-        n += put_field(p + n, cap - (size_t)n);
+        n += put_field(p + n, cap - (size_t)n, plain);
     return n + snprintf(p + n, cap - (size_t)n, "}");
 }
 
@@ -317,11 +322,11 @@ static size_t random_request(char *p, size_t cap)
         n = snprintf(p, cap, "{\"op\":\"batch\",\"items\":[");
         for (unsigned i = 1 + below(5), k = 0; k < i; k++) {
             n += k ? snprintf(p + n, cap - (size_t)n, ",") : 0;
-            n += put_update(p + n, cap - (size_t)n, true);
+            n += put_update(p + n, cap - (size_t)n, true, false);
         }
         n += snprintf(p + n, cap - (size_t)n, "]%s}", below(2) ? ",\"ack\":true" : "");
     } else {
-        n = put_update(p, cap, false);
+        n = put_update(p, cap, false, false);
     }
     return (size_t)n;
 }
@@ -358,7 +363,10 @@ static void a_million_generated_requests_parse_the_same(void **state)
     (void)state;
     static char buf[8192];
     size_t total = 1000000 / SCALE, fast = 0, ok = 0;
-    struct msg_fast_arena arena;
+    cJSON nodes[MSG_FAST_STACK_NODES];
+    char text[MSG_FAST_STACK_TEXT];
+    struct msg_parse_arena arena = {nodes, text, MSG_FAST_STACK_NODES, MSG_FAST_STACK_TEXT, 0, 0};
+    diff.arena = NULL;
     for (size_t i = 0; i < total; i++) {
         size_t n = random_request(buf, sizeof buf);
         if (below(3) == 0)
@@ -376,6 +384,40 @@ static void a_million_generated_requests_parse_the_same(void **state)
     assert_true(fast > total / 2 && ok > total / 10); /* both paths, both outcomes exercised */
 }
 
+/* Batches of 20 to 300 items, as a game sends a tick of them, through the daemon's kind of arena
+ * (sized for the largest datagram): all plain ones take the fast path, and agree. */
+static void large_batches_parse_the_same_through_a_large_arena(void **state)
+{
+    (void)state;
+    static char buf[MSG_DATAGRAM_MAX];
+    diff.arena = msg_parse_arena_new(MSG_DATAGRAM_MAX);
+    assert_non_null(diff.arena);
+    size_t total = 2000 / SCALE, fast = 0;
+    for (size_t i = 0; i < total; i++) {
+        int n = snprintf(buf, sizeof buf, "{\"op\":\"batch\",\"items\":[");
+        for (unsigned k = 0, items = 20 + below(281); k < items; k++) {
+            n += k ? snprintf(buf + n, sizeof buf - (size_t)n, ",") : 0;
+            n += put_update(buf + n, sizeof buf - (size_t)n, true, true);
+        }
+        n += snprintf(buf + n, sizeof buf - (size_t)n, "],\"ack\":true}");
+        size_t len = (size_t)n;
+        if (below(4) == 0)
+            len = mutate(buf, len, sizeof buf);
+        fast += msg_fast_parse(buf, len, diff.arena) != NULL;
+        enum msg_err code;
+        const char *why;
+        if (!fast_diff_agrees(&diff, buf, len, MSG_DATAGRAM_MAX, &code, &why)) {
+            print_error("a batch of %zu bytes: %s\n", len, why);
+            fail();
+        }
+    }
+    print_message("%zu batches: %zu through the fast path\n", total, fast);
+    assert_true(fast > total / 4);
+    msg_parse_arena_free(diff.arena);
+    diff.arena = NULL;
+    msg_parse_arena_free(NULL);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -384,6 +426,7 @@ int main(void)
         cmocka_unit_test(the_malformed_table_parses_the_same),
         cmocka_unit_test(the_fuzz_corpus_parses_the_same),
         cmocka_unit_test(a_million_generated_requests_parse_the_same),
+        cmocka_unit_test(large_batches_parse_the_same_through_a_large_arena),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
