@@ -3,13 +3,15 @@
  * The number reader: a strict JSON number is m x 10^e with m the (at most 19) significant digits.
  * For e in -19..19 the value is an exact ratio or product of two 64-bit integers, so it is rounded
  * once, to nearest with ties to even, in 128-bit integer arithmetic: exactly what a correct strtod
- * does. Anything else (more digits, larger exponents) declines, and cJSON's strtod reads it. */
+ * does. Anything else (more digits, larger exponents: a rare 17-digit component below 1e-2) goes
+ * to strtod itself, called exactly as cJSON calls it. */
 #include "msg_fast.h"
 
 #include "msg.h"
 
 #include <float.h>
 #include <limits.h>
+#include <locale.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
@@ -108,60 +110,81 @@ static bool is_digit(char c)
     return c >= '0' && c <= '9';
 }
 
+/* The n <= NUMBER_MAX bytes at s through strtod as cJSON does it: copied, the point replaced by
+ * the locale's, so the result is cJSON's whatever the locale. Returns n. */
+static size_t by_strtod(const char *s, size_t n, double *out)
+{
+    char text[NUMBER_MAX + 1];
+    char point = localeconv()->decimal_point[0];
+    for (size_t i = 0; i < n; i++)
+        text[i] = s[i] == '.' ? point : s[i];
+    text[n] = '\0';
+    *out = strtod(text, NULL);
+    return n;
+}
+
+/* The end of the run of digits from i. */
+static size_t digits_end(const char *s, size_t n, size_t i)
+{
+    while (i < n && is_digit(s[i]))
+        i++;
+    return i;
+}
+
+/* m = m * 10^(end - from) + the digits [from, end), at most DIGITS_MAX in all. */
+static uint64_t accumulate(uint64_t m, const char *s, size_t from, size_t end)
+{
+    for (size_t i = from; i < end; i++)
+        m = m * 10 + (uint64_t)(s[i] - '0');
+    return m;
+}
+
+/* The grammar, in runs of digits: -? int (. frac)? ([eE] [+-]? exp)?; the significant digits are
+ * the integer part's (unless it is 0) and the fraction's after its leading zeros. */
 size_t msg_fast_number(const char *s, size_t n, double *out)
 {
-    size_t i = 0;
-    bool neg = i < n && s[i] == '-';
-    i += neg;
+    size_t i = n > 0 && s[0] == '-', int_start = i;
     if (i >= n || !is_digit(s[i]))
         return 0;
-    uint64_t m = 0;
-    int digits = 0, e10 = 0;
-    bool fits = true;
-    if (s[i] == '0') {
-        i++;
-    } else {
-        for (; i < n && is_digit(s[i]); i++) {
-            if (digits < DIGITS_MAX)
-                m = m * 10 + (uint64_t)(s[i] - '0'), digits++;
-            else
-                fits = false;
-        }
-    }
-    if (i < n && s[i] == '.') {
-        if (++i >= n || !is_digit(s[i]))
+    size_t int_end = s[i] == '0' ? i + 1 : digits_end(s, n, i);
+    size_t frac_start = int_end, frac_end = int_end, sig_start = int_end;
+    if (int_end < n && s[int_end] == '.') {
+        frac_start = int_end + 1;
+        frac_end = digits_end(s, n, frac_start);
+        if (frac_end == frac_start)
             return 0;
-        for (; i < n && is_digit(s[i]); i++) {
-            if (m == 0 && s[i] == '0') {
-                e10--; /* a leading zero of the fraction: not a significant digit */
-            } else if (digits < DIGITS_MAX) {
-                m = m * 10 + (uint64_t)(s[i] - '0'), digits++, e10--;
-            } else {
-                fits = false;
-            }
-        }
+        sig_start = frac_start;
+        if (s[int_start] == '0') /* 0.000123: the zeros after the point are not significant */
+            while (sig_start < frac_end && s[sig_start] == '0')
+                sig_start++;
     }
+    i = frac_end;
+    int e10 = -(int)(frac_end - frac_start);
     if (i < n && (s[i] == 'e' || s[i] == 'E')) {
-        i++;
-        bool eneg = i < n && s[i] == '-';
+        bool eneg = ++i < n && s[i] == '-';
         i += i < n && (s[i] == '-' || s[i] == '+');
-        if (i >= n || !is_digit(s[i]))
+        size_t exp_end = digits_end(s, n, i);
+        if (exp_end == i)
             return 0;
         int x = 0;
-        for (; i < n && is_digit(s[i]); i++)
+        for (; i < exp_end; i++)
             x = x < 100000 ? x * 10 + (s[i] - '0') : x;
         e10 += eneg ? -x : x;
     }
     if (i > NUMBER_MAX)
         return 0;
-    if (m == 0) { /* zero whatever the exponent, with its sign */
-        *out = neg ? -0.0 : 0.0;
+    bool int_zero = s[int_start] == '0';
+    size_t digits = (int_zero ? 0 : int_end - int_start) + (frac_end - sig_start);
+    if (digits == 0) { /* zero whatever the exponent, with its sign */
+        *out = s[0] == '-' ? -0.0 : 0.0;
         return i;
     }
-    if (!fits || e10 < -EXP10_MAX || e10 > EXP10_MAX)
-        return 0;
+    if (digits > DIGITS_MAX || e10 < -EXP10_MAX || e10 > EXP10_MAX)
+        return by_strtod(s, i, out);
+    uint64_t m = int_zero ? 0 : accumulate(0, s, int_start, int_end);
+    m = accumulate(m, s, sig_start, frac_end);
     double v = scale10(m, e10);
-    *out = neg ? -v : v;
+    *out = s[0] == '-' ? -v : v;
     return i;
 }
 

@@ -38,8 +38,9 @@ struct msg_parse_arena {
 const cJSON *msg_fast_parse(const char *buf, size_t len, struct msg_parse_arena *a);
 
 /* The exact number reader: the strict JSON number at s (at most n bytes) into *out, bit for bit
- * what strtod gives. Returns the bytes it took, or 0 if s does not start with a JSON number (then
- * *out is untouched). Exposed for its tests. */
+ * what strtod gives (most of them without calling it). Returns the bytes it took, or 0 if s does
+ * not start with a JSON number or it is longer than cJSON reads whole, 63 bytes (then *out is
+ * untouched). Exposed for its tests. */
 size_t msg_fast_number(const char *s, size_t n, double *out);
 
 #endif /* ORIENT_MSG_FAST_H */

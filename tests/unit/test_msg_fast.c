@@ -103,12 +103,19 @@ static void named_numbers_read_as_strtod_does(void **state)
                                               "NaN", "x1", "Infinity", "-.5", "",   "--1"};
     for (size_t i = 0; i < sizeof not_numbers / sizeof not_numbers[0]; i++)
         assert_int_equal(msg_fast_number(not_numbers[i], strlen(not_numbers[i]), &v), 0);
-    /* left to strtod (cJSON): more than 19 digits, exponents past 19, more than 63 bytes */
-    static const char *const declined[] = {"12345678901234567890",       "1e20",     "1e-20",
-                                           "1.7976931348623157e308",     "4.9e-324", "5e-324e0",
-                                           "0.0000000000000000000000001"};
-    for (size_t i = 0; i < sizeof declined / sizeof declined[0]; i++)
-        assert_int_equal(msg_fast_number(declined[i], strlen(declined[i]), &v), 0);
+    /* read through strtod itself: more than 19 digits, exponents past 19, overflow */
+    static const char *const by_strtod[] = {"12345678901234567890",
+                                            "1e20",
+                                            "1e-20",
+                                            "1.7976931348623157e308",
+                                            "4.9e-324",
+                                            "1e999",
+                                            "-1e-400",
+                                            "0.0000000000000000000000001",
+                                            "1.2345678901234567e-05"};
+    for (size_t i = 0; i < sizeof by_strtod / sizeof by_strtod[0]; i++)
+        assert_true(check_number(by_strtod[i]));
+    assert_int_equal(msg_fast_number("5e-324e0", 8, &v), 6); /* the number, not what follows */
     char long_zero[80];
     memset(long_zero, '0', 70);
     long_zero[0] = '0';
@@ -165,9 +172,8 @@ static void ten_million_random_decimals_read_as_strtod_does(void **state)
         random_decimal(buf, sizeof buf);
         taken += check_number(buf);
     }
-    print_message("%zu of %zu taken by the fast reader, all bit-identical to strtod\n", taken,
-                  total);
-    assert_true(taken > total / 2); /* most are: the test exercises the reader, not strtod */
+    print_message("%zu of %zu read, all bit-identical to strtod\n", taken, total);
+    assert_true(taken == total); /* every strict number of at most 63 bytes */
 }
 
 /* ---- The whole parse ------------------------------------------------------------------- */
