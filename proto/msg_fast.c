@@ -116,8 +116,11 @@ static size_t by_strtod(const char *s, size_t n, double *out)
 {
     char text[NUMBER_MAX + 1];
     char point = localeconv()->decimal_point[0];
-    for (size_t i = 0; i < n; i++)
-        text[i] = s[i] == '.' ? point : s[i];
+    memcpy(text, s, n);
+    for (size_t i = 0; i < n; i++) {
+        if (text[i] == '.')
+            text[i] = point;
+    }
     text[n] = '\0';
     *out = strtod(text, NULL);
     return n;
