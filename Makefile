@@ -41,6 +41,7 @@ test-asan: build-asan
 test: test-release test-asan
 
 bench: deps
+	@scripts/install-deps.sh valgrind
 	cmake -S . -B build-bench -DCMAKE_BUILD_TYPE=Release
 	cmake --build build-bench -j$(JOBS)
 	bench/run build-bench

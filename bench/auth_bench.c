@@ -160,8 +160,15 @@ int main(int argc, char **argv)
     long names = argc > 1 ? strtol(argv[1], NULL, 10) : 100;
     long count = argc > 2 ? strtol(argv[2], NULL, 10) : 20000;
     long rounds = argc > 3 ? strtol(argv[3], NULL, 10) : 7;
-    if (names < 1 || count < 1 || rounds < 1 || rounds > 99 || sodium_init() < 0) {
-        fprintf(stderr, "usage: orient-auth-bench [NAMES [COUNT [ROUNDS]]]\n");
+    /* WAY: only that way runs (for callgrind, which counts the instructions of one way) */
+    int only = -1;
+    static const char *const way_names[AB_WAYS] = {"open", "anonymous", "signed"};
+    for (int w = 0; argc > 4 && w < AB_WAYS; w++)
+        only = strcmp(argv[4], way_names[w]) == 0 ? w : only;
+    if (names < 1 || count < 1 || rounds < 1 || rounds > 99 || (argc > 4 && only < 0) ||
+        sodium_init() < 0) {
+        fprintf(stderr,
+                "usage: orient-auth-bench [NAMES [COUNT [ROUNDS [open|anonymous|signed]]]]\n");
         return 2;
     }
     uint8_t secret[AUTH_SECRET_BYTES];
@@ -185,6 +192,9 @@ int main(int argc, char **argv)
     }
     for (long r = 0; r < rounds; r++) {
         for (int w = 0; w < AB_WAYS; w++) { /* interleaved, so drift hits every way alike */
+            ns[w][r] = ns[AB_WAYS][r] = 0;
+            if (only >= 0 && w != only)
+                continue;
             char cookie[COOKIE_HEX_LEN + 1];
             cookie_make(&st[w].cookie, &a, now[w], cookie);
             struct ab_batch b;
@@ -199,7 +209,8 @@ int main(int argc, char **argv)
             ab_free(&b);
         }
     }
-    uint64_t applied = st[AB_SIGNED].stats.updates_set, want = (uint64_t)(count * rounds);
+    int checked = only >= 0 ? only : AB_SIGNED;
+    uint64_t applied = st[checked].stats.updates_set, want = (uint64_t)(count * rounds);
     double med[AB_WAYS + 1];
     for (int w = 0; w <= AB_WAYS; w++) {
         qsort(ns[w], (size_t)rounds, sizeof ns[w][0], ab_cmp);
