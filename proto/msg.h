@@ -59,8 +59,9 @@
  * position and both velocities with the widest numbers (msg_frame.c checks it). */
 #define MSG_PAYLOAD_DEFAULT 1200
 #define MSG_PAYLOAD_MIN     1024
-/* Parts of one frame: "part":[i,n] reserves 5 digits for n so it can be patched in place. */
-#define MSG_PARTS_MAX 65535
+/* Parts of one frame: "part":[i,n] reserves 8 digits for n so it can be patched in place. 2^24 - 1:
+ * a full frame of a million objects (about 70,000 parts of 1,200 bytes) and far more fit. */
+#define MSG_PARTS_MAX 16777215
 /* An object's own smoothing ("tau_ms" and "delay_ms" in set and rotate): follow's time constant
  * and interp's delay, in milliseconds, the ranges of --smoothing-ms and --interp-delay-ms. */
 #define MSG_TAU_MS_MAX   3600000

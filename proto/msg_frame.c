@@ -2,7 +2,7 @@
  * subscriber group), so it writes bytes directly: no cJSON, no printf, no allocation.
  *
  * Each part is {head}{i},{NNNNN}],"objects":[...],"removed":[...]} in its own payload-sized slot
- * of the caller's arena. The part count n is unknown until the end, so 5 bytes are reserved
+ * of the caller's arena. The part count n is unknown until the end, so 8 bytes are reserved
  * after "i," and msg_frame_end writes n there and moves the rest of the part left over the
  * unused bytes (one memmove of at most a payload per part). Before each entry the writer keeps
  * room for the part's closing bytes, so closing never fails. */
@@ -12,7 +12,8 @@
 
 #include "numfmt.h"
 
-#define PART_N_WIDTH 5 /* digits of MSG_PARTS_MAX */
+#define PART_N_WIDTH 8 /* digits of MSG_PARTS_MAX */
+_Static_assert(MSG_PARTS_MAX < 100000000, "n fits its PART_N_WIDTH reserved digits");
 static const char objects_open[] = "],\"objects\":[";
 static const char tail_objects[] = "],\"removed\":[]}"; /* closing a part inside objects */
 static const char tail_removed[] = "]}";                /* closing a part inside removed */

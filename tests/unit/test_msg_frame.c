@@ -225,6 +225,38 @@ static void a_full_arena_refuses_more_and_keeps_the_frame_valid(void **state)
     assert_int_equal(seen, added);
 }
 
+/* More than 65,535 parts (a full frame of about a million objects): every part counts them all,
+ * and the first and the last read back. */
+static void a_frame_of_more_than_65535_parts_is_whole(void **state)
+{
+    (void)state;
+    enum { PARTS = 70000 };
+    char *arena = malloc((size_t)PARTS * MSG_PAYLOAD_MIN);
+    size_t *len = malloc(PARTS * sizeof *len);
+    assert_true(arena != NULL && len != NULL);
+    struct msg_frame_writer w;
+    msg_frame_begin(&w, arena, MSG_PAYLOAD_MIN, PARTS, len, 7, 1.5, true);
+    size_t added = 0;
+    char name[32];
+    for (;; added++) {
+        int n = snprintf(name, sizeof name, "o/%07zu", added);
+        if (!msg_frame_add_object(&w, name, (size_t)n, (quat){0.5, 0.5, 0.5, 0.5}))
+            break;
+    }
+    assert_int_equal(msg_frame_end(&w), PARTS);
+    assert_true(added > 65535 * 10);
+    for (size_t i = 0; i < PARTS; i += PARTS - 1) {
+        struct msg_reply r;
+        const char *d;
+        assert_true(len[i] <= MSG_PAYLOAD_MIN);
+        assert_int_equal(msg_parse_reply(arena + i * MSG_PAYLOAD_MIN, len[i], &r, NULL, &d),
+                         MSG_OK);
+        assert_true(r.part == i && r.parts == PARTS);
+    }
+    free(arena);
+    free(len);
+}
+
 static void parts_use_the_payload_well(void **state)
 {
     (void)state;
@@ -266,6 +298,7 @@ int main(void)
         cmocka_unit_test(a_frame_with_objects_and_removed_reads_as_documented),
         cmocka_unit_test(a_full_arena_refuses_more_and_keeps_the_frame_valid),
         cmocka_unit_test(parts_use_the_payload_well),
+        cmocka_unit_test(a_frame_of_more_than_65535_parts_is_whole),
         cmocka_unit_test(invalid_arguments_give_no_frame),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
