@@ -150,6 +150,20 @@ static inline void dt_cookie(struct dt *t, const struct netaddr *from, double no
     memcpy(out, r.cookie, r.cookie_len + 1);
 }
 
+/* get of name from port 1 as a proven address (no cookie needed): the object reply. */
+static inline struct msg_reply dt_get(struct dt *t, const char *name, double now)
+{
+    char req[128];
+    snprintf(req, sizeof req, "{\"op\":\"get\",\"name\":\"%s\"}", name);
+    struct netaddr a = dt_addr(1);
+    t->sink.proven = true;
+    assert_int_equal(dt_send(t, &a, req, now), 1);
+    t->sink.proven = false;
+    struct msg_reply r = dt_last(t);
+    assert_int_equal(r.op, MSG_REPLY_OBJECT);
+    return r;
+}
+
 /* One entry of a frame as a test reads it back: a copy, names included. */
 struct dt_entry {
     char name[MSG_NAME_MAX + 1];

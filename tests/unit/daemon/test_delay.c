@@ -4,18 +4,11 @@
  * advanced); and a step change in jitter followed within the documented time without a jump. */
 #include "testutil.h"
 
+#include "../quat_testutil.h" /* assert_near */
+
 #include "delay.h"
 
 #define TICK (1.0 / 60)
-
-#define assert_near(actual, expected, tol)                                                         \
-    do {                                                                                           \
-        double a_ = (actual), e_ = (expected), t_ = (tol);                                         \
-        if (!(fabs(a_ - e_) <= t_)) {                                                              \
-            print_error("%s = %.17g, expected %.17g (tol %g)\n", #actual, a_, e_, t_);             \
-            fail();                                                                                \
-        }                                                                                          \
-    } while (0)
 
 /* A sender of `hz` samples a second from t0 for `seconds`, each sample time jittered by up to
  * +-jitter and arriving up to `late` after it (uniform, seeded); fed to k in arrival order

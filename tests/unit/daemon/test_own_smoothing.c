@@ -20,18 +20,6 @@ static void send_ok(struct dt *t, const char *text, double now)
     assert_int_equal(send_from(t, text, now), 0);
 }
 
-static struct msg_reply get(struct dt *t, const char *name, double now)
-{
-    char req[128];
-    snprintf(req, sizeof req, "{\"op\":\"get\",\"name\":\"%s\"}", name);
-    t->sink.proven = true;
-    assert_int_equal(send_from(t, req, now), 1);
-    t->sink.proven = false;
-    struct msg_reply r = dt_last(t);
-    assert_int_equal(r.op, MSG_REPLY_OBJECT);
-    return r;
-}
-
 /* The angle of an object's broadcast orientation about z (radians). */
 static double angle_z(struct dt *t, const char *name)
 {
@@ -54,17 +42,17 @@ static void get_shows_the_smoothing_in_effect(void **state)
     (void)state;
     struct dt *t = dt_new(NULL);
     set_angle(t, "a", 0, "", 1.0);
-    struct msg_reply r = get(t, "a", 1.0);
+    struct msg_reply r = dt_get(t, "a", 1.0);
     assert_true(r.tau_ms == 100 && r.delay_ms == 100 && !r.delay_auto);
     assert_true(isnan(r.interval_ms) && isnan(r.spread_ms));
     set_angle(t, "a", 0, ",\"tau_ms\":250,\"delay_ms\":30", 1.1);
-    r = get(t, "a", 1.1);
+    r = dt_get(t, "a", 1.1);
     assert_true(r.tau_ms == 250 && r.delay_ms == 30 && !r.delay_auto);
     set_angle(t, "a", 0, ",\"delay_ms\":\"auto\"", 1.2);
-    r = get(t, "a", 1.2);
+    r = dt_get(t, "a", 1.2);
     assert_true(r.tau_ms == 250 && r.delay_auto); /* kept: only delay_ms was given */
     set_angle(t, "a", 0, ",\"tau_ms\":null,\"delay_ms\":null", 1.3);
-    r = get(t, "a", 1.3);
+    r = dt_get(t, "a", 1.3);
     assert_true(r.tau_ms == 100 && r.delay_ms == 100 && !r.delay_auto);
     dt_free(t);
 }
@@ -104,7 +92,7 @@ static void an_own_delay_changes_interp(void **state)
     /* a new fixed delay is reached through the render clock, not in a jump */
     set_angle(t, "j", 1.0, ",\"delay_ms\":0", 11.01);
     dt_tick(t, 11.11, 0.1);
-    assert_true(fabs(get(t, "j", 11.11).delay_ms - 95) < 1e-6); /* 5 ms in 0.1 s */
+    assert_true(fabs(dt_get(t, "j", 11.11).delay_ms - 95) < 1e-6); /* 5 ms in 0.1 s */
     dt_free(t);
 }
 
@@ -127,7 +115,7 @@ static void auto_comes_down_to_a_fast_clean_sender(void **state)
         if (k % 3 == 0)
             dt_tick(t, now, 0.015);
     }
-    struct msg_reply r = get(t, "robot", now);
+    struct msg_reply r = dt_get(t, "robot", now);
     assert_true(r.delay_auto);
     assert_true(fabs(r.interval_ms - 5) < 1e-6);
     assert_true(r.spread_ms < 0.01);
@@ -150,7 +138,7 @@ static void a_refused_update_leaves_the_settings(void **state)
                                1.2),
                      1);
     assert_int_equal(dt_last(t).code, MSG_ERR_STALE);
-    struct msg_reply r = get(t, "d", 1.2);
+    struct msg_reply r = dt_get(t, "d", 1.2);
     assert_true(r.tau_ms == 100 && r.delay_ms == 100);
     dt_free(t);
 }
@@ -169,7 +157,7 @@ static void recycled_memory_forgets_the_settings(void **state)
     set_angle(t, "r", 0, "", 1.2);
     o = store_find(&t->st.store, "r", 1);
     assert_ptr_equal(o->history, h); /* the same memory, recycled */
-    struct msg_reply r = get(t, "r", 1.2);
+    struct msg_reply r = dt_get(t, "r", 1.2);
     assert_true(r.tau_ms == 100 && r.delay_ms == 100 && !r.delay_auto);
     dt_free(t);
 }

@@ -20,19 +20,6 @@ static size_t send_from(struct dt *t, const char *text, double now)
     return dt_send(t, &a, text, now);
 }
 
-/* get of name through a proven address: the object reply. */
-static struct msg_reply get(struct dt *t, const char *name, double now)
-{
-    char req[128];
-    snprintf(req, sizeof req, "{\"op\":\"get\",\"name\":\"%s\"}", name);
-    t->sink.proven = true;
-    assert_int_equal(send_from(t, req, now), 1);
-    t->sink.proven = false;
-    struct msg_reply r = dt_last(t);
-    assert_int_equal(r.op, MSG_REPLY_OBJECT);
-    return r;
-}
-
 /* The get reply prints vectors with 17 digits, so its velocities are exact; the relative error
  * of a velocity against the expected one. */
 static double rel_err(vec3 got, vec3 want)
@@ -85,7 +72,7 @@ static void a_steady_spin_and_drift_give_omega_and_vel_within_1_percent_in_follo
     vec3 axis = {0, 0, 1}, v = {0.5, 0, -0.2};
     double w = QUAT_PI / 2; /* 90 degrees a second */
     double now = drive(t, "spin", "follow", axis, w, v, 3.0, false);
-    struct msg_reply r = get(t, "spin", now);
+    struct msg_reply r = dt_get(t, "spin", now);
     double eo = rel_err(r.omega, vec3_scale(axis, w)), ev = rel_err(r.vel, v);
     print_message("follow: omega error %.2e, vel error %.2e (relative)\n", eo, ev);
     assert_true(eo < 0.01);
@@ -100,7 +87,7 @@ static void a_steady_spin_and_drift_give_omega_and_vel_within_1_percent_in_inter
     vec3 axis = {0.6, -0.8, 0}, v = {0, 1.5, 0.25};
     double w = 2.0;
     double now = drive(t, "spin", "interp", axis, w, v, 2.0, true);
-    struct msg_reply r = get(t, "spin", now);
+    struct msg_reply r = dt_get(t, "spin", now);
     double eo = rel_err(r.omega, vec3_scale(axis, w)), ev = rel_err(r.vel, v);
     print_message("interp: omega error %.2e, vel error %.2e (relative)\n", eo, ev);
     assert_true(eo < 0.01);
@@ -123,7 +110,7 @@ static void a_child_of_a_spinning_parent_moves_with_it_as_a_rigid_body(void **st
     vec3 axis = {0, 0, 1}, v = {0.1, 0, 0};
     double w = 1.0;
     double now = drive(t, "base", "follow", axis, w, v, 3.0, false);
-    struct msg_reply base = get(t, "base", now), tip = get(t, "tip", now);
+    struct msg_reply base = dt_get(t, "base", now), tip = dt_get(t, "tip", now);
     vec3 r = vec3_sub(tip.world_p, base.world_p);
     vec3 want = vec3_add(base.vel, vec3_cross(base.omega, r));
     assert_true(rel_err(tip.omega, base.omega) < 1e-9);
@@ -145,14 +132,14 @@ static void a_settled_object_has_no_velocity_and_frames_leave_it_out(void **stat
     const struct dt_entry *e = dt_entry_of(&f, "spin");
     assert_non_null(e);
     assert_true(e->has_velocity && e->has_p);
-    struct msg_reply moving = get(t, "spin", now);
+    struct msg_reply moving = dt_get(t, "spin", now);
     assert_true(vec3_dist(e->omega, moving.omega) < 1e-8 && vec3_dist(e->vel, moving.vel) < 1e-8);
     assert_true(fabs(e->omega.z - 1.0) < 0.01);
     size_t from;
     for (int i = 0; i < 600 && store_moving_count(&t->st.store) > 0; i++)
         dt_tick(t, now += DT, DT); /* no more updates: it settles */
     assert_int_equal(store_moving_count(&t->st.store), 0);
-    struct msg_reply r = get(t, "spin", now);
+    struct msg_reply r = dt_get(t, "spin", now);
     assert_true(vec3_norm(r.omega) == 0 && vec3_norm(r.vel) == 0);
     /* the keyframe lists it without velocities */
     from = t->sent.n;
@@ -179,7 +166,7 @@ static void follow_moves_a_position_by_the_fraction_of_the_step_within_the_speed
     assert_int_equal(send_from(t, "{\"op\":\"set\",\"name\":\"a\",\"p\":[1,0,0]}", 0.0), 0);
     dt_tick(t, DT, DT);
     double f = -expm1(-DT / 0.1);
-    struct msg_reply r = get(t, "a", DT);
+    struct msg_reply r = dt_get(t, "a", DT);
     assert_true(fabs(r.p.x - f) < 1e-12 && r.p.y == 0 && r.p.z == 0);
     assert_true(fabs(r.vel.x - f / DT) < 1e-9);
     dt_free(t);
@@ -191,7 +178,7 @@ static void follow_moves_a_position_by_the_fraction_of_the_step_within_the_speed
     double now = 0;
     for (int i = 0; i < 60; i++)
         dt_tick(t, now += DT, DT);
-    r = get(t, "a", now);
+    r = dt_get(t, "a", now);
     assert_true(fabs(r.p.z - 0.6) < 1e-9); /* one second at the cap */
     assert_true(fabs(r.vel.z - 0.6) < 1e-9);
     dt_free(t);
@@ -209,16 +196,16 @@ static void positions_compose_as_the_protocol_says(void **state)
                                0.0),
                      0);
     assert_int_equal(send_from(t, "{\"op\":\"set\",\"name\":\"a\",\"p\":[1,2,3]}", 0.0), 0);
-    struct msg_reply r = get(t, "a", 0.0);
+    struct msg_reply r = dt_get(t, "a", 0.0);
     assert_rot_near(r.target, quat_z(QUAT_PI / 2), 1e-9);
     assert_true(r.target_p.x == 1 && r.target_p.y == 2 && r.target_p.z == 3);
     assert_int_equal(send_from(t, "{\"op\":\"rotate\",\"name\":\"a\",\"dp\":[1,0,0]}", 0.0), 0);
-    r = get(t, "a", 0.0);
+    r = dt_get(t, "a", 0.0);
     assert_true(vec3_dist(r.target_p, (vec3){2, 2, 3}) < 1e-12); /* along the world x */
     assert_int_equal(
         send_from(t, "{\"op\":\"rotate\",\"name\":\"a\",\"dp\":[1,0,0],\"frame\":\"local\"}", 0.0),
         0);
-    r = get(t, "a", 0.0);
+    r = dt_get(t, "a", 0.0);
     assert_true(vec3_dist(r.target_p, (vec3){2, 3, 3}) < 1e-12); /* its x is the world's y */
     dt_free(t);
 }
@@ -245,7 +232,7 @@ static void a_change_of_parent_alone_adds_no_interp_sample(void **state)
     send_from(t, "{\"op\":\"set\",\"name\":\"a\",\"p\":[2,0,0],\"t\":1.4}", 1.6);
     for (; now < 3.0; now += 0.025)
         dt_tick(t, now, 0.025);
-    struct msg_reply r = get(t, "a", now);
+    struct msg_reply r = dt_get(t, "a", now);
     assert_true(fabs(r.p.x - 2) < 1e-12 && fabs(r.target_p.x - 2) < 1e-12);
     dt_free(t);
 }
