@@ -17,7 +17,10 @@
 #include <stdlib.h>
 #include <string.h>
 
+#if defined(__SIZEOF_INT128__)
 __extension__ typedef unsigned __int128 u128; /* GCC and Clang on 64-bit targets */
+#define MSG_FAST_U128 1
+#endif
 
 /* ---- Numbers ---------------------------------------------------------------------------- */
 
@@ -27,6 +30,7 @@ __extension__ typedef unsigned __int128 u128; /* GCC and Clang on 64-bit targets
 #define DIGITS_MAX 19 /* significant digits that fit a uint64_t */
 #define EXP10_MAX  19 /* 10^19 < 2^64 */
 
+#ifdef MSG_FAST_U128
 static const uint64_t pow10_u64[EXP10_MAX + 1] = {1ull,
                                                   10ull,
                                                   100ull,
@@ -84,25 +88,37 @@ static uint64_t div_128_64(u128 n, uint64_t d, uint64_t *rem)
 #endif
 }
 
+#endif
+
 /* Powers of ten exact as doubles (up to 10^22 < 2^53 x 2^22). */
 static const double pow10_exact[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
                                      1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
                                      1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
 
-/* m x 10^e10, m > 0, |e10| <= EXP10_MAX. With m < 2^53 both operands are exact doubles and one
- * IEEE operation rounds correctly (Clinger's fast path). Otherwise a product is exact in 128 bits,
- * and a quotient q of m 2^s by 10^k (s such that q has 63 or 64 bits) carries a sticky bit for
- * the remainder, below the rounding position, so that a tie is a tie only when it is exact. */
-static double scale10(uint64_t m, int e10)
+/* m x 10^e10 into *out, m > 0, |e10| <= EXP10_MAX. With m < 2^53 both operands are exact doubles
+ * and one IEEE operation rounds correctly (Clinger's fast path). Otherwise a product is exact in
+ * 128 bits, and a quotient q of m 2^s by 10^k (s such that q has 63 or 64 bits) carries a sticky
+ * bit for the remainder, below the rounding position, so that a tie is a tie only when it is
+ * exact. False where neither applies (no 128-bit integers, or x87 arithmetic): strtod's turn. */
+static bool scale10(uint64_t m, int e10, double *out)
 {
-    if (FLT_EVAL_METHOD == 0 && m < (1ull << 53)) /* doubles evaluated as doubles: not x87 */
-        return e10 >= 0 ? (double)m * pow10_exact[e10] : (double)m / pow10_exact[-e10];
-    if (e10 >= 0)
-        return round_scaled((u128)m * pow10_u64[e10], 0);
+    if (FLT_EVAL_METHOD == 0 && m < (1ull << 53)) { /* doubles evaluated as doubles: not x87 */
+        *out = e10 >= 0 ? (double)m * pow10_exact[e10] : (double)m / pow10_exact[-e10];
+        return true;
+    }
+#ifdef MSG_FAST_U128
+    if (e10 >= 0) {
+        *out = round_scaled((u128)m * pow10_u64[e10], 0);
+        return true;
+    }
     uint64_t d = pow10_u64[-e10], r;
     int s = 63 + bitlen(d) - bitlen(m); /* q = m 2^s / d in [2^62, 2^64) */
     uint64_t q = div_128_64((u128)m << s, d, &r);
-    return round_scaled(((u128)q << 1) | (r != 0), -s - 1);
+    *out = round_scaled(((u128)q << 1) | (r != 0), -s - 1);
+    return true;
+#else
+    return false;
+#endif
 }
 
 static bool is_digit(char c)
@@ -186,7 +202,9 @@ size_t msg_fast_number(const char *s, size_t n, double *out)
         return by_strtod(s, i, out);
     uint64_t m = int_zero ? 0 : accumulate(0, s, int_start, int_end);
     m = accumulate(m, s, sig_start, frac_end);
-    double v = scale10(m, e10);
+    double v;
+    if (!scale10(m, e10, &v))
+        return by_strtod(s, i, out);
     *out = s[0] == '-' ? -v : v;
     return i;
 }
