@@ -46,6 +46,23 @@ static void hook(struct tap_table *t, struct seen *s)
     tap_set_sink(t, &(struct tap_sink){on_entry, s});
 }
 
+/* A tap table at rate (entries a second per tap, 0: no limit) whose entries land in a fresh
+ * struct seen; tap_stop closes and frees both. */
+static struct seen *tap_start(struct tap_table *t, double rate)
+{
+    struct seen *s = calloc(1, sizeof *s);
+    assert_non_null(s);
+    tap_table_init(t, rate);
+    hook(t, s);
+    return s;
+}
+
+static void tap_stop(struct tap_table *t, struct seen *s)
+{
+    tap_table_close(t);
+    free(s);
+}
+
 /* Entry i, read back with the reply parser; fails the test unless it is a tap entry. */
 static struct msg_reply entry_at(const struct seen *s, size_t i)
 {
@@ -149,10 +166,7 @@ static void a_subscribe_creates_a_tap_and_a_second_from_the_same_address_renews_
 {
     (void)state;
     struct tap_table t;
-    struct seen *s = calloc(1, sizeof *s);
-    assert_non_null(s);
-    tap_table_init(&t, 0);
-    hook(&t, s);
+    struct seen *s = tap_start(&t, 0);
     assert_false(tap_active(&t));
     struct netaddr a = dt_addr(4000);
     bool created = false;
@@ -187,8 +201,7 @@ static void a_subscribe_creates_a_tap_and_a_second_from_the_same_address_renews_
     assert_int_equal(s->n, 5);
     assert_int_equal(t.sent, 5);
     assert_int_equal(t.dropped, 0);
-    tap_table_close(&t);
-    free(s);
+    tap_stop(&t, s);
 }
 
 static void the_ninth_address_is_refused_with_enospc_and_changes_nothing(void **state)
@@ -227,10 +240,7 @@ static void unsubscribe_ends_a_tap_and_is_false_for_an_address_without_one(void 
 {
     (void)state;
     struct tap_table t;
-    struct seen *s = calloc(1, sizeof *s);
-    assert_non_null(s);
-    tap_table_init(&t, 0);
-    hook(&t, s);
+    struct seen *s = tap_start(&t, 0);
     struct netaddr a = dt_addr(4200), b = dt_addr(4201), c = dt_addr(4202), none = dt_addr(4203);
     bool created;
     assert_int_equal(subscribe(&t, &a, (const char *[]){"a/*"}, 1, NULL, 0, 1, 10, &created), 0);
@@ -258,8 +268,7 @@ static void unsubscribe_ends_a_tap_and_is_false_for_an_address_without_one(void 
     assert_false(tap_active(&t));
     publish(&t, "b/1", 3);
     assert_int_equal(s->n, 2);
-    tap_table_close(&t);
-    free(s);
+    tap_stop(&t, s);
 }
 
 static void taps_expire_at_their_expiry_and_tap_expire_counts_them(void **state)
@@ -319,10 +328,7 @@ static void a_tap_gets_only_the_names_its_filter_admits(void **state)
 {
     (void)state;
     struct tap_table t;
-    struct seen *s = calloc(1, sizeof *s);
-    assert_non_null(s);
-    tap_table_init(&t, 0);
-    hook(&t, s);
+    struct seen *s = tap_start(&t, 0);
     struct netaddr a = dt_addr(4500), b = dt_addr(4501);
     bool created;
     assert_int_equal(subscribe(&t, &a, (const char *[]){"arm/*"}, 1, NULL, 0, 1, 10, &created), 0);
@@ -341,18 +347,14 @@ static void a_tap_gets_only_the_names_its_filter_admits(void **state)
     assert_true(netaddr_equal(&s->d[2].to, &b));
     assert_string_equal(entry_at(s, 2).name, "leg-2");
     assert_int_equal(t.sent, 3);
-    tap_table_close(&t);
-    free(s);
+    tap_stop(&t, s);
 }
 
 static void the_read_permission_excludes_names_even_when_the_filter_admits_them(void **state)
 {
     (void)state;
     struct tap_table t;
-    struct seen *s = calloc(1, sizeof *s);
-    assert_non_null(s);
-    tap_table_init(&t, 0);
-    hook(&t, s);
+    struct seen *s = tap_start(&t, 0);
     struct netaddr a = dt_addr(4600), b = dt_addr(4601), c = dt_addr(4602);
     bool created;
     /* every name asked for, arm/ permitted */
@@ -373,8 +375,7 @@ static void the_read_permission_excludes_names_even_when_the_filter_admits_them(
     assert_int_equal(entries_to(s, 0, &c), 0);
     for (size_t i = 0; i < s->n; i++)
         assert_null(strstr(s->d[i].data, "leg/x"));
-    tap_table_close(&t);
-    free(s);
+    tap_stop(&t, s);
 }
 
 static void without_a_sink_nothing_is_sent_or_counted_as_sent(void **state)
@@ -395,10 +396,7 @@ static void a_tap_over_its_rate_loses_entries_and_the_next_one_says_how_many(voi
 {
     (void)state;
     struct tap_table t;
-    struct seen *s = calloc(1, sizeof *s);
-    assert_non_null(s);
-    tap_table_init(&t, 5); /* 5 a second, a burst of 5 */
-    hook(&t, s);
+    struct seen *s = tap_start(&t, 5); /* 5 a second, a burst of 5 */
     struct netaddr a = dt_addr(4700);
     bool created;
     assert_int_equal(subscribe(&t, &a, NULL, 0, NULL, 0, 1.0, 10, &created), 0);
@@ -440,18 +438,14 @@ static void a_tap_over_its_rate_loses_entries_and_the_next_one_says_how_many(voi
     assert_int_equal(s->n, 12);
     assert_int_equal(t.sent, 12);
     assert_int_equal(t.dropped, 5);
-    tap_table_close(&t);
-    free(s);
+    tap_stop(&t, s);
 }
 
 static void each_tap_has_its_own_budget_and_its_own_count_of_losses(void **state)
 {
     (void)state;
     struct tap_table t;
-    struct seen *s = calloc(1, sizeof *s);
-    assert_non_null(s);
-    tap_table_init(&t, 2);
-    hook(&t, s);
+    struct seen *s = tap_start(&t, 2);
     /* every order of a losing and a losing-nothing tap: one encoding must not serve both */
     struct netaddr all = dt_addr(4800), arm = dt_addr(4801), all2 = dt_addr(4802),
                    arm2 = dt_addr(4803);
@@ -483,18 +477,14 @@ static void each_tap_has_its_own_budget_and_its_own_count_of_losses(void **state
             assert_int_equal(r.entry.dropped, 2);
     }
     assert_int_equal(t.sent, 6 + 4);
-    tap_table_close(&t);
-    free(s);
+    tap_stop(&t, s);
 }
 
 static void rate_zero_means_no_limit(void **state)
 {
     (void)state;
     struct tap_table t;
-    struct seen *s = calloc(1, sizeof *s);
-    assert_non_null(s);
-    tap_table_init(&t, 0);
-    hook(&t, s);
+    struct seen *s = tap_start(&t, 0);
     struct netaddr a = dt_addr(4900);
     bool created;
     assert_int_equal(subscribe(&t, &a, NULL, 0, NULL, 0, 1.0, 10, &created), 0);
@@ -505,8 +495,7 @@ static void rate_zero_means_no_limit(void **state)
     assert_int_equal(t.dropped, 0);
     for (size_t i = 0; i < s->n; i++)
         assert_null(strstr(s->d[i].data, "dropped"));
-    tap_table_close(&t);
-    free(s);
+    tap_stop(&t, s);
 }
 
 /* A rate below one a second still lets an entry through now and then (its burst is one). */
@@ -514,10 +503,7 @@ static void a_rate_below_one_a_second_still_sends(void **state)
 {
     (void)state;
     struct tap_table t;
-    struct seen *s = calloc(1, sizeof *s);
-    assert_non_null(s);
-    tap_table_init(&t, 0.5);
-    hook(&t, s);
+    struct seen *s = tap_start(&t, 0.5);
     struct netaddr a = dt_addr(4901);
     bool created;
     assert_int_equal(subscribe(&t, &a, NULL, 0, NULL, 0, 1.0, 100, &created), 0);
@@ -527,18 +513,14 @@ static void a_rate_below_one_a_second_still_sends(void **state)
     publish(&t, "n", 3.5); /* two seconds later: a whole token again */
     assert_int_equal(s->n, 2);
     assert_non_null(strstr(s->d[1].data, "\"dropped\":1"));
-    tap_table_close(&t);
-    free(s);
+    tap_stop(&t, s);
 }
 
 static void lowering_the_rate_caps_each_taps_burst(void **state)
 {
     (void)state;
     struct tap_table t;
-    struct seen *s = calloc(1, sizeof *s);
-    assert_non_null(s);
-    tap_table_init(&t, 10);
-    hook(&t, s);
+    struct seen *s = tap_start(&t, 10);
     struct netaddr a = dt_addr(5000);
     bool created;
     assert_int_equal(subscribe(&t, &a, NULL, 0, NULL, 0, 1.0, 10, &created), 0);
@@ -558,18 +540,14 @@ static void lowering_the_rate_caps_each_taps_burst(void **state)
         publish(&t, "n", 1.5);
     assert_int_equal(s->n, 24);
     assert_int_equal(t.dropped, 2);
-    tap_table_close(&t);
-    free(s);
+    tap_stop(&t, s);
 }
 
 static void a_renewal_keeps_the_budget_and_the_losses_so_far(void **state)
 {
     (void)state;
     struct tap_table t;
-    struct seen *s = calloc(1, sizeof *s);
-    assert_non_null(s);
-    tap_table_init(&t, 2);
-    hook(&t, s);
+    struct seen *s = tap_start(&t, 2);
     struct netaddr a = dt_addr(5100);
     bool created;
     assert_int_equal(subscribe(&t, &a, NULL, 0, NULL, 0, 1.0, 10, &created), 0);
@@ -585,8 +563,7 @@ static void a_renewal_keeps_the_budget_and_the_losses_so_far(void **state)
     publish(&t, "n", 1.5);
     assert_int_equal(s->n, 3);
     assert_int_equal(last_entry(s).entry.dropped, 2);
-    tap_table_close(&t);
-    free(s);
+    tap_stop(&t, s);
 }
 
 /* ---- The request path ------------------------------------------------------------------ */
