@@ -5,8 +5,9 @@ duration), and the end (close: one unsubscribe, no answer is no error; a context
 It also reads: poll(timeout) runs the connection (timeouts, renewal through the subclass's
 _maintain(now), receiving) until an item is ready in _ready. A subclass sets _conn (its
 connection), _client (the Client that made it, whose _subscriptions list holds it), _renewal
-(a pending renewal request or None), _ready (a deque of items), _error (an Error to raise once,
-or None) and closed, and provides _maintain(now); it may override _before_reading() (before
+(a pending renewal request or None), _renew_at, _ready (a deque of items), _error (an Error to
+raise once, or None) and closed, and provides _maintain(now) (which settles a finished renewal
+with _settle_renewal) and _granted(request) (a subscription answered); it may override _before_reading() (before
 items are handed out), _wake_times(now) (more times to wake at) and _received() (a datagram
 came).
 """
@@ -16,6 +17,8 @@ __all__ = ["Stream"]
 
 # poll() past its timeout still reads what is queued (poll(0) drains), up to this many.
 LATE_READS_MAX = 256
+# After a renewal was refused with an error, try again this much later.
+RENEW_AFTER_ERROR_S = 1.0
 
 
 class Stream:
@@ -53,6 +56,22 @@ class Stream:
                 late_reads += 1     # past the time: read what is queued, but not for ever
                 if late_reads > LATE_READS_MAX:
                     return None
+
+    def _settle_renewal(self, now):
+        """Takes a renewal that has finished: its answer to _granted, or its error for poll to
+        raise once, the next try RENEW_AFTER_ERROR_S later. True when none is in flight and none
+        just finished, so the caller may start the next."""
+        r = self._renewal
+        if r is None:
+            return True
+        if r.done:
+            self._renewal = None
+            if r.error is not None:
+                self._error = r.error
+                self._renew_at = now + RENEW_AFTER_ERROR_S
+            else:
+                self._granted(r)
+        return False
 
     def _before_reading(self):
         pass

@@ -40,8 +40,6 @@ SILENCE_MIN_S = 0.5
 # An incomplete frame is given up after this long (at least; 2 frame intervals otherwise) if
 # no newer frame completes first.
 GIVE_UP_MIN_S = 0.2
-# After a renewal was refused with an error, try again this much later.
-RENEW_AFTER_ERROR_S = 1.0
 ZERO3 = (0.0, 0.0, 0.0)
 
 
@@ -159,7 +157,7 @@ class Subscription(Stream):
         self._give_up = GIVE_UP_MIN_S
         self._conn = client._connection(self._on_datagram)
         try:
-            self._subscribed(self._conn.call(self._msg))
+            self._granted(self._conn.call(self._msg))
         except BaseException:
             self._conn.close()
             raise
@@ -210,7 +208,7 @@ class Subscription(Stream):
 
     # ---- Renewal --------------------------------------------------------------------------
 
-    def _subscribed(self, req):
+    def _granted(self, req):
         r = req.reply
         if r.get("op") != "subscribed":
             raise Error("internal", "subscribe was answered %r" % (r.get("op"),), req.id)
@@ -227,15 +225,7 @@ class Subscription(Stream):
 
     def _maintain(self, now):
         """Renewal and giving up on incomplete frames."""
-        r = self._renewal
-        if r is not None and r.done:
-            self._renewal = None
-            if r.error is not None:
-                self._error = r.error
-                self._renew_at = now + RENEW_AFTER_ERROR_S
-            else:
-                self._subscribed(r)
-        elif r is None:
+        if self._settle_renewal(now):
             silent = now >= max(self._last_rx, self._last_renew) + self._silence
             if now >= self._renew_at or silent:
                 if silent:

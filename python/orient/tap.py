@@ -18,9 +18,6 @@ from .stream import Stream
 
 __all__ = ["Tap", "TapEntry"]
 
-# After a renewal was refused with an error, try again this much later.
-RENEW_AFTER_ERROR_S = 1.0
-
 
 def _vec(v, n):
     return tuple(float(c) for c in v) if isinstance(v, list) and len(v) == n else None
@@ -123,15 +120,7 @@ class Tap(Stream):
         self._renew_at = req.sent_at + self.expires / 2
 
     def _maintain(self, now):
-        r = self._renewal
-        if r is not None and r.done:
-            self._renewal = None
-            if r.error is not None:
-                self._error = r.error
-                self._renew_at = now + RENEW_AFTER_ERROR_S
-            else:
-                self._granted(r)
-        elif r is None and now >= self._renew_at:
+        if self._settle_renewal(now) and now >= self._renew_at:
             self._renewal = self._conn.start(self._msg, retry=True, retries=None)
             self.renewals += 1
 
