@@ -70,29 +70,15 @@ static bool check_number(const char *s)
 static void named_numbers_read_as_strtod_does(void **state)
 {
     (void)state;
-    static const char *const taken[] = {"0",
-                                        "-0",
-                                        "-0.0",
-                                        "0e999",
-                                        "1",
-                                        "-1",
-                                        "0.1",
-                                        "0.5",
-                                        "1e19",
-                                        "1e-19",
-                                        "123.456e-3",
-                                        "0.7071067811865476",
-                                        "0.70710678118654757",
-                                        "9007199254740992",
-                                        "9007199254740993",
-                                        "9007199254740995",
-                                        "18014398509481985",
-                                        "4.35",
-                                        "1E5",
-                                        "2.5e+3",
-                                        "99999999999999999",
-                                        "1844674407370955161",
-                                        "3.141592653589793238"};
+    static const char *const taken[] = {
+        "0", "-0", "-0.0", "0e999", "1", "-1", "0.1", "0.5", "1e19", "1e-19", "123.456e-3",
+        "0.7071067811865476", "0.70710678118654757", "9007199254740992", "9007199254740993",
+        "9007199254740995", "18014398509481985", "4.35", "1E5", "2.5e+3", "99999999999999999",
+        "1844674407370955161", "3.141592653589793238",
+        /* through strtod itself: more than 19 digits,
+         * exponents past 19, overflow */
+        "12345678901234567890", "1e20", "1e-20", "1.7976931348623157e308", "4.9e-324", "1e999",
+        "-1e-400", "0.0000000000000000000000001", "1.2345678901234567e-05"};
     for (size_t i = 0; i < sizeof taken / sizeof taken[0]; i++)
         assert_true(check_number(taken[i]));
     /* halfway between 2^53 and 2^53 + 2: to even */
@@ -103,22 +89,9 @@ static void named_numbers_read_as_strtod_does(void **state)
                                               "NaN", "x1", "Infinity", "-.5", "",   "--1"};
     for (size_t i = 0; i < sizeof not_numbers / sizeof not_numbers[0]; i++)
         assert_int_equal(msg_fast_number(not_numbers[i], strlen(not_numbers[i]), &v), 0);
-    /* read through strtod itself: more than 19 digits, exponents past 19, overflow */
-    static const char *const by_strtod[] = {"12345678901234567890",
-                                            "1e20",
-                                            "1e-20",
-                                            "1.7976931348623157e308",
-                                            "4.9e-324",
-                                            "1e999",
-                                            "-1e-400",
-                                            "0.0000000000000000000000001",
-                                            "1.2345678901234567e-05"};
-    for (size_t i = 0; i < sizeof by_strtod / sizeof by_strtod[0]; i++)
-        assert_true(check_number(by_strtod[i]));
     assert_int_equal(msg_fast_number("5e-324e0", 8, &v), 6); /* the number, not what follows */
     char long_zero[80];
     memset(long_zero, '0', 70);
-    long_zero[0] = '0';
     long_zero[1] = '.';
     long_zero[70] = '\0';
     assert_int_equal(msg_fast_number(long_zero, 70, &v), 0); /* 70 bytes: cJSON reads 63 */
