@@ -21,6 +21,9 @@ pkg_check_modules(LIBUV REQUIRED IMPORTED_TARGET libuv)
 pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
 pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+# HTTP and WebSocket on the daemon's loop; its libuv support is a plugin (libwebsockets-evlib-uv)
+# that lws loads when the daemon starts its HTTP side.
+pkg_check_modules(LWS REQUIRED IMPORTED_TARGET libwebsockets)
 find_library(MATH_LIBRARY m REQUIRED)
 
 # orient_options: the warning and sanitizer settings that every target of ours links.

@@ -178,7 +178,7 @@ int main(int argc, char **argv)
     struct netaddr a;
     netaddr_set(&a, (const struct sockaddr *)&in);
     char reply[MSG_DATAGRAM_MAX];
-    struct reply_sink sink = {reply, sizeof reply, false, ab_drop, NULL};
+    struct reply_sink sink = {reply, sizeof reply, false, ab_drop, NULL, false};
     double ns[AB_WAYS + 1][99];
     static struct state st[AB_WAYS];
     double now[AB_WAYS] = {1.0, 1.0, 1.0};

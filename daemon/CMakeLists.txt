@@ -30,6 +30,9 @@ add_library(orientd_state STATIC
 target_include_directories(orientd_state PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(orientd_state PUBLIC orient_proto PkgConfig::LIBUV PkgConfig::SODIUM
   ${MATH_LIBRARY} PRIVATE orient_options)
+# --http-root's default: the viewer where `make install` puts it (web/CMakeLists.txt).
+set_source_files_properties(config.c PROPERTIES COMPILE_DEFINITIONS
+  ORIENT_WEB_DIR="${CMAKE_INSTALL_FULL_DATADIR}/orientd/web")
 
 # orientd_server: the I/O side: the loop, the UDP socket, signals, the ticker's timer and
 # sendmmsg batches, the state file's writes, the messages to systemd.
@@ -38,11 +41,12 @@ add_library(orientd_server STATIC
   ticker.c
   persist.c
   notify.c
+  ws.c
   server.c)
 target_include_directories(orientd_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(orientd_server
   PUBLIC orientd_state orient_proto PkgConfig::LIBUV PkgConfig::CJSON PkgConfig::SODIUM
-  PkgConfig::SYSTEMD
+  PkgConfig::SYSTEMD PkgConfig::LWS
   PRIVATE orient_options)
 
 add_executable(orientd main.c)

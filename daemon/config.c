@@ -29,8 +29,10 @@ enum opt_kind {
     K_LEVEL,
     K_PATH,
     K_PERMS,
-    K_BOOL,   /* no value on the command line; true or false in the file */
-    K_CONFIG, /* --config FILE: read before the other flags */
+    K_BOOL,    /* no value on the command line; true or false in the file */
+    K_HTTP,    /* --http-port: a port, 0 or "off", or "auto" (a free one) */
+    K_ORIGINS, /* --http-origin: "*", or origins separated by commas */
+    K_CONFIG,  /* --config FILE: read before the other flags */
     K_HELP,
     K_VERSION
 };
@@ -108,6 +110,16 @@ static const struct opt_spec specs[] = {
      "with --state: snapshot this often when something changed"},
     {"state-reset", 0, K_BOOL, OFF(state_reset), 0, 0, NULL,
      "with --state: move a bad file aside and start empty"},
+    {"http-port", 0, K_HTTP, OFF(http_port), 0, 65535, "PORT|auto",
+     "HTTP and WebSocket port on --bind (0 = off)"},
+    {"http-root", 0, K_PATH, OFF(http_root), 0, 0, "DIR", "the viewer's files, served at /"},
+    {"http-origin", 0, K_ORIGINS, OFF(http_origin), 0, 0, "ORIGINS",
+     "browser origins allowed on /ws, or * (none = same host)"},
+    {"max-ws", 0, K_U32, OFF(max_ws), 1, CONFIG_MAX_WS, "N", "most WebSocket connections at once"},
+    {"ws-queue", 0, K_U32, OFF(ws_queue), 65536, 1073741824, "BYTES",
+     "a connection's send queue: half full lags, full closes"},
+    {"ws-idle", 0, K_DOUBLE, OFF(ws_idle_s), 1, 86400, "S",
+     "close a WebSocket that sent nothing this long"},
     {"config", 0, K_CONFIG, OFF(config_file), 0, 0, "FILE", "read settings from this file first"},
     {"help", 'h', K_HELP, 0, 0, 0, NULL, "print this help and exit"},
     {"version", 'V', K_VERSION, 0, 0, 0, NULL, "print the version and exit"},
@@ -160,6 +172,10 @@ void config_defaults(struct config *cfg)
     cfg->rcvbuf = 4u << 20; /* 4 MiB: ~40,000 datagrams of 100 bytes of burst */
     cfg->log_level = LOG_INFO;
     cfg->snapshot_ms = 1000;
+    snprintf(cfg->http_root, sizeof cfg->http_root, "%s", ORIENT_WEB_DIR);
+    cfg->max_ws = 64;
+    cfg->ws_queue = 8u << 20;
+    cfg->ws_idle_s = 60;
 }
 
 /* The value of spec s in d, as text (its default when d holds the defaults, so --help cannot
@@ -173,6 +189,12 @@ static void format_value(const struct opt_spec *s, const struct config *d, char 
         break;
     case K_PORT:
         snprintf(buf, cap, "%u", (unsigned)d->port);
+        break;
+    case K_HTTP:
+        if (d->http_auto || d->http_port == 0)
+            snprintf(buf, cap, "%s", d->http_auto ? "auto" : "off");
+        else
+            snprintf(buf, cap, "%u", (unsigned)d->http_port);
         break;
     case K_UINT:
         snprintf(buf, cap, "%u", *(const unsigned *)(const void *)(base + s->offset));
@@ -196,6 +218,7 @@ static void format_value(const struct opt_spec *s, const struct config *d, char 
         break;
     case K_PATH:
     case K_PERMS:
+    case K_ORIGINS:
     case K_CONFIG: {
         const char *v = (const char *)d + s->offset;
         snprintf(buf, cap, "%s", v[0] ? v : "none");
@@ -264,6 +287,12 @@ bool config_flag_get(const struct config *cfg, size_t i, struct config_value *ou
     switch (s->kind) {
     case K_PORT:
         v.number = cfg->port;
+        break;
+    case K_HTTP:
+        if (cfg->http_auto)
+            v = (struct config_value){.type = CONFIG_TEXT, .text = "auto"};
+        else
+            v.number = cfg->http_port;
         break;
     case K_UINT:
         v.number = *(const unsigned *)(const void *)field;
@@ -391,6 +420,22 @@ static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg,
         if (cfg->interp_delay_auto)
             return true;
         break;
+    case K_HTTP:
+        cfg->http_auto = strcmp(arg, "auto") == 0;
+        if (cfg->http_auto || strcmp(arg, "off") == 0) {
+            cfg->http_port = 0;
+            return true;
+        }
+        break;
+    case K_ORIGINS:
+        if (strlen(arg) > CONFIG_PATH_MAX || strpbrk(arg, " \t") != NULL) {
+            bad(err, where, s, arg,
+                "origins (scheme://host[:port]) separated by commas, or *, at most " CONFIG_STR(
+                    CONFIG_PATH_MAX) " bytes");
+            return false;
+        }
+        memcpy(base + s->offset, arg, strlen(arg) + 1); /* fits: checked above */
+        return true;
     default:
         break;
     }
@@ -412,6 +457,9 @@ static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg,
     switch (s->kind) {
     case K_PORT:
         cfg->port = (uint16_t)v;
+        break;
+    case K_HTTP:
+        cfg->http_port = (uint16_t)v;
         break;
     case K_UINT:
         *(unsigned *)(void *)(base + s->offset) = (unsigned)v;

@@ -25,6 +25,12 @@
 /* A limit as a string literal, for messages. */
 #define CONFIG_STR(x)  CONFIG_STR_(x)
 #define CONFIG_STR_(x) #x
+/* --max-ws at most: a connection's number fits 16 bits of its address (ws.h). */
+#define CONFIG_MAX_WS 65535
+/* Where --http-root points by default: the installed viewer (CMake sets it). */
+#ifndef ORIENT_WEB_DIR
+#define ORIENT_WEB_DIR "/usr/share/orientd/web"
+#endif
 /* --anonymous: its permissions, space-separated as given (16 of 128-byte globs at most). */
 #define CONFIG_PERMS_MAX 2400
 
@@ -63,6 +69,13 @@ struct config {
     char state[CONFIG_PATH_MAX + 1];       /* --state: the state file; "" = nothing kept */
     double snapshot_ms;                    /* --snapshot-ms, default 1000 */
     bool state_reset;                      /* --state-reset: a bad state file is moved aside */
+    uint16_t http_port;                    /* --http-port: 0 = off (unless http_auto) */
+    bool http_auto;                        /* --http-port auto: a free port, printed at start */
+    char http_root[CONFIG_PATH_MAX + 1];   /* --http-root: the viewer's files */
+    char http_origin[CONFIG_PATH_MAX + 1]; /* --http-origin: "" = same host, "*" = any */
+    uint32_t max_ws;                       /* --max-ws, default 64 */
+    uint32_t ws_queue;                     /* --ws-queue: bytes per connection, default 8 MiB */
+    double ws_idle_s;                      /* --ws-idle: seconds, default 60 */
     char config_file[CONFIG_PATH_MAX + 1]; /* --config: the file read before the flags */
 };
 

@@ -6,6 +6,7 @@
  * no allocation on this path beyond the parser's. */
 #include "handle.h"
 
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
@@ -661,6 +662,7 @@ static void handle_stats(struct handle_ctx *c)
         .keys_total = st->keys.n,
         .auth = st->keys.enabled,
         .state = st->cfg.state[0] != 0,
+        .ws = st->cfg.http_port != 0 || st->cfg.http_auto,
         .version = ORIENT_VERSION,
         .cfg = &st->cfg,
         .interp_delays = st->interp_delays,
@@ -690,6 +692,18 @@ __attribute__((format(printf, 4, 5))) static void log_peer(struct handle_ctx *c,
     log_write(&c->st->log, lv, "%s %s%s", what, who, rest);
 }
 
+/* How long a subscription or tap lasts: --sub-timeout, or as long as the connection. */
+static double sub_timeout(const struct handle_ctx *c)
+{
+    return c->out->held ? INFINITY : c->st->cfg.sub_timeout_s;
+}
+
+/* The `expires` of the reply: 0 says "until the connection closes". */
+static double expires_said(const struct handle_ctx *c)
+{
+    return c->out->held ? 0 : c->st->cfg.sub_timeout_s;
+}
+
 /* subscribe with "tap":true: admin only; the entries carry only what the role may read (an
  * admin that reads nothing is refused, as its frames would be: no read globs means "all"). */
 static void handle_tap(struct handle_ctx *c)
@@ -704,7 +718,7 @@ static void handle_tap(struct handle_ctx *c)
     size_t n_allow = keyring_read_globs(c->role, allow);
     bool created;
     int rc = tap_subscribe(&st->taps, c->from, r->filters, r->n_filters, allow, n_allow, c->now,
-                           st->cfg.sub_timeout_s, &created);
+                           sub_timeout(c), &created);
     if (rc != 0) {
         reply_failure(c, rc, MSG_ERR_TOO_MANY_SUBSCRIBERS,
                       "at most " MSG_STR(TAP_MAX) " taps at once");
@@ -712,8 +726,8 @@ static void handle_tap(struct handle_ctx *c)
     }
     log_peer(c, created ? LOG_INFO : LOG_DEBUG, created ? "tapped" : "renewed its tap",
              ": %zu filter(s); %u tap(s)", r->n_filters, (unsigned)st->taps.n);
-    answer(c, msg_encode_tap_subscribed(c->out->buf, c->out->cap, st->cfg.sub_timeout_s,
-                                        st->cfg.tap_rate, &r->id));
+    answer(c, msg_encode_tap_subscribed(c->out->buf, c->out->cap, expires_said(c), st->cfg.tap_rate,
+                                        &r->id));
 }
 
 /* subscribe: always needs a proven address (a subscription is a stream of frames to it). */
@@ -738,9 +752,9 @@ static void handle_subscribe(struct handle_ctx *c)
     bool created;
     struct msg_glob allow[MSG_FILTER_MAX]; /* the frames carry only what the role may read */
     size_t n_allow = keyring_read_globs(c->role, allow);
-    int rc = sub_subscribe(&st->subs, &st->store, c->from, r->filters, r->n_filters, allow, n_allow,
-                           every, r->sub_space, r->velocity, c->now, st->cfg.sub_timeout_s, &sub,
-                           &created);
+    int rc =
+        sub_subscribe(&st->subs, &st->store, c->from, r->filters, r->n_filters, allow, n_allow,
+                      every, r->sub_space, r->velocity, c->now, sub_timeout(c), &sub, &created);
     if (rc != 0) {
         reply_failure(c, rc, MSG_ERR_TOO_MANY_SUBSCRIBERS, "--max-subscribers reached");
         return;
@@ -748,7 +762,7 @@ static void handle_subscribe(struct handle_ctx *c)
     log_peer(c, created ? LOG_INFO : LOG_DEBUG, created ? "subscribed" : "renewed",
              ": %zu filter(s), every %u tick(s); %u subscriber(s)", r->n_filters, (unsigned)every,
              (unsigned)sub_count(&st->subs));
-    answer(c, msg_encode_subscribed(c->out->buf, c->out->cap, st->cfg.sub_timeout_s,
+    answer(c, msg_encode_subscribed(c->out->buf, c->out->cap, expires_said(c),
                                     (double)st->cfg.tick_hz / every, every, &r->id));
 }
 

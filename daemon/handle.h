@@ -48,6 +48,8 @@ struct reply_sink {
      * now is dropped, and counted by it. */
     void (*send)(const struct reply_sink *sink, const struct netaddr *to, size_t len);
     void *ctx; /* the transport's */
+    bool held; /* a connection holds the peer's subscriptions and taps: they never expire (the
+                  transport ends them when the connection closes), and `expires` says 0 */
 };
 
 /* Handles one request of len bytes from `from`, received at daemon time now (state_clock), and

@@ -30,6 +30,32 @@ int netaddr_set(struct netaddr *a, const struct sockaddr *sa)
     return 0;
 }
 
+int netaddr_set_conn(struct netaddr *a, const struct sockaddr *peer, uint32_t conn)
+{
+    int rc = netaddr_set(a, peer);
+    if (rc != 0)
+        return rc;
+    uint16_t family = NETADDR_CONN_FAMILY;
+    memcpy(a->key.b, &family, 2);
+    memcpy(a->key.b + 4, &conn, 4); /* the scope's place: a TCP peer's scope adds nothing */
+    a->len = 0;
+    return 0;
+}
+
+bool netaddr_is_conn(const struct netaddr *a)
+{
+    uint16_t family;
+    memcpy(&family, a->key.b, 2);
+    return family == NETADDR_CONN_FAMILY;
+}
+
+uint32_t netaddr_conn(const struct netaddr *a)
+{
+    uint32_t conn;
+    memcpy(&conn, a->key.b + 4, 4);
+    return conn;
+}
+
 bool netaddr_key_equal(const struct netaddr_key *a, const struct netaddr_key *b)
 {
     return memcmp(a->b, b->b, sizeof a->b) == 0;
@@ -64,7 +90,12 @@ size_t netaddr_format_host(const struct netaddr *a, char *buf, size_t cap)
 
 size_t netaddr_format(const struct netaddr *a, char *buf, size_t cap)
 {
-    size_t n = netaddr_format_host(a, buf, cap);
+    size_t n = 0;
+    if (netaddr_is_conn(a) && cap > 3) {
+        memcpy(buf, "ws:", 3);
+        n = 3;
+    }
+    n += netaddr_format_host(a, buf + n, cap - n);
     int m = snprintf(buf + n, cap - n, ":%u", (unsigned)netaddr_port(a));
     if (m < 0)
         return n;

@@ -30,10 +30,26 @@ static void udp_reply(const struct reply_sink *sink, const struct netaddr *to, s
     udp_send(sink->ctx, to, sink->buf, len);
 }
 
-/* The tap sink's send: an entry goes out as a reply does. */
+/* The tap sink's send: an entry goes out as a reply does, on the peer's transport. */
 static void udp_tap(void *ctx, const struct netaddr *to, const char *buf, size_t len)
 {
-    udp_send(ctx, to, buf, len);
+    struct server *s = ctx;
+    if (netaddr_is_conn(to)) {
+        ws_send(&s->ws, to, buf, len);
+    } else {
+        udp_send(s, to, buf, len);
+    }
+}
+
+/* Frames for WebSocket connections, from the ticker. */
+static void ws_frame(void *ctx, const struct netaddr *to, const char *buf, size_t len)
+{
+    ws_send(ctx, to, buf, len);
+}
+
+static bool ws_frame_lagging(void *ctx, const struct netaddr *to)
+{
+    return ws_lagging(ctx, to);
 }
 
 static void on_alloc(uv_handle_t *h, size_t suggested, uv_buf_t *buf)
@@ -267,7 +283,7 @@ int server_init(struct server *s, const struct config *cfg, FILE *log_out)
         log_write(&s->st.log, LOG_ERROR, "buffers: out of memory");
         return -1;
     }
-    s->sink = (struct reply_sink){s->reply, MSG_DATAGRAM_MAX, false, udp_reply, s};
+    s->sink = (struct reply_sink){s->reply, MSG_DATAGRAM_MAX, false, udp_reply, s, false};
     tap_set_sink(&s->st.taps, &(struct tap_sink){udp_tap, s});
     int rc = uv_loop_init(&s->loop);
     if (rc != 0) {
@@ -288,6 +304,11 @@ int server_init(struct server *s, const struct config *cfg, FILE *log_out)
     snprintf(where, sizeof where, "udp://%s:%u", s->host, (unsigned)s->port);
     notify_init(&s->notify, &s->st.log, where);
     ticker_after(&s->ticker, on_tick_done, s);
+    s->ws_ready = true; /* ws_close is due from here */
+    if (ws_init(&s->ws, &s->loop, &s->st) != 0) {
+        return -1;
+    }
+    ticker_set_conns(&s->ticker, &(struct frame_sink){ws_frame, NULL, &s->ws, ws_frame_lagging});
     if (cfg->state[0] != '\0') {
         s->persist_ready = true;
         if (persist_init(&s->persist, &s->loop, &s->st, cfg->state, cfg->snapshot_ms / 1000.0) !=
@@ -325,6 +346,9 @@ int server_run(struct server *s)
     }
     const struct config *cfg = &s->st.cfg;
     printf("orientd listening on udp://%s:%u\n", s->host, (unsigned)s->port);
+    if (s->ws.ctx != NULL) {
+        printf("orientd serving http://%s:%u/\n", s->host, (unsigned)s->ws.port);
+    }
     fflush(stdout);
     log_write(&s->st.log, LOG_INFO,
               "listening on udp://%s:%u: tick %u Hz, mode %s, payload %lu bytes, request max %lu",
@@ -368,6 +392,9 @@ void server_stop(struct server *s)
         close_handle((uv_handle_t *)&s->signals[i]);
     }
     close_handle((uv_handle_t *)&s->udp);
+    if (s->ws_ready) {
+        ws_stop(&s->ws);
+    }
 }
 
 void server_close(struct server *s)
@@ -387,6 +414,10 @@ void server_close(struct server *s)
     if (s->persist_ready) {
         persist_close(&s->persist);
         s->persist_ready = false;
+    }
+    if (s->ws_ready) {
+        ws_close(&s->ws); /* its handles closed in the uv_run above */
+        s->ws_ready = false;
     }
     if (s->state_ready) {
         state_close(&s->st);

@@ -25,6 +25,7 @@
 #include "persist.h"
 #include "state.h"
 #include "ticker.h"
+#include "ws.h"
 
 /* Datagrams one receive call may take (libuv's recvmmsg width is at most 20), each in a chunk of
  * 64 KiB so that any UDP datagram arrives whole and too_large is exact. */
@@ -45,7 +46,8 @@ struct server {
     struct ticker ticker;
     struct persist persist; /* --state: ready only with it */
     struct notify notify;   /* systemd: sends nothing without NOTIFY_SOCKET */
-    bool state_ready, ticker_ready, persist_ready;
+    struct ws_server ws;    /* --http-port: HTTP and WebSocket (off: ws.ctx NULL) */
+    bool state_ready, ticker_ready, persist_ready, ws_ready;
 
     /* The command line, for SIGHUP to read --config again with the flags over it (NULL: only
      * the key file is read again). Borrowed from main. */
@@ -73,7 +75,8 @@ int server_init(struct server *s, const struct config *cfg, FILE *log_out);
  * SIGHUP only reads the key file again. */
 void server_set_command_line(struct server *s, int argc, char **argv);
 
-/* Prints `orientd listening on udp://HOST:PORT` to stdout (flushed), starts receiving and
+/* Prints `orientd listening on udp://HOST:PORT` to stdout (with --http-port, then
+ * `orientd serving http://HOST:PORT/`; both flushed), starts receiving and
  * ticking, and runs the loop until SIGINT, SIGTERM or server_stop. 0 on a clean stop, -1 if the
  * loop could not start (logged). */
 int server_run(struct server *s);

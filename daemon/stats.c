@@ -194,6 +194,7 @@ size_t stats_encode(const struct stats *st, const struct stats_gauges *g, char *
     s[n++] = U64("tap_dropped", g->tap_dropped);
     s[n++] = U64("frames", st->frames);
     s[n++] = U64("frame_datagrams", st->frame_datagrams);
+    s[n++] = U64("frames_deferred", st->frames_deferred);
     s[n++] = U64("ticks", st->ticks);
     s[n++] = U64("overruns", st->overruns);
     s[n++] = BEGIN("tick_us");
@@ -217,6 +218,20 @@ size_t stats_encode(const struct stats *st, const struct stats_gauges *g, char *
         s[n++] = F64("build_ms", st->snapshot_build_ms);
         s[n++] = F64("write_ms", st->snapshot_write_ms);
         s[n++] = U64("loaded", st->state_loaded);
+        s[n++] = END();
+    }
+    if (g->ws) {
+        s[n++] = BEGIN("ws");
+        s[n++] = U64("open", st->ws.open);
+        s[n++] = U64("accepted", st->ws.accepted);
+        s[n++] = U64("refused", st->ws.refused);
+        s[n++] = U64("messages_in", st->ws.messages_in);
+        s[n++] = U64("bytes_in", st->ws.bytes_in);
+        s[n++] = U64("messages_out", st->ws.messages_out);
+        s[n++] = U64("bytes_out", st->ws.bytes_out);
+        s[n++] = U64("slow", st->ws.slow);
+        s[n++] = U64("idle", st->ws.idle);
+        s[n++] = U64("bad", st->ws.bad);
         s[n++] = END();
     }
     if (g->auth) {

@@ -42,6 +42,15 @@ struct stats_window {
     bool complete;       /* whether a whole window has been filled since start */
 };
 
+/* The WebSocket transport (ws.h): connections open now, opened, and refused at open (origin,
+ * --max-ws), messages and bytes each way, and connections closed as too slow, idle, or for a
+ * bad message. */
+struct stats_ws {
+    uint64_t open, accepted, refused;
+    uint64_t messages_in, bytes_in, messages_out, bytes_out;
+    uint64_t slow, idle, bad;
+};
+
 struct stats {
     uint64_t datagrams_in, bytes_in;
     uint64_t datagrams_out, bytes_out;
@@ -61,6 +70,8 @@ struct stats {
     uint64_t suppressed;              /* replies not sent: even a challenge exceeded 3x */
     uint64_t frames,
         frame_datagrams;      /* frames encoded (one per group per frame tick), parts sent */
+    uint64_t frames_deferred; /* frames a lagging subscriber was not sent (tick.h) */
+    struct stats_ws ws;
     uint64_t ticks, overruns; /* overruns: ticks that started more than half a period late or
                                  ran longer than a period (ticker.h); the schedule restarts */
     uint64_t sub_expired;     /* subscriptions that timed out */
@@ -77,7 +88,7 @@ struct stats {
 #define STATS_KEYS_MAX 64
 /* Entries the settings object may take: its BEGIN and END and one per flag (a test checks the
  * flag table fits). */
-#define STATS_SETTINGS_MAX 48
+#define STATS_SETTINGS_MAX 64
 
 /* What the stats reply says of one key (keyring.h). */
 struct stats_key {
@@ -94,6 +105,7 @@ struct stats_gauges {
     uint32_t rcvbuf; /* the SO_RCVBUF the kernel gave us, bytes */
     bool auth;       /* --keys is on: the keys are listed */
     bool state;      /* --state is on: its counters are listed */
+    bool ws;         /* --http-port is on: the WebSocket counters are listed */
     const struct stats_key *keys;
     size_t n_keys, keys_total;
     const char *version;      /* the daemon's, e.g. "0.1.0" */

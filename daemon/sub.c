@@ -15,6 +15,7 @@ int sub_table_init(struct sub_table *t, uint32_t max_subscribers)
     memset(t, 0, sizeof *t);
     queue_init(&t->group_list);
     queue_init(&t->expiry);
+    queue_init(&t->held);
     if (max_subscribers == 0)
         return UV_EINVAL;
     int rc = htab_init(&t->subs, SUB_BUCKETS_MIN);
@@ -32,6 +33,8 @@ void sub_table_close(struct sub_table *t)
         return;
     while (!queue_empty(&t->expiry))
         sub_unsubscribe(t, queue_data(queue_head(&t->expiry), struct subscriber, expiry));
+    while (!queue_empty(&t->held))
+        sub_unsubscribe(t, queue_data(queue_head(&t->held), struct subscriber, expiry));
     for (struct subscriber *s = t->free_subs, *n; s != NULL; s = n) {
         n = (struct subscriber *)(void *)s->node.next;
         free(s);
@@ -46,6 +49,7 @@ void sub_table_close(struct sub_table *t)
     memset(t, 0, sizeof *t);
     queue_init(&t->group_list);
     queue_init(&t->expiry);
+    queue_init(&t->held);
 }
 
 /* ---- Subscribers by address ---------------------------------------------------------- */
@@ -475,7 +479,7 @@ int sub_subscribe(struct sub_table *t, const struct store *store, const struct n
     }
     queue_remove(&s->expiry);
     s->expires = now + timeout_s;
-    queue_insert_tail(&t->expiry, &s->expiry);
+    queue_insert_tail(isinf(timeout_s) ? &t->held : &t->expiry, &s->expiry);
     *out = s;
     return 0;
 }

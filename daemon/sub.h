@@ -23,7 +23,9 @@
  *
  * Expiry: every subscription lasts the same timeout, so the order of (re)subscription is the
  * order of expiry; a renewal moves the subscriber to the newest end and sub_expire takes from
- * the oldest end in O(1) per expired subscriber. No per-tick scan.
+ * the oldest end in O(1) per expired subscriber. No per-tick scan. A subscription with an
+ * infinite timeout (a WebSocket's: it lives as long as its connection) is on a list of its own
+ * and never expires; its transport unsubscribes it when the connection closes.
  *
  * Costs: find, subscribe, renew, unsubscribe are O(1) amortized (both indexes are htab.h's);
  * memory is recycled through free lists and freed by sub_table_close. No I/O. Errors follow
@@ -94,7 +96,8 @@ struct sub_table {
     uint32_t *pending; /* slots of objects created since the last classification */
     uint32_t npending, pending_cap;
     struct queue group_list; /* every live group */
-    struct queue expiry;     /* every subscriber, soonest expiry first */
+    struct queue expiry;     /* every subscriber that expires, soonest expiry first */
+    struct queue held;       /* the subscribers with an infinite timeout */
     struct subscriber *free_subs;
     struct sub_group *free_groups;
 };
@@ -112,14 +115,14 @@ void sub_table_close(struct sub_table *t);
 /* The subscriber at exactly this address, or NULL. */
 struct subscriber *sub_find(const struct sub_table *t, const struct netaddr *a);
 
-/* Subscribes a, or renews it: expires = now + timeout_s. The globs (n of them, 0 = all;
- * validated by the codec), the interval `every`, the space and velocity select its group; a
- * subscriber that asks for other frames moves to the matching group. allow (n_allow globs, 0: none)
- * restricts what the subscriber may see, its read permission (keyring.h): it is part of the group's
- * key, and a name is in the group only if it matches the filter and the permission. A new filtered
- * group compiles its globs and has the objects of store to classify. *out and *created are set on
- * 0. UV_ENOSPC when a new subscriber would be one too many; UV_ENOMEM if memory runs out (nothing
- * changes then). */
+/* Subscribes a, or renews it: expires = now + timeout_s (INFINITY: never, until unsubscribed). The
+ * globs (n of them, 0 = all; validated by the codec), the interval `every`, the space and velocity
+ * select its group; a subscriber that asks for other frames moves to the matching group. allow
+ * (n_allow globs, 0: none) restricts what the subscriber may see, its read permission (keyring.h):
+ * it is part of the group's key, and a name is in the group only if it matches the filter and the
+ * permission. A new filtered group compiles its globs and has the objects of store to classify.
+ * *out and *created are set on 0. UV_ENOSPC when a new subscriber would be one too many; UV_ENOMEM
+ * if memory runs out (nothing changes then). */
 int sub_subscribe(struct sub_table *t, const struct store *store, const struct netaddr *a,
                   const struct msg_glob *globs, size_t n, const struct msg_glob *allow,
                   size_t n_allow, uint32_t every, enum msg_space space, bool velocity, double now,

@@ -209,18 +209,33 @@ static size_t encode_frame(struct state *st, struct tick_arena *a, const struct 
     }
 }
 
+/* True if the sink says m is behind (a stream peer's queue filling up). */
+static bool lagging(const struct frame_sink *out, const struct subscriber *m)
+{
+    return out->lagging != NULL && out->lagging(out->ctx, &m->addr);
+}
+
 /* Which members of a group a frame goes to. */
 enum recipients { TO_ALL, TO_OLD, TO_NEW };
 
 /* Sends the frame in the arena to g's members (all, only those without need_full, or only those
  * with it, whose need_full it then clears) and flushes: the arena is rewritten by the next
- * encode, so no datagram may stay queued past this call. */
-static void send_frame(struct state *st, const struct tick_arena *a, struct sub_group *g,
-                       const struct frame_sink *out, size_t nparts, enum recipients who)
+ * encode, so no datagram may stay queued past this call. A lagging member gets only the group's
+ * keyframes (`keyframe`): anything else it misses leaves it marked need_full, for a full frame
+ * once it has caught up. Returns the members so marked: the group's n_new. */
+static uint32_t send_frame(struct state *st, const struct tick_arena *a, struct sub_group *g,
+                           const struct frame_sink *out, size_t nparts, enum recipients who,
+                           bool keyframe)
 {
     uint64_t members = 0;
+    uint32_t deferred = 0;
     for (struct subscriber *m = sub_member_first(g); m != NULL; m = sub_member_next(g, m)) {
         if ((who == TO_OLD && m->need_full) || (who == TO_NEW && !m->need_full)) {
+            continue;
+        }
+        if (!keyframe && lagging(out, m)) {
+            m->need_full = true;
+            deferred++;
             continue;
         }
         for (size_t i = 0; i < nparts; i++) {
@@ -232,6 +247,20 @@ static void send_frame(struct state *st, const struct tick_arena *a, struct sub_
     out->flush(out->ctx);
     st->stats.frames++;
     st->stats.frame_datagrams += (uint64_t)nparts * members;
+    st->stats.frames_deferred += deferred;
+    return deferred;
+}
+
+/* True if a member that waits for its own full frame can take one now: only then is it worth
+ * encoding. */
+static bool joiner_ready(const struct sub_group *g, const struct frame_sink *out)
+{
+    for (struct subscriber *m = sub_member_first(g); m != NULL; m = sub_member_next(g, m)) {
+        if (m->need_full && !lagging(out, m)) {
+            return true;
+        }
+    }
+    return false;
 }
 
 /* The group's frame of this tick: one encoding for every member, plus one full frame for the
@@ -243,12 +272,15 @@ static void frame_group(struct state *st, struct tick_arena *a, struct sub_group
                 removed_lost_since(&st->removed, g->last_frame_tick);
     size_t nparts = encode_frame(st, a, g, full, now);
     if (full || g->n_new == 0) {
-        send_frame(st, a, g, out, nparts, TO_ALL);
+        g->n_new = send_frame(st, a, g, out, nparts, TO_ALL, full);
     } else {
-        send_frame(st, a, g, out, nparts, TO_OLD);
-        send_frame(st, a, g, out, encode_frame(st, a, g, true, now), TO_NEW);
+        /* Who lags here stays need_full, and waits again in the second pass. */
+        (void)send_frame(st, a, g, out, nparts, TO_OLD, false);
+        if (joiner_ready(g, out)) {
+            nparts = encode_frame(st, a, g, true, now);
+        } /* else every joiner lags: the pass below only counts them, and sends nothing */
+        g->n_new = send_frame(st, a, g, out, nparts, TO_NEW, false);
     }
-    g->n_new = 0;
     g->last_frame_tick = st->tick;
     g->next_frame_tick = st->tick + g->every;
     if (full) {

@@ -46,6 +46,10 @@ struct frame_sink {
     /* Sends everything queued: tick_run calls it before it reuses the arena. */
     void (*flush)(void *ctx);
     void *ctx;
+    /* May be NULL. True when `to` is behind (a stream peer whose send queue is filling): it is
+     * then sent only its group's keyframes, and once it has caught up, a full frame of its own
+     * before any delta. */
+    bool (*lagging)(void *ctx, const struct netaddr *to);
 };
 
 /* Runs one tick at daemon time now, dt seconds after the previous one (the real elapsed time:

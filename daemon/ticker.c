@@ -9,14 +9,32 @@
 
 #include "mmsg.h"
 
+/* A datagram for the batch, or a message for the connection transport. */
 static void sink_send(void *ctx, const struct netaddr *to, const char *buf, size_t len)
 {
-    mmsg_batch_add(ctx, &to->u.sa, to->len, buf, len);
+    struct ticker *t = ctx;
+    if (!netaddr_is_conn(to)) {
+        mmsg_batch_add(t->batch, &to->u.sa, to->len, buf, len);
+    } else if (t->conns.send != NULL) {
+        t->conns.send(t->conns.ctx, to, buf, len);
+    }
 }
 
 static void sink_flush(void *ctx)
 {
-    mmsg_batch_flush(ctx);
+    struct ticker *t = ctx;
+    mmsg_batch_flush(t->batch);
+}
+
+static bool sink_lagging(void *ctx, const struct netaddr *to)
+{
+    const struct ticker *t = ctx;
+    return netaddr_is_conn(to) && t->conns.lagging != NULL && t->conns.lagging(t->conns.ctx, to);
+}
+
+void ticker_set_conns(struct ticker *t, const struct frame_sink *conns)
+{
+    t->conns = *conns;
 }
 
 /* Arms the timerfd for the absolute deadline t->deadline_ns (fires at once if it has passed). */
@@ -67,7 +85,7 @@ int ticker_init(struct ticker *t, uv_loop_t *loop, struct state *st, int send_fd
         log_write(&st->log, LOG_ERROR, "frame buffers: out of memory");
         return UV_ENOMEM;
     }
-    t->sink = (struct frame_sink){sink_send, sink_flush, t->batch};
+    t->sink = (struct frame_sink){sink_send, sink_flush, t, sink_lagging};
     t->fd = timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC);
     int rc = t->fd < 0 ? uv_translate_sys_error(errno) : uv_poll_init(loop, &t->poll, t->fd);
     if (rc != 0) {

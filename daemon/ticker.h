@@ -1,6 +1,7 @@
 /* daemon/ticker.h: the fixed-rate clock that runs tick_run. Owns, from creation to free, the
  * tick's timerfd and its uv_poll handle, the schedule (absolute deadlines on uv_hrtime's clock,
- * overruns), the frame arena and the sendmmsg batch the frames leave through.
+ * overruns), the frame arena and the sendmmsg batch the frames leave through (frames for a
+ * WebSocket connection go to the transport that ticker_set_conns names).
  *
  * The timer is a timerfd armed at each tick's absolute CLOCK_MONOTONIC deadline, because libuv's
  * timers count whole milliseconds: a repeating 16 ms timer ticks at 62.5 Hz instead of 60, and a
@@ -35,6 +36,7 @@ struct ticker {
     struct tick_arena arena;
     struct mmsg_batch *batch;
     struct frame_sink sink;     /* the batch, as tick_run sees it */
+    struct frame_sink conns;    /* where frames to connection addresses go (flush unused) */
     void (*on_fail)(void *ctx); /* called when the timer breaks: the daemon must stop */
     void *fail_ctx;
     void (*after)(void *ctx, uint64_t now_ns); /* after each tick (ticker_after); may be NULL */
@@ -50,6 +52,10 @@ int ticker_init(struct ticker *t, uv_loop_t *loop, struct state *st, int send_fd
 /* Calls after(ctx, now_ns) at the end of every tick, now_ns its uv_hrtime: the server pings the
  * systemd watchdog from there, so that a loop that stops ticking stops pinging. */
 void ticker_after(struct ticker *t, void (*after)(void *ctx, uint64_t now_ns), void *ctx);
+
+/* Frames to connection addresses (netaddr_is_conn) go to conns (copied: its send and lagging;
+ * no flush), datagrams to the batch. Without this call they are dropped. */
+void ticker_set_conns(struct ticker *t, const struct frame_sink *conns);
 
 /* Arms the first tick one period from now. 0 or a negative libuv error. */
 int ticker_start(struct ticker *t);

@@ -141,8 +141,8 @@ static struct fuzz *daemon_once(void)
         check(tick_arena_init(&f.arena, cfg.payload_size) == 0);
         for (unsigned i = 0; i < AUTH_SECRET_BYTES; i++)
             f.secret[i] = (uint8_t)i;
-        f.sink = (struct reply_sink){f.reply, sizeof f.reply, false, on_reply, &f};
-        f.frames = (struct frame_sink){on_frame, on_flush, &f};
+        f.sink = (struct reply_sink){f.reply, sizeof f.reply, false, on_reply, &f, false};
+        f.frames = (struct frame_sink){on_frame, on_flush, &f, NULL};
         tap_set_sink(&f.st.taps, &(struct tap_sink){on_tap, &f});
         f.now = 1.0;
         f.ctr = 1000000000000000ull;

@@ -60,6 +60,9 @@ class Process(unittest.TestCase):
         self.assertEqual(sorted(doc), sorted(f for f in flags if f not in ("--help", "--version")))
         for f, default in doc.items():
             said, shown = default.split()[0], flags[f]
+            if said.startswith("PREFIX/"):  # an install path: the build's prefix decides it
+                self.assertTrue(shown.endswith(said[len("PREFIX"):]), (f, shown))
+                continue
             try:
                 same = float(said) == float(shown)
             except ValueError:

@@ -158,13 +158,14 @@ class SettingsFile(unittest.TestCase):
             text = f.read()
         shown = dict(re.findall(r"^# ([a-z-]+) = (\S+)", text, re.M))
         for f in flags():
-            if f not in ("help", "version", "config", "state"):
+            if f not in ("help", "version", "config", "state", "http-root"):
                 self.assertIn(f, shown, "orientd.conf does not show %s" % f)
         with Daemon() as d, d.client() as c:
             defaults = c.stats()["settings"]
         uncommented = "".join(
             "%s = %s\n" % (k, v) for k, v in shown.items() if defaults.get(k) is not None)
-        want = {k for k, v in defaults.items() if v is not None}
+        # http-root's default is where this build installs the viewer: the file names it in words
+        want = {k for k, v in defaults.items() if v is not None and k != "http-root"}
         self.assertEqual({line.split(" = ")[0] for line in uncommented.splitlines()}, want)
         tmp = tempfile.mkdtemp(prefix="orient-conf-")
         try:

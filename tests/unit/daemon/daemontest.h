@@ -23,7 +23,7 @@
 /* Datagrams a capture keeps, and bytes each (a frame part or a reply never exceeds this in the
  * tests: payloads are at most 2048 here). */
 #define DT_CAPTURE_MAX 4096
-#define DT_DATAGRAM    2048
+#define DT_DATAGRAM    4096
 
 struct dt_datagram {
     struct netaddr to;
@@ -45,6 +45,7 @@ struct dt {
     struct frame_sink frames;
     struct dt_capture replies, sent; /* replies to requests; frame datagrams from the tick */
     size_t flushes;
+    uint16_t lagging_port; /* the frame sink says the subscriber at this port lags (0: none) */
 };
 
 static inline void dt_keep(struct dt_capture *c, const struct netaddr *to, const char *buf,
@@ -79,6 +80,12 @@ static inline void dt_flush(void *ctx)
     ((struct dt *)ctx)->flushes++;
 }
 
+static inline bool dt_lagging(void *ctx, const struct netaddr *to)
+{
+    const struct dt *t = ctx;
+    return t->lagging_port != 0 && netaddr_port(to) == t->lagging_port;
+}
+
 /* A daemon with cfg (NULL: the defaults, with the rate limit off so tests may send freely). */
 static inline struct dt *dt_new(const struct config *cfg)
 {
@@ -92,8 +99,8 @@ static inline struct dt *dt_new(const struct config *cfg)
     }
     assert_int_equal(state_init(&t->st, cfg, NULL, 0), 0);
     assert_int_equal(tick_arena_init(&t->arena, cfg->payload_size), 0);
-    t->sink = (struct reply_sink){t->reply_buf, sizeof t->reply_buf, false, dt_reply, t};
-    t->frames = (struct frame_sink){dt_frame, dt_flush, t};
+    t->sink = (struct reply_sink){t->reply_buf, sizeof t->reply_buf, false, dt_reply, t, false};
+    t->frames = (struct frame_sink){dt_frame, dt_flush, t, dt_lagging};
     return t;
 }
 

@@ -61,6 +61,44 @@ static void defaults_are_those_of_the_readme(void **state)
     assert_int_equal(c.max_request, 65507);
     assert_int_equal(c.payload_size, 1200);
     assert_int_equal(c.log_level, LOG_INFO);
+    assert_int_equal(c.http_port, 0); /* off: no TCP port opens unless asked */
+    assert_false(c.http_auto);
+    assert_string_equal(c.http_origin, "");
+    assert_int_equal(c.max_ws, 64);
+    assert_int_equal(c.ws_queue, 8u << 20);
+    assert_true(c.ws_idle_s == 60);
+}
+
+/* --http-port: a port, 0 or off (off), or auto (a free port); nothing else. */
+static void the_http_port_is_a_port_off_or_auto(void **state)
+{
+    (void)state;
+    struct config c;
+    int lines;
+    char text[32];
+    size_t flag = 0;
+    while (strcmp(config_flag_name(flag), "http-port") != 0)
+        flag++;
+    assert_int_equal(parse(&c, &lines, "--http-port", "auto", NULL), CONFIG_RUN);
+    assert_true(c.http_auto && c.http_port == 0);
+    assert_true(config_flag_value(&c, flag, text, sizeof text));
+    assert_string_equal(text, "auto");
+    assert_int_equal(parse(&c, &lines, "--http-port", "auto", "--http-port", "off", NULL),
+                     CONFIG_RUN);
+    assert_true(!c.http_auto && c.http_port == 0);
+    assert_true(config_flag_value(&c, flag, text, sizeof text));
+    assert_string_equal(text, "off");
+    assert_int_equal(parse(&c, &lines, "--http-port", "0", NULL), CONFIG_RUN);
+    assert_true(!c.http_auto && c.http_port == 0);
+    assert_int_equal(parse(&c, &lines, "--http-port", "65535", NULL), CONFIG_RUN);
+    assert_int_equal(c.http_port, 65535);
+    static const char *const bad[] = {"65536", "-1", "Auto", "", "80x"};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        assert_int_equal(parse(&c, &lines, "--http-port", bad[i], NULL), CONFIG_USAGE);
+        assert_int_equal(lines, 1);
+    }
+    assert_int_equal(parse(&c, &lines, "--http-origin", "http://a b", NULL), CONFIG_USAGE);
+    assert_int_equal(parse(&c, &lines, "--max-ws", "65536", NULL), CONFIG_USAGE);
 }
 
 static void every_flag_sets_its_field(void **state)
@@ -100,7 +138,13 @@ static void every_flag_sets_its_field(void **state)
         {"--anonymous", "read:demo/*,admin"},
         {"--state", "/var/lib/orientd/state"},
         {"--snapshot-ms", "250"},
-        {"--state-reset", NULL},   /* a flag without a value */
+        {"--state-reset", NULL}, /* a flag without a value */
+        {"--http-port", "47801"},
+        {"--http-root", "/srv/viewer"},
+        {"--http-origin", "https://game.example,http://localhost:8080"},
+        {"--max-ws", "7"},
+        {"--ws-queue", "65536"},
+        {"--ws-idle", "2.5"},
         {"--config", "/dev/null"}, /* an empty file: nothing in it */
     };
     enum { N = sizeof args / sizeof args[0] };
@@ -149,6 +193,13 @@ static void every_flag_sets_its_field(void **state)
     assert_string_equal(c.anonymous, "read:public/* read:demo/*,admin"); /* repeats add up */
     assert_string_equal(c.state, "/var/lib/orientd/state");
     assert_true(c.snapshot_ms == 250 && c.state_reset);
+    assert_int_equal(c.http_port, 47801);
+    assert_false(c.http_auto);
+    assert_string_equal(c.http_root, "/srv/viewer");
+    assert_string_equal(c.http_origin, "https://game.example,http://localhost:8080");
+    assert_int_equal(c.max_ws, 7);
+    assert_int_equal(c.ws_queue, 65536);
+    assert_true(c.ws_idle_s == 2.5);
     assert_string_equal(c.config_file, "/dev/null");
 }
 
@@ -378,6 +429,7 @@ int main(void)
         cmocka_unit_test(ranges_accept_their_limits_and_refuse_one_past),
         cmocka_unit_test(usage_errors_are_one_line),
         cmocka_unit_test(the_interp_delay_is_a_number_or_auto),
+        cmocka_unit_test(the_http_port_is_a_port_off_or_auto),
         cmocka_unit_test(help_and_version_exit_and_parsing_again_starts_from_defaults),
         cmocka_unit_test(help_names_every_flag_with_a_default),
     };

@@ -78,6 +78,37 @@ static void text_is_host_and_port_with_brackets_for_ipv6(void **state)
     assert_string_equal(small, "192.0.2");
 }
 
+/* A connection address is its own endpoint: never the UDP one of the same host and port, never
+ * another connection's; it keeps the peer's text and refuses what netaddr_set refuses. */
+static void connection_addresses_stand_apart(void **state)
+{
+    (void)state;
+    struct sockaddr_in a = v4("192.0.2.7", 47800);
+    struct sockaddr_in6 b = v6("ffff:ffff:ffff:ffff:ffff:ffff:255.255.255.255", 65535);
+    struct netaddr udp, c1, c1again, c2, wide;
+    assert_int_equal(netaddr_set(&udp, (struct sockaddr *)&a), 0);
+    assert_int_equal(netaddr_set_conn(&c1, (struct sockaddr *)&a, 1), 0);
+    assert_int_equal(netaddr_set_conn(&c1again, (struct sockaddr *)&a, 1), 0);
+    assert_int_equal(netaddr_set_conn(&c2, (struct sockaddr *)&a, 2), 0);
+    assert_false(netaddr_is_conn(&udp));
+    assert_true(netaddr_is_conn(&c1));
+    assert_int_equal(netaddr_conn(&c2), 2);
+    assert_int_equal(c1.len, 0); /* no datagram goes to it */
+    assert_false(netaddr_equal(&udp, &c1));
+    assert_false(netaddr_equal(&c1, &c2));
+    assert_true(netaddr_equal(&c1, &c1again));
+    char buf[NETADDR_TEXT_MAX];
+    netaddr_format(&c1, buf, sizeof buf);
+    assert_string_equal(buf, "ws:192.0.2.7:47800");
+    assert_int_equal(netaddr_set_conn(&wide, (struct sockaddr *)&b, UINT32_MAX), 0);
+    size_t n = netaddr_format(&wide, buf, sizeof buf); /* the longest text */
+    assert_int_equal(n, strlen(buf));
+    assert_true(n < NETADDR_TEXT_MAX);
+    assert_memory_equal(buf, "ws:[", 4);
+    struct sockaddr bad = {.sa_family = AF_UNIX};
+    assert_int_equal(netaddr_set_conn(&wide, &bad, 1), UV_EAFNOSUPPORT);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -85,6 +116,7 @@ int main(void)
         cmocka_unit_test(an_unsupported_family_is_refused_and_zeroed),
         cmocka_unit_test(the_port_the_host_and_the_family_all_tell_endpoints_apart),
         cmocka_unit_test(text_is_host_and_port_with_brackets_for_ipv6),
+        cmocka_unit_test(connection_addresses_stand_apart),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

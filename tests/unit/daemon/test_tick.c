@@ -435,12 +435,79 @@ static void local_frames_carry_local_poses_and_every_parent(void **state)
     dt_free(t);
 }
 
+/* A lagging member (a WebSocket whose queue is filling) gets only its group's keyframes; once it
+ * has caught up, a full frame of its own before any delta, while the others keep their deltas. */
+static void a_lagging_subscriber_gets_keyframes_only_then_a_full_frame(void **state)
+{
+    (void)state;
+    struct dt *t = dt_new(NULL);
+    set(t, "a", 0.1, 0);
+    struct netaddr fast = subscribe(t, 100, "", 0), slow = subscribe(t, 101, "", 0);
+    size_t from = t->sent.n;
+    dt_tick(t, 0.01, 0.01);
+    assert_true(frame_to(t, from, &fast).full && frame_to(t, from, &slow).full);
+    t->lagging_port = 101;
+    for (int i = 0; i < 3; i++) { /* deltas: the fast one only */
+        set(t, "a", 0.2 + 0.1 * i, 0.015 + 0.01 * i);
+        from = t->sent.n;
+        dt_tick(t, 0.02 + 0.01 * i, 0.01);
+        assert_false(frame_to(t, from, &fast).full);
+        assert_int_equal(frame_to(t, from, &fast).n_objects, 1);
+        assert_int_equal(frame_to(t, from, &slow).parts, 0);
+    }
+    assert_int_equal(t->st.stats.frames_deferred, 3);
+    from = t->sent.n;
+    dt_tick(t, 1.05, 0.01); /* the group's keyframe (--keyframe-ms 1000): to both */
+    assert_true(frame_to(t, from, &fast).full && frame_to(t, from, &slow).full);
+    set(t, "a", 0.9, 1.055);
+    from = t->sent.n;
+    dt_tick(t, 1.06, 0.01);
+    assert_int_equal(frame_to(t, from, &slow).parts, 0);
+    t->lagging_port = 0; /* caught up */
+    set(t, "a", 1.0, 1.065);
+    from = t->sent.n;
+    dt_tick(t, 1.07, 0.01);
+    assert_false(frame_to(t, from, &fast).full);
+    struct frame f = frame_to(t, from, &slow);
+    assert_true(f.full);
+    assert_int_equal(f.n_objects, 1);
+    from = t->sent.n;
+    set(t, "a", 1.1, 1.075);
+    dt_tick(t, 1.08, 0.01); /* and deltas again */
+    assert_false(frame_to(t, from, &slow).full);
+    assert_int_equal(frame_to(t, from, &slow).n_objects, 1);
+    dt_free(t);
+}
+
+/* A subscription on a held transport (a WebSocket) never expires: it ends with its connection. */
+static void a_held_subscription_outlives_the_timeout(void **state)
+{
+    (void)state;
+    struct dt *t = dt_new(NULL);
+    set(t, "a", 0.1, 0);
+    t->sink.held = true;
+    struct netaddr s = subscribe(t, 100, "", 0);
+    assert_true(dt_last(t).expires == 0); /* "until the connection closes" */
+    t->sink.held = false;
+    struct netaddr timed = subscribe(t, 101, "", 0);
+    size_t from = t->sent.n;
+    dt_tick(t, 3 * t->st.cfg.sub_timeout_s, 0.01);
+    assert_true(frame_to(t, from, &s).full);
+    assert_int_equal(frame_to(t, from, &timed).parts, 0); /* expired */
+    assert_int_equal(sub_count(&t->st.subs), 1);
+    sub_unsubscribe(&t->st.subs, sub_find(&t->st.subs, &s)); /* the connection closes */
+    assert_int_equal(sub_count(&t->st.subs), 0);
+    dt_free(t);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(world_frames_carry_world_poses_and_parents_when_needed),
         cmocka_unit_test(local_frames_carry_local_poses_and_every_parent),
         cmocka_unit_test(a_first_frame_is_full_then_deltas_carry_only_changes),
+        cmocka_unit_test(a_lagging_subscriber_gets_keyframes_only_then_a_full_frame),
+        cmocka_unit_test(a_held_subscription_outlives_the_timeout),
         cmocka_unit_test(a_removal_is_announced_once_and_a_recreated_name_is_not_removed),
         cmocka_unit_test(a_joining_member_gets_its_own_full_frame_and_the_others_the_delta),
         cmocka_unit_test(keyframes_come_every_keyframe_interval),
