@@ -5,7 +5,7 @@ set -euo pipefail
 
 packages=(cmake make gcc pkg-config libuv1-dev libcjson-dev libsodium-dev libcmocka-dev python3
   clang-format libsystemd-dev help2man dpkg-dev
-  libwebsockets-dev libwebsockets-evlib-uv libjs-three "$@")
+  libwebsockets-dev libwebsockets-evlib-uv libjs-three nodejs "$@")
 
 missing=()
 for p in "${packages[@]}"; do

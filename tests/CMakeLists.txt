@@ -18,3 +18,12 @@ add_subdirectory(unit/daemon)       # daemon/ modules: store, smoothing, subscri
 add_subdirectory(integration)       # orientd over loopback
 add_subdirectory(integration/cli)   # orientctl against a real orientd
 add_subdirectory(lib)               # liborient: units, a fake daemon, the real orientd
+
+# web/orient.js, the JavaScript client, under Node against the real orientd (node:test). Node 20
+# has WebSocket only behind --experimental-websocket.
+find_program(ORIENT_NODE node REQUIRED)
+add_test(NAME js_client
+  COMMAND ${ORIENT_NODE} --experimental-websocket --no-warnings --test
+    ${CMAKE_CURRENT_SOURCE_DIR}/js/test_orient.mjs)
+set_tests_properties(js_client PROPERTIES TIMEOUT 120
+  ENVIRONMENT "ORIENTD=$<TARGET_FILE:orientd>")
