@@ -1,5 +1,6 @@
 # A thin wrapper over CMake for the two commands of the README's quick start:
-#   make run    installs what is missing, builds, and starts orientd on its defaults
+#   make run    installs what is missing, builds, and starts orientd on its defaults, with the
+#               3D viewer at http://127.0.0.1:47801/
 #   make test   installs what is missing, builds the normal and the sanitizer configuration,
 #               and runs every test of both under ctest
 #   make install    builds and installs into PREFIX (default /usr/local; DESTDIR is honoured):
@@ -30,7 +31,7 @@ build-asan: deps
 	cmake --build $(ASAN) -j$(JOBS)
 
 run: build
-	./$(BUILD)/daemon/orientd
+	./$(BUILD)/daemon/orientd --http-port 47801 --http-root web
 
 test-release: build
 	ctest --test-dir $(BUILD) $(CTEST_ARGS)
