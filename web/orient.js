@@ -6,13 +6,17 @@
 //
 // Quaternions are scalar first, [w, x, y, z]; positions are metres; angles radians unless
 // {deg: true}. Every request that expects an answer returns a Promise that rejects with an
-// OrientError (its .code is the protocol's error code, or "timeout").
+// OrientError (its .code is the protocol's error code, or "timeout"). With {key, secret} (a key
+// of the daemon's --keys file: its name and 64 hex digits) every message is signed
+// (PROTOCOL.md, "Authentication"; keyed BLAKE2b from blake2b.js).
 //
 //   import { connect } from "./orient.js";
 //   const c = await connect("ws://127.0.0.1:47801/ws");   // or "udp://127.0.0.1:47800" in Node
 //   await c.set("arm/base", { q: [1, 0, 0, 0], p: [0, 0, 1], ack: true });
 //   const sub = await c.subscribe(["arm/*"], { hz: 20 });
 //   sub.on("change", (name, pose) => console.log(name, pose && pose.q));
+
+import { blake2b, fromHex, toHex } from "./blake2b.js";
 
 export const VERSION = "0.1.0";
 
@@ -206,7 +210,8 @@ const TRIES = 4;
 // challenge fits its amplification budget (PROTOCOL.md, "Amplification").
 const PAD_MIN = 128;
 
-/** Opens a client: "ws://HOST:PORT/ws" (browser, Node with WebSocket), "udp://HOST:PORT" (Node). */
+/** Opens a client: "ws://HOST:PORT/ws" (browser, Node with WebSocket), "udp://HOST:PORT" (Node).
+ * options: {timeoutMs, key, secret}. */
 export async function connect(url, options = {}) {
   const c = new Client(options);
   const onMessage = (text) => c._receive(text);
@@ -218,8 +223,17 @@ export async function connect(url, options = {}) {
 }
 
 export class Client {
-  constructor({ timeoutMs = RETRY_MS * TRIES } = {}) {
+  constructor({ timeoutMs = RETRY_MS * TRIES, key, secret } = {}) {
     this.timeoutMs = timeoutMs;
+    if ((key === undefined) !== (secret === undefined)) {
+      throw new OrientError("bad_value", "key and secret go together");
+    }
+    if (key !== undefined && (!/^[A-Za-z0-9_.-]{1,32}$/.test(key) || !/^[0-9a-fA-F]{64}$/.test(secret))) {
+      throw new OrientError("bad_value", "a key is 1 to 32 of [A-Za-z0-9_.-], its secret 64 hex digits");
+    }
+    this.key = key;
+    this._secret = key !== undefined ? fromHex(secret) : null;
+    this._ctr = 0;
     this.errors = []; // error replies that answered nothing (e.g. rate_limited), newest last
     this.closeCode = null; // the WebSocket close code, once closed
     this._nextId = 1;
@@ -330,17 +344,34 @@ export class Client {
   }
 
   _fire(msg) {
-    this._transport.send(JSON.stringify(msg));
+    this._transport.send(this._text(msg, false));
     return Promise.resolve();
+  }
+
+  // The message's text: with the cookie (UDP, once we have one), padded when it may be
+  // challenged, and signed last (the tag covers every byte before it).
+  _text(msg, padded) {
+    const proven = this._transport.proven;
+    const body = !proven && this._cookie ? { ...msg, cookie: this._cookie } : msg;
+    let text = JSON.stringify(body);
+    if (padded && !proven && text.length < PAD_MIN) {
+      text = JSON.stringify({ ...body, pad: "x".repeat(Math.max(0, PAD_MIN - text.length - 9)) });
+    }
+    return this._secret ? this._sign(text) : text;
+  }
+
+  // Appends "key", a fresh "ctr" and "tag": the keyed BLAKE2b-128 of the text with "tag":"".
+  _sign(text) {
+    const us = Math.floor((globalThis.performance ? performance.timeOrigin + performance.now() : Date.now()) * 1000);
+    this._ctr = Math.max(this._ctr + 1, us); // microseconds since 1970, never repeated
+    const unsigned = `${text.slice(0, -1)},"key":"${this.key}","ctr":${this._ctr},"tag":""}`;
+    const tag = toHex(blake2b(new TextEncoder().encode(unsigned), 16, this._secret));
+    return `${unsigned.slice(0, -2)}${tag}"}`;
   }
 
   _send(p) {
     const proven = this._transport.proven;
-    const body = !proven && this._cookie ? { ...p.body, cookie: this._cookie } : p.body;
-    let text = JSON.stringify(body);
-    if (!proven && text.length < PAD_MIN) {
-      text = JSON.stringify({ ...body, pad: "x".repeat(Math.max(0, PAD_MIN - text.length - 9)) });
-    }
+    const text = this._text(p.body, true);
     p.tries++;
     const wait = proven ? this.timeoutMs : RETRY_MS;
     clearTimeout(p.timer);

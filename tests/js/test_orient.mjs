@@ -10,6 +10,10 @@ import { dirname, join } from "node:path";
 import { test } from "node:test";
 import { fileURLToPath } from "node:url";
 
+import { mkdtempSync, rmSync, writeFileSync } from "node:fs";
+import { tmpdir } from "node:os";
+
+import { blake2b, fromHex, toHex } from "../../web/blake2b.js";
 import * as orient from "../../web/orient.js";
 
 const REPO = join(dirname(fileURLToPath(import.meta.url)), "..", "..");
@@ -86,6 +90,40 @@ test("compose, apply, slerp, angle and matrix match scipy", () => {
   assert.ok(Math.abs(orient.qangle(a, orient.slerp(a, b.map((x) => -x), 0.5)) - 1.5) < 1e-12);
   const tiny = orient.fromAxisAngle([1, 0, 0], 1e-9);
   assert.ok(Math.abs(orient.qangle(a, orient.slerp(a, tiny, 0.25)) - 2.5e-10) < 1e-20);
+});
+
+test("BLAKE2b matches RFC 7693 and the tags of tests/data/auth_vectors.txt", () => {
+  const enc = new TextEncoder();
+  // RFC 7693 Appendix A: BLAKE2b-512("abc")
+  assert.equal(toHex(blake2b(enc.encode("abc"))),
+    "ba80a53f981c4d0d6a2797b69f12f6e94c212f14685ac4b74b12bb6fdbffa2d1" +
+    "7d87c5392aab792dc252d5de4533cc9518d38aa8dbf1925ab92386edd4009923");
+  const text = readFileSync(join(REPO, "tests", "data", "auth_vectors.txt"), "utf8");
+  let n = 0;
+  for (const line of text.split("\n")) {
+    if (line === "" || line.startsWith("#")) continue;
+    const [secret, tag] = line.split(" ", 2);
+    const datagram = line.slice(secret.length + tag.length + 2);
+    const at = datagram.lastIndexOf(`"tag":"${tag}"`) + 7;
+    const unsigned = datagram.slice(0, at) + datagram.slice(at + 32);
+    assert.equal(toHex(blake2b(enc.encode(unsigned), 16, fromHex(secret))), tag, datagram);
+    n++;
+  }
+  assert.ok(n >= 100, `${n} vectors`);
+  // block boundaries: 0, 127, 128, 129 and 256 bytes, keyed and not, against hashlib's values
+  // (hashlib.blake2b(bytes(range(n)) mod 256, digest_size=16, key=bytes(range(32))))
+  const key = Uint8Array.from({ length: 32 }, (_, i) => i);
+  const want = {
+    0: "3daf97bce7888fd59773c66bf647459c",
+    127: "1bd91774d74d27c31ebf3b9089a29219",
+    128: "45d43af02414a146c8803c3f7da3554d",
+    129: "aab5517a7ade99ce990a81aa3d3ea27d",
+    256: "c7eca2c1ae35a1e0f627b8ebbe105c94",
+  };
+  for (const [len, hex] of Object.entries(want)) {
+    const data = Uint8Array.from({ length: Number(len) }, (_, i) => i % 256);
+    assert.equal(toHex(blake2b(data, 16, key)), hex, `length ${len}`);
+  }
 });
 
 // ---- Against a real orientd ------------------------------------------------------------------
@@ -192,6 +230,42 @@ for (const transport of ["ws", "udp"]) {
         other.close();
       }
     }));
+}
+
+// A key file with one key that may write and read arm/*, and the daemon's anonymous role
+// reading only public/*.
+const SECRET = "00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff";
+
+for (const transport of ["ws", "udp"]) {
+  test(`over ${transport}: a signed client may do what its key allows, an unsigned one not`, async () => {
+    const dir = mkdtempSync(join(tmpdir(), "orient-js-"));
+    const keys = join(dir, "keys");
+    writeFileSync(keys, `arm ${SECRET} write:arm/* read:arm/*\nops ${SECRET.replace("00", "aa")} admin\n`, { mode: 0o600 });
+    try {
+      await withDaemon(async (d) => {
+        const signed = await orient.connect(d[transport], { key: "arm", secret: SECRET });
+        const anon = await orient.connect(d[transport]);
+        const wrong = await orient.connect(d[transport], { key: "arm", secret: SECRET.replace("00", "01") });
+        const ops = await orient.connect(d[transport], { key: "ops", secret: SECRET.replace("00", "aa") });
+        try {
+          await assert.rejects(wrong.get("arm/base"), (e) => e.code === "bad_auth"); // before arm's ctr moves on
+          await signed.set("arm/base", { q: [1, 0, 0, 0], ack: true });
+          assert.equal((await signed.get("arm/base")).name, "arm/base");
+          await assert.rejects(signed.set("door", { q: [1, 0, 0, 0], ack: true }), (e) => e.code === "forbidden");
+          await assert.rejects(anon.set("arm/base", { q: [1, 0, 0, 0], ack: true }), (e) => e.code === "forbidden");
+          const sub = await signed.subscribe(["arm/*"], { hz: 25 });
+          await sub.waitUntil((s) => s.world.has("arm/base"), 3000);
+          await assert.rejects(signed.stats(), (e) => e.code === "forbidden"); // admin only
+          const s = await ops.stats();
+          assert.ok(s.keys.arm.updates >= 1 && s.keys.arm.rejects >= 1, JSON.stringify(s.keys));
+        } finally {
+          for (const c of [signed, anon, wrong, ops]) c.close();
+        }
+      }, "--keys", keys, "--anonymous", "read:public/*");
+    } finally {
+      rmSync(dir, { recursive: true });
+    }
+  });
 }
 
 test("over ws: the daemon's close code reaches the client", () =>
