@@ -4,8 +4,10 @@
  * inputs, as orientd's does.
  *
  * An input is a script: its first byte picks the source address (one of 8 ports, so requests
- * from the same peer meet each other's state), and the datagrams that follow are separated by
- * the byte 0xFF (never in UTF-8 JSON). Before each datagram the daemon clock moves on by 4 ms;
+ * from the same peer meet each other's state, or one of 8 WebSocket connections: a connection
+ * address through a proven, held sink, as ws.c gives them, that lags in every third tick and
+ * closes, as ws.c closes one, at an empty datagram), and the datagrams that follow are separated
+ * by the byte 0xFF (never in UTF-8 JSON). Before each datagram the daemon clock moves on by 4 ms;
  * after one of even length, and after the last, the daemon ticks. Beyond "never crashes", it checks
  * the daemon's promises: every reply to an address that has not proven itself is at most 3 times
  * its request, every reply parses, every frame part fits the payload and parses, and the store and
@@ -56,7 +58,7 @@ struct fuzz {
     struct state st;
     struct tick_arena arena;
     char reply[MSG_DATAGRAM_MAX];
-    struct reply_sink sink;
+    struct reply_sink sink, conn_sink; /* UDP's, and a WebSocket connection's */
     struct frame_sink frames;
     size_t request_len;
     bool proven; /* the request carried this peer's valid cookie */
@@ -108,6 +110,22 @@ static void on_flush(void *ctx)
     (void)ctx;
 }
 
+/* Connections lag in every third tick: the tick's keyframes-only path is taken. */
+static bool on_lagging(void *ctx, const struct netaddr *to)
+{
+    const struct fuzz *f = ctx;
+    return netaddr_is_conn(to) && f->st.tick % 3 == 0;
+}
+
+/* A connection closes: what ws.c's close_conn does to the state. */
+static void close_conn(struct fuzz *f, const struct netaddr *a)
+{
+    struct subscriber *s = sub_find(&f->st.subs, a);
+    if (s != NULL)
+        sub_unsubscribe(&f->st.subs, s);
+    (void)tap_unsubscribe(&f->st.taps, a);
+}
+
 /* Writes FUZZ_KEYS to a private temporary file (mkstemp's mode 600, as keyfile_load insists) for
  * state_init to load; its name in path. */
 static void write_keys(char *path, size_t cap)
@@ -142,7 +160,8 @@ static struct fuzz *daemon_once(void)
         for (unsigned i = 0; i < AUTH_SECRET_BYTES; i++)
             f.secret[i] = (uint8_t)i;
         f.sink = (struct reply_sink){f.reply, sizeof f.reply, false, on_reply, &f, false};
-        f.frames = (struct frame_sink){on_frame, on_flush, &f, NULL};
+        f.conn_sink = (struct reply_sink){f.reply, sizeof f.reply, true, on_reply, &f, true};
+        f.frames = (struct frame_sink){on_frame, on_flush, &f, on_lagging};
         tap_set_sink(&f.st.taps, &(struct tap_sink){on_tap, &f});
         f.now = 1.0;
         f.ctr = 1000000000000000ull;
@@ -160,7 +179,10 @@ static struct netaddr peer(unsigned i)
     in.sin_port = htons((uint16_t)(40000 + i % FUZZ_PEERS));
     in.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
     struct netaddr a;
-    check(netaddr_set(&a, (const struct sockaddr *)&in) == 0);
+    if (i / FUZZ_PEERS % 2 == 0)
+        check(netaddr_set(&a, (const struct sockaddr *)&in) == 0);
+    else
+        check(netaddr_set_conn(&a, (const struct sockaddr *)&in, i % FUZZ_PEERS) == 0);
     return a;
 }
 
@@ -234,8 +256,12 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         memcpy(dgram, req, n);
         f->now += 0.004;
         f->request_len = n;
-        f->proven = has_cookie; /* a spliced cookie is valid: the answer may be bigger */
-        handle_datagram(&f->st, &f->sink, &a, dgram, n, f->now);
+        bool conn = netaddr_is_conn(&a);
+        f->proven = has_cookie || conn; /* a spliced cookie is valid: the answer may be bigger */
+        if (conn && n == 0)
+            close_conn(f, &a);
+        else
+            handle_datagram(&f->st, conn ? &f->conn_sink : &f->sink, &a, dgram, n, f->now);
         free(dgram);
         if ((n & 1) == 0 || i == size) { /* a tick after about half of the datagrams */
             f->now += 0.004;
