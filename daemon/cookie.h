@@ -53,6 +53,7 @@ bool cookie_check(const struct cookie_key *key, const struct netaddr *a, const c
  * as cookie_check itself would accept it, so the memo never accepts what cookie_check refuses. */
 struct cookie_memo {
     char hex[COOKIE_HEX_LEN]; /* lower-case */
+    char raw[COOKIE_HEX_LEN]; /* hex as the client wrote it (its case), compared first */
     double until;             /* daemon clock; -inf (or anything <= now): nothing remembered */
 };
 

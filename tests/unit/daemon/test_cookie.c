@@ -226,9 +226,9 @@ static void every_check_compares_both_windows(void **state)
     }
 }
 
-/* The memo: a proven cookie's next checks cost one comparison and no hash (sodium_memcmp once,
- * crypto_generichash never: the memcmp count shows it, both windows would be two), up to the end of
- * its validity and not a moment past it. */
+/* The memo: a proven cookie's next checks cost one comparison of the bytes as sent and no hash
+ * (no sodium_memcmp at all, where the full check makes two), up to the end of its validity and
+ * not a moment past it. */
 static void a_remembered_cookie_is_checked_with_one_comparison(void **state)
 {
     const struct cookie_key *k = *state;
@@ -243,8 +243,16 @@ static void a_remembered_cookie_is_checked_with_one_comparison(void **state)
     for (double now = 16.5; now < 45.0; now += 0.5) {
         memcmp_calls = 0;
         assert_true(cookie_check_memo(k, &m, NA(a), c, COOKIE_HEX_LEN, now));
-        assert_int_equal(memcmp_calls, 1);
+        assert_int_equal(memcmp_calls, 0);
     }
+    char upper[COOKIE_HEX_LEN + 1];
+    for (int i = 0; i <= COOKIE_HEX_LEN; i++)
+        upper[i] = (char)toupper((unsigned char)c[i]);
+    memcmp_calls = 0; /* the same cookie in another case: folded, then remembered as sent */
+    assert_true(cookie_check_memo(k, &m, NA(a), upper, COOKIE_HEX_LEN, 20.0));
+    assert_true(cookie_check_memo(k, &m, NA(a), upper, COOKIE_HEX_LEN, 21.0));
+    assert_true(cookie_check_memo(k, &m, NA(a), c, COOKIE_HEX_LEN, 22.0));
+    assert_int_equal(memcmp_calls, 0);
     assert_false(cookie_check_memo(k, &m, NA(a), c, COOKIE_HEX_LEN, 45.0)); /* expired */
     assert_false(cookie_check_memo(k, &m, NA(a), c, COOKIE_HEX_LEN, 14.0)); /* before it was made */
 }
@@ -254,16 +262,21 @@ static void the_memo_agrees_with_the_check(void **state)
 {
     const struct cookie_key *k = *state;
     struct sockaddr_in a = v4("127.0.0.1", 5000), b = v4("127.0.0.1", 5001);
-    char cookies[6][COOKIE_HEX_LEN + 1];
-    for (int i = 0; i < 6; i++) /* of a and b, in windows 0, 1, 2 */
+    char cookies[13][COOKIE_HEX_LEN + 1];
+    for (int i = 0; i < 6; i++) { /* of a and b, in windows 0, 1, 2, and in upper case */
         cookie_make(k, i < 3 ? NA(a) : NA(b), 15.0 * (i % 3) + 1, cookies[i]);
+        for (int j = 0; j <= COOKIE_HEX_LEN; j++)
+            cookies[6 + i][j] = (char)toupper((unsigned char)cookies[i][j]);
+    }
+    memcpy(cookies[12], cookies[1], sizeof cookies[12]);
+    cookies[12][7] = 'g'; /* not hex */
     struct cookie_memo m;
     cookie_memo_init(&m);
     uint64_t x = 12345;
     for (int i = 0; i < 20000; i++) {
         x = x * 6364136223846793005ull + 1442695040888963407ull;
         double now = (double)((x >> 33) % 6000) / 100.0; /* 0..60 s, back and forth */
-        const char *c = cookies[(x >> 20) % 6];
+        const char *c = cookies[(x >> 20) % 13];
         bool want = cookie_check(k, NA(a), c, COOKIE_HEX_LEN, now);
         assert_int_equal(cookie_check_memo(k, &m, NA(a), c, COOKIE_HEX_LEN, now), want);
     }
