@@ -223,11 +223,57 @@ static size_t count_members(const cJSON *obj)
     return n;
 }
 
+/* The fields whose key starts with c, ended by -1: a key is compared with at most six keys,
+ * where a walk of the whole table tested 36 first letters for every member of every datagram. */
+static const signed char *fields_starting(char c)
+{
+    static const signed char a[] = {F_ACK, F_ANGLE, F_AFTER, F_AXIS, -1};
+    static const signed char cd[] = {F_COOKIE, F_CTR, F_DEG, F_DP, F_DELAY_MS, -1};
+    static const signed char ef[] = {F_EULER, F_FRAME, F_FILTER, F_FROM, -1};
+    static const signed char hik[] = {F_HZ, F_ID, F_ITEMS, F_KEY, -1};
+    static const signed char mno[] = {F_MODE, F_NAME, F_OP, F_ORDER, -1};
+    static const signed char pqr[] = {F_P, F_PARENT, F_Q, F_ROTVEC, -1};
+    static const signed char s[] = {F_SEQ, F_SPACE, -1};
+    static const signed char t[] = {F_T, F_TELEPORT, F_TAG, F_TO, F_TAP, F_TAU_MS, -1};
+    static const signed char v[] = {F_VELOCITY, -1};
+    static const signed char none[] = {-1};
+    switch (c) {
+    case 'a':
+        return a;
+    case 'c':
+    case 'd':
+        return cd;
+    case 'e':
+    case 'f':
+        return ef;
+    case 'h':
+    case 'i':
+    case 'k':
+        return hik;
+    case 'm':
+    case 'n':
+    case 'o':
+        return mno;
+    case 'p':
+    case 'q':
+    case 'r':
+        return pqr;
+    case 's':
+        return s;
+    case 't':
+        return t;
+    case 'v':
+        return v;
+    default:
+        return none;
+    }
+}
+
 static int field_of(const char *key)
 {
-    for (int i = 0; i < F_COUNT; i++) {
-        if (key[0] == field_keys[i][0] && strcmp(key, field_keys[i]) == 0)
-            return i;
+    for (const signed char *f = fields_starting(key[0]); *f >= 0; f++) {
+        if (key[0] == field_keys[*f][0] && strcmp(key, field_keys[*f]) == 0)
+            return *f;
     }
     return -1;
 }
@@ -751,18 +797,28 @@ static enum msg_err parse_lookup(struct parse *p, struct msg_request *out)
                     "to must be a valid name");
 }
 
-/* The members of obj into p's slots (the first of a repeated key; has_duplicate refuses the
- * object anyway). False if it has more than MSG_MEMBERS_MAX, counted into *n. */
-static bool slot_members(struct parse *p, const cJSON *obj, size_t *n)
+/* The members of obj into p's slots (empty before: the first of a repeated key), and whether a
+ * key appears twice (*repeated): a field's slot found taken says so at no cost; only keys of no
+ * field must be compared among themselves, as has_duplicate does. False if obj has more than
+ * MSG_MEMBERS_MAX members, counted into *n (*repeated is then not set). */
+static bool slot_members(struct parse *p, const cJSON *obj, size_t *n, bool *repeated)
 {
     *n = count_members(obj);
     if (*n > MSG_MEMBERS_MAX)
         return false;
+    size_t unknown = 0;
+    *repeated = false;
     for (const cJSON *m = obj->child; m; m = m->next) {
         int i = field_of(m->string);
-        if (i >= 0 && p->f[i] == NULL)
+        if (i < 0)
+            unknown++;
+        else if (p->f[i] == NULL)
             p->f[i] = m;
+        else
+            *repeated = true;
     }
+    if (!*repeated && unknown > 1)
+        *repeated = has_duplicate(obj, *n);
     return true;
 }
 
@@ -772,12 +828,13 @@ static enum msg_err parse_item(struct parse *p, const cJSON *v, struct msg_updat
 {
     static const int envelope[] = {F_ID, F_ACK, F_COOKIE, F_KEY, F_CTR, F_TAG, F_ITEMS};
     size_t n;
+    bool repeated;
     if (!cJSON_IsObject(v))
         return fail(p, MSG_ERR_NOT_OBJECT, "a batch item must be an object");
-    if (!slot_members(p, v, &n))
+    if (!slot_members(p, v, &n, &repeated))
         return fail(p, MSG_ERR_TOO_LARGE,
                     "more than " MSG_STR(MSG_MEMBERS_MAX) " members in one object");
-    if (has_duplicate(v, n))
+    if (repeated)
         return fail(p, MSG_ERR_DUPLICATE_KEY, "a key appears twice");
     enum msg_op op;
     enum msg_err e = parse_op(p, p->f[F_OP], &op);
@@ -861,7 +918,8 @@ static enum msg_err parse_fields(struct parse *p, struct msg_request *out)
 static enum msg_err parse_object(struct parse *p, const cJSON *root, struct msg_request *out)
 {
     size_t n;
-    if (!slot_members(p, root, &n))
+    bool repeated;
+    if (!slot_members(p, root, &n, &repeated))
         return fail(p, MSG_ERR_TOO_LARGE,
                     "more than " MSG_STR(MSG_MEMBERS_MAX) " members in one object");
     enum msg_err e;
@@ -869,7 +927,7 @@ static enum msg_err parse_object(struct parse *p, const cJSON *root, struct msg_
         return e;
     enum msg_err op_err = parse_op(p, p->f[F_OP], &out->op);
     const char *op_detail = p->detail;
-    if (has_duplicate(root, n))
+    if (repeated)
         return fail(p, MSG_ERR_DUPLICATE_KEY, "a key appears twice");
     if (op_err)
         return fail(p, op_err, op_detail);
