@@ -23,6 +23,8 @@
 #define WS_SLOT_MASK   ((1u << WS_SLOT_BITS) - 1)
 #define WS_ORIGIN_MAX  256
 #define WS_URI_MAX     16
+/* How long a stop waits for the connections' close frames to go out. */
+#define WS_STOP_GRACE_MS 200
 
 struct ws_conn {
     struct lws *wsi; /* NULL: the slot is free */
@@ -101,9 +103,16 @@ static void enqueue(struct ws_server *w, struct ws_conn *c, const char *buf, siz
     }
     size_t need = entry_size(len);
     if (!make_room(c, need, w->st->cfg.ws_queue)) {
+        /* A tick queues a whole frame before lws may write any of it: a queue smaller than one
+         * full frame closes even a peer that reads, which only a larger --ws-queue mends. */
         w->st->stats.ws.slow++;
-        log_write(&w->st->log, LOG_INFO,
-                  "websocket: closing a peer that does not read (%zu bytes queued)", queued(c));
+        char who[NETADDR_TEXT_MAX];
+        netaddr_format(&c->addr, who, sizeof who);
+        log_write(&w->st->log, LOG_WARN,
+                  "websocket %s: closed, %zu bytes waiting and %zu more do not fit --ws-queue "
+                  "%lu (a full frame needs about 100 bytes an object: raise it if this peer "
+                  "reads)",
+                  who, queued(c), len, (unsigned long)w->st->cfg.ws_queue);
         close_soon(c, WS_CLOSE_TOO_SLOW);
         return;
     }
@@ -247,6 +256,8 @@ static void open_conn(struct ws_server *w, struct lws *wsi, struct ws_session *s
               (unsigned)w->n_conns);
 }
 
+static void finish_stop(uv_timer_t *timer);
+
 /* The connection closed: its subscription and tap end, its slot is free again (its buffers are
  * freed: a slow peer's queue may have grown large). */
 static void close_conn(struct ws_server *w, struct ws_session *ss)
@@ -274,6 +285,9 @@ static void close_conn(struct ws_server *w, struct ws_session *ss)
     w->free = c;
     w->n_conns--;
     st->stats.ws.open = w->n_conns;
+    if (w->stopping && w->n_conns == 0) {
+        uv_timer_start(&w->idle, finish_stop, 0, 0); /* the last one: finish now */
+    }
     ss->conn = NULL;
 }
 
@@ -362,6 +376,14 @@ static int ws_callback(struct lws *wsi, enum lws_callback_reasons reason, void *
     struct ws_server *w = ctx != NULL ? lws_context_user(ctx) : NULL;
     struct ws_session *ss = user;
     switch (reason) {
+    case LWS_CALLBACK_FILTER_HTTP_CONNECTION:
+        /* GET (and HEAD) only: the mounts would answer a POST with the file too */
+        if (lws_hdr_total_length(wsi, WSI_TOKEN_GET_URI) > 0 ||
+            lws_hdr_total_length(wsi, WSI_TOKEN_HEAD_URI) > 0) {
+            return 0;
+        }
+        lws_return_http_status(wsi, HTTP_STATUS_METHOD_NOT_ALLOWED, NULL);
+        return 1;
     case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION: {
         char uri[WS_URI_MAX];
         return lws_hdr_copy(wsi, uri, sizeof uri, WSI_TOKEN_GET_URI) > 0 && strcmp(uri, "/ws") == 0
@@ -393,6 +415,18 @@ static int ws_callback(struct lws *wsi, enum lws_callback_reasons reason, void *
     default:
         return lws_callback_http_dummy(wsi, reason, user, in, len);
     }
+}
+
+/* The end of a stop: every connection has closed (or the grace is over); lws's handles close
+ * with the context. Runs on the idle timer, never inside an lws callback. */
+static void finish_stop(uv_timer_t *timer)
+{
+    struct ws_server *w = timer->data;
+    if (w->ctx != NULL) {
+        lws_context_destroy(w->ctx); /* close_conn for any connection still open */
+        w->ctx = NULL;
+    }
+    uv_close((uv_handle_t *)timer, NULL);
 }
 
 /* Once a second: closes the connections that sent nothing for --ws-idle seconds. */
@@ -489,13 +523,25 @@ int ws_init(struct ws_server *w, uv_loop_t *loop, struct state *st)
 
 void ws_stop(struct ws_server *w)
 {
-    if (w->idle_ready && !uv_is_closing((uv_handle_t *)&w->idle)) {
-        uv_close((uv_handle_t *)&w->idle, NULL);
+    if (w->stopping) {
+        return;
     }
-    if (w->ctx != NULL) {
-        lws_context_destroy(w->ctx); /* closes every connection: close_conn for each */
-        w->ctx = NULL;
+    w->stopping = true;
+    if (w->ctx == NULL || !w->idle_ready) {
+        if (w->ctx != NULL) {
+            lws_context_destroy(w->ctx);
+            w->ctx = NULL;
+        }
+        return;
     }
+    /* Each open connection is sent its close frame (1001) at its next writeable; the context
+     * goes when the last has closed, or after WS_STOP_GRACE_MS for a peer that never reads. */
+    for (uint32_t i = 0; i < w->st->cfg.max_ws; i++) {
+        if (w->conns[i].wsi != NULL) {
+            close_soon(&w->conns[i], WS_CLOSE_SHUTTING_OFF);
+        }
+    }
+    uv_timer_start(&w->idle, finish_stop, w->n_conns == 0 ? 0 : WS_STOP_GRACE_MS, 0);
 }
 
 void ws_close(struct ws_server *w)

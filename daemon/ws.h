@@ -58,8 +58,8 @@ struct ws_server {
     uint16_t port;                 /* the bound port */
     char *reply;                   /* MSG_DATAGRAM_MAX: the sink's buffer */
     struct lws_http_mount *mounts; /* / and /three/, for the life of ctx */
-    uv_timer_t idle;               /* the sweep for --ws-idle, once a second */
-    bool idle_ready;
+    uv_timer_t idle;               /* the sweep for --ws-idle, once a second; then the stop's */
+    bool idle_ready, stopping;
     struct reply_sink sink; /* replies to connections: proven and held */
 };
 
@@ -68,8 +68,9 @@ struct ws_server {
  * (call ws_close either way). */
 int ws_init(struct ws_server *w, uv_loop_t *loop, struct state *st);
 
-/* Closes every connection (1001) and lws's handles; they finish on the loop's next iteration,
- * as the server's other handles do. Safe to call more than once. */
+/* Closes every connection with 1001 (its close frame sent as soon as the peer's socket takes
+ * it, at most 200 ms later), then lws's handles; the loop's run ends once they have closed, as
+ * for the server's other handles. Safe to call more than once. */
 void ws_stop(struct ws_server *w);
 
 /* Frees the slots and buffers. Call after the loop has run ws_stop's closes. */

@@ -12,6 +12,10 @@ Daemon(*args, ready_timeout=10, env=None, family=None)
     Starts `orientd --port 0 *args` (add --bind ::1 for IPv6), reads its first stdout line
     `orientd listening on udp://HOST:PORT`. Attributes: host ('127.0.0.1' or '::1'), port,
     addr (host, port), family (socket.AF_INET/AF_INET6), proc, listening_line.
+    With --http-port in args (PORT or auto; not off or 0, either as two arguments or as
+    --http-port=VALUE), it also reads the second line `orientd serving http://HOST:PORT/` within
+    the same ready_timeout, and sets http_port, http_url ('http://HOST:PORT/', IPv6 in
+    brackets), ws_url ('ws://HOST:PORT/ws') and serving_line; all four are None otherwise.
     .client(**kw) -> Client connected to it.
     .stop(timeout=10, sig=SIGTERM) -> stderr text; raises AssertionError unless the exit status
         is 0 and stderr holds no sanitizer report (ASan, LSan, UBSan).
@@ -78,6 +82,7 @@ AMPLIFICATION = _msg_h("MSG_AMPLIFICATION")
 PAD_MIN = _msg_h("MSG_PAD_MIN")
 
 _LISTEN_RE = re.compile(r"^orientd listening on udp://(\[([0-9a-fA-F:.]+)\]|([0-9.]+)):(\d+)$")
+_SERVING_RE = re.compile(r"^orientd serving http://(\[([0-9a-fA-F:.]+)\]|([0-9.]+)):(\d+)/$")
 _SANITIZER_MARKS = ("ERROR: AddressSanitizer", "ERROR: LeakSanitizer", "runtime error:",
                     "SUMMARY: UndefinedBehaviorSanitizer", "SUMMARY: AddressSanitizer")
 
@@ -113,6 +118,18 @@ def _encode(msg):
     return json.dumps(msg, separators=(",", ":")).encode()
 
 
+def _http_wanted(args):
+    """True if args (orientd's) turn HTTP on: --http-port PORT|auto, or --http-port=..., the
+    last one winning, as the daemon reads them; off and 0 leave it off."""
+    value = None
+    for i, a in enumerate(args):
+        if a == "--http-port" and i + 1 < len(args):
+            value = args[i + 1]
+        elif a.startswith("--http-port="):
+            value = a.split("=", 1)[1]
+    return value is not None and value != "off" and value.strip("0") != ""
+
+
 class Daemon:
     """One orientd process on an ephemeral port (see the module docstring)."""
 
@@ -131,6 +148,8 @@ class Daemon:
                                      stdin=subprocess.DEVNULL, env=e)
         self._stopped = False
         self._final_stderr = ""
+        self._out = b""  # stdout read but not yet taken as a line
+        deadline = time.monotonic() + ready_timeout
         line = self._read_line(ready_timeout)
         m = _LISTEN_RE.match(line or "")
         if not m:
@@ -143,12 +162,27 @@ class Daemon:
         self.port = int(m.group(4))
         self.family = socket.AF_INET6 if m.group(2) else socket.AF_INET
         self.addr = (self.host, self.port)
+        self.http_port = self.http_url = self.ws_url = self.serving_line = None
+        if _http_wanted(self.args):
+            line = self._read_line(deadline - time.monotonic())
+            m = _SERVING_RE.match(line or "")
+            if not m:
+                self.proc.kill()
+                self.proc.wait()
+                raise AssertionError("orientd did not announce its HTTP port: %r; stderr: %s"
+                                     % (line, self.stderr_text()))
+            self.serving_line = line
+            self.http_port = int(m.group(4))
+            where = "%s:%d" % (m.group(1), self.http_port)  # the host as printed: [::1] bracketed
+            self.http_url = "http://%s/" % where
+            self.ws_url = "ws://%s/ws" % where
 
     def _read_line(self, timeout):
+        """The next stdout line (without its newline), or None at the deadline; what follows
+        it stays in self._out for the next call (both lines may come in one read)."""
         deadline = time.monotonic() + timeout
-        buf = b""
         fd = self.proc.stdout.fileno()
-        while b"\n" not in buf:
+        while b"\n" not in self._out:
             left = deadline - time.monotonic()
             if left <= 0:
                 return None
@@ -157,9 +191,11 @@ class Daemon:
                 return None
             chunk = os.read(fd, 4096)
             if not chunk:
-                return buf.decode(errors="replace") or None
-            buf += chunk
-        return buf.split(b"\n", 1)[0].decode(errors="replace")
+                rest, self._out = self._out, b""
+                return rest.decode(errors="replace") or None
+            self._out += chunk
+        line, self._out = self._out.split(b"\n", 1)
+        return line.decode(errors="replace")
 
     def client(self, **kw):
         return Client(self.addr, family=self.family, **kw)
