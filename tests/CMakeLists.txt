@@ -20,10 +20,16 @@ add_subdirectory(integration/cli)   # orientctl against a real orientd
 add_subdirectory(lib)               # liborient: units, a fake daemon, the real orientd
 
 # web/orient.js, the JavaScript client, under Node against the real orientd (node:test). Node 20
-# has WebSocket only behind --experimental-websocket.
+# has WebSocket only behind --experimental-websocket, Node 22 without it, Debian 12's Node 18 not
+# at all (the WebSocket cases then say they are skipped, and the UDP ones run).
 find_program(ORIENT_NODE node REQUIRED)
+execute_process(COMMAND ${ORIENT_NODE} --experimental-websocket -e 0
+  RESULT_VARIABLE ORIENT_NODE_WS_FLAG OUTPUT_QUIET ERROR_QUIET)
+set(ORIENT_NODE_ARGS --no-warnings)
+if(ORIENT_NODE_WS_FLAG EQUAL 0)
+  list(APPEND ORIENT_NODE_ARGS --experimental-websocket)
+endif()
 add_test(NAME js_client
-  COMMAND ${ORIENT_NODE} --experimental-websocket --no-warnings --test
-    ${CMAKE_CURRENT_SOURCE_DIR}/js/test_orient.mjs)
+  COMMAND ${ORIENT_NODE} ${ORIENT_NODE_ARGS} --test ${CMAKE_CURRENT_SOURCE_DIR}/js/test_orient.mjs)
 set_tests_properties(js_client PROPERTIES TIMEOUT 120
   ENVIRONMENT "ORIENTD=$<TARGET_FILE:orientd>")

@@ -17,6 +17,10 @@ import { blake2b, fromHex, toHex } from "../../web/blake2b.js";
 import * as orient from "../../web/orient.js";
 
 const REPO = join(dirname(fileURLToPath(import.meta.url)), "..", "..");
+// Node 18 has no WebSocket, Node 20 only with --experimental-websocket: the WebSocket cases say
+// they are skipped there, and the UDP ones still run.
+const NO_WS = typeof globalThis.WebSocket === "undefined" ? "this Node has no WebSocket" : false;
+const skipFor = (transport) => ({ skip: transport === "ws" ? NO_WS : false });
 const ORIENTD = process.env.ORIENTD || join(REPO, "build", "daemon", "orientd");
 
 // ---- The mathematics, against scipy ---------------------------------------------------------
@@ -170,7 +174,7 @@ async function withDaemon(fn, ...args) {
 }
 
 for (const transport of ["ws", "udp"]) {
-  test(`over ${transport}: set, get, lookup, batch, list, delete, stats, ping`, () =>
+  test(`over ${transport}: set, get, lookup, batch, list, delete, stats, ping`, skipFor(transport), () =>
     withDaemon(async (d) => {
       const c = await orient.connect(d[transport]);
       try {
@@ -201,7 +205,7 @@ for (const transport of ["ws", "udp"]) {
       }
     }));
 
-  test(`over ${transport}: a subscription keeps a world map and tells of each change`, () =>
+  test(`over ${transport}: a subscription keeps a world map and tells of each change`, { skip: NO_WS }, () =>
     withDaemon(async (d) => {
       const c = await orient.connect(d[transport]);
       const other = await orient.connect(d[transport === "ws" ? "udp" : "ws"]);
@@ -237,7 +241,7 @@ for (const transport of ["ws", "udp"]) {
 const SECRET = "00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff";
 
 for (const transport of ["ws", "udp"]) {
-  test(`over ${transport}: a signed client may do what its key allows, an unsigned one not`, async () => {
+  test(`over ${transport}: a signed client may do what its key allows, an unsigned one not`, skipFor(transport), async () => {
     const dir = mkdtempSync(join(tmpdir(), "orient-js-"));
     const keys = join(dir, "keys");
     writeFileSync(keys, `arm ${SECRET} write:arm/* read:arm/*\nops ${SECRET.replace("00", "aa")} admin\n`, { mode: 0o600 });
@@ -268,7 +272,7 @@ for (const transport of ["ws", "udp"]) {
   });
 }
 
-test("over ws: the daemon's close code reaches the client", () =>
+test("over ws: the daemon's close code reaches the client", { skip: NO_WS }, () =>
   withDaemon(async (d) => {
     const c = await orient.connect(d.ws);
     const closed = new Promise((resolve) => {
