@@ -223,10 +223,8 @@ static void open_conn(struct ws_server *w, struct lws *wsi, struct ws_session *s
     socklen_t plen = sizeof peer;
     if (!origin_allowed(wsi, w->st->cfg.http_origin)) {
         ss->refuse = WS_CLOSE_POLICY;
-    } else if (w->free == NULL) {
-        ss->refuse = WS_CLOSE_TRY_LATER;
-    } else if (getpeername(lws_get_socket_fd(wsi), &peer.sa, &plen) != 0) {
-        ss->refuse = WS_CLOSE_TRY_LATER;
+    } else if (w->free == NULL || getpeername(lws_get_socket_fd(wsi), &peer.sa, &plen) != 0) {
+        ss->refuse = WS_CLOSE_TRY_LATER; /* no slot, or a peer gone already */
     }
     if (ss->refuse != 0) {
         w->st->stats.ws.refused++;
@@ -375,6 +373,9 @@ static int ws_callback(struct lws *wsi, enum lws_callback_reasons reason, void *
     struct lws_context *ctx = lws_get_context(wsi);
     struct ws_server *w = ctx != NULL ? lws_context_user(ctx) : NULL;
     struct ws_session *ss = user;
+    if (w == NULL) { /* lws's own connections, before our context is there: none of ours */
+        return lws_callback_http_dummy(wsi, reason, user, in, len);
+    }
     switch (reason) {
     case LWS_CALLBACK_FILTER_HTTP_CONNECTION:
         /* GET (and HEAD) only: the mounts would answer a POST with the file too */
