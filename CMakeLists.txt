@@ -50,6 +50,7 @@ add_subdirectory(lib)               # liborient, the client library
 add_subdirectory(client)
 add_subdirectory(man)               # orientd(8), orientctl(1) from their --help (help2man)
 add_subdirectory(systemd)           # orientd.service and orientd.conf
+add_subdirectory(web)               # the 3D viewer and orient.js (--http-root)
 
 include(CTest)
 if(BUILD_TESTING)
