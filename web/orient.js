@@ -211,7 +211,8 @@ const TRIES = 4;
 const PAD_MIN = 128;
 
 /** Opens a client: "ws://HOST:PORT/ws" (browser, Node with WebSocket), "udp://HOST:PORT" (Node).
- * options: {timeoutMs, key, secret}. */
+ * options: {timeoutMs, key, secret, keepaliveMs (WebSocket: a ping this often, 20000 by
+ * default, 0 never)}. */
 export async function connect(url, options = {}) {
   const c = new Client(options);
   const onMessage = (text) => c._receive(text);
@@ -219,12 +220,19 @@ export async function connect(url, options = {}) {
     ? await openUdp(url, onMessage)
     : await openWebSocket(url, onMessage, (code, reason) => c._closed(code, reason));
   c.url = url;
+  if (c._transport.proven && c.keepaliveMs > 0) {
+    // orientd closes a WebSocket that sends nothing for --ws-idle (60 s): a client that only
+    // listens pings now and then
+    c._keepalive = setInterval(() => c.request({ op: "ping" }).catch(() => {}), c.keepaliveMs);
+  }
   return c;
 }
 
 export class Client {
-  constructor({ timeoutMs = RETRY_MS * TRIES, key, secret } = {}) {
+  constructor({ timeoutMs = RETRY_MS * TRIES, key, secret, keepaliveMs = 20000 } = {}) {
     this.timeoutMs = timeoutMs;
+    this.keepaliveMs = keepaliveMs;
+    this._keepalive = null;
     if ((key === undefined) !== (secret === undefined)) {
       throw new OrientError("bad_value", "key and secret go together");
     }
@@ -315,16 +323,26 @@ export class Client {
 
   close() {
     for (const sub of this._subs) sub._stop();
-    for (const p of this._pending.values()) {
-      clearTimeout(p.timer);
-      p.reject(new OrientError("closed"));
-    }
-    this._pending.clear();
+    this._rejectAll("closed");
     if (this._transport) this._transport.close();
   }
 
-  /** Sends msg with an id and resolves to its reply (rejects with the error it got). */
+  _rejectAll(why) {
+    clearInterval(this._keepalive);
+    this._keepalive = null;
+    for (const p of this._pending.values()) {
+      clearTimeout(p.timer);
+      p.reject(new OrientError("closed", why));
+    }
+    this._pending.clear();
+  }
+
+  /** Sends msg with an id and resolves to its reply (rejects with the error it got, with
+   * "timeout", or with "closed" once the connection has closed). */
   request(msg) {
+    if (this.closeCode !== null) {
+      return Promise.reject(new OrientError("closed", `${this.closeCode} ${this.closeReason}`));
+    }
     const id = this._nextId++;
     const body = { ...msg, id };
     return new Promise((resolve, reject) => {
@@ -416,6 +434,7 @@ export class Client {
   _closed(code, reason) {
     this.closeCode = code;
     this.closeReason = reason;
+    this._rejectAll(`${code} ${reason}`);
     for (const sub of this._subs) sub._emit("close", code, reason);
   }
 }
@@ -527,6 +546,24 @@ export class Subscription {
     const u = Math.max(0, (t - prev.t) / (cur.t - prev.t));
     const p = cur.p && prev.p ? prev.p.map((v, i) => v + (cur.p[i] - v) * u) : cur.p;
     return { ...cur, q: slerp(prev.q, cur.q, u), p };
+  }
+
+  /** Changes what the subscription asks for, in place: globs and {hz, velocity, space}, as
+   * subscribe took them (left out: as before). The daemon moves it to the frames of its new
+   * filter, starting with a full one, which drops from world what no longer matches. */
+  async update(globs, opts = {}) {
+    const msg = { op: "subscribe" };
+    const list = globs === undefined ? this._msg.filter || [] : typeof globs === "string" ? [globs] : globs;
+    if (list.length) msg.filter = list;
+    for (const [k, v] of [["hz", opts.hz], ["velocity", opts.velocity], ["space", opts.space]]) {
+      const value = v !== undefined ? v : this._msg[k];
+      if (value !== undefined && value !== false && value !== "world") msg[k] = value;
+    }
+    const r = await this.client.request(msg);
+    this._msg = msg;
+    this.expires = r.expires;
+    this.hz = r.hz;
+    this.every = r.every;
   }
 
   async unsubscribe() {

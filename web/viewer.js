@@ -13,12 +13,12 @@
 // frame's exact values, refreshed 10 times a second.
 //
 // The filter box takes globs (comma or space separated, as the protocol's filter; empty: every
-// object). Enter re-subscribes with them, so the daemon does the matching with its own glob
+// object). Enter changes the subscription to them (Subscription.update), so the daemon does the matching with its own glob
 // rules and sends only what matches; a glob it refuses is shown in the status line and the
 // previous filter stays. Pause freezes the scene and the panel; frames keep arriving. A closed
 // connection is shown with its close code and reason, and the viewer reconnects every 2 s.
-// The page only listens, so it pings every 5 s: orientd closes a connection that sent nothing
-// for --ws-idle seconds.
+// The page only listens, so its client pings every 5 s (keepaliveMs): orientd closes a
+// connection that sent nothing for --ws-idle seconds.
 //
 // All mutable state is in the one `app` object below; window.orientViewer is that object, for
 // the browser's console and for tests (tests/integration/test_viewer.py).
@@ -42,7 +42,7 @@ const app = {
   url: `${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws`,
   el: null, // the page's elements, by role
   gl: null, // three.js: scene, camera, renderer, labels, controls, grid, tree, kit
-  conn: null, // {client, sub, pinger} while connected
+  conn: null, // {client, sub} while connected (the client pings: keepaliveMs)
   retry: null, // the reconnection timer
   closed: null, // {code, reason} of the last close, shown until connected again
   globs: [], // the filter in use ([]: everything)
@@ -436,10 +436,9 @@ async function openConnection() {
   setStatus("connecting", `connecting to ${app.url}${lastClose()}`);
   let client = null;
   try {
-    client = await connect(app.url);
+    client = await connect(app.url, { keepaliveMs: PING_MS });
     const sub = await subscribeFiltered(client);
-    const pinger = setInterval(() => client.ping().catch(() => {}), PING_MS);
-    app.conn = { client, sub, pinger };
+    app.conn = { client, sub };
     app.clockOffset = app.lastFrameT = null;
     for (const rec of app.objects.values()) rec.times = []; // another daemon's clock, perhaps
     app.closed = null;
@@ -474,7 +473,6 @@ function subscribe(client, globs) {
 
 function onClose(code, reason) {
   if (!app.conn) return;
-  clearInterval(app.conn.pinger);
   app.conn = null;
   app.closed = { code, reason: reason || "" };
   app.el.status.dataset.closeCode = String(code);
@@ -513,8 +511,9 @@ function parseGlobs(text) {
   return text.split(/[\s,]+/).filter((g) => g.length > 0);
 }
 
-// Unsubscribes and subscribes with the new globs; if the daemon refuses them, subscribes with
-// the previous ones again. Without a connection, the next one uses them.
+// Changes the subscription's globs in place (its next frame is full, with only what matches);
+// globs the daemon refuses leave the subscription as it was. Without a connection, the next
+// one uses them.
 async function applyFilter(text) {
   const globs = parseGlobs(text);
   const conn = app.conn;
@@ -522,14 +521,12 @@ async function applyFilter(text) {
     app.globs = globs;
     return;
   }
-  await conn.sub.unsubscribe().catch(() => {});
   try {
-    conn.sub = await subscribe(conn.client, globs);
+    await conn.sub.update(globs);
     app.globs = globs;
     markFilter(null);
   } catch (e) {
     markFilter(e);
-    conn.sub = await subscribe(conn.client, app.globs).catch(() => conn.sub);
   }
 }
 

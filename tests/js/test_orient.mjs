@@ -272,6 +272,48 @@ for (const transport of ["ws", "udp"]) {
   });
 }
 
+const until = async (pred, ms, what) => {
+  const end = Date.now() + ms;
+  while (!pred()) {
+    if (Date.now() > end) throw new Error(`not within ${ms} ms: ${what}`);
+    await new Promise((r) => setTimeout(r, 20));
+  }
+};
+
+test("over ws: keepalive outlives --ws-idle; a closed client rejects requests at once", { skip: NO_WS }, () =>
+  withDaemon(async (d) => {
+    const kept = await orient.connect(d.ws, { keepaliveMs: 300 });
+    const silent = await orient.connect(d.ws, { keepaliveMs: 0 });
+    const pending = silent.request({ op: "ping" }).then(() => null, (e) => e); // answered
+    await until(() => silent.closeCode !== null, 4000, "the silent one is closed");
+    assert.equal(silent.closeCode, 4002);
+    assert.equal(await pending, null);
+    const t0 = Date.now();
+    await assert.rejects(silent.ping(), (e) => e.code === "closed" && /4002/.test(e.message));
+    assert.ok(Date.now() - t0 < 100, "at once, not after a timeout");
+    assert.equal(kept.closeCode, null); // its pings kept it open
+    assert.ok((await kept.ping()).rttMs >= 0);
+    kept.close();
+    silent.close();
+  }, "--ws-idle", "1"));
+
+test("over ws: update() changes a subscription's filter in place", { skip: NO_WS }, () =>
+  withDaemon(async (d) => {
+    const c = await orient.connect(d.ws);
+    try {
+      await c.batch([["set", "u/a1", { q: [1, 0, 0, 0] }], ["set", "u/b1", { q: [1, 0, 0, 0] }]], { ack: true });
+      const sub = await c.subscribe(["u/a*"], { hz: 25 });
+      await sub.waitUntil((s) => s.world.has("u/a1"), 3000);
+      assert.ok(!sub.world.has("u/b1"));
+      await sub.update(["u/b*"]);
+      await sub.waitUntil((s) => s.world.has("u/b1") && !s.world.has("u/a1"), 3000);
+      assert.equal(sub.hz, 25); // kept
+      assert.equal((await c.stats()).subscribers, 1);
+    } finally {
+      c.close();
+    }
+  }));
+
 test("over ws: the daemon's close code reaches the client", { skip: NO_WS }, () =>
   withDaemon(async (d) => {
     const c = await orient.connect(d.ws);
