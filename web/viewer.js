@@ -13,9 +13,9 @@
 // frame's exact values, refreshed 10 times a second.
 //
 // The filter box takes globs (comma or space separated, as the protocol's filter; empty: every
-// object). Enter changes the subscription to them (Subscription.update), so the daemon does the matching with its own glob
-// rules and sends only what matches; a glob it refuses is shown in the status line and the
-// previous filter stays. Pause freezes the scene and the panel; frames keep arriving. A closed
+// object). Enter changes the subscription to them (Subscription.update), so the daemon does
+// the matching with its own glob rules and sends only what matches; a glob it refuses is shown
+// in the status line and the previous filter stays. Pause freezes the scene and the panel; frames keep arriving. A closed
 // connection is shown with its close code and reason, and the viewer reconnects every 2 s.
 // The page only listens, so its client pings every 5 s (keepaliveMs): orientd closes a
 // connection that sent nothing for --ws-idle seconds.
