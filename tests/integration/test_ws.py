@@ -911,6 +911,36 @@ class Idle(unittest.TestCase):
             self.assertEqual((w["idle"], w["open"]), (1, 0))
 
 
+@NEED_WS
+class RateLimit(unittest.TestCase):
+    def test_the_rate_limit_counts_each_connection_apart(self):
+        # --rate-limit 20: a burst of one second's worth (20) per connection, then drops
+        with Daemon("--rate-limit", "20", "--http-port", "auto") as d, d.client() as c:
+            async def body():
+                async with connect(d) as a, connect(d) as b:
+                    for i in range(60):
+                        await a.send(encode({"op": "ping", "id": i}))
+                    wa, wb = WS(a), WS(b)
+                    pongs, errors = 0, 0
+                    while True:
+                        got = await wa.recv(timeout=0.5)
+                        if got is None:
+                            break
+                        pongs += got[0]["op"] == "pong"
+                        errors += got[0].get("code") == "rate_limited"
+                    self.assertLess(pongs, 30, "the flood was not limited")
+                    self.assertGreaterEqual(pongs, 19)
+                    self.assertGreaterEqual(errors, 1)
+                    # the other connection, from the same host, has a bucket of its own
+                    r = await wb.request({"op": "ping", "id": "b"})
+                    self.assertEqual(r["op"], "pong")
+                    return pongs
+
+            pongs = run(body())
+            s = c.stats()  # UDP, a third source: not limited by the two connections either
+            self.assertGreaterEqual(s["rate_limited"], 60 - pongs - 1)
+
+
 # ---- f. closing and stopping -------------------------------------------------------------
 
 @NEED_WS
