@@ -495,7 +495,10 @@ class Viewer(unittest.TestCase):
         carried, drawn = got["carried"], got["drawn"]
         self.assertGreaterEqual(len(carried), 3, got)
         between = [x for x in drawn if min(abs(x - c) for c in carried) > 1e-9]
-        self.assertGreaterEqual(len(between), 0.7 * len(drawn),
+        # Without interpolation none would be between; on a machine busy with other tests a
+        # frame that comes late holds the glider at its value for a while (24 of 40 were
+        # between in a `make test`, 35 or more when alone), so a third is asked for.
+        self.assertGreaterEqual(len(between), len(drawn) / 3,
                                 "drawn at the frames' values, not between them: %s" % got)
         self.assertTrue(all(b >= a - 1e-9 for a, b in zip(drawn, drawn[1:])),
                         "the glider went back: %s" % got)
