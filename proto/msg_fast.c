@@ -143,8 +143,43 @@ static size_t by_strtod(const char *s, size_t n, double *out)
 }
 
 /* The end of the run of digits from i. */
+/* Eight digits at a time: the numbers of a pose have ten or so after the point. Little-endian
+ * loads (the first digit in the low byte); elsewhere the byte loops do it all. */
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+#define EIGHT_DIGITS 1
+
+static uint64_t load8(const char *p)
+{
+    uint64_t x;
+    memcpy(&x, p, sizeof x);
+    return x;
+}
+
+/* True if the 8 bytes of x are all '0'..'9': each high nibble is 3, and adding 6 to the byte
+ * does not carry out of its low nibble (which it does from ':' up). */
+static bool all_digits(uint64_t x)
+{
+    return ((x & 0xF0F0F0F0F0F0F0F0ull) |
+            (((x + 0x0606060606060606ull) & 0xF0F0F0F0F0F0F0F0ull) >> 4)) == 0x3333333333333333ull;
+}
+
+/* The value of 8 digits: pairs, then quadruples, then the whole, each step one multiplication
+ * that adds the higher digit times 10, 100 or 10^4 to the lower (the first digit is the most
+ * significant and sits in the low byte). */
+static uint64_t value8(uint64_t x)
+{
+    x = ((x & 0x0F0F0F0F0F0F0F0Full) * (10 * 256 + 1)) >> 8;
+    x = ((x & 0x00FF00FF00FF00FFull) * (100 * 65536 + 1)) >> 16;
+    return ((x & 0x0000FFFF0000FFFFull) * (10000 * 4294967296ull + 1)) >> 32;
+}
+#endif
+
 static size_t digits_end(const char *s, size_t n, size_t i)
 {
+#ifdef EIGHT_DIGITS
+    while (n - i >= 8 && all_digits(load8(s + i)))
+        i += 8;
+#endif
     while (i < n && is_digit(s[i]))
         i++;
     return i;
@@ -153,7 +188,12 @@ static size_t digits_end(const char *s, size_t n, size_t i)
 /* m = m * 10^(end - from) + the digits [from, end), at most DIGITS_MAX in all. */
 static uint64_t accumulate(uint64_t m, const char *s, size_t from, size_t end)
 {
-    for (size_t i = from; i < end; i++)
+    size_t i = from;
+#ifdef EIGHT_DIGITS
+    for (; end - i >= 8; i += 8)
+        m = m * 100000000u + value8(load8(s + i));
+#endif
+    for (; i < end; i++)
         m = m * 10 + (uint64_t)(s[i] - '0');
     return m;
 }
