@@ -13,8 +13,10 @@
 #include "ws.h"
 
 #include <libwebsockets.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 /* A queued message: its length, then (at an offset of WS_HDR) the LWS_PRE bytes and the text. */
 #define WS_HDR         8
@@ -452,6 +454,23 @@ static const struct lws_protocols ws_protocols[] = {
     {NULL, NULL, 0, 0, 0, NULL, 0},
 };
 
+/* Says where the viewer comes from, and warns when it is not there: the WebSocket works
+ * without it, but a browser at / would get a 404 and no clue. */
+static void log_root(struct state *st, const char *root)
+{
+    char index[CONFIG_PATH_MAX + sizeof "/index.html"];
+    snprintf(index, sizeof index, "%s/index.html", root);
+    if (access(index, R_OK) == 0) {
+        log_write(&st->log, LOG_INFO, "http: the viewer from %s, three.js from %s", root,
+                  ORIENT_THREE_DIR);
+    } else {
+        log_write(&st->log, LOG_WARN,
+                  "http: no viewer at --http-root %s (no readable index.html): / answers 404, "
+                  "/ws works",
+                  root);
+    }
+}
+
 int ws_init(struct ws_server *w, uv_loop_t *loop, struct state *st)
 {
     memset(w, 0, sizeof *w);
@@ -509,6 +528,7 @@ int ws_init(struct ws_server *w, uv_loop_t *loop, struct state *st)
     }
     int port = lws_get_vhost_listen_port(lws_get_vhost_by_name(w->ctx, "default"));
     w->port = port > 0 ? (uint16_t)port : 0;
+    log_root(st, cfg->http_root);
     int rc = uv_timer_init(loop, &w->idle);
     if (rc == 0) {
         w->idle.data = w;
