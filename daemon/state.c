@@ -213,6 +213,15 @@ int state_get_or_create(struct state *st, const char *name, size_t len, double n
     return rc;
 }
 
+void state_forget_peer(struct state *st, const struct netaddr *peer)
+{
+    struct subscriber *sub = sub_find(&st->subs, peer);
+    if (sub != NULL) {
+        sub_unsubscribe(&st->subs, sub);
+    }
+    (void)tap_unsubscribe(&st->taps, peer); /* false: it had no tap, which is fine */
+}
+
 void state_discard_object(struct state *st, struct store_object *o)
 {
     tree_remove(&st->store, o, st->tick + 1); /* it may have joined a parent already */

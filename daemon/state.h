@@ -95,6 +95,10 @@ int state_get_or_create(struct state *st, const char *name, size_t len, double n
  * in the same frame. o's pointer dies here. */
 void state_remove_object(struct state *st, struct store_object *o, uint64_t tick);
 
+/* A peer whose connection closed (a WebSocket): its subscription and its tap end, held as they
+ * were by the connection. Nothing happens for a peer that had neither. */
+void state_forget_peer(struct state *st, const struct netaddr *peer);
+
 /* Removes an object created for an update that then failed: nobody has seen it, so nothing is
  * announced. o's pointer dies here. */
 void state_discard_object(struct state *st, struct store_object *o);

@@ -117,15 +117,6 @@ static bool on_lagging(void *ctx, const struct netaddr *to)
     return netaddr_is_conn(to) && f->st.tick % 3 == 0;
 }
 
-/* A connection closes: what ws.c's close_conn does to the state. */
-static void close_conn(struct fuzz *f, const struct netaddr *a)
-{
-    struct subscriber *s = sub_find(&f->st.subs, a);
-    if (s != NULL)
-        sub_unsubscribe(&f->st.subs, s);
-    (void)tap_unsubscribe(&f->st.taps, a);
-}
-
 /* Writes FUZZ_KEYS to a private temporary file (mkstemp's mode 600, as keyfile_load insists) for
  * state_init to load; its name in path. */
 static void write_keys(char *path, size_t cap)
@@ -259,7 +250,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         bool conn = netaddr_is_conn(&a);
         f->proven = has_cookie || conn; /* a spliced cookie is valid: the answer may be bigger */
         if (conn && n == 0)
-            close_conn(f, &a);
+            state_forget_peer(&f->st, &a); /* as ws.c's close_conn */
         else
             handle_datagram(&f->st, conn ? &f->conn_sink : &f->sink, &a, dgram, n, f->now);
         free(dgram);

@@ -495,8 +495,15 @@ static void a_held_subscription_outlives_the_timeout(void **state)
     assert_true(frame_to(t, from, &s).full);
     assert_int_equal(frame_to(t, from, &timed).parts, 0); /* expired */
     assert_int_equal(sub_count(&t->st.subs), 1);
-    sub_unsubscribe(&t->st.subs, sub_find(&t->st.subs, &s)); /* the connection closes */
+    t->sink.held = true;
+    struct netaddr tapper = subscribe(t, 102, "\"tap\":true", 3 * t->st.cfg.sub_timeout_s);
+    t->sink.held = false;
+    assert_int_equal(t->st.taps.n, 1);
+    state_forget_peer(&t->st, &timed); /* neither any more: nothing happens */
+    state_forget_peer(&t->st, &s);     /* the connections close */
+    state_forget_peer(&t->st, &tapper);
     assert_int_equal(sub_count(&t->st.subs), 0);
+    assert_int_equal(t->st.taps.n, 0);
     dt_free(t);
 }
 
