@@ -118,12 +118,15 @@ static void enqueue(struct ws_server *w, struct ws_conn *c, const char *buf, siz
         close_soon(c, WS_CLOSE_TOO_SLOW);
         return;
     }
+    bool was_empty = queued(c) == 0;
     char *e = c->q + c->q_tail;
     uint64_t n = len;
     memcpy(e, &n, sizeof n);
     memcpy(e + WS_HDR + LWS_PRE, buf, len);
     c->q_tail += need;
-    lws_callback_on_writable(c->wsi);
+    if (was_empty) { /* else a writeable is asked for already: drain asks again while any is left */
+        lws_callback_on_writable(c->wsi);
+    }
 }
 
 /* Sends from the head of c's queue while the socket takes it. -1: the connection failed. */
@@ -158,11 +161,11 @@ static struct ws_conn *conn_of(const struct ws_server *w, const struct netaddr *
         return NULL;
     }
     uint32_t id = netaddr_conn(to);
-    struct ws_conn *c = &w->conns[id & WS_SLOT_MASK];
-    if ((id & WS_SLOT_MASK) >= w->st->cfg.max_ws || c->wsi == NULL || c->id != id) {
+    if ((id & WS_SLOT_MASK) >= w->st->cfg.max_ws) {
         return NULL;
     }
-    return c;
+    struct ws_conn *c = &w->conns[id & WS_SLOT_MASK];
+    return c->wsi != NULL && c->id == id ? c : NULL;
 }
 
 void ws_send(struct ws_server *w, const struct netaddr *to, const char *buf, size_t len)
@@ -215,33 +218,40 @@ static bool origin_allowed(struct lws *wsi, const char *allowed)
 }
 
 /* A new connection at /ws: a slot and its address, or a refusal to send once it is open. */
-static void open_conn(struct ws_server *w, struct lws *wsi, struct ws_session *ss)
+/* Whether a new connection may have the next free slot: 0 with its address in *addr (the
+ * slot's number with the next generation), or the close code that refuses it. */
+static int admit(const struct ws_server *w, struct lws *wsi, struct netaddr *addr)
 {
-    *ss = (struct ws_session){NULL, 0};
+    if (!origin_allowed(wsi, w->st->cfg.http_origin)) {
+        return WS_CLOSE_POLICY;
+    }
     union {
         struct sockaddr sa;
         struct sockaddr_storage ss;
     } peer;
     socklen_t plen = sizeof peer;
-    if (!origin_allowed(wsi, w->st->cfg.http_origin)) {
-        ss->refuse = WS_CLOSE_POLICY;
-    } else if (w->free == NULL || getpeername(lws_get_socket_fd(wsi), &peer.sa, &plen) != 0) {
-        ss->refuse = WS_CLOSE_TRY_LATER; /* no slot, or a peer gone already */
+    const struct ws_conn *c = w->free;
+    if (c == NULL || getpeername(lws_get_socket_fd(wsi), &peer.sa, &plen) != 0) {
+        return WS_CLOSE_TRY_LATER; /* no slot, or a peer gone already */
     }
+    uint32_t slot = (uint32_t)(c - w->conns);
+    uint32_t gen = ((c->id >> WS_SLOT_BITS) + 1) & WS_SLOT_MASK;
+    return netaddr_set_conn(addr, &peer.sa, slot | gen << WS_SLOT_BITS) == 0 ? 0
+                                                                             : WS_CLOSE_TRY_LATER;
+}
+
+static void open_conn(struct ws_server *w, struct lws *wsi, struct ws_session *ss)
+{
+    struct netaddr addr;
+    *ss = (struct ws_session){NULL, admit(w, wsi, &addr)};
     if (ss->refuse != 0) {
         w->st->stats.ws.refused++;
         return;
     }
     struct ws_conn *c = w->free;
-    uint32_t slot = (uint32_t)(c - w->conns);
-    uint32_t gen = ((c->id >> WS_SLOT_BITS) + 1) & WS_SLOT_MASK;
-    if (netaddr_set_conn(&c->addr, &peer.sa, slot | gen << WS_SLOT_BITS) != 0) {
-        ss->refuse = WS_CLOSE_TRY_LATER;
-        w->st->stats.ws.refused++;
-        return;
-    }
     w->free = c->next_free;
-    c->id = slot | gen << WS_SLOT_BITS;
+    c->addr = addr;
+    c->id = netaddr_conn(&addr);
     c->wsi = wsi;
     c->q_head = c->q_tail = c->rx_len = 0;
     c->closing = 0;
@@ -267,11 +277,7 @@ static void close_conn(struct ws_server *w, struct ws_session *ss)
         return;
     }
     struct state *st = w->st;
-    struct subscriber *sub = sub_find(&st->subs, &c->addr);
-    if (sub != NULL) {
-        sub_unsubscribe(&st->subs, sub);
-    }
-    (void)tap_unsubscribe(&st->taps, &c->addr); /* false: it had no tap */
+    state_forget_peer(st, &c->addr);
     char who[NETADDR_TEXT_MAX];
     netaddr_format(&c->addr, who, sizeof who);
     log_write(&st->log, LOG_INFO, "websocket %s closed; %u connection(s)", who,
@@ -317,19 +323,14 @@ static void receive(struct ws_server *w, struct lws *wsi, struct ws_conn *c, con
         close_soon(c, WS_CLOSE_UNSUPPORTED);
         return;
     }
-    bool last = lws_is_final_fragment(wsi) && lws_remaining_packet_payload(wsi) == 0;
-    if (c->rx_len == 0 && last) {
-        if (len > max) {
-            w->st->stats.ws.bad++;
-            close_soon(c, WS_CLOSE_TOO_BIG);
-            return;
-        }
-        request(w, c, in, len);
-        return;
-    }
     if (c->rx_len + len > max) {
         w->st->stats.ws.bad++;
         close_soon(c, WS_CLOSE_TOO_BIG);
+        return;
+    }
+    bool last = lws_is_final_fragment(wsi) && lws_remaining_packet_payload(wsi) == 0;
+    if (c->rx_len == 0 && last) { /* the usual message, whole in one piece: no copy */
+        request(w, c, in, len);
         return;
     }
     if (c->rx == NULL && (c->rx = malloc(max)) == NULL) {
