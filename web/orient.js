@@ -480,6 +480,18 @@ function vector(v, what, n = 3) {
 
 // ---- Subscriptions ------------------------------------------------------------------------
 
+// The subscribe request for globs (a string, or a list; none: everything) and {hz, velocity,
+// space}, each left out at its default.
+function subscribeMessage(globs, { hz, velocity = false, space = "world" }) {
+  const msg = { op: "subscribe" };
+  const list = typeof globs === "string" ? [globs] : globs;
+  if (list.length) msg.filter = list;
+  if (hz !== undefined) msg.hz = hz;
+  if (velocity) msg.velocity = true;
+  if (space !== undefined && space !== "world") msg.space = space;
+  return msg;
+}
+
 /**
  * The objects matching a filter, as the frames describe them. world: Map name -> pose
  * {q, p, parent, omega, vel, tick, t} (world poses, or local ones with space "local").
@@ -493,12 +505,7 @@ export class Subscription {
     this.world = new Map();
     this.expires = this.hz = this.every = null;
     this.frameCount = 0;
-    this._msg = { op: "subscribe" };
-    const list = typeof globs === "string" ? [globs] : globs;
-    if (list.length) this._msg.filter = list;
-    if (hz !== undefined) this._msg.hz = hz;
-    if (velocity) this._msg.velocity = true;
-    if (space !== "world") this._msg.space = space;
+    this._msg = subscribeMessage(globs, { hz, velocity, space });
     this._handlers = new Map();
     this._parts = new Map(); // tick -> {n, got, names}
     this._prev = new Map(); // name -> the pose before the current one (for sample)
@@ -552,13 +559,12 @@ export class Subscription {
    * subscribe took them (left out: as before). The daemon moves it to the frames of its new
    * filter, starting with a full one, which drops from world what no longer matches. */
   async update(globs, opts = {}) {
-    const msg = { op: "subscribe" };
-    const list = globs === undefined ? this._msg.filter || [] : typeof globs === "string" ? [globs] : globs;
-    if (list.length) msg.filter = list;
-    for (const [k, v] of [["hz", opts.hz], ["velocity", opts.velocity], ["space", opts.space]]) {
-      const value = v !== undefined ? v : this._msg[k];
-      if (value !== undefined && value !== false && value !== "world") msg[k] = value;
-    }
+    const was = this._msg;
+    const msg = subscribeMessage(globs === undefined ? was.filter || [] : globs, {
+      hz: opts.hz !== undefined ? opts.hz : was.hz,
+      velocity: opts.velocity !== undefined ? opts.velocity : was.velocity,
+      space: opts.space !== undefined ? opts.space : was.space,
+    });
     const r = await this.client.request(msg);
     this._msg = msg;
     this.expires = r.expires;

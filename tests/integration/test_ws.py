@@ -715,8 +715,7 @@ class ConnectionLimit(unittest.TestCase):
 
 def ping_of_size(n, id_="big"):
     """A ping request of exactly n bytes."""
-    empty = encode({"op": "ping", "id": id_, "pad": ""})
-    text = encode({"op": "ping", "id": id_, "pad": "x" * (n - len(empty))})
+    text = encode(harness.pad({"op": "ping", "id": id_}, n))
     assert len(text) == n
     return text
 
