@@ -247,7 +247,6 @@ static uint32_t send_frame(struct state *st, const struct tick_arena *a, struct 
     out->flush(out->ctx);
     st->stats.frames++;
     st->stats.frame_datagrams += (uint64_t)nparts * members;
-    st->stats.frames_deferred += deferred;
     return deferred;
 }
 
@@ -281,6 +280,8 @@ static void frame_group(struct state *st, struct tick_arena *a, struct sub_group
         } /* else every joiner lags: the pass below only counts them, and sends nothing */
         g->n_new = send_frame(st, a, g, out, nparts, TO_NEW, false);
     }
+    /* the members that got nothing this time: counted once, whichever pass put them off */
+    st->stats.frames_deferred += g->n_new;
     g->last_frame_tick = st->tick;
     g->next_frame_tick = st->tick + g->every;
     if (full) {

@@ -460,10 +460,14 @@ static void a_lagging_subscriber_gets_keyframes_only_then_a_full_frame(void **st
     dt_tick(t, 1.05, 0.01); /* the group's keyframe (--keyframe-ms 1000): to both */
     assert_true(frame_to(t, from, &fast).full && frame_to(t, from, &slow).full);
     set(t, "a", 0.9, 1.055);
+    struct netaddr late = subscribe(t, 102, "", 1.056); /* a joiner: the two-pass frame */
+    uint64_t deferred = t->st.stats.frames_deferred;
     from = t->sent.n;
     dt_tick(t, 1.06, 0.01);
     assert_int_equal(frame_to(t, from, &slow).parts, 0);
-    t->lagging_port = 0; /* caught up */
+    assert_true(frame_to(t, from, &late).full);
+    assert_int_equal(t->st.stats.frames_deferred, deferred + 1); /* once, though put off twice */
+    t->lagging_port = 0;                                         /* caught up */
     set(t, "a", 1.0, 1.065);
     from = t->sent.n;
     dt_tick(t, 1.07, 0.01);
