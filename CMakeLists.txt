@@ -24,6 +24,8 @@ pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 # HTTP and WebSocket on the daemon's loop; its libuv support is a plugin (libwebsockets-evlib-uv)
 # that lws loads when the daemon starts its HTTP side.
 pkg_check_modules(LWS REQUIRED IMPORTED_TARGET libwebsockets)
+# The federation (--nats): nats.c with its libuv adapter (a header, included by daemon/fed.c).
+pkg_check_modules(NATS REQUIRED IMPORTED_TARGET libnats)
 find_library(MATH_LIBRARY m REQUIRED)
 
 # orient_options: the warning and sanitizer settings that every target of ours links.

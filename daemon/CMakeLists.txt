@@ -20,6 +20,7 @@ add_library(orientd_state STATIC
   sub.c
   tap.c
   removed.c
+  merge.c
   stats.c
   log.c
   config.c
@@ -42,11 +43,12 @@ add_library(orientd_server STATIC
   persist.c
   notify.c
   ws.c
+  fed.c
   server.c)
 target_include_directories(orientd_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(orientd_server
   PUBLIC orientd_state orient_proto PkgConfig::LIBUV PkgConfig::CJSON PkgConfig::SODIUM
-  PkgConfig::SYSTEMD PkgConfig::LWS
+  PkgConfig::SYSTEMD PkgConfig::LWS PkgConfig::NATS
   PRIVATE orient_options)
 
 add_executable(orientd main.c)

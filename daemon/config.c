@@ -32,6 +32,8 @@ enum opt_kind {
     K_BOOL,    /* no value on the command line; true or false in the file */
     K_HTTP,    /* --http-port: a port, 0 or "off", or "auto" (a free one) */
     K_ORIGINS, /* --http-origin: "*", or origins separated by commas */
+    K_URLS,    /* --nats: nats:// URLs separated by commas, no credentials in them */
+    K_NAME,    /* --federation: a NATS bucket name */
     K_CONFIG,  /* --config FILE: read before the other flags */
     K_HELP,
     K_VERSION
@@ -120,6 +122,16 @@ static const struct opt_spec specs[] = {
      "a connection's send queue: half full lags, full closes"},
     {"ws-idle", 0, K_DOUBLE, OFF(ws_idle_s), 1, 86400, "S",
      "close a WebSocket that sent nothing this long"},
+    {"nats", 0, K_URLS, OFF(nats), 0, 0, "URL[,URL...]",
+     "federate with other daemons through these NATS servers"},
+    {"nats-creds", 0, K_PATH, OFF(nats_creds), 0, 0, "FILE",
+     "with --nats: a NATS credentials file"},
+    {"federation", 0, K_NAME, OFF(federation), 0, 0, "NAME",
+     "with --nats: the federation (its subjects and bucket)"},
+    {"nats-buffer", 0, K_U32, OFF(nats_buffer), 65536, 1073741824, "BYTES",
+     "with --nats: publishes held while NATS is away"},
+    {"nats-replicas", 0, K_U32, OFF(nats_replicas), 1, 5, "N",
+     "with --nats: copies of the bucket in a NATS cluster"},
     {"config", 0, K_CONFIG, OFF(config_file), 0, 0, "FILE", "read settings from this file first"},
     {"help", 'h', K_HELP, 0, 0, 0, NULL, "print this help and exit"},
     {"version", 'V', K_VERSION, 0, 0, 0, NULL, "print the version and exit"},
@@ -176,6 +188,9 @@ void config_defaults(struct config *cfg)
     cfg->max_ws = 64;
     cfg->ws_queue = 8u << 20;
     cfg->ws_idle_s = 60;
+    snprintf(cfg->federation, sizeof cfg->federation, "%s", "orient");
+    cfg->nats_buffer = 8u << 20;
+    cfg->nats_replicas = 1;
 }
 
 /* The value of spec s in d, as text (its default when d holds the defaults, so --help cannot
@@ -219,6 +234,8 @@ static void format_value(const struct opt_spec *s, const struct config *d, char 
     case K_PATH:
     case K_PERMS:
     case K_ORIGINS:
+    case K_URLS:
+    case K_NAME:
     case K_CONFIG: {
         const char *v = (const char *)d + s->offset;
         snprintf(buf, cap, "%s", v[0] ? v : "none");
@@ -350,6 +367,28 @@ bad(FILE *err, const char *where, const struct opt_spec *s, const char *arg, con
     fputc('\n', err);
 }
 
+/* --nats: URLs of one NATS cluster, comma-separated, each nats:// or tls:// with a host. No
+ * credentials in them (the stats reply shows the settings): --nats-creds or NATS's own files. */
+static bool parse_urls(const char *arg, char *dst, FILE *err, const char *where,
+                       const struct opt_spec *s)
+{
+    size_t n = strlen(arg);
+    bool ok = n > 0 && n <= CONFIG_PATH_MAX && strpbrk(arg, " \t@") == NULL && arg[n - 1] != ',';
+    for (const char *u = arg; ok && *u != '\0'; u += strcspn(u, ","), u += *u == ',') {
+        size_t len = strcspn(u, ",");
+        size_t scheme = strncmp(u, "nats://", 7) == 0 ? 7 : strncmp(u, "tls://", 6) == 0 ? 6 : 0;
+        ok = scheme > 0 && len > scheme;
+    }
+    if (!ok) {
+        bad(err, where, s, arg,
+            "nats://HOST:PORT or tls://HOST:PORT, separated by commas, at most " CONFIG_STR(
+                CONFIG_PATH_MAX) " bytes, credentials only through --nats-creds");
+        return false;
+    }
+    memcpy(dst, arg, n + 1);
+    return true;
+}
+
 /* Parses and range-checks one value into cfg; false (with one line on err) if it is bad. where
  * is "FILE:LINE" for a value from --config, NULL for one from the command line. */
 static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg, FILE *err,
@@ -432,6 +471,18 @@ static bool apply(const struct opt_spec *s, const char *arg, struct config *cfg,
             bad(err, where, s, arg,
                 "origins (scheme://host[:port]) separated by commas, or *, at most " CONFIG_STR(
                     CONFIG_PATH_MAX) " bytes");
+            return false;
+        }
+        memcpy(base + s->offset, arg, strlen(arg) + 1); /* fits: checked above */
+        return true;
+    case K_URLS:
+        return parse_urls(arg, base + s->offset, err, where, s);
+    case K_NAME:
+        if (strlen(arg) == 0 || strlen(arg) > CONFIG_NAME_MAX ||
+            arg[strspn(arg, "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-")] !=
+                '\0') {
+            bad(err, where, s, arg,
+                "1 to " CONFIG_STR(CONFIG_NAME_MAX) " of A-Z a-z 0-9 _ - (a NATS bucket name)");
             return false;
         }
         memcpy(base + s->offset, arg, strlen(arg) + 1); /* fits: checked above */

@@ -31,6 +31,8 @@
 #ifndef ORIENT_WEB_DIR
 #define ORIENT_WEB_DIR "/usr/share/orientd/web"
 #endif
+/* --federation: a NATS bucket name, at most this long. */
+#define CONFIG_NAME_MAX 64
 /* --anonymous: its permissions, space-separated as given (16 of 128-byte globs at most). */
 #define CONFIG_PERMS_MAX 2400
 
@@ -76,6 +78,11 @@ struct config {
     uint32_t max_ws;                       /* --max-ws, default 64 */
     uint32_t ws_queue;                     /* --ws-queue: bytes per connection, default 8 MiB */
     double ws_idle_s;                      /* --ws-idle: seconds, default 60 */
+    char nats[CONFIG_PATH_MAX + 1];        /* --nats: NATS server URLs; "" = not federated */
+    char nats_creds[CONFIG_PATH_MAX + 1];  /* --nats-creds: a credentials file; "" = none */
+    char federation[CONFIG_NAME_MAX + 1];  /* --federation, default "orient" */
+    uint32_t nats_buffer;                  /* --nats-buffer: bytes, default 8 MiB */
+    uint32_t nats_replicas;                /* --nats-replicas: the bucket's, default 1 */
     char config_file[CONFIG_PATH_MAX + 1]; /* --config: the file read before the flags */
 };
 

@@ -388,6 +388,9 @@ static enum msg_err apply_set_rotate(struct handle_ctx *c, const struct msg_upda
     if (tap_active(&st->taps)) {
         tell_taps(c, u, o, &made);
     }
+    if (!late) { /* a late sample is not the newest target: the federation needs only those */
+        merge_local_update(st, o, made.at, u->teleport, c->now);
+    }
     return MSG_OK;
 }
 
@@ -402,7 +405,7 @@ static enum msg_err apply_delete(struct handle_ctx *c, const struct msg_update *
     if (o == NULL) {
         return refuse(c, MSG_ERR_UNKNOWN_NAME, "no object of that name", detail);
     }
-    state_remove_object(st, o, st->tick + 1);
+    merge_remove(st, o, MERGE_DELETED, st->tick + 1, c->now);
     st->stats.deletes++;
     if (tap_active(&st->taps)) {
         tell_taps(c, u, NULL, NULL);
@@ -663,6 +666,7 @@ static void handle_stats(struct handle_ctx *c)
         .auth = st->keys.enabled,
         .state = st->cfg.state[0] != 0,
         .ws = st->cfg.http_port != 0 || st->cfg.http_auto,
+        .fed = st->cfg.nats[0] != 0,
         .version = ORIENT_VERSION,
         .cfg = &st->cfg,
         .interp_delays = st->interp_delays,

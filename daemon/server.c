@@ -309,6 +309,12 @@ int server_init(struct server *s, const struct config *cfg, FILE *log_out)
         return -1;
     }
     ticker_set_conns(&s->ticker, &(struct frame_sink){ws_frame, NULL, &s->ws, ws_frame_lagging});
+    if (cfg->nats[0] != '\0') {
+        s->fed_ready = true; /* fed_close is due from here */
+        if (fed_init(&s->fed, &s->loop, &s->st) != 0) {
+            return -1;
+        }
+    }
     if (cfg->state[0] != '\0') {
         s->persist_ready = true;
         if (persist_init(&s->persist, &s->loop, &s->st, cfg->state, cfg->snapshot_ms / 1000.0) !=
@@ -323,15 +329,10 @@ int server_init(struct server *s, const struct config *cfg, FILE *log_out)
     return 0;
 }
 
-int server_run(struct server *s)
+/* Starts receiving, ticking and snapshotting, and says so: stdout's lines, the log, systemd. */
+static int start_serving(struct server *s)
 {
-    int rc = 0;
-    for (size_t i = 0; i < SERVER_SIGNALS && rc == 0; i++) {
-        rc = uv_signal_start(&s->signals[i], on_signal, server_signals[i].signum);
-    }
-    if (rc == 0) {
-        rc = uv_udp_recv_start(&s->udp, on_alloc, on_recv);
-    }
+    int rc = uv_udp_recv_start(&s->udp, on_alloc, on_recv);
     if (rc == 0) {
         rc = ticker_start(&s->ticker);
     }
@@ -340,9 +341,7 @@ int server_run(struct server *s)
     }
     if (rc != 0) {
         log_write(&s->st.log, LOG_ERROR, "start: %s", uv_strerror(rc));
-        server_stop(s);
-        uv_run(&s->loop, UV_RUN_DEFAULT);
-        return -1;
+        return rc;
     }
     const struct config *cfg = &s->st.cfg;
     printf("orientd listening on udp://%s:%u\n", s->host, (unsigned)s->port);
@@ -355,7 +354,43 @@ int server_run(struct server *s)
               s->host, (unsigned)s->port, cfg->tick_hz, msg_mode_name(cfg->mode),
               (unsigned long)cfg->payload_size, (unsigned long)cfg->max_request);
     notify_ready(&s->notify, uv_hrtime(), store_count(&s->st.store), sub_count(&s->st.subs));
+    return 0;
+}
+
+/* The federation's first resync is done: the daemon has every object, and may serve. */
+static void on_federated(void *ctx)
+{
+    struct server *s = ctx;
+    if (start_serving(s) != 0) {
+        s->start_failed = true;
+        server_stop(s);
+    }
+}
+
+int server_run(struct server *s)
+{
+    int rc = 0;
+    for (size_t i = 0; i < SERVER_SIGNALS && rc == 0; i++) {
+        rc = uv_signal_start(&s->signals[i], on_signal, server_signals[i].signum);
+    }
+    if (rc != 0) {
+        log_write(&s->st.log, LOG_ERROR, "start: %s", uv_strerror(rc));
+    } else if (s->fed_ready) {
+        log_write(&s->st.log, LOG_INFO, "federation %s: reading the bucket before serving",
+                  s->st.cfg.federation);
+        fed_start(&s->fed, on_federated, s);
+    } else {
+        rc = start_serving(s);
+    }
+    if (rc != 0) {
+        server_stop(s);
+        uv_run(&s->loop, UV_RUN_DEFAULT);
+        return -1;
+    }
     uv_run(&s->loop, UV_RUN_DEFAULT);
+    if (s->start_failed) {
+        return -1;
+    }
     if (s->persist_ready) {
         (void)persist_final(&s->persist); /* logged either way; the exit stays clean */
     }
@@ -395,6 +430,9 @@ void server_stop(struct server *s)
     if (s->ws_ready) {
         ws_stop(&s->ws);
     }
+    if (s->fed_ready) {
+        fed_stop(&s->fed);
+    }
 }
 
 void server_close(struct server *s)
@@ -418,6 +456,10 @@ void server_close(struct server *s)
     if (s->ws_ready) {
         ws_close(&s->ws); /* its handles closed in the uv_run above */
         s->ws_ready = false;
+    }
+    if (s->fed_ready) {
+        fed_close(&s->fed); /* its handles closed in the uv_run above */
+        s->fed_ready = false;
     }
     if (s->state_ready) {
         state_close(&s->st);

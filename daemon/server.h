@@ -20,6 +20,7 @@
 #include <uv.h>
 
 #include "config.h"
+#include "fed.h"
 #include "handle.h"
 #include "notify.h"
 #include "persist.h"
@@ -47,7 +48,9 @@ struct server {
     struct persist persist; /* --state: ready only with it */
     struct notify notify;   /* systemd: sends nothing without NOTIFY_SOCKET */
     struct ws_server ws;    /* --http-port: HTTP and WebSocket (off: ws.ctx NULL) */
-    bool state_ready, ticker_ready, persist_ready, ws_ready;
+    struct fed fed;         /* --nats: the federation; ready only with it */
+    bool state_ready, ticker_ready, persist_ready, ws_ready, fed_ready;
+    bool start_failed; /* serving could not start after the federation's first resync */
 
     /* The command line, for SIGHUP to read --config again with the flags over it (NULL: only
      * the key file is read again). Borrowed from main. */
@@ -77,8 +80,9 @@ void server_set_command_line(struct server *s, int argc, char **argv);
 
 /* Prints `orientd listening on udp://HOST:PORT` to stdout (with --http-port, then
  * `orientd serving http://HOST:PORT/`; both flushed), starts receiving and
- * ticking, and runs the loop until SIGINT, SIGTERM or server_stop. 0 on a clean stop, -1 if the
- * loop could not start (logged). */
+ * ticking, and runs the loop until SIGINT, SIGTERM or server_stop. With --nats all of that waits
+ * until the state holds the federation's bucket (fed.h): the listening line and READY=1 mean
+ * the daemon has every object. 0 on a clean stop, -1 if the loop could not start (logged). */
 int server_run(struct server *s);
 
 /* Stops: ends the tick, closes every handle; the loop returns once their callbacks ran (within

@@ -41,6 +41,7 @@ bool smooth_update_from_msg(const struct msg_update *m, double sample_t, struct 
     u->teleport = m->teleport;
     u->sample_t = sample_t;
     u->smoothing = m->smoothing;
+    u->exact = false;
     return true;
 }
 
@@ -241,7 +242,9 @@ static struct target compose(const struct store_object *o, const struct smooth_u
         t.p = vec3_add(t.p, quat_rotate(t.q, u->p)); /* along its axes before the turn */
         q = quat_mul(t.q, u->q);
     }
-    if (quat_normalize(q, &out)) /* only non-unit garbage fails, which the codec never passes */
+    if (u->op == SMOOTH_SET && u->has_q && u->exact)
+        t.q = q;
+    else if (quat_normalize(q, &out)) /* only non-unit garbage fails, never from the codec */
         t.q = out;
     return t;
 }

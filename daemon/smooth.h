@@ -81,6 +81,8 @@ struct smooth_update {
     double sample_t;    /* interp: the sample's time on the daemon clock (mapped sender t, or
                            the arrival time when the request has no t) */
     struct msg_smoothing smoothing; /* the object's own tau and delay, from now on */
+    bool exact; /* set: q is another daemon's target (merge.h), unit already and kept bit for bit,
+                   so that every daemon holds the same target; else it is renormalized */
 };
 
 /* The local pose u makes from o's current target (a set's own, a rotate's composition,

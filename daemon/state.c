@@ -89,6 +89,7 @@ void state_close(struct state *st)
     st->subs_ready = st->keys_ready = st->cookie_ready = st->sources_ready = st->store_ready =
         false;
     removed_close(&st->removed);
+    merge_close(&st->merge);
 }
 
 double state_clock(const struct state *st, uint64_t hrtime_ns)

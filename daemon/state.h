@@ -29,6 +29,7 @@
 #include "cookie.h"
 #include "keyring.h"
 #include "log.h"
+#include "merge.h"
 #include "removed.h"
 #include "smooth.h"
 #include "source.h"
@@ -55,9 +56,10 @@ struct state {
     struct sub_table subs;
     struct tap_table taps; /* raw taps: every applied update, as it is applied */
     struct removed_log removed;
-    uint64_t start_ns; /* the daemon clock's zero, on uv_hrtime's clock (ns) */
-    uint64_t tick;     /* ticks run; changes between ticks go out in the frames of tick + 1 */
-    uint32_t rcvbuf;   /* the socket's receive buffer (bytes) as the transport got it; 0 unknown */
+    struct merge merge; /* the federation's stamps and conflict rule (off without --nats) */
+    uint64_t start_ns;  /* the daemon clock's zero, on uv_hrtime's clock (ns) */
+    uint64_t tick;      /* ticks run; changes between ticks go out in the frames of tick + 1 */
+    uint32_t rcvbuf;    /* the socket's receive buffer (bytes) as the transport got it; 0 unknown */
     bool store_ready, sources_ready, cookie_ready, keys_ready, subs_ready;
 };
 

@@ -124,6 +124,32 @@ static size_t settings(const struct config *cfg, struct msg_stat *s)
     return n;
 }
 
+/* "federation":{"connected":true,"peers":2,...}: the fields of struct stats_fed. Returns the
+ * entries written into s. */
+static size_t federation(const struct stats_fed *f, struct msg_stat *s)
+{
+    size_t n = 0;
+    s[n++] = BEGIN("federation");
+    s[n++] = BOOL("connected", f->connected);
+    s[n++] = U64("peers", f->peers);
+    s[n++] = F64("lag_ms", f->lag_ms);
+    s[n++] = F64("lag_max_ms", f->lag_max_ms);
+    s[n++] = U64("published", f->published);
+    s[n++] = U64("publish_dropped", f->publish_dropped);
+    s[n++] = U64("received", f->received);
+    s[n++] = U64("receive_dropped", f->receive_dropped);
+    s[n++] = U64("bad", f->bad);
+    s[n++] = U64("applied", f->applied);
+    s[n++] = U64("older", f->older);
+    s[n++] = U64("refused", f->refused);
+    s[n++] = U64("gaps", f->gaps);
+    s[n++] = U64("resyncs", f->resyncs);
+    s[n++] = U64("resync_records", f->resync_records);
+    s[n++] = U64("republished", f->republished);
+    s[n++] = END();
+    return n;
+}
+
 /* "interp_delay_ms":{"objects":N,"le5":..,"le10":..,...,"le320":..,"more":..}: the interp objects
  * the last tick stepped, by their delay. Returns the entries written into s. */
 static size_t interp_delays(const struct smooth_delays *d, struct msg_stat *s)
@@ -145,7 +171,7 @@ static size_t interp_delays(const struct smooth_delays *d, struct msg_stat *s)
 size_t stats_encode(const struct stats *st, const struct stats_gauges *g, char *buf, size_t cap,
                     const struct msg_id *id)
 {
-    struct msg_stat s[96 + SMOOTH_DELAY_BUCKETS + 3 + MSG_OP_COUNT + MSG_ERR_COUNT +
+    struct msg_stat s[128 + SMOOTH_DELAY_BUCKETS + 3 + MSG_OP_COUNT + MSG_ERR_COUNT +
                       5 * STATS_KEYS_MAX + STATS_SETTINGS_MAX];
     size_t n = 0;
     if (g->version != NULL)
@@ -233,6 +259,9 @@ size_t stats_encode(const struct stats *st, const struct stats_gauges *g, char *
         s[n++] = U64("idle", st->ws.idle);
         s[n++] = U64("bad", st->ws.bad);
         s[n++] = END();
+    }
+    if (g->fed) {
+        n += federation(&st->fed, &s[n]);
     }
     if (g->auth) {
         s[n++] = U64("keys_total", g->keys_total);

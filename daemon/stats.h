@@ -51,6 +51,23 @@ struct stats_ws {
     uint64_t slow, idle, bad;
 };
 
+/* The federation (fed.h, merge.h). Gauges: whether NATS is connected, the daemons heard from in
+ * the last FED_PEER_S seconds, the lag of the last remote record and the most since start (its
+ * federation time to its arrival, ms). Counters: records published, and dropped because NATS
+ * would not take them (away past --nats-buffer); received (live and from the bucket), dropped
+ * on arrival (the inbox full), undecodable; applied, older than what the object had (the
+ * conflict rule), refused by the state; gaps in a peer's sequence; resyncs from the bucket and
+ * the records they read; own objects republished after drops. */
+struct stats_fed {
+    bool connected;
+    uint64_t peers;
+    double lag_ms, lag_max_ms;
+    uint64_t published, publish_dropped;
+    uint64_t received, receive_dropped, bad;
+    uint64_t applied, older, refused, gaps;
+    uint64_t resyncs, resync_records, republished;
+};
+
 struct stats {
     uint64_t datagrams_in, bytes_in;
     uint64_t datagrams_out, bytes_out;
@@ -72,6 +89,7 @@ struct stats {
         frame_datagrams;      /* frames encoded (one per group per frame tick), parts sent */
     uint64_t frames_deferred; /* frames a lagging subscriber was not sent (tick.h) */
     struct stats_ws ws;
+    struct stats_fed fed;
     uint64_t ticks, overruns; /* overruns: ticks that started more than half a period late or
                                  ran longer than a period (ticker.h); the schedule restarts */
     uint64_t sub_expired;     /* subscriptions that timed out */
@@ -106,6 +124,7 @@ struct stats_gauges {
     bool auth;       /* --keys is on: the keys are listed */
     bool state;      /* --state is on: its counters are listed */
     bool ws;         /* --http-port is on: the WebSocket counters are listed */
+    bool fed;        /* --nats is on: the federation is listed */
     const struct stats_key *keys;
     size_t n_keys, keys_total;
     const char *version;      /* the daemon's, e.g. "0.1.0" */

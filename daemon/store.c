@@ -240,7 +240,9 @@ void store_seq_record(struct store_object *o, uint64_t source_key, uint32_t seq)
      * ones move down one so the recorded source becomes the most recent. */
     uint32_t i = seq_slot(o, source_key);
     memmove(&o->seqs[1], &o->seqs[0], i * sizeof o->seqs[0]);
+    memmove(&o->seq_runs[1], &o->seq_runs[0], i * sizeof o->seq_runs[0]);
     o->seqs[0] = (struct store_seq){.source_key = source_key, .seq = seq};
+    o->seq_runs[0] = 0;
 }
 
 bool store_seq_resync(struct store_object *o, uint64_t source_key, uint32_t seq)
@@ -249,12 +251,13 @@ bool store_seq_resync(struct store_object *o, uint64_t source_key, uint32_t seq)
     struct store_seq *r = &o->seqs[i];
     if (source_key == 0 || r->source_key != source_key || r->seq - seq <= STORE_SEQ_RESYNC_GAP)
         return false; /* a duplicate, or reordered within the gap: simply stale */
-    if (r->resync_run > 0 && msg_seq_newer(seq, r->resync_seq))
-        r->resync_run++;
+    uint8_t *run = &o->seq_runs[i];
+    if (*run > 0 && msg_seq_newer(seq, r->resync_seq))
+        *run = *run < STORE_SEQ_RESYNC ? (uint8_t)(*run + 1) : *run;
     else
-        r->resync_run = 1;
+        *run = 1;
     r->resync_seq = seq;
-    return r->resync_run >= STORE_SEQ_RESYNC;
+    return *run >= STORE_SEQ_RESYNC;
 }
 
 bool store_seq_accept(struct store_object *o, uint64_t source_key, uint32_t seq)

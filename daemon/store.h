@@ -16,13 +16,13 @@
  * its peak size. The index is the daemon's keyed hash table (htab.h), so crafted names cannot
  * force collisions.
  *
- * Memory: sizeof(struct store_object) (456 bytes on x86-64, name inline, the local pose with
- * its position and velocity) plus one to two pointers in the dense array and 1.3 to 2.7 pointers
- * of index per object (both double): about 494 bytes of resident memory per object at 100,000
- * objects, measured (bench/run --only 5). An object in interp mode, or with a tau_ms or delay_ms
- * of its own, also holds one struct interp_history (608 bytes: samples, render clock, its own
- * settings), and an object in a tree one struct tree_node (160 bytes), each allocated on first
- * use and kept while the object's memory lives (recycled with it). */
+ * Memory: sizeof(struct store_object) (448 bytes on x86-64, name inline, the local pose with
+ * its position and velocity, the federation stamp) plus one to two pointers in the dense array
+ * and 1.3 to 2.7 pointers of index per object (both double): about 494 bytes of resident memory per
+ * object at 100,000 objects, measured (bench/run --only 5). An object in interp mode, or with a
+ * tau_ms or delay_ms of its own, also holds one struct interp_history (608 bytes: samples, render
+ * clock, its own settings), and an object in a tree one struct tree_node (160 bytes), each
+ * allocated on first use and kept while the object's memory lives (recycled with it). */
 #ifndef ORIENTD_STORE_H
 #define ORIENTD_STORE_H
 
@@ -64,8 +64,7 @@ struct tree_node;
 struct store_seq {
     uint64_t source_key;
     uint32_t seq;
-    uint32_t resync_seq; /* the last far-behind seq of a run */
-    uint32_t resync_run; /* far-behind seqs in a row, each newer than the previous */
+    uint32_t resync_seq; /* the last far-behind seq of a run (its length: store_object.seq_runs) */
 };
 
 /* A named object. The caller may READ every field; it changes them only through store_ and
@@ -86,6 +85,7 @@ struct store_object {
     uint64_t shown_tick; /* tick whose frame carries the latest change of shown; 0 = never */
     uint64_t local_tick; /* ...of its local pose or velocity (shown_tick also moves with an
                             ancestor's, for its world pose: tree.h) */
+    uint64_t stamp_us, stamp_origin; /* federation (merge.h): the stamp of its target; 0 none */
     struct store_seq seqs[STORE_SEQ_SOURCES]; /* most recently accepted first */
     struct queue moving;                      /* on the MOVING list, or unlisted */
     struct queue changed;                     /* on the CHANGED list iff shown_tick != 0 */
@@ -98,7 +98,9 @@ struct store_object {
     enum msg_mode mode; /* SNAP, FOLLOW or INTERP (never DEFAULT) */
     bool has_p;         /* it has a position (one was given, or it is or was in a tree) */
     uint8_t name_len;   /* 1..STORE_NAME_MAX */
-    char name[STORE_NAME_MAX + 1]; /* NUL-terminated */
+    uint8_t seq_runs[STORE_SEQ_SOURCES]; /* per seqs[i]: far-behind seqs in a row, each newer
+                                            than the previous (apart, so seqs[] packs in 16s) */
+    char name[STORE_NAME_MAX + 1];       /* NUL-terminated */
 };
 
 /* The store. Embed it anywhere (the caller owns its memory); it must not move after

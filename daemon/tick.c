@@ -58,7 +58,7 @@ static void expire_objects(struct state *st, double now)
     while ((o = store_oldest(&st->store)) != NULL && now - o->updated > st->cfg.object_ttl_s) {
         log_write(&st->log, LOG_DEBUG, "expired %s after %.3f s without update", o->name,
                   now - o->updated);
-        state_remove_object(st, o, st->tick);
+        merge_remove(st, o, MERGE_EXPIRED, st->tick, now);
         st->stats.expired++;
     }
 }

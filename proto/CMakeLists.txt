@@ -10,7 +10,8 @@ add_library(orient_proto STATIC
   msg_reply.c
   glob.c
   auth.c
-  keyfile.c)
+  keyfile.c
+  fedrec.c)
 target_include_directories(orient_proto PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(orient_proto PUBLIC PkgConfig::CJSON PkgConfig::SODIUM ${MATH_LIBRARY}
   PRIVATE orient_options)

@@ -6,7 +6,8 @@ set -euo pipefail
 packages=(cmake make gcc pkg-config libuv1-dev libcjson-dev libsodium-dev libcmocka-dev python3
   clang-format libsystemd-dev help2man dpkg-dev
   libwebsockets-dev libwebsockets-evlib-uv libjs-three nodejs
-  python3-websockets chromium chromium-driver python3-selenium "$@")
+  python3-websockets chromium chromium-driver python3-selenium
+  libnats-dev nats-server "$@")
 
 missing=()
 for p in "${packages[@]}"; do

@@ -22,6 +22,7 @@ target_include_directories(test_msg_fast PRIVATE ${PROJECT_SOURCE_DIR}/tests/fuz
 orient_unit_test(NAME test_msg_roundtrip SOURCES test_msg_roundtrip.c)
 orient_unit_test(NAME test_msg_frame SOURCES test_msg_frame.c)
 orient_unit_test(NAME test_numfmt SOURCES test_numfmt.c)
+orient_unit_test(NAME test_fedrec SOURCES test_fedrec.c)
 orient_unit_test(NAME test_glob SOURCES test_glob.c)
 orient_unit_test(NAME test_msg_doc SOURCES test_msg_doc.c)
 target_compile_definitions(test_msg_doc PRIVATE PROTOCOL_DOC="${PROJECT_SOURCE_DIR}/docs/PROTOCOL.md")

@@ -45,3 +45,4 @@ orient_unit_test(NAME test_batch SOURCES test_batch.c LIBS orientd_state)
 orient_unit_test(NAME test_snapshot SOURCES test_snapshot.c LIBS orientd_state)
 # Raw taps: the table, and subscribe with "tap":true through the request path.
 orient_unit_test(NAME test_tap SOURCES test_tap.c LIBS orientd_state)
+orient_unit_test(NAME test_merge SOURCES test_merge.c LIBS orientd_state)

@@ -101,6 +101,40 @@ static void the_http_port_is_a_port_off_or_auto(void **state)
     assert_int_equal(parse(&c, &lines, "--max-ws", "65536", NULL), CONFIG_USAGE);
 }
 
+/* --nats takes nats:// and tls:// URLs without credentials (the stats reply lists the settings);
+ * --federation a NATS bucket name. Off by default; the federation is "orient". */
+static void nats_urls_and_the_federation_name_are_checked(void **state)
+{
+    (void)state;
+    struct config c;
+    int lines;
+    config_defaults(&c);
+    assert_string_equal(c.nats, "");
+    assert_string_equal(c.federation, "orient");
+    assert_int_equal(c.nats_buffer, 8u << 20);
+    assert_int_equal(c.nats_replicas, 1);
+    assert_int_equal(parse(&c, &lines, "--nats", "nats://127.0.0.1:4222", NULL), CONFIG_RUN);
+    assert_string_equal(c.nats, "nats://127.0.0.1:4222");
+    static const char *const bad_urls[] = {
+        "127.0.0.1:4222",     "http://h:1",         "nats://", "nats://a,", "nats://u:p@h:4222",
+        "nats://a, nats://b", "nats://a,,nats://b", ""};
+    for (size_t i = 0; i < sizeof bad_urls / sizeof bad_urls[0]; i++) {
+        assert_int_equal(parse(&c, &lines, "--nats", bad_urls[i], NULL), CONFIG_USAGE);
+        assert_int_equal(lines, 1);
+    }
+    static const char *const bad_names[] = {"",
+                                            "a.b",
+                                            "a b",
+                                            "a*",
+                                            "a>",
+                                            "x123456789012345678901234567890123456789012345678"
+                                            "9012345678901234"}; /* 65 */
+    for (size_t i = 0; i < sizeof bad_names / sizeof bad_names[0]; i++)
+        assert_int_equal(parse(&c, &lines, "--federation", bad_names[i], NULL), CONFIG_USAGE);
+    assert_int_equal(parse(&c, &lines, "--nats-replicas", "6", NULL), CONFIG_USAGE);
+    assert_int_equal(parse(&c, &lines, "--nats-buffer", "65535", NULL), CONFIG_USAGE);
+}
+
 static void every_flag_sets_its_field(void **state)
 {
     (void)state;
@@ -145,6 +179,11 @@ static void every_flag_sets_its_field(void **state)
         {"--max-ws", "7"},
         {"--ws-queue", "65536"},
         {"--ws-idle", "2.5"},
+        {"--nats", "nats://10.0.0.1:4222,tls://nats.example:4443"},
+        {"--nats-creds", "/etc/orientd/nats.creds"},
+        {"--federation", "cell_7-b"},
+        {"--nats-buffer", "65536"},
+        {"--nats-replicas", "3"},
         {"--config", "/dev/null"}, /* an empty file: nothing in it */
     };
     enum { N = sizeof args / sizeof args[0] };
@@ -200,6 +239,11 @@ static void every_flag_sets_its_field(void **state)
     assert_int_equal(c.max_ws, 7);
     assert_int_equal(c.ws_queue, 65536);
     assert_true(c.ws_idle_s == 2.5);
+    assert_string_equal(c.nats, "nats://10.0.0.1:4222,tls://nats.example:4443");
+    assert_string_equal(c.nats_creds, "/etc/orientd/nats.creds");
+    assert_string_equal(c.federation, "cell_7-b");
+    assert_int_equal(c.nats_buffer, 65536);
+    assert_int_equal(c.nats_replicas, 3);
     assert_string_equal(c.config_file, "/dev/null");
 }
 
@@ -430,6 +474,7 @@ int main(void)
         cmocka_unit_test(usage_errors_are_one_line),
         cmocka_unit_test(the_interp_delay_is_a_number_or_auto),
         cmocka_unit_test(the_http_port_is_a_port_off_or_auto),
+        cmocka_unit_test(nats_urls_and_the_federation_name_are_checked),
         cmocka_unit_test(help_and_version_exit_and_parsing_again_starts_from_defaults),
         cmocka_unit_test(help_names_every_flag_with_a_default),
     };
