@@ -91,9 +91,11 @@ static void note_peer(struct fed *f, const struct fedrec *r, double now)
     for (uint32_t i = 0; i < 8; i++) { /* a short probe: more peers than that share no gaps */
         struct fed_peer *p = &f->peers[(h + i) % FED_PEERS];
         if (p->origin == 0)
-            *p = (struct fed_peer){.origin = r->origin};
+            *p = (struct fed_peer){.origin = r->origin, .seen = -FED_PEER_S - 1};
         if (p->origin != r->origin)
             continue;
+        if (p->seen < now - FED_PEER_S) /* new, or back: present from now (the timer recounts) */
+            f->st->stats.fed.peers++;
         if (p->oseq != 0 && r->oseq > p->oseq + 1)
             f->st->stats.fed.gaps += r->oseq - p->oseq - 1;
         p->oseq = r->oseq > p->oseq ? r->oseq : p->oseq;

@@ -15,7 +15,8 @@ set(ORIENT_IT_TESTS
   state
   service
   systemd
-  packaging)
+  packaging
+  federation)
 foreach(t ${ORIENT_IT_TESTS})
   add_test(NAME it_${t}
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_${t}.py)
