@@ -27,3 +27,7 @@ target_link_libraries(orient-tick-bench PRIVATE orientd_server ${MATH_LIBRARY} o
 add_executable(orient-auth-bench auth_bench.c)
 target_link_libraries(orient-auth-bench PRIVATE orientd_state PkgConfig::SODIUM ${MATH_LIBRARY}
   orient_options)
+
+# NATS alone, a publisher and a subscriber: the reference of the federation's rows (measure 11).
+add_executable(orient-nats-bench nats_bench.c)
+target_link_libraries(orient-nats-bench PRIVATE PkgConfig::NATS orient_options)

@@ -25,6 +25,7 @@
 
 typedef struct {
     const char *to;
+    const char *watch; /* the daemon subscribed to (another of a federation); NULL: to */
     bool bare;
     double seconds;
     long count;
@@ -36,7 +37,7 @@ typedef struct {
 
 typedef struct {
     int tx, rx;
-    struct sockaddr_in daemon;
+    struct sockaddr_in daemon, watch; /* probes go to daemon; frames come from watch */
     char cookie[128];
     bool subscribed;
     uint64_t renewed;
@@ -51,6 +52,7 @@ static void lat_usage(FILE *out)
             "  --period-ms P    tick period of the daemon, for the random phase (default 16.7)\n"
             "  --timeout-ms T   a probe not seen after T is lost (default 500)\n"
             "  --name N         probe object (default lat/probe; subscribes to its prefix)\n"
+            "  --watch HOST:PORT  subscribe to this daemon instead (federation: end to end)\n"
             "Prints: samples=N lost=L p50_us= p99_us= max_us= mean_us=\n");
 }
 
@@ -64,6 +66,7 @@ static int lat_parse(int argc, char **argv, lat_opts *o)
                                           {"timeout-ms", required_argument, 0, 'T'},
                                           {"name", required_argument, 0, 'n'},
                                           {"seed", required_argument, 0, 'S'},
+                                          {"watch", required_argument, 0, 'w'},
                                           {"help", no_argument, 0, 'h'},
                                           {0, 0, 0, 0}};
     *o = (lat_opts){.seconds = 5,
@@ -98,6 +101,9 @@ static int lat_parse(int argc, char **argv, lat_opts *o)
             break;
         case 'S':
             o->seed = (uint64_t)load_arg_long("--seed", optarg, 1, 1L << 62);
+            break;
+        case 'w':
+            o->watch = optarg;
             break;
         case 'h':
             lat_usage(stdout);
@@ -160,7 +166,7 @@ static void lat_subscribe(lat_conn *c, const lat_opts *o, uint64_t now)
         return;
     }
     size_t len = c->cookie[0] ? (size_t)n : msg_pad(text, (size_t)n, sizeof text, MSG_PAD_MIN);
-    lat_send(c->rx, &c->daemon, text, len);
+    lat_send(c->rx, &c->watch, text, len);
     c->renewed = now;
 }
 
@@ -230,7 +236,8 @@ static int lat_open(lat_conn *c, const lat_opts *o)
         c->subscribed = true;
         return 0;
     }
-    if (load_parse_addr(o->to, &c->daemon) != 0) {
+    if (load_parse_addr(o->to, &c->daemon) != 0 ||
+        load_parse_addr(o->watch != NULL ? o->watch : o->to, &c->watch) != 0) {
         return -1;
     }
     /* Handshake: subscribe, answer the challenge, wait for the confirmation (2 s at most). */

@@ -424,6 +424,10 @@ static natsStatus live_options(struct fed *f, uv_loop_t *loop)
     if (s == NATS_OK)
         s = natsOptions_SetNoEcho(o, true); /* our own records are applied already */
     if (s == NATS_OK)
+        s = natsOptions_SetSendAsap(o, true); /* with an event loop nats.c never writes on the
+                                                 caller's thread: this only asks the loop for a
+                                                 write at once, not after its flusher's delay */
+    if (s == NATS_OK)
         s = natsOptions_SetMaxReconnect(o, -1);
     if (s == NATS_OK)
         s = natsOptions_SetReconnectWait(o, 250);
