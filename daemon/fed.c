@@ -149,8 +149,6 @@ static void apply_item(struct fed *f, const struct fed_item *it, double now)
         st->stats.fed.bad++;
         return;
     }
-    if (r.origin == st->merge.origin) /* our own, back from the bucket: we have it already */
-        return;
     if (it->msg != NULL) {
         note_peer(f, &r, now);
         note_lag(f, &r, now);
@@ -210,6 +208,7 @@ static void on_wake(uv_async_t *h)
         }
         taken += n;
     }
+    merge_flush(f->st); /* our newer records again, after older ones that came in */
     if (more)
         uv_async_send(&f->wake); /* the rest next turn, after the tick and the sockets */
     if (resync)
@@ -354,7 +353,7 @@ static void republish(struct fed *f)
     struct store *s = &f->st->store;
     uint32_t end = f->republish_at + FED_REPUBLISH;
     for (; f->republish_at < store_count(s) && f->republish_at < end; f->republish_at++)
-        f->st->stats.fed.republished += merge_republish(f->st, store_at(s, f->republish_at));
+        (void)merge_republish(f->st, store_at(s, f->republish_at)); /* counted there */
     if (f->republish_at >= store_count(s))
         f->republish_at = UINT32_MAX;
 }

@@ -80,6 +80,7 @@ static void tomb_add(struct merge *m, const char *name, size_t len, uint64_t sta
     }
     tomb_expire(m, now);
     struct merge_tomb *t = tomb_at(m, m->tomb_count++);
+    t->reassert = false;
     t->stamp_us = stamp_us;
     t->origin = origin;
     t->at = now;
@@ -125,6 +126,8 @@ void merge_close(struct merge *m)
         htab_close(&m->tomb_index);
     free(m->tombs);
     free(m->orphans);
+    free(m->due_objects);
+    free(m->due_tombs);
     merge_init_off(m);
 }
 
@@ -187,15 +190,16 @@ bool merge_republish(struct state *st, const struct store_object *o)
     struct fedrec r;
     record_of(m, o, merge_clock(m, o->stamp_us), false, &r);
     publish(m, &r);
+    st->stats.fed.republished++;
     return true;
 }
 
-static void publish_tombstone(struct merge *m, const struct store_object *o, double now)
+static void publish_tombstone(struct merge *m, const char *name, size_t len, uint64_t stamp_us)
 {
-    struct fedrec r = {.deleted = true, .stamp_us = next_stamp(m, o->stamp_us, now)};
-    memcpy(r.name, o->name, o->name_len + 1u);
-    r.name_len = o->name_len;
-    tomb_add(m, r.name, r.name_len, r.stamp_us, m->origin, now);
+    struct fedrec r = {.deleted = true, .stamp_us = stamp_us};
+    memcpy(r.name, name, len);
+    r.name[len] = '\0';
+    r.name_len = len;
     publish(m, &r);
 }
 
@@ -226,8 +230,11 @@ void merge_remove(struct state *st, struct store_object *o, enum merge_removal w
     uint32_t n = 0;
     if (!m->on || !gather_children(m, o, &n))
         n = 0;
-    if (m->on && (why == MERGE_DELETED || (why == MERGE_EXPIRED && o->stamp_origin == m->origin)))
-        publish_tombstone(m, o, now);
+    if (m->on && (why == MERGE_DELETED || (why == MERGE_EXPIRED && o->stamp_origin == m->origin))) {
+        uint64_t stamp = next_stamp(m, o->stamp_us, now);
+        tomb_add(m, o->name, o->name_len, stamp, m->origin, now);
+        publish_tombstone(m, o->name, o->name_len, stamp);
+    }
     state_remove_object(st, o, tick);
     for (uint32_t i = 0; i < n; i++) { /* roots now, their targets re-expressed in the world */
         struct store_object *c = m->orphans[i];
@@ -243,7 +250,7 @@ static enum merge_result counted(struct stats_fed *n, enum merge_result res)
         n->applied++;
     else if (res == MERGE_OLDER)
         n->older++;
-    else
+    else if (res == MERGE_REFUSED)
         n->refused++;
     return res;
 }
@@ -259,12 +266,78 @@ static bool beats(const struct merge *m, const struct fedrec *r, const struct st
     return t == NULL || fedrec_newer(r->stamp_us, r->origin, t->stamp_us, t->origin);
 }
 
+/* Appends v to a growing list; false if memory runs out (the record is then not sent again:
+ * the object's next update settles the bucket). */
+static bool push_due(uint32_t **list, uint32_t *n, uint32_t *cap, uint32_t v)
+{
+    if (*n == *cap) {
+        uint32_t want = *cap ? 2 * *cap : 64;
+        uint32_t *a = realloc(*list, sizeof *a * want);
+        if (a == NULL)
+            return false;
+        *list = a;
+        *cap = want;
+    }
+    (*list)[(*n)++] = v;
+    return true;
+}
+
+/* Lists o, or else t, for merge_flush, once. */
+static void mark_due(struct merge *m, struct store_object *o, struct merge_tomb *t)
+{
+    if (o != NULL && !o->reassert)
+        o->reassert = push_due(&m->due_objects, &m->n_due_objects, &m->due_objects_cap, o->slot);
+    else if (o == NULL && !t->reassert)
+        t->reassert =
+            push_due(&m->due_tombs, &m->n_due_tombs, &m->due_tombs_cap, (uint32_t)(t - m->tombs));
+}
+
+void merge_flush(struct state *st)
+{
+    struct merge *m = &st->merge;
+    for (uint32_t i = 0; i < m->n_due_objects; i++) {
+        struct store_object *o = store_at_slot(&st->store, m->due_objects[i]);
+        if (o != NULL && o->reassert) { /* else removed, or its memory reused meanwhile */
+            o->reassert = false;
+            (void)merge_republish(st, o);
+        }
+    }
+    for (uint32_t i = 0; i < m->n_due_tombs; i++) {
+        struct merge_tomb *t = &m->tombs[m->due_tombs[i]];
+        if (t->reassert) {
+            t->reassert = false;
+            publish_tombstone(m, t->name, t->name_len, t->stamp_us);
+            st->stats.fed.republished++;
+        }
+    }
+    m->n_due_objects = m->n_due_tombs = 0;
+}
+
+/* r did not beat what the state has (o, or the name's tombstone). The same record again (ours
+ * back from the bucket, or one seen live and again in a resync) is MERGE_SAME. An older one may
+ * have reached the bucket after the newer one it lost to, as the bucket keeps the last record to
+ * arrive, not the newest: when the newer is this daemon's, it is published again, so the bucket
+ * ends with the newest. */
+static enum merge_result lost(struct state *st, const struct fedrec *r,
+                              const struct store_object *o, double now)
+{
+    struct merge *m = &st->merge;
+    const struct merge_tomb *t = o == NULL ? tomb_find(m, r->name, r->name_len, now) : NULL;
+    uint64_t us = o != NULL ? o->stamp_us : t->stamp_us;
+    uint64_t origin = o != NULL ? o->stamp_origin : t->origin;
+    if (us == r->stamp_us && origin == r->origin)
+        return MERGE_SAME;
+    if (origin == m->origin)
+        mark_due(m, (struct store_object *)o, (struct merge_tomb *)t);
+    return MERGE_OLDER;
+}
+
 static enum merge_result remote_delete(struct state *st, const struct fedrec *r, double now)
 {
     struct merge *m = &st->merge;
     struct store_object *o = store_find(&st->store, r->name, r->name_len);
     if (!beats(m, r, o, now))
-        return MERGE_OLDER;
+        return lost(st, r, o, now);
     tomb_add(m, r->name, r->name_len, r->stamp_us, r->origin, now);
     if (o != NULL) {
         merge_remove(st, o, MERGE_REMOTE, st->tick + 1, now);
@@ -295,7 +368,7 @@ static enum merge_result remote_set(struct state *st, const struct fedrec *r, do
     struct merge *m = &st->merge;
     struct store_object *o = store_find(&st->store, r->name, r->name_len);
     if (!beats(m, r, o, now))
-        return MERGE_OLDER;
+        return lost(st, r, o, now);
     int err;
     struct store_object *parent = remote_parent(st, r, now, &err);
     bool created = false;

@@ -41,7 +41,8 @@ typedef void (*merge_publish_fn)(void *ctx, const struct fedrec *r);
 struct merge_tomb {
     struct htab_node node;
     uint64_t stamp_us, origin;
-    double at; /* daemon clock of the removal, for MERGE_TOMB_S */
+    double at;     /* daemon clock of the removal, for MERGE_TOMB_S */
+    bool reassert; /* due again (merge_flush) */
     uint8_t name_len;
     char name[MSG_NAME_MAX + 1];
 };
@@ -58,6 +59,10 @@ struct merge {
     struct htab tomb_index;
     struct store_object **orphans; /* merge_remove's scratch: the children of what goes */
     uint32_t orphans_cap;
+    /* Records to publish again at merge_flush: object slots and tombstone ring positions, each
+     * listed once (its reassert flag). */
+    uint32_t *due_objects, *due_tombs;
+    uint32_t n_due_objects, n_due_tombs, due_objects_cap, due_tombs_cap;
 };
 
 /* Off: nothing is stamped or published, and merge_close has nothing to free. */
@@ -93,16 +98,24 @@ void merge_remove(struct state *st, struct store_object *o, enum merge_removal w
                   double now);
 
 /* Publishes o's target again under its own stamp, if this daemon made it (after publishes were
- * dropped, fed.h): whether it did. */
+ * dropped, fed.h; after an older record came in): whether it did. Counted as republished. */
 bool merge_republish(struct state *st, const struct store_object *o);
 
-/* What merge_remote did. */
-enum merge_result { MERGE_APPLIED, MERGE_OLDER, MERGE_REFUSED };
+/* What merge_remote did: applied; not, because what the state has is newer (if that is this
+ * daemon's, it is due again at merge_flush: the bucket may hold the older record now) or is the
+ * same record; refused by the state (a cycle, --max-objects). */
+enum merge_result { MERGE_APPLIED, MERGE_OLDER, MERGE_SAME, MERGE_REFUSED };
 
 /* Applies record r from another daemon at now (daemon clock) if it is newer than what the state
  * has of its object (its stamp, or its tombstone): a set as the state's own set would (creating
  * the object, and its parent at the identity if the parent is not there yet), a tombstone as a
  * delete. Never publishes. Counted in st->stats.fed (applied, older, refused). */
 enum merge_result merge_remote(struct state *st, const struct fedrec *r, double now);
+
+/* Publishes again, once each, the records of this daemon that older ones arrived after since
+ * the last call: the bucket keeps the last record to arrive, so the newest goes last. Called
+ * after each batch of remote records, so that a backlog of older records costs one record per
+ * object, not one each. */
+void merge_flush(struct state *st);
 
 #endif /* ORIENTD_MERGE_H */

@@ -98,6 +98,7 @@ struct store_object {
     enum msg_mode mode; /* SNAP, FOLLOW or INTERP (never DEFAULT) */
     bool has_p;         /* it has a position (one was given, or it is or was in a tree) */
     uint8_t name_len;   /* 1..STORE_NAME_MAX */
+    bool reassert;      /* federation: its record is due again (merge_flush) */
     uint8_t seq_runs[STORE_SEQ_SOURCES]; /* per seqs[i]: far-behind seqs in a row, each newer
                                             than the previous (apart, so seqs[] packs in 16s) */
     char name[STORE_NAME_MAX + 1];       /* NUL-terminated */

@@ -10,7 +10,7 @@
 
 /* All daemons of a test share one time base: federation time = BASE_US + daemon clock. */
 #define BASE_US UINT64_C(1765800000000000)
-#define OUTBOX  4096
+#define OUTBOX  8192
 
 struct node {
     struct dt *t;
@@ -63,6 +63,7 @@ static void deliver(struct node *from, size_t *sent, struct node *to, double now
 {
     for (; *sent < from->n_out; (*sent)++)
         (void)merge_remote(&to->t->st, &from->out[*sent], now);
+    merge_flush(&to->t->st); /* as fed.c does after each batch */
 }
 
 static struct store_object *find(struct node *n, const char *name)
@@ -245,9 +246,29 @@ static void republish_sends_only_this_daemons_objects_under_their_stamps(void **
     node_free(b);
 }
 
+/* The bucket as JetStream keeps it: the last record to arrive for each name, whatever its stamp.
+ * A record reaches it before any daemon, as the server stores before it forwards. */
+struct bucket {
+    struct fedrec last[8];
+    const char *const *names;
+    size_t sent[3];
+};
+
+static void to_bucket(struct bucket *b, int j, const struct node *from)
+{
+    for (; b->sent[j] < from->n_out; b->sent[j]++) {
+        const struct fedrec *r = &from->out[b->sent[j]];
+        size_t i = 0;
+        while (strcmp(b->names[i], r->name) != 0)
+            i++;
+        b->last[i] = *r;
+    }
+}
+
 /* Three daemons, random sets, rotates, moves and deletes of a few names, each record delivered to
- * the others at a random later moment: once everything is delivered all three hold the same
- * objects, bit for bit. */
+ * the others at a random later moment, and to the bucket before: once everything is delivered,
+ * all three hold the same objects, bit for bit, and a fourth that reads only the bucket does
+ * too. */
 static void three_daemons_converge_whatever_the_order_of_delivery(void **state)
 {
     (void)state;
@@ -257,6 +278,7 @@ static void three_daemons_converge_whatever_the_order_of_delivery(void **state)
     for (int round = 0; round < 20; round++) {
         struct node *d[N];
         size_t sent[N][N] = {{0}};
+        struct bucket b = {.names = names};
         for (int i = 0; i < N; i++)
             d[i] = node_new((uint64_t)(i + 1) * 1000 + (uint64_t)round);
         double now = 1.0;
@@ -288,14 +310,37 @@ static void three_daemons_converge_whatever_the_order_of_delivery(void **state)
             dt_send(d[i]->t, &from, req, now); /* unknown names and cycles are refused: fine */
             int j = (int)(rng_next(&rng) % N);
             int k = (int)(rng_next(&rng) % N);
-            if (j != k && rng_next(&rng) % 3 == 0)
+            if (rng_next(&rng) % 4 == 0)
+                to_bucket(&b, j, d[j]);
+            if (j != k && rng_next(&rng) % 3 == 0) {
+                to_bucket(&b, j, d[j]);
                 deliver(d[j], &sent[j][k], d[k], now);
+            }
             now += (double)(rng_next(&rng) % 3) * 1e-6; /* often the same microsecond */
         }
-        for (int j = 0; j < N; j++)
-            for (int k = 0; k < N; k++)
-                if (j != k)
-                    deliver(d[j], &sent[j][k], d[k], now);
+        for (bool quiet = false; !quiet;) { /* until nobody has anything more to say */
+            quiet = true;
+            for (int j = 0; j < N; j++)
+                for (int k = 0; k < N; k++)
+                    if (j != k && sent[j][k] < d[j]->n_out) {
+                        quiet = false;
+                        to_bucket(&b, j, d[j]);
+                        deliver(d[j], &sent[j][k], d[k], now);
+                    }
+        }
+        struct node *late = node_new(99);
+        for (size_t n = 0; n < 5; n++)
+            if (b.last[n].name_len > 0)
+                (void)merge_remote(&late->t->st, &b.last[n], now);
+        for (size_t n = 0; n < 5; n++) { /* the bucket holds the newest of every name */
+            struct store_object *o = find(d[0], names[n]);
+            if (o == NULL)
+                assert_true(b.last[n].name_len == 0 || b.last[n].deleted);
+            else
+                assert_true(b.last[n].stamp_us == o->stamp_us &&
+                            b.last[n].origin == o->stamp_origin);
+        }
+        d[N - 1] = (node_free(d[N - 1]), late); /* the late one stands in for the third */
         for (int i = 1; i < N; i++) {
             assert_int_equal(store_count(&d[i]->t->st.store), store_count(&d[0]->t->st.store));
             for (size_t n = 0; n < 5; n++) {
