@@ -19,6 +19,8 @@ set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
 # lws loads its libuv support as a plugin, and the viewer serves three.js from libjs-three:
 # neither shows in what the binaries link.
 set(CPACK_DEBIAN_PACKAGE_DEPENDS "python3, libwebsockets-evlib-uv, libjs-three")
+# --nats federates through a NATS server, which may run anywhere.
+set(CPACK_DEBIAN_PACKAGE_SUGGESTS "nats-server")
 set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA ${CMAKE_CURRENT_LIST_DIR}/conffiles)
 set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION ON)
 include(CPack)

@@ -10,6 +10,13 @@ foreach(target fuzz_msg_request fuzz_msg_reply fuzz_msg_fast)
   set_tests_properties(${target}_corpus_replay PROPERTIES TIMEOUT 120)
 endforeach()
 
+# The federation record (proto/fedrec.h): its own corpus of records and subject keys.
+set(FUZZ_FEDREC_CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus-fedrec)
+add_executable(fuzz_fedrec_replay fuzz_fedrec.c replay_main.c)
+target_link_libraries(fuzz_fedrec_replay PRIVATE orient_proto orient_options)
+add_test(NAME fuzz_fedrec_corpus_replay COMMAND fuzz_fedrec_replay ${FUZZ_FEDREC_CORPUS})
+set_tests_properties(fuzz_fedrec_corpus_replay PROPERTIES TIMEOUT 120)
+
 # The whole request path (handle_datagram, the tick, the reply policy) on scripts of datagrams:
 # its own corpus, since its inputs are scripts rather than single datagrams. The codec's corpus
 # is replayed through it too (each file then is one datagram from peer 0's view of its first
@@ -42,6 +49,15 @@ if(ORIENT_FUZZ)
   add_test(NAME fuzz_request_path_libfuzzer_corpus
     COMMAND fuzz_request_path -runs=0 ${FUZZ_PATH_CORPUS})
   set_tests_properties(fuzz_request_path_libfuzzer_corpus PROPERTIES TIMEOUT 120)
+  add_executable(fuzz_fedrec fuzz_fedrec.c ${proto_sources})
+  target_include_directories(fuzz_fedrec PRIVATE ${PROJECT_SOURCE_DIR}/proto)
+  target_compile_options(fuzz_fedrec PRIVATE -fsanitize=fuzzer,address,undefined
+                         -fno-sanitize-recover=all -fno-omit-frame-pointer -g -O1)
+  target_link_options(fuzz_fedrec PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_libraries(fuzz_fedrec PRIVATE PkgConfig::CJSON PkgConfig::SODIUM ${MATH_LIBRARY}
+                        orient_options)
+  add_test(NAME fuzz_fedrec_libfuzzer_corpus COMMAND fuzz_fedrec -runs=0 ${FUZZ_FEDREC_CORPUS})
+  set_tests_properties(fuzz_fedrec_libfuzzer_corpus PROPERTIES TIMEOUT 120)
   foreach(target fuzz_msg_request fuzz_msg_reply fuzz_msg_fast)
     add_executable(${target} ${target}.c ${proto_sources})
     target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/proto)

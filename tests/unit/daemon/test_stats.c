@@ -118,6 +118,54 @@ static void the_stats_reply_carries_counters_gauges_and_percentiles(void **state
     assert_int_equal(stats_encode(&st, &g, buf, 100, NULL), 0); /* too small: 0 */
 }
 
+struct fed_seen {
+    int keys;
+    double published, older, lag_ms;
+};
+
+static void on_fed_stat(void *ctx, const char *key, double value)
+{
+    struct fed_seen *s = ctx;
+    if (strncmp(key, "federation.", 11) != 0)
+        return;
+    s->keys++;
+    if (strcmp(key, "federation.published") == 0)
+        s->published = value;
+    else if (strcmp(key, "federation.older") == 0)
+        s->older = value;
+    else if (strcmp(key, "federation.lag_ms") == 0)
+        s->lag_ms = value;
+}
+
+/* With --nats the reply has a "federation" object; without, none. */
+static void the_federation_is_listed_only_when_federated(void **state)
+{
+    (void)state;
+    struct stats st;
+    stats_init(&st);
+    st.fed = (struct stats_fed){
+        .connected = true, .peers = 2, .lag_ms = 0.5, .published = 7, .older = 3};
+    char buf[8192];
+    struct msg_reply r;
+    for (int on = 0; on <= 1; on++) {
+        struct stats_gauges g = {.fed = on};
+        size_t n = stats_encode(&st, &g, buf, sizeof buf, NULL);
+        assert_true(n > 0);
+        struct fed_seen seen = {0};
+        struct msg_reply_handlers h = {.ctx = &seen, .stat = on_fed_stat};
+        assert_int_equal(msg_parse_reply(buf, n, &r, &h, NULL), MSG_OK);
+        buf[n] = '\0';
+        if (on) {
+            assert_true(seen.published == 7 && seen.older == 3 && seen.lag_ms == 0.5);
+            assert_int_equal(seen.keys, 15); /* every number of struct stats_fed */
+            assert_non_null(strstr(buf, "\"connected\":true"));
+        } else {
+            assert_int_equal(seen.keys, 0);
+            assert_null(strstr(buf, "federation"));
+        }
+    }
+}
+
 struct settings_seen {
     size_t numbers, texts;
     double port, smoothing_ms, keys;
@@ -256,6 +304,7 @@ int main(void)
         cmocka_unit_test(large_values_are_within_one_sixteenth_and_never_above_the_max),
         cmocka_unit_test(p99_picks_the_tail),
         cmocka_unit_test(the_stats_reply_carries_counters_gauges_and_percentiles),
+        cmocka_unit_test(the_federation_is_listed_only_when_federated),
         cmocka_unit_test(the_stats_reply_carries_the_version_and_every_setting),
         cmocka_unit_test(the_recent_window_forgets_old_ticks),
         cmocka_unit_test(the_removed_ring_keeps_order_across_growth_and_trims),
