@@ -138,8 +138,8 @@ static bool collect(const cJSON *obj, const cJSON *f[F_COUNT], const char **why)
 /* An integer in [0, limit) exactly. */
 static bool get_count(const cJSON *j, uint64_t limit, uint64_t *out)
 {
-    if (!cJSON_IsNumber(j) || !(j->valuedouble >= 0) || j->valuedouble >= (double)limit ||
-        j->valuedouble != floor(j->valuedouble))
+    if (j == NULL || !cJSON_IsNumber(j) || !(j->valuedouble >= 0) ||
+        j->valuedouble >= (double)limit || j->valuedouble != floor(j->valuedouble))
         return false;
     *out = (uint64_t)j->valuedouble;
     return true;
@@ -147,7 +147,7 @@ static bool get_count(const cJSON *j, uint64_t limit, uint64_t *out)
 
 static bool get_name(const cJSON *j, char *dst, size_t *len)
 {
-    if (!cJSON_IsString(j))
+    if (j == NULL || !cJSON_IsString(j))
         return false;
     size_t n = strlen(j->valuestring);
     if (!msg_name_valid(j->valuestring, n))
@@ -160,15 +160,15 @@ static bool get_name(const cJSON *j, char *dst, size_t *len)
 /* n finite numbers of the array j into out. */
 static bool get_numbers(const cJSON *j, int n, double *out)
 {
-    if (!cJSON_IsArray(j) || cJSON_GetArraySize(j) != n)
+    if (!cJSON_IsArray(j))
         return false;
     int i = 0;
     for (const cJSON *e = j->child; e != NULL; e = e->next, i++) {
-        if (!cJSON_IsNumber(e) || !isfinite(e->valuedouble))
+        if (i == n || !cJSON_IsNumber(e) || !isfinite(e->valuedouble))
             return false;
         out[i] = e->valuedouble;
     }
-    return true;
+    return i == n;
 }
 
 static bool get_setting(const cJSON *j, double max, bool auto_ok, enum msg_setting *s, double *ms)
