@@ -4,9 +4,11 @@
 
 #include <nats/adapters/libuv.h> /* static functions: included here only */
 #include <sodium.h>
+#include <errno.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 /* One inbox entry: a live message, a bucket entry, or the worker's mark that every record of
  * the bucket is before it. */
@@ -497,6 +499,11 @@ int fed_init(struct fed *f, uv_loop_t *loop, struct state *st)
         log_write(&st->log, LOG_ERROR, "federation: out of memory");
         return -1;
     }
+    if (cfg->nats_creds[0] != '\0' && access(cfg->nats_creds, R_OK) != 0) {
+        log_write(&st->log, LOG_ERROR, "federation: --nats-creds %s: %s", cfg->nats_creds,
+                  strerror(errno));
+        return -1;
+    }
     natsLibuv_Init();
     natsLibuv_SetThreadLocalLoop(loop);
     char subject[sizeof f->prefix + 1];
@@ -509,8 +516,9 @@ int fed_init(struct fed *f, uv_loop_t *loop, struct state *st)
     if (s == NATS_OK)
         s = natsSubscription_SetPendingLimits(f->sub, -1, -1); /* the inbox bounds it */
     if (s != NATS_OK) {
+        const char *why = nats_GetLastError(NULL);
         log_write(&st->log, LOG_ERROR, "federation: NATS at %s: %s", cfg->nats,
-                  natsStatus_GetText(s));
+                  why != NULL && why[0] != '\0' ? why : natsStatus_GetText(s));
         return -1;
     }
     f->connected = true;

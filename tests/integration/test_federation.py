@@ -237,10 +237,27 @@ class ThreeDaemons(unittest.TestCase):
                 self.assertIsNone(targets(c, ["x"])["x"])
 
 
+class Startup(unittest.TestCase):
+    def test_no_nats_at_start_or_a_missing_credentials_file_is_a_clear_exit(self):
+        import subprocess
+        from harness import ORIENTD
+        from natsfixture import free_port
+        cases = [(["--nats", "nats://127.0.0.1:%d" % free_port()], "federation: NATS at"),
+                 (["--nats", "nats://127.0.0.1:%d" % free_port(), "--nats-creds",
+                   "/nonexistent/orient.creds"], "--nats-creds /nonexistent/orient.creds")]
+        for args, says in cases:
+            p = subprocess.run([ORIENTD, "--port", "0"] + args, capture_output=True, text=True,
+                               timeout=30)
+            self.assertEqual(p.returncode, 1, p.stderr)
+            self.assertIn(says, p.stderr)
+            self.assertEqual(p.stdout, "")  # never said it was listening
+
+
 class Failures(unittest.TestCase):
     def test_a_killed_daemon_resyncs_and_a_nats_outage_is_ridden_out(self):
         with NatsServer() as nats:
-            a, b = fed_daemon(nats.url), fed_daemon(nats.url)
+            # a holds at most 64 KiB while NATS is away: the rest is dropped, then republished
+            a, b = fed_daemon(nats.url, "--nats-buffer", 65536), fed_daemon(nats.url)
             c = fed_daemon(nats.url)
             ca, cb = a.client(), b.client()
             try:
@@ -288,6 +305,9 @@ class Failures(unittest.TestCase):
                     s = fed_stats(x)
                     self.assertTrue(s["connected"])
                     self.assertGreaterEqual(s["resyncs"], 2)
+                s = fed_stats(a)
+                self.assertGreater(s["publish_dropped"], 0)
+                self.assertGreater(s["republished"], 0)
             finally:
                 ca.close()
                 cb.close()
