@@ -24,6 +24,9 @@ foreach(t ${ORIENT_IT_TESTS})
     TIMEOUT 120
     ENVIRONMENT "ORIENTD=$<TARGET_FILE:orientd>;ORIENTCTL=$<TARGET_FILE:orientctl>;ORIENT_BUILD=${PROJECT_BINARY_DIR};PYTHONDONTWRITEBYTECODE=1")
 endforeach()
+# it_federation runs up to four daemons and three nats-servers at once and asserts their ticks
+# stay on time: alone, so that it neither starves nor is starved by the other tests (2 cores).
+set_tests_properties(it_federation PROPERTIES RUN_SERIAL TRUE)
 add_test(NAME it_ws
   COMMAND ${ORIENT_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test_ws.py)
 set_tests_properties(it_ws PROPERTIES

@@ -274,7 +274,6 @@ class Failures(unittest.TestCase):
                     self.assertEqual(targets(cc, names), targets(cb, names))
 
                 # NATS away for 5 s: both keep serving their own clients, ticks on time
-                before = [x.stats() for x in (ca, cb)]
                 nats.stop()
                 self.assertTrue(wait_until(lambda: not fed_stats(a)["connected"], 5.0, 0.05))
                 outage_end = time.monotonic() + 5.0
@@ -286,8 +285,8 @@ class Failures(unittest.TestCase):
                     round_ += 2
                     time.sleep(0.25)
                 during = [x.stats() for x in (ca, cb)]
-                for s0, s1 in zip(before, during):
-                    self.assertEqual(s1["overruns"], s0["overruns"], "a tick ran late")
+                for s1 in during:  # no tick took longer than its period, outage included
+                    self.assertLess(s1["tick_us"]["max"], 1e6 / TICK_HZ, s1["tick_us"])
                     self.assertFalse(s1["federation"]["connected"])
                 nats.start()
 
