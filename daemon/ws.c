@@ -27,6 +27,8 @@
 #define WS_URI_MAX     16
 /* How long a stop waits for the connections' close frames to go out. */
 #define WS_STOP_GRACE_MS 200
+/* How long a connection the daemon closes may take to take its close frame (s). */
+#define WS_CLOSE_GRACE_S 1
 
 struct ws_conn {
     struct lws *wsi; /* NULL: the slot is free */
@@ -64,6 +66,9 @@ static void close_soon(struct ws_conn *c, int code)
         c->closing = code;
     }
     lws_callback_on_writable(c->wsi);
+    /* A peer that reads nothing never makes its socket writable, so the close frame may never
+     * go: lws drops the connection after WS_CLOSE_GRACE_S either way. */
+    lws_set_timeout(c->wsi, PENDING_TIMEOUT_CLOSE_SEND, WS_CLOSE_GRACE_S);
 }
 
 /* Makes room for need more bytes at the tail: compacts, then grows up to limit. */
