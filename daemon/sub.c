@@ -190,6 +190,7 @@ static bool group_compile(struct sub_group *g, const struct store *s)
         return true;
     }
     g->classify_end = store_slot_count(s);
+    g->n_objects = 0;
     g->bit_words = (g->classify_end + 63) / 64;
     g->bits = g->bit_words ? calloc(g->bit_words, sizeof *g->bits) : NULL;
     if (g->bit_words && g->bits == NULL) {
@@ -326,6 +327,8 @@ static bool set_member(struct sub_group *g, uint32_t slot, bool in)
         g->bit_words = n;
     }
     uint64_t bit = UINT64_C(1) << (slot % 64);
+    bool was = (g->bits[w] & bit) != 0;
+    g->n_objects += (uint32_t)(in && !was) - (uint32_t)(!in && was);
     g->bits[w] = in ? g->bits[w] | bit : g->bits[w] & ~bit;
     return true;
 }

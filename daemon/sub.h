@@ -62,6 +62,7 @@ struct sub_group {
     struct glob_prog *progs; /* n_filters, then n_allow compiled globs (NULL when match_all) */
     uint64_t *bits;          /* a bit per object slot: the object matches (filtered groups) */
     uint32_t bit_words;      /* words allocated in bits */
+    uint32_t n_objects;      /* bits set: the objects it has (filtered groups) */
     uint32_t classify_next;  /* the next slot to classify; every one below is classified */
     uint32_t classify_end;   /* the slots that existed at creation: ready once next reaches it */
     struct htab_node node;   /* in the group index; recycled: the free list */

@@ -147,27 +147,50 @@ static bool fill_full(const struct state *st, const struct sub_group *g, struct 
     return true;
 }
 
+/* Whether o changed for g since g's previous frame. In local space an object whose only change
+ * is its ancestors' is the same. */
+static bool changed_for(const struct sub_group *g, const struct store_object *o)
+{
+    return o->shown_tick > g->last_frame_tick &&
+           (g->space != MSG_SPACE_LOCAL || o->local_tick > g->last_frame_tick);
+}
+
+/* A delta: the objects of g that changed since its previous frame. Either the CHANGED list
+ * (newest first, back to g's previous frame) with a membership test each, or, for a filtered
+ * group with fewer objects than move each tick, g's own bits: so G groups of N / G objects each
+ * cost O(N) a tick in all, not O(G x N). False if the arena filled up. */
+static bool fill_delta(const struct state *st, const struct sub_group *g,
+                       struct msg_frame_writer *w)
+{
+    const struct store *store = &st->store;
+    if (!g->match_all && g->n_objects + g->bit_words < store_moving_count(store)) {
+        for (uint32_t wi = 0; wi < g->bit_words; wi++) {
+            for (uint64_t bits = g->bits[wi]; bits != 0; bits &= bits - 1) {
+                const struct store_object *o =
+                    store_at_slot(store, wi * 64 + (uint32_t)__builtin_ctzll(bits));
+                if (o != NULL && changed_for(g, o) && !add_entry(g, o, false, w)) {
+                    return false;
+                }
+            }
+        }
+        return true;
+    }
+    for (const struct store_object *o = store_changed_newest(store);
+         o != NULL && o->shown_tick > g->last_frame_tick; o = store_changed_older(store, o)) {
+        if (changed_for(g, o) && sub_group_has(g, o) && !add_entry(g, o, false, w)) {
+            return false;
+        }
+    }
+    return true;
+}
+
 /* Writes g's objects and removed names into w; false if the arena filled up. */
 static bool fill_frame(const struct state *st, const struct sub_group *g,
                        struct msg_frame_writer *w, bool full)
 {
     const struct store *store = &st->store;
-    if (full) {
-        if (!fill_full(st, g, w)) {
-            return false;
-        }
-    } else {
-        bool local = g->space == MSG_SPACE_LOCAL;
-        for (const struct store_object *o = store_changed_newest(store);
-             o != NULL && o->shown_tick > g->last_frame_tick; o = store_changed_older(store, o)) {
-            /* local space: an object whose only change is its ancestors' is the same */
-            if (local && o->local_tick <= g->last_frame_tick) {
-                continue;
-            }
-            if (sub_group_has(g, o) && !add_entry(g, o, false, w)) {
-                return false;
-            }
-        }
+    if (!(full ? fill_full(st, g, w) : fill_delta(st, g, w))) {
+        return false;
     }
     /* Removed since the previous frame, newest last; a name re-created since is live again. A
      * group's first frame has no previous one: its members have nothing to remove. The object

@@ -340,6 +340,48 @@ static void a_filter_selects_what_its_group_receives(void **state)
     dt_free(t);
 }
 
+/* A filtered group with fewer objects than move each tick frames its deltas from its own
+ * membership bits instead of the CHANGED list: the same entries, and nothing of the crowd. */
+static void a_small_group_among_many_moving_gets_only_its_changes(void **state)
+{
+    (void)state;
+    struct config c;
+    config_defaults(&c);
+    c.rate_limit = 0;
+    c.smoothing_ms = 3600e3; /* the crowd follows its targets for an hour: it keeps moving */
+    struct dt *t = dt_new(&c);
+    struct netaddr a = dt_addr(1);
+    char req[160];
+    for (int round = 0; round < 2; round++) {
+        for (int i = 0; i < 200; i++) {
+            snprintf(req, sizeof req,
+                     "{\"op\":\"set\",\"name\":\"crowd/%03d\",\"rotvec\":[0,0,%d]}", i, round + 1);
+            dt_send(t, &a, req, 0);
+        }
+    }
+    set(t, "arm/a", 0.1, 0);
+    set(t, "arm/b", 0.1, 0);
+    set(t, "arm/c", 0.1, 0);
+    struct netaddr arm = subscribe(t, 100, "\"filter\":\"arm/*\"", 0);
+    dt_tick(t, 0.01, 0.01);
+    assert_true(store_moving_count(&t->st.store) >= 200);
+    set(t, "arm/b", 0.7, 0.015);
+    size_t from = t->sent.n;
+    dt_tick(t, 0.02, 0.01);
+    struct frame f = frame_to(t, from, &arm);
+    assert_false(f.full);
+    assert_int_equal(f.n_objects, 1);
+    assert_string_equal(f.objects[0], "arm/b");
+    del(t, "arm/c", 0.025);
+    from = t->sent.n;
+    dt_tick(t, 0.03, 0.01);
+    f = frame_to(t, from, &arm);
+    assert_int_equal(f.n_objects, 0);
+    assert_int_equal(f.n_removed, 1);
+    assert_string_equal(f.removed[0], "arm/c");
+    dt_free(t);
+}
+
 /* Sends text from port 1 and expects no reply. */
 static void quiet(struct dt *t, const char *text, double now)
 {
@@ -528,6 +570,7 @@ int main(void)
         cmocka_unit_test(objects_idle_past_the_ttl_are_removed_and_announced),
         cmocka_unit_test(an_expired_subscription_gets_no_more_frames),
         cmocka_unit_test(a_filter_selects_what_its_group_receives),
+        cmocka_unit_test(a_small_group_among_many_moving_gets_only_its_changes),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
