@@ -31,3 +31,8 @@ target_link_libraries(orient-auth-bench PRIVATE orientd_state PkgConfig::SODIUM 
 # NATS alone, a publisher and a subscriber: the reference of the federation's rows (measure 11).
 add_executable(orient-nats-bench nats_bench.c)
 target_link_libraries(orient-nats-bench PRIVATE PkgConfig::NATS orient_options)
+
+# The tick's own work and memory against objects, subscribers and distinct filters, with a frame
+# sink that only counts (measure 12's scale curves; links the daemon's state library).
+add_executable(orient-scale-bench scale_bench.c)
+target_link_libraries(orient-scale-bench PRIVATE orientd_state ${MATH_LIBRARY} orient_options)
