@@ -258,6 +258,8 @@ static natsStatus open_worker_connection(struct fed *f)
         s = natsOptions_SetTimeout(o, FED_WAIT_MS);
     if (s == NATS_OK)
         s = natsOptions_SetMaxReconnect(o, -1);
+    if (s == NATS_OK)
+        s = natsOptions_SetReconnectWait(o, 250);
     if (s == NATS_OK && f->kvnc == NULL)
         s = natsConnection_Connect(&f->kvnc, o);
     if (s == NATS_OK && f->js == NULL)

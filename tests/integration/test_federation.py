@@ -324,9 +324,11 @@ class Failures(unittest.TestCase):
                 self.assertTrue(wait_until(
                     lambda: targets(cs[2], names[-1:])[names[-1]] is not None, 10.0, 0.05))
                 nodes[0].kill()
-                self.assertTrue(wait_until(lambda: not fed_stats(ds[0])["connected"] or
-                                           fed_stats(ds[0])["resyncs"] >= 2, 10.0, 0.05))
-                self.assertTrue(wait_until(lambda: fed_stats(ds[0])["connected"], 20.0, 0.1))
+                # daemon 0 reconnects to another node and reads the bucket again there (the
+                # bucket's leader may have been on the dead node: JetStream elects another)
+                self.assertTrue(wait_until(lambda: fed_stats(ds[0])["connected"] and
+                                           fed_stats(ds[0])["resyncs"] >= 2, 40.0, 0.1),
+                                fed_stats(ds[0]))
                 send_sets(cs[0], {n: q_of(i, 1) for i, n in enumerate(names)})
                 send_sets(cs[1], {n: q_of(i, 2) for i, n in enumerate(names[:50])})
 
