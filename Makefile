@@ -43,6 +43,7 @@ test: test-release test-asan
 
 bench: deps
 	@scripts/install-deps.sh valgrind
+	@scripts/install-deps.sh redis-server || echo "bench: redis-server could not be installed: measure 13 says so"
 	cmake -S . -B build-bench -DCMAKE_BUILD_TYPE=Release
 	cmake --build build-bench -j$(JOBS)
 	bench/run build-bench

@@ -36,3 +36,10 @@ target_link_libraries(orient-nats-bench PRIVATE PkgConfig::NATS orient_options)
 # sink that only counts (measure 12's scale curves; links the daemon's state library).
 add_executable(orient-scale-bench scale_bench.c)
 target_link_libraries(orient-scale-bench PRIVATE orientd_state ${MATH_LIBRARY} orient_options)
+
+# Freshness of every value subscribers get, from orientd and from Redis pub/sub measured the
+# same way (measure 13).
+find_package(Threads REQUIRED)
+add_executable(orient-fresh-bench fresh_bench.c)
+target_link_libraries(orient-fresh-bench PRIVATE orient_proto Threads::Threads ${MATH_LIBRARY}
+  orient_options)

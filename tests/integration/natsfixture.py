@@ -15,7 +15,6 @@ NatsClient(url)
     A core NATS client: .pub(subject, bytes), .sub(subject) -> sid, .next(timeout) ->
     (subject, bytes) or None, .flush(timeout) (PING/PONG), .close().
 """
-import os
 import re
 import shutil
 import signal

@@ -8,7 +8,6 @@ daemon serving its own clients without a late tick, and they converge once NATS 
 three-node NATS cluster the daemons of a node that dies move to another. Bad records published
 by hand are counted and never applied.
 """
-import json
 import math
 import os
 import sys
