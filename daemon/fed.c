@@ -183,7 +183,7 @@ static void on_wake(uv_async_t *h)
     static const struct fed_item none = {0};
     struct fed_item batch[64];
     uint32_t taken = 0;
-    bool more = true, resync;
+    bool more = true, resync = false;
     double now = state_clock(f->st, uv_hrtime());
     while (more && taken < FED_BATCH) {
         uint32_t n = 0;
@@ -197,8 +197,9 @@ static void on_wake(uv_async_t *h)
         more = f->count > 0;
         f->st->stats.fed.connected = f->connected;
         f->st->stats.fed.receive_dropped = f->receive_dropped;
-        resync = f->resync_due && !f->working && !f->work_failed && f->synced_once;
-        f->resync_due = f->resync_due && !resync;
+        bool due = f->resync_due && !f->working && !f->work_failed && f->synced_once;
+        f->resync_due = f->resync_due && !due;
+        resync = resync || due; /* a later pass must not forget an earlier one's */
         uv_cond_signal(&f->room);
         uv_mutex_unlock(&f->lock);
         for (uint32_t i = 0; i < n; i++) {
