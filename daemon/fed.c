@@ -243,32 +243,42 @@ static natsStatus open_bucket(struct fed *f)
 }
 
 /* The worker's connection: blocking, with nats.c's own threads, never on the loop. */
-static natsStatus open_worker_connection(struct fed *f)
+/* What both connections share: --nats's servers, --nats-creds, a name, the connect timeout and
+ * reconnecting for ever, every 250 ms. *out is the caller's to destroy, even on failure. */
+static natsStatus common_options(const struct fed *f, const char *name, natsOptions **out)
 {
-    if (f->kv != NULL)
-        return NATS_OK;
-    natsOptions *o = NULL;
-    natsStatus s = natsOptions_Create(&o);
+    natsStatus s = natsOptions_Create(out);
+    natsOptions *o = *out;
     if (s == NATS_OK)
         s = natsOptions_SetServers(o, (const char **)f->servers, f->n_servers);
     if (s == NATS_OK && f->st->cfg.nats_creds[0] != '\0')
         s = natsOptions_SetUserCredentialsFromFiles(o, f->st->cfg.nats_creds, NULL);
     if (s == NATS_OK)
-        s = natsOptions_SetName(o, "orientd resync");
+        s = natsOptions_SetName(o, name);
     if (s == NATS_OK)
         s = natsOptions_SetTimeout(o, FED_WAIT_MS);
     if (s == NATS_OK)
         s = natsOptions_SetMaxReconnect(o, -1);
     if (s == NATS_OK)
         s = natsOptions_SetReconnectWait(o, 250);
-    if (s == NATS_OK && f->kvnc == NULL)
-        s = natsConnection_Connect(&f->kvnc, o);
+    return s;
+}
+
+static natsStatus open_worker_connection(struct fed *f)
+{
+    if (f->kv != NULL)
+        return NATS_OK;
+    natsStatus s = NATS_OK;
+    if (f->kvnc == NULL) {
+        natsOptions *o = NULL;
+        s = common_options(f, "orientd resync", &o);
+        if (s == NATS_OK)
+            s = natsConnection_Connect(&f->kvnc, o);
+        natsOptions_Destroy(o);
+    }
     if (s == NATS_OK && f->js == NULL)
         s = natsConnection_JetStream(&f->js, f->kvnc, NULL);
-    if (s == NATS_OK)
-        s = open_bucket(f);
-    natsOptions_Destroy(o);
-    return s;
+    return s == NATS_OK ? open_bucket(f) : s;
 }
 
 /* Feeds every record of the bucket to the inbox, then the mark. */
@@ -415,16 +425,8 @@ static int split_servers(struct fed *f, const char *urls)
 
 static natsStatus live_options(struct fed *f, uv_loop_t *loop)
 {
-    const struct config *cfg = &f->st->cfg;
-    natsOptions *o = NULL;
-    natsStatus s = natsOptions_Create(&o);
-    f->opts = o;
-    if (s == NATS_OK)
-        s = natsOptions_SetServers(o, (const char **)f->servers, f->n_servers);
-    if (s == NATS_OK && cfg->nats_creds[0] != '\0')
-        s = natsOptions_SetUserCredentialsFromFiles(o, cfg->nats_creds, NULL);
-    if (s == NATS_OK)
-        s = natsOptions_SetName(o, "orientd");
+    natsStatus s = common_options(f, "orientd", &f->opts);
+    natsOptions *o = f->opts;
     if (s == NATS_OK)
         s = natsOptions_SetNoEcho(o, true); /* our own records are applied already */
     if (s == NATS_OK)
@@ -432,13 +434,7 @@ static natsStatus live_options(struct fed *f, uv_loop_t *loop)
                                                  caller's thread: this only asks the loop for a
                                                  write at once, not after its flusher's delay */
     if (s == NATS_OK)
-        s = natsOptions_SetMaxReconnect(o, -1);
-    if (s == NATS_OK)
-        s = natsOptions_SetReconnectWait(o, 250);
-    if (s == NATS_OK)
-        s = natsOptions_SetReconnectBufSize(o, (int)cfg->nats_buffer);
-    if (s == NATS_OK)
-        s = natsOptions_SetTimeout(o, FED_WAIT_MS);
+        s = natsOptions_SetReconnectBufSize(o, (int)f->st->cfg.nats_buffer);
     if (s == NATS_OK)
         s = natsOptions_SetPingInterval(o, 2000); /* a dead server noticed within 6 s */
     if (s == NATS_OK)

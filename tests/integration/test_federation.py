@@ -10,14 +10,15 @@ by hand are counted and never applied.
 """
 import math
 import os
+import subprocess
 import sys
 import threading
 import time
 import unittest
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from harness import Daemon, wait_until  # noqa: E402
-from natsfixture import NatsClient, NatsServer, cluster  # noqa: E402
+from harness import ORIENTD, Daemon, wait_until  # noqa: E402
+from natsfixture import NatsClient, NatsServer, cluster, free_port  # noqa: E402
 
 N_OBJECTS = 1000
 TICK_HZ = 100
@@ -238,9 +239,6 @@ class ThreeDaemons(unittest.TestCase):
 
 class Startup(unittest.TestCase):
     def test_no_nats_at_start_or_a_missing_credentials_file_is_a_clear_exit(self):
-        import subprocess
-        from harness import ORIENTD
-        from natsfixture import free_port
         cases = [(["--nats", "nats://127.0.0.1:%d" % free_port()], "federation: NATS at"),
                  (["--nats", "nats://127.0.0.1:%d" % free_port(), "--nats-creds",
                    "/nonexistent/orient.creds"], "--nats-creds /nonexistent/orient.creds")]
