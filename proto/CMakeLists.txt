@@ -5,6 +5,7 @@ add_library(orient_proto STATIC
   msg.c
   msg_parse.c
   msg_fast.c
+  msg_typed.c
   msg_encode.c
   msg_frame.c
   msg_reply.c

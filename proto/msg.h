@@ -379,9 +379,9 @@ struct msg_request {
  * too_large. Returns MSG_OK and fills *out, or an error code with a static detail string in
  * *detail (may be NULL). On error, out->op and out->id are still set when they could be read, so
  * the reply can echo the id. Never crashes; allocates only cJSON's tree and frees it before
- * returning. This is the daemon's per-datagram call. Plain requests (a set or rotate, a small
- * batch) take a fast path that builds the same tree without cJSON (proto/msg_fast.h); the result
- * is the same either way. */
+ * returning. Plain requests take a fast path (proto/msg_fast.h): a set, rotate or batch of the
+ * usual fields is read in one pass straight into *out, other plain ones build the same tree
+ * without cJSON; the result is the same either way. */
 enum msg_err msg_parse_request(const char *buf, size_t len, size_t max_len, struct msg_request *out,
                                struct msg_update *items, size_t items_cap, const char **detail);
 
@@ -399,7 +399,7 @@ enum msg_err msg_parse_request_in(struct msg_parse_arena *a, const char *buf, si
                                   size_t max_len, struct msg_request *out, struct msg_update *items,
                                   size_t items_cap, const char **detail);
 
-/* msg_parse_request through cJSON alone: the reference the fast path is tested against. */
+/* msg_parse_request through cJSON alone: the reference the fast paths are tested against. */
 enum msg_err msg_parse_request_reference(const char *buf, size_t len, size_t max_len,
                                          struct msg_request *out, struct msg_update *items,
                                          size_t items_cap, const char **detail);

@@ -142,7 +142,6 @@ static size_t by_strtod(const char *s, size_t n, double *out)
     return n;
 }
 
-/* The end of the run of digits from i. */
 /* Eight digits at a time: the numbers of a pose have ten or so after the point. Little-endian
  * loads (the first digit in the low byte); elsewhere the byte loops do it all. */
 #if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
@@ -155,12 +154,14 @@ static uint64_t load8(const char *p)
     return x;
 }
 
-/* True if the 8 bytes of x are all '0'..'9': each high nibble is 3, and adding 6 to the byte
- * does not carry out of its low nibble (which it does from ':' up). */
-static bool all_digits(uint64_t x)
+/* How many of the 8 bytes of x, from the first (low) one, are '0'..'9' before another byte: a
+ * digit's high nibble is 3 and stays 3 when 6 is added (from ':' up it carries). A carry can
+ * disturb only the bytes above a byte that is no digit, so the lowest flag is the first one. */
+static unsigned leading_digits(uint64_t x)
 {
-    return ((x & 0xF0F0F0F0F0F0F0F0ull) |
-            (((x + 0x0606060606060606ull) & 0xF0F0F0F0F0F0F0F0ull) >> 4)) == 0x3333333333333333ull;
+    const uint64_t highs = 0xF0F0F0F0F0F0F0F0ull, threes = 0x3030303030303030ull;
+    uint64_t bad = ((x & highs) ^ threes) | (((x + 0x0606060606060606ull) & highs) ^ threes);
+    return bad == 0 ? 8 : (unsigned)__builtin_ctzll(bad) / 8;
 }
 
 /* The value of 8 digits: pairs, then quadruples, then the whole, each step one multiplication
@@ -174,76 +175,96 @@ static uint64_t value8(uint64_t x)
 }
 #endif
 
-static size_t digits_end(const char *s, size_t n, size_t i)
+/* The significant digits read so far: m, and an upper bound on its count of digits (m <
+ * 10^sig), so that m provably fits 64 bits; exact is cleared when a digit no longer fits. */
+struct mantissa {
+    uint64_t m;
+    int sig;
+    bool exact;
+};
+
+static void take_digit(struct mantissa *d, char c)
+{
+    if (d->sig < DIGITS_MAX) {
+        d->m = d->m * 10 + (uint64_t)(c - '0');
+        d->sig += d->m != 0; /* leading zeros are not significant */
+    } else {
+        d->exact = false;
+    }
+}
+
+/* The run of digits from i into d, in one pass (up to eight a step while they fit); its end. */
+/* Inlined whatever the compiler judges: it is called twice per number, on the hottest path. */
+__attribute__((always_inline)) static inline size_t read_digits(const char *s, size_t n, size_t i,
+                                                                struct mantissa *d)
 {
 #ifdef EIGHT_DIGITS
-    while (n - i >= 8 && all_digits(load8(s + i)))
-        i += 8;
+    static const uint32_t scale[9] = {1,      10,      100,      1000,     10000,
+                                      100000, 1000000, 10000000, 100000000};
+    while (n - i >= 8) {
+        uint64_t x = load8(s + i);
+        unsigned k = leading_digits(x);
+        if (k == 0)
+            return i;
+        if (d->sig + (int)k > DIGITS_MAX)
+            break; /* the digit by digit loop marks where they stop fitting */
+        /* the k digits moved to the top, zero bytes below them: value8 gives their value */
+        d->m = d->m * scale[k] + value8(x << (8 * (8 - k)));
+        d->sig = d->m != 0 ? d->sig + (int)k : 0; /* an upper bound: leading zeros count */
+        i += k;
+        if (k < 8)
+            return i;
+    }
 #endif
-    while (i < n && is_digit(s[i]))
-        i++;
+    for (; i < n && is_digit(s[i]); i++)
+        take_digit(d, s[i]);
     return i;
 }
 
-/* m = m * 10^(end - from) + the digits [from, end), at most DIGITS_MAX in all. */
-static uint64_t accumulate(uint64_t m, const char *s, size_t from, size_t end)
+/* The exponent's digits from i (saturated far past any exponent scale10 takes); their end. */
+static size_t read_exponent(const char *s, size_t n, size_t i, int *x)
 {
-    size_t i = from;
-#ifdef EIGHT_DIGITS
-    for (; end - i >= 8; i += 8)
-        m = m * 100000000u + value8(load8(s + i));
-#endif
-    for (; i < end; i++)
-        m = m * 10 + (uint64_t)(s[i] - '0');
-    return m;
+    *x = 0;
+    for (; i < n && is_digit(s[i]); i++)
+        *x = *x < 100000 ? *x * 10 + (s[i] - '0') : *x;
+    return i;
 }
 
-/* The grammar, in runs of digits: -? int (. frac)? ([eE] [+-]? exp)?; the significant digits are
+/* The grammar: -? int (. frac)? ([eE] [+-]? exp)?, read in one pass; the significant digits are
  * the integer part's (unless it is 0) and the fraction's after its leading zeros. */
 size_t msg_fast_number(const char *s, size_t n, double *out)
 {
-    size_t i = n > 0 && s[0] == '-', int_start = i;
+    size_t i = n > 0 && s[0] == '-';
     if (i >= n || !is_digit(s[i]))
         return 0;
-    size_t int_end = s[i] == '0' ? i + 1 : digits_end(s, n, i);
-    size_t frac_start = int_end, frac_end = int_end, sig_start = int_end;
-    if (int_end < n && s[int_end] == '.') {
-        frac_start = int_end + 1;
-        frac_end = digits_end(s, n, frac_start);
-        if (frac_end == frac_start)
+    struct mantissa d = {0, 0, true};
+    i = s[i] == '0' ? i + 1 : read_digits(s, n, i, &d);
+    int e10 = 0;
+    if (i < n && s[i] == '.') {
+        size_t frac = ++i;
+        i = read_digits(s, n, i, &d);
+        if (i == frac)
             return 0;
-        sig_start = frac_start;
-        if (s[int_start] == '0') /* 0.000123: the zeros after the point are not significant */
-            while (sig_start < frac_end && s[sig_start] == '0')
-                sig_start++;
+        e10 = -(int)(i - frac);
     }
-    i = frac_end;
-    int e10 = -(int)(frac_end - frac_start);
     if (i < n && (s[i] == 'e' || s[i] == 'E')) {
         bool eneg = ++i < n && s[i] == '-';
         i += i < n && (s[i] == '-' || s[i] == '+');
-        size_t exp_end = digits_end(s, n, i);
+        int x;
+        size_t exp_end = read_exponent(s, n, i, &x);
         if (exp_end == i)
             return 0;
-        int x = 0;
-        for (; i < exp_end; i++)
-            x = x < 100000 ? x * 10 + (s[i] - '0') : x;
+        i = exp_end;
         e10 += eneg ? -x : x;
     }
     if (i > NUMBER_MAX)
         return 0;
-    bool int_zero = s[int_start] == '0';
-    size_t digits = (int_zero ? 0 : int_end - int_start) + (frac_end - sig_start);
-    if (digits == 0) { /* zero whatever the exponent, with its sign */
+    if (d.exact && d.m == 0) { /* zero whatever the exponent, with its sign */
         *out = s[0] == '-' ? -0.0 : 0.0;
         return i;
     }
-    if (digits > DIGITS_MAX || e10 < -EXP10_MAX || e10 > EXP10_MAX)
-        return by_strtod(s, i, out);
-    uint64_t m = int_zero ? 0 : accumulate(0, s, int_start, int_end);
-    m = accumulate(m, s, sig_start, frac_end);
     double v;
-    if (!scale10(m, e10, &v))
+    if (!d.exact || e10 < -EXP10_MAX || e10 > EXP10_MAX || !scale10(d.m, e10, &v))
         return by_strtod(s, i, out);
     *out = s[0] == '-' ? -v : v;
     return i;
@@ -289,7 +310,8 @@ static bool is_ws(char c)
 
 static void skip_ws(struct reader *r)
 {
-    while (r->p < r->end && is_ws(*r->p))
+    /* most bytes are past ' ', and one comparison says so */
+    while (r->p < r->end && (unsigned char)*r->p <= ' ' && is_ws(*r->p))
         r->p++;
 }
 
@@ -307,15 +329,11 @@ static cJSON *new_node(struct reader *r, int type)
  * into the arena. NULL for anything else. */
 static char *read_string(struct reader *r)
 {
-    const char *s = r->p + 1, *q = s;
-    while (q < r->end && *q != '"') {
-        unsigned char c = (unsigned char)*q;
-        if (c < 0x20 || c > 0x7E || c == '\\')
-            return NULL;
-        q++;
-    }
+    const char *s = r->p + 1, *q = msg_fast_plain_end(s, r->end);
+    if (q == NULL)
+        return NULL;
     size_t n = (size_t)(q - s);
-    if (q == r->end || n + 1 > r->a->text_cap - r->a->n_text)
+    if (n + 1 > r->a->text_cap - r->a->n_text)
         return NULL;
     char *t = r->a->text + r->a->n_text;
     memcpy(t, s, n);

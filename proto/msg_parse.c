@@ -14,6 +14,7 @@
 #include "glob.h"
 #include "jsonw.h"
 #include "msg_fast.h"
+#include "msg_rules.h"
 
 _Static_assert(MSG_GLOB_ELEMENTS_MAX == GLOB_ELEMENTS_MAX,
                "the codec's glob limit is the matcher's");
@@ -343,23 +344,16 @@ static enum msg_err get_vec3(struct parse *p, const cJSON *v, vec3 *out, const c
 
 static enum msg_err parse_id(struct parse *p, const cJSON *v, struct msg_id *id)
 {
-    struct jw w;
-    jw_init(&w, id->text, MSG_ID_JSON_MAX);
     if (cJSON_IsNumber(v)) {
         if (!isfinite(v->valuedouble))
             return fail(p, MSG_ERR_NON_FINITE, "numbers must be finite");
-        jw_double(&w, v->valuedouble);
-    } else if (cJSON_IsString(v)) {
-        size_t n = strlen(v->valuestring);
-        if (n > MSG_ID_MAX)
-            return fail(p, MSG_ERR_BAD_VALUE, "id must be at most " MSG_STR(MSG_ID_MAX) " bytes");
-        jw_str(&w, v->valuestring, n);
-    } else {
-        return fail(p, MSG_ERR_BAD_TYPE, "id must be a number or a string");
+        msg_rule_id_number(v->valuedouble, id);
+        return MSG_OK;
     }
-    size_t n = jw_done(&w);
-    id->text[n] = '\0';
-    id->len = (uint8_t)n;
+    if (!cJSON_IsString(v))
+        return fail(p, MSG_ERR_BAD_TYPE, "id must be a number or a string");
+    if (!msg_rule_id_string(v->valuestring, strlen(v->valuestring), id))
+        return fail(p, MSG_ERR_BAD_VALUE, "id must be at most " MSG_STR(MSG_ID_MAX) " bytes");
     return MSG_OK;
 }
 
@@ -634,7 +628,7 @@ static enum msg_err parse_update(struct parse *p, enum msg_op op, struct msg_upd
         double s;
         if ((e = get_number(p, f[F_SEQ], &s, "seq must be a number")))
             return e;
-        if (s < 0 || s > MSG_SEQ_MAX || s != floor(s))
+        if (!msg_rule_seq(s))
             return fail(p, MSG_ERR_BAD_VALUE, "seq must be an integer in 0.." MSG_STR(MSG_SEQ_MAX));
         out->has_seq = true;
         out->seq = (uint32_t)s;
@@ -703,15 +697,9 @@ static enum msg_err parse_cookie(struct parse *p, const cJSON *v, struct msg_req
     if (!cJSON_IsString(v))
         return fail(p, MSG_ERR_BAD_COOKIE, "cookie must be a string of hex digits");
     size_t n = strlen(v->valuestring);
-    if (n == 0 || n > MSG_COOKIE_HEX_MAX)
+    if (!msg_rule_cookie(v->valuestring, n))
         return fail(p, MSG_ERR_BAD_COOKIE,
                     "cookie must be 1 to " MSG_STR(MSG_COOKIE_HEX_MAX) " hex digits");
-    for (size_t i = 0; i < n; i++) {
-        char c = v->valuestring[i];
-        if (!((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f') || (c >= 'A' && c <= 'F')))
-            return fail(p, MSG_ERR_BAD_COOKIE,
-                        "cookie must be 1 to " MSG_STR(MSG_COOKIE_HEX_MAX) " hex digits");
-    }
     memcpy(out->cookie, v->valuestring, n + 1);
     out->cookie_len = n;
     return MSG_OK;
@@ -765,19 +753,17 @@ static enum msg_err parse_auth(struct parse *p, struct msg_request *out)
     if (!cJSON_IsString(key) || !cJSON_IsString(tag))
         return fail(p, MSG_ERR_BAD_TYPE, "key and tag must be strings");
     size_t n = strlen(key->valuestring);
-    if (n == 0 || n > MSG_KEY_NAME_MAX ||
-        strspn(key->valuestring, "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz"
-                                 "0123456789_.-") != n)
+    if (!msg_rule_key(key->valuestring, n))
         return fail(p, MSG_ERR_BAD_VALUE,
                     "key must be 1 to " MSG_STR(MSG_KEY_NAME_MAX) " of [A-Za-z0-9_.-]");
     double c;
     enum msg_err e = get_number(p, ctr, &c, "ctr must be a number");
     if (e)
         return e;
-    if (!(c >= 1 && c <= (double)MSG_CTR_MAX) || c != floor(c))
+    if (!msg_rule_ctr(c))
         return fail(p, MSG_ERR_BAD_VALUE, "ctr must be an integer in 1.." MSG_STR(MSG_CTR_MAX));
     size_t t = strlen(tag->valuestring);
-    if (t != MSG_TAG_HEX || strspn(tag->valuestring, "0123456789abcdef") != t)
+    if (!msg_rule_tag(tag->valuestring, t))
         return fail(p, MSG_ERR_BAD_AUTH, MSG_AUTH_FAILED);
     memcpy(out->key, key->valuestring, n + 1);
     out->key_len = n;
@@ -958,22 +944,42 @@ static enum msg_err parse_with_cjson(struct parse *p, const char *buf, size_t le
     return e;
 }
 
-/* msg_parse_request, with the fast path (msg_fast.h) tried first when fast. Its tree is an object
- * of plain ASCII strings with nothing after it, so the checks of parse_with_cjson hold for it by
- * construction, and parse_object gives what it gives cJSON's identical tree. */
-static enum msg_err parse_request(struct msg_parse_arena *arena, const char *buf, size_t len,
-                                  size_t max_len, struct msg_request *out, struct msg_update *items,
-                                  size_t items_cap, const char **detail, bool fast)
+/* *out as the parse starts: everything but the 2 KiB of globs, which n_filters guards (this runs
+ * per datagram). */
+static void reset_request(struct msg_request *out, struct msg_update *items, size_t items_cap)
 {
-    struct parse p = {.detail = ""};
-    enum msg_err e;
-    /* everything but the 2 KiB of globs, which n_filters guards: this runs per datagram */
     memset(out, 0, offsetof(struct msg_request, filters));
     memset((char *)out + offsetof(struct msg_request, has_after), 0,
            sizeof *out - offsetof(struct msg_request, has_after));
     out->items = items;
     out->items_cap = items != NULL ? items_cap : 0;
+}
 
+/* msg_parse_request, with the fast paths (msg_fast.h) tried first when fast: the typed reader,
+ * then the tree reader. The tree is an object of plain ASCII strings with nothing after it, so
+ * the checks of parse_with_cjson hold for it by construction, and parse_object gives what it
+ * gives cJSON's identical tree. */
+enum parse_path {
+    PATH_REFERENCE, /* cJSON alone */
+    PATH_TREE,      /* the tree reader, then cJSON */
+    PATH_FAST       /* the typed reader, the tree reader, then cJSON: the daemon's */
+};
+
+static enum msg_err parse_request(struct msg_parse_arena *arena, const char *buf, size_t len,
+                                  size_t max_len, struct msg_request *out, struct msg_update *items,
+                                  size_t items_cap, const char **detail, enum parse_path path)
+{
+    reset_request(out, items, items_cap);
+    if (path == PATH_FAST && len <= max_len && buf != NULL && msg_fast_request(buf, len, out)) {
+        if (detail)
+            *detail = "";
+        return MSG_OK;
+    }
+    if (path == PATH_FAST)
+        reset_request(out, items, items_cap);
+
+    struct parse p = {.detail = ""}; /* after the typed reader: its slots are 35 pointers */
+    enum msg_err e;
     if (len > max_len) {
         e = fail(&p, MSG_ERR_TOO_LARGE, "the datagram exceeds the request size limit");
     } else if (buf == NULL || len == 0) {
@@ -983,7 +989,8 @@ static enum msg_err parse_request(struct msg_parse_arena *arena, const char *buf
         char text[MSG_FAST_STACK_TEXT];
         struct msg_parse_arena on_stack = {nodes, text, MSG_FAST_STACK_NODES, MSG_FAST_STACK_TEXT,
                                            0,     0};
-        const cJSON *root = fast ? msg_fast_parse(buf, len, arena ? arena : &on_stack) : NULL;
+        const cJSON *root =
+            path != PATH_REFERENCE ? msg_fast_parse(buf, len, arena ? arena : &on_stack) : NULL;
         e = root != NULL ? parse_object(&p, root, out) : parse_with_cjson(&p, buf, len, out);
     }
     if (detail)
@@ -994,19 +1001,26 @@ static enum msg_err parse_request(struct msg_parse_arena *arena, const char *buf
 enum msg_err msg_parse_request(const char *buf, size_t len, size_t max_len, struct msg_request *out,
                                struct msg_update *items, size_t items_cap, const char **detail)
 {
-    return parse_request(NULL, buf, len, max_len, out, items, items_cap, detail, true);
+    return parse_request(NULL, buf, len, max_len, out, items, items_cap, detail, PATH_FAST);
 }
 
 enum msg_err msg_parse_request_in(struct msg_parse_arena *a, const char *buf, size_t len,
                                   size_t max_len, struct msg_request *out, struct msg_update *items,
                                   size_t items_cap, const char **detail)
 {
-    return parse_request(a, buf, len, max_len, out, items, items_cap, detail, true);
+    return parse_request(a, buf, len, max_len, out, items, items_cap, detail, PATH_FAST);
+}
+
+enum msg_err msg_parse_request_tree(struct msg_parse_arena *a, const char *buf, size_t len,
+                                    size_t max_len, struct msg_request *out,
+                                    struct msg_update *items, size_t items_cap, const char **detail)
+{
+    return parse_request(a, buf, len, max_len, out, items, items_cap, detail, PATH_TREE);
 }
 
 enum msg_err msg_parse_request_reference(const char *buf, size_t len, size_t max_len,
                                          struct msg_request *out, struct msg_update *items,
                                          size_t items_cap, const char **detail)
 {
-    return parse_request(NULL, buf, len, max_len, out, items, items_cap, detail, false);
+    return parse_request(NULL, buf, len, max_len, out, items, items_cap, detail, PATH_REFERENCE);
 }

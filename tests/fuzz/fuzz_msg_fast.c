@@ -1,7 +1,7 @@
-/* tests/fuzz/fuzz_msg_fast.c: the libFuzzer target of the request parser's fast path: every input,
- * on a heap buffer of exactly its size, must parse the same through the fast path as through
- * cJSON alone (msg_fast_diff.h), code, detail and every field; and the number reader must agree
- * with strtod on every number it takes. */
+/* tests/fuzz/fuzz_msg_fast.c: the libFuzzer target of the request parser's fast paths: every
+ * input, on a heap buffer of exactly its size, must parse the same through the typed reader and
+ * through the tree reader as through cJSON alone (msg_fast_diff.h), code, detail and every field;
+ * and the number reader must agree with strtod on every number it takes. */
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>

@@ -1,8 +1,9 @@
-/* tests/fuzz/msg_fast_diff.h: the fast path's differential check, shared by its unit test
- * (tests/unit/test_msg_fast.c) and its libFuzzer target (fuzz_msg_fast.c). One datagram goes
- * through msg_parse_request (the fast path where it applies) and through
- * msg_parse_request_reference (cJSON alone), each into zeroed memory; the two must agree byte for
- * byte: the code, the detail, the whole struct msg_request and every batch item. Header-only. */
+/* tests/fuzz/msg_fast_diff.h: the fast paths' differential check, shared by their unit test
+ * (tests/unit/test_msg_fast.c) and their libFuzzer target (fuzz_msg_fast.c). One datagram goes
+ * through msg_parse_request_in (the typed reader, then the tree reader, where they apply), through
+ * msg_parse_request_tree (the tree reader alone) and through msg_parse_request_reference (cJSON
+ * alone), each into zeroed memory; each fast one must agree with the reference byte for byte: the
+ * code, the detail, the whole struct msg_request and every batch item. Header-only. */
 #ifndef ORIENT_MSG_FAST_DIFF_H
 #define ORIENT_MSG_FAST_DIFF_H
 
@@ -11,39 +12,74 @@
 #include <string.h>
 
 #include "msg.h"
+#include "msg_fast.h"
 
-/* What both sides need; static, as the daemon's are (a batch's items are 4096 of them). arena:
- * the fast path's memory (msg_parse_request_in); NULL for the small one on the stack. */
+/* One side of the comparison; static, as the daemon's are (a batch's items are 4096 of them). */
+struct fast_diff_side {
+    struct msg_request req;
+    struct msg_update items[MSG_BATCH_MAX];
+    const char *detail;
+    enum msg_err code;
+};
+
+/* arena: the fast paths' memory (msg_parse_request_in); NULL for the small one on the stack. */
 struct fast_diff {
-    struct msg_request a, b;
-    struct msg_update items_a[MSG_BATCH_MAX], items_b[MSG_BATCH_MAX];
+    struct fast_diff_side fast, tree, ref;
     struct msg_parse_arena *arena;
 };
 
-/* Parses the len bytes at buf both ways (with limit max_len) and compares. True if they agree;
- * else *why says where they do not. *code gets the reference's code. */
+typedef enum msg_err (*fast_diff_parser)(struct msg_parse_arena *a, const char *buf, size_t len,
+                                         size_t max_len, struct msg_request *out,
+                                         struct msg_update *items, size_t items_cap,
+                                         const char **detail);
+
+static inline enum msg_err fast_diff_reference(struct msg_parse_arena *a, const char *buf,
+                                               size_t len, size_t max_len, struct msg_request *out,
+                                               struct msg_update *items, size_t items_cap,
+                                               const char **detail)
+{
+    (void)a;
+    return msg_parse_request_reference(buf, len, max_len, out, items, items_cap, detail);
+}
+
+static inline void fast_diff_run(struct fast_diff_side *s, fast_diff_parser parse,
+                                 struct msg_parse_arena *a, const char *buf, size_t len,
+                                 size_t max_len)
+{
+    memset(&s->req, 0, sizeof s->req); /* the parser zeroes each batch item it fills */
+    s->detail = NULL;
+    s->code = parse(a, buf, len, max_len, &s->req, s->items, MSG_BATCH_MAX, &s->detail);
+    s->req.items = NULL; /* the arrays' own addresses */
+}
+
+/* Where side a differs from the reference r; NULL if nowhere. */
+static inline const char *fast_diff_compare(const struct fast_diff_side *a,
+                                            const struct fast_diff_side *r)
+{
+    if (a->code != r->code)
+        return "the codes differ";
+    if (strcmp(a->detail, r->detail) != 0)
+        return "the details differ";
+    if (a->req.n_items != r->req.n_items ||
+        memcmp(a->items, r->items, a->req.n_items * sizeof a->items[0]) != 0)
+        return "the batch items differ";
+    if (memcmp(&a->req, &r->req, sizeof a->req) != 0)
+        return "the requests differ";
+    return NULL;
+}
+
+/* Parses the len bytes at buf the three ways (with limit max_len) and compares. True if they
+ * agree; else *why says where they do not. *code gets the reference's code. */
 static inline bool fast_diff_agrees(struct fast_diff *d, const char *buf, size_t len,
                                     size_t max_len, enum msg_err *code, const char **why)
 {
-    memset(&d->a, 0, sizeof d->a);
-    memset(&d->b, 0, sizeof d->b); /* the parser zeroes each batch item it fills */
-    const char *da = NULL, *db = NULL;
-    enum msg_err ea =
-        msg_parse_request_in(d->arena, buf, len, max_len, &d->a, d->items_a, MSG_BATCH_MAX, &da);
-    enum msg_err eb =
-        msg_parse_request_reference(buf, len, max_len, &d->b, d->items_b, MSG_BATCH_MAX, &db);
-    *code = eb;
-    *why = NULL;
-    if (ea != eb)
-        *why = "the codes differ";
-    else if (strcmp(da, db) != 0)
-        *why = "the details differ";
-    else if (d->a.n_items != d->b.n_items ||
-             memcmp(d->items_a, d->items_b, d->a.n_items * sizeof d->items_a[0]) != 0)
-        *why = "the batch items differ";
-    d->a.items = d->b.items = NULL; /* the arrays' own addresses */
-    if (*why == NULL && memcmp(&d->a, &d->b, sizeof d->a) != 0)
-        *why = "the requests differ";
+    fast_diff_run(&d->fast, msg_parse_request_in, d->arena, buf, len, max_len);
+    fast_diff_run(&d->tree, msg_parse_request_tree, d->arena, buf, len, max_len);
+    fast_diff_run(&d->ref, fast_diff_reference, NULL, buf, len, max_len);
+    *code = d->ref.code;
+    *why = fast_diff_compare(&d->fast, &d->ref);
+    if (*why == NULL && (*why = fast_diff_compare(&d->tree, &d->ref)) != NULL)
+        *why = "the tree reader alone differs from the reference";
     return *why == NULL;
 }
 

@@ -17,6 +17,7 @@
 #include "malformed_table.h"
 #include "msg_fast.h"
 #include "msg_fast_diff.h"
+#include "msg_rules.h"
 
 #ifndef FUZZ_CORPUS
 #error "FUZZ_CORPUS must name tests/fuzz/corpus"
@@ -147,6 +148,53 @@ static void ten_million_random_decimals_read_as_strtod_does(void **state)
     }
     print_message("%zu of %zu read, all bit-identical to strtod\n", taken, total);
     assert_true(taken == total); /* every strict number of at most 63 bytes */
+}
+
+/* ---- The eight-byte scanners ------------------------------------------------------------- */
+
+/* Every byte value at every place of a word of otherwise valid bytes, and random words: the hex
+ * rule eight at a time says what the byte rule says, and the string scanner stops where the
+ * byte loop would. */
+static void eight_byte_scanners_agree_with_the_byte_rules(void **state)
+{
+    (void)state;
+    for (int upper = 0; upper < 2; upper++) {
+        for (unsigned at = 0; at < 8; at++) {
+            for (unsigned c = 0; c < 256; c++) {
+                char w[8];
+                memcpy(w, "0a9fAF5c", 8);
+                w[at] = (char)c;
+                uint64_t x;
+                memcpy(&x, w, 8);
+                bool bytes = true;
+                for (int i = 0; i < 8; i++)
+                    bytes = bytes && msg_rule_hex(w[i], upper);
+                assert_int_equal(msg_rule_hex8(x, upper), bytes);
+            }
+        }
+    }
+    static const char pool[] = "0123456789abcdefABCDEFgG\"\\ ~\x7f\x80\xff\x01\x1f";
+    for (int i = 0; i < 1000000 / SCALE; i++) {
+        char w[17];
+        for (int k = 0; k < 16; k++)
+            w[k] = pool[below(sizeof pool - 1)];
+        w[16] = '"';
+        uint64_t x;
+        memcpy(&x, w, 8);
+        bool bytes = true;
+        for (int k = 0; k < 8; k++)
+            bytes = bytes && msg_rule_hex(w[k], true);
+        assert_int_equal(msg_rule_hex8(x, true), bytes);
+        const char *end = w + 1 + below(16), *want = NULL;
+        for (const char *q = w; q < end && want == NULL; q++) {
+            unsigned char c = (unsigned char)*q;
+            if (c == '"')
+                want = q;
+            else if (c < 0x20 || c > 0x7E || c == '\\')
+                break;
+        }
+        assert_ptr_equal(msg_fast_plain_end(w, end), want);
+    }
 }
 
 /* ---- The whole parse ------------------------------------------------------------------- */
@@ -397,15 +445,202 @@ static void large_batches_parse_the_same_through_a_large_arena(void **state)
     msg_parse_arena_free(NULL);
 }
 
+/* ---- The typed reader's own requests --------------------------------------------------- */
+
+/* Whether the typed reader alone takes the request (into a zeroed request, as the parser does). */
+static bool typed_takes(const char *buf, size_t n)
+{
+    static struct msg_request req;
+    static struct msg_update items[MSG_BATCH_MAX];
+    memset(&req, 0, sizeof req);
+    req.items = items;
+    req.items_cap = MSG_BATCH_MAX;
+    return msg_fast_request(buf, n, &req);
+}
+
+/* One of the strings given, picked at random. */
+#define PICK(...)                                                                                  \
+    ((const char *const[]){                                                                        \
+        __VA_ARGS__})[below(sizeof((const char *const[]){__VA_ARGS__}) / sizeof(const char *))]
+
+/* A value for key k of the typed reader's: most of the time a valid one, otherwise one just past
+ * a rule (a limit, a type, a norm), so that both its accepting and its declining are held to the
+ * reference. */
+static int put_typed_value(char *p, size_t cap, const char *k)
+{
+    bool edge = below(12) == 0;
+    if (edge && below(4) == 0) /* any type, in place of the right one */
+        return snprintf(p, cap, "%s", PICK("null", "true", "7", "\"x\"", "[]", "{}", "[1,2,3,4]"));
+    if (strcmp(k, "angle") == 0)
+        return !edge ? put_number(p, cap, true) : snprintf(p, cap, "%s", PICK("0", "-0", "1e300"));
+    if (strcmp(k, "q") == 0 || strcmp(k, "p") == 0 || strcmp(k, "dp") == 0 ||
+        strcmp(k, "axis") == 0) {
+        unsigned want = k[0] == 'q' ? 4 : 3, n = edge && below(2) ? below(6) : want;
+        int len = snprintf(p, cap, "[");
+        for (unsigned i = 0; i < n; i++) {
+            len += snprintf(p + len, cap - (size_t)len, "%s", i ? PICK(",", " , ", ",\n") : "");
+            len += !edge ? put_number(p + len, cap - (size_t)len, true)
+                         : snprintf(p + len, cap - (size_t)len, "%s",
+                                    PICK("0", "-0", "1e-9", "9.999e-10", "1e300", "1e999",
+                                         "12345678901234567890", "0.70710678118654757"));
+        }
+        return len + snprintf(p + len, cap - (size_t)len, "]");
+    }
+    if (strcmp(k, "name") == 0 || strcmp(k, "parent") == 0)
+        return snprintf(
+            p, cap, "%s",
+            !edge ? PICK("\"obj/17\"", "\"arm/wrist\"", "\"x:y.z-1_2\"", "null")
+                  : PICK("\"bad name\"", "\"\"",
+                         "\"aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaa\"",
+                         "\"aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaa\""));
+    if (strcmp(k, "seq") == 0 || strcmp(k, "ctr") == 0)
+        return snprintf(
+            p, cap, "%s",
+            !edge ? PICK("1", "17", "3.0", "2e0", "4294967295", "9007199254740991")
+                  : PICK("0", "-0", "-1", "1.5", "4294967296", "9007199254740992", "1e10"));
+    if (strcmp(k, "t") == 0)
+        return put_number(p, cap, true);
+    if (strcmp(k, "ack") == 0 || strcmp(k, "teleport") == 0)
+        return snprintf(p, cap, "%s",
+                        !edge ? PICK("true", "false", "true ") : PICK("null", "1", "tru"));
+    if (strcmp(k, "id") == 0)
+        return snprintf(p, cap, "%s",
+                        !edge ? PICK("17", "-0", "0.1", "1e21", "\"r17\"", "\"\"", "\"a/b\"",
+                                     "\"abcdefghijklmnopqrstuvwxyz012345\"")
+                              : PICK("\"abcdefghijklmnopqrstuvwxyz0123456\"", "1e999"));
+    if (strcmp(k, "cookie") == 0)
+        return snprintf(
+            p, cap, "%s",
+            !edge ? PICK("\"0123456789abcdef\"", "\"0123456789ABCDEF\"",
+                         "\"0123456789abcdef0123456789abcdef0123456789abcdef0123456789abcdef\"")
+                  : PICK("\"\"", "\"xyz\"",
+                         "\"0123456789abcdef0123456789abcdef0123456789abcdef0123456789abcdef0\""));
+    if (strcmp(k, "key") == 0)
+        return snprintf(
+            p, cap, "%s",
+            !edge ? PICK("\"bench\"", "\"a.b-c_d\"", "\"abcdefghijklmnopqrstuvwxyz012345\"")
+                  : PICK("\"a b\"", "\"\"", "\"abcdefghijklmnopqrstuvwxyz0123456\""));
+    if (strcmp(k, "tag") == 0)
+        return snprintf(p, cap, "%s",
+                        !edge ? "\"0123456789abcdef0123456789abcdef\""
+                              : PICK("\"0123456789ABCDEF0123456789ABCDEF\"",
+                                     "\"0123456789abcdef0123456789abcde\""));
+    return snprintf(p, cap, "%s", PICK("\"snap\"", "10", "null", "\"local\""));
+}
+
+/* An object of the typed reader's members for op (set, rotate, delete, batch or another), each
+ * at most once unless repeat, in a random order, with now and then one it does not take. */
+static int put_typed_object(char *p, size_t cap, const char *op, bool item)
+{
+    static const char *const update[] = {"p", "parent", "seq", "t", "teleport"};
+    static const char *const envelope[] = {"ack", "id", "cookie", "key", "ctr", "tag"};
+    const char *keys[24];
+    size_t n = 0;
+    keys[n++] = "op";
+    if (strcmp(op, "batch") != 0)
+        keys[n++] = "name";
+    if (strcmp(op, "batch") != 0 && strcmp(op, "delete") != 0) {
+        unsigned form = below(10); /* q, axis and angle, none, or a mix the rules refuse */
+        if (form < 6 || form == 9)
+            keys[n++] = "q";
+        if ((form >= 6 && form <= 7) || (form == 9 && below(2)))
+            keys[n++] = "axis";
+        if ((form >= 6 && form <= 7) || (form == 9 && below(2)))
+            keys[n++] = "angle";
+        for (size_t i = 0; i < sizeof update / sizeof update[0]; i++)
+            if (below(3) == 0)
+                keys[n++] = i == 0 && strcmp(op, "rotate") == 0 ? "dp" : update[i];
+    }
+    if (!item && below(2) == 0)
+        for (size_t i = 0; i < 3; i++)
+            if (below(2) == 0)
+                keys[n++] = envelope[i];
+    if (!item && below(3) == 0) {
+        keys[n++] = "key";
+        keys[n++] = "ctr";
+        if (below(8))
+            keys[n++] = "tag";
+    }
+    if (below(12) == 0)
+        keys[n++] =
+            PICK("mode", "pad", "frame", "name", "q", "op", "items", "deg", "tau_ms", "p", "dp");
+    for (size_t i = n - 1; i > 0; i--) { /* any order */
+        size_t j = below((unsigned)i + 1);
+        const char *t = keys[i];
+        keys[i] = keys[j];
+        keys[j] = t;
+    }
+    int len = snprintf(p, cap, "%s", PICK("{", "{ ", "\n{"));
+    for (size_t i = 0; i < n; i++) {
+        len += snprintf(p + len, cap - (size_t)len, "%s\"%s\"%s", i ? "," : "", keys[i],
+                        PICK(":", " : ", ":"));
+        if (strcmp(keys[i], "op") == 0)
+            len += snprintf(p + len, cap - (size_t)len, "\"%s\"", op);
+        else if (strcmp(keys[i], "items") == 0)
+            len += snprintf(p + len, cap - (size_t)len, "[]");
+        else
+            len += put_typed_value(p + len, cap - (size_t)len, keys[i]);
+    }
+    return len + snprintf(p + len, cap - (size_t)len, "%s", PICK("}", " }", "}\n"));
+}
+
+static size_t typed_request(char *p, size_t cap)
+{
+    if (below(4) != 0)
+        return (size_t)put_typed_object(
+            p, cap, below(16) ? PICK("set", "rotate") : PICK("delete", "get"), false);
+    int n = put_typed_object(p, cap, "batch", false);
+    char *items = strstr(p, "\"items\"");
+    if (items == NULL) { /* the batch's items, in place of its last '}' */
+        char *close = strrchr(p, '}');
+        n = (int)(close - p);
+        n += snprintf(p + n, cap - (size_t)n, "%s\"items\":[", n > 1 ? "," : "");
+        for (unsigned i = 0, k = below(8) ? 1 + below(6) : 0; i < k; i++) {
+            n += i ? snprintf(p + n, cap - (size_t)n, ",") : 0;
+            n += put_typed_object(
+                p + n, cap - (size_t)n,
+                below(12) ? PICK("set", "rotate", "delete") : PICK("get", "batch", "list"), true);
+        }
+        n += snprintf(p + n, cap - (size_t)n, "]}");
+    }
+    return (size_t)n;
+}
+
+static void a_million_typed_requests_parse_the_same(void **state)
+{
+    (void)state;
+    static char buf[8192];
+    size_t total = 1000000 / SCALE, typed = 0, ok = 0;
+    diff.arena = NULL;
+    for (size_t i = 0; i < total; i++) {
+        size_t n = typed_request(buf, sizeof buf);
+        if (below(6) == 0)
+            n = mutate(buf, n, sizeof buf);
+        bool took = typed_takes(buf, n);
+        typed += took;
+        enum msg_err code;
+        const char *why;
+        if (!fast_diff_agrees(&diff, buf, n, MALFORMED_MAX_REQUEST, &code, &why)) {
+            print_error("%.*s: %s\n", (int)n, buf, why);
+            fail();
+        }
+        ok += code == MSG_OK;
+    }
+    print_message("%zu requests: %zu through the typed reader, %zu valid\n", total, typed, ok);
+    assert_true(typed > total / 8 && ok > typed); /* it takes many, and declines valid ones too */
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(named_numbers_read_as_strtod_does),
         cmocka_unit_test(ten_million_random_decimals_read_as_strtod_does),
+        cmocka_unit_test(eight_byte_scanners_agree_with_the_byte_rules),
         cmocka_unit_test(the_malformed_table_parses_the_same),
         cmocka_unit_test(the_fuzz_corpus_parses_the_same),
         cmocka_unit_test(a_million_generated_requests_parse_the_same),
         cmocka_unit_test(large_batches_parse_the_same_through_a_large_arena),
+        cmocka_unit_test(a_million_typed_requests_parse_the_same),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
