@@ -310,8 +310,7 @@ static bool is_ws(char c)
 
 static void skip_ws(struct reader *r)
 {
-    /* most bytes are past ' ', and one comparison says so */
-    while (r->p < r->end && (unsigned char)*r->p <= ' ' && is_ws(*r->p))
+    while (r->p < r->end && is_ws(*r->p))
         r->p++;
 }
 

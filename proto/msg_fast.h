@@ -1,14 +1,17 @@
-/* proto/msg_fast.h: the request parser's fast path (private to proto/). A one-pass reader for the
- * common, plain requests (a set or rotate, a small batch) that builds the same cJSON tree cJSON
- * would, in a caller's fixed arena: no malloc, and an exact number reader instead of strtod and
- * localeconv per number. msg_parse.c then applies the very same rules to that tree as to cJSON's,
- * so the two paths cannot disagree on what a request means.
+/* proto/msg_fast.h: the request parser's fast paths (private to proto/), tried in this order:
  *
- * It takes only strict, plain JSON: printable ASCII, no escapes, numbers in the JSON grammar, at
- * most MSG_FAST_DEPTH levels and what its arena holds. For
- * anything else (and for any syntax error, whose code and detail are the reference path's) it
- * declines, and the caller parses with cJSON. What it accepts, cJSON parses to an identical tree:
- * the differential tests (tests/unit/test_msg_fast.c, fuzz_msg_fast) hold it to that. */
+ * 1. The typed reader (msg_typed.c): a plain set, rotate or batch with the usual fields, read in
+ *    one pass straight into struct msg_request, under the value rules of msg_rules.h.
+ * 2. The tree reader (msg_fast.c): any other plain request, built into the same cJSON tree cJSON
+ *    would make, in a caller's fixed arena (no malloc); msg_parse.c then applies the very same
+ *    rules to that tree as to cJSON's.
+ *
+ * Both take only strict, plain JSON: printable ASCII, no escapes, numbers in the JSON grammar
+ * (read by the exact number reader below instead of strtod and localeconv), and for the tree at
+ * most MSG_FAST_DEPTH levels and what its arena holds. For anything else, and for any error,
+ * whose code and detail are the reference path's, they decline, and the caller goes on to the
+ * next path and at last to cJSON. The differential tests (tests/unit/test_msg_fast.c,
+ * fuzz_msg_fast) hold each to the reference, byte for byte. */
 #ifndef ORIENT_MSG_FAST_H
 #define ORIENT_MSG_FAST_H
 

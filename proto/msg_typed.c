@@ -75,8 +75,7 @@ static bool is_ws(char c)
 
 static void skip_ws(struct typed *r)
 {
-    /* most bytes are past ' ', and one comparison says so */
-    while (r->p < r->end && (unsigned char)*r->p <= ' ' && is_ws(*r->p))
+    while (r->p < r->end && is_ws(*r->p))
         r->p++;
 }
 
@@ -381,9 +380,9 @@ static bool read_items(struct typed *r, struct msg_request *out)
     return true;
 }
 
-/* The envelope's members: cookie, id, ack, and key, ctr and tag (checked all together later). */
-static bool read_envelope_member(struct typed *r, enum typed_key key, struct msg_request *out,
-                                 struct span *tag)
+/* The envelope's members: cookie, id, ack, items, and key, ctr and tag (whose presence together
+ * read_request checks; the tag's value is the daemon's to check, on the raw bytes). */
+static bool read_envelope_member(struct typed *r, enum typed_key key, struct msg_request *out)
 {
     struct span s;
     double v;
@@ -416,7 +415,7 @@ static bool read_envelope_member(struct typed *r, enum typed_key key, struct msg
         out->ctr = (uint64_t)v;
         return true;
     case K_TAG:
-        return read_string(r, tag) && msg_rule_tag(tag->s, tag->n);
+        return read_string(r, &s) && msg_rule_tag(s.s, s.n);
     case K_ITEMS:
         return read_items(r, out);
     default:
@@ -427,7 +426,6 @@ static bool read_envelope_member(struct typed *r, enum typed_key key, struct msg
 static bool read_request(struct typed *r, struct msg_request *out)
 {
     struct update_fields f = {0};
-    struct span tag;
     uint32_t seen = 0;
     if (!take(r, '{'))
         return false;
@@ -435,9 +433,9 @@ static bool read_request(struct typed *r, struct msg_request *out)
         enum typed_key key;
         if (!read_key(r, &seen, &key))
             return false;
-        bool ok = (BIT(key) & (ENVELOPE_KEYS | BIT(K_ITEMS))) && key != K_OP
-                      ? read_envelope_member(r, key, out, &tag)
-                      : read_update_member(r, key, &f);
+        /* op is the update's: a batch's op is read into f too */
+        bool envelope = key != K_OP && (BIT(key) & (ENVELOPE_KEYS | BIT(K_ITEMS)));
+        bool ok = envelope ? read_envelope_member(r, key, out) : read_update_member(r, key, &f);
         if (!ok || !next_or_close(r, '}', &more))
             return false;
     }
@@ -450,7 +448,8 @@ static bool read_request(struct typed *r, struct msg_request *out)
         return (seen & ~(ENVELOPE_KEYS | BIT(K_ITEMS))) == 0 && (seen & BIT(K_ITEMS));
     if (f.op != MSG_OP_SET && f.op != MSG_OP_ROTATE)
         return false;
-    return finish_update(&f, seen & ~(ENVELOPE_KEYS & ~BIT(K_OP)), &out->u);
+    uint32_t update_members = seen & ~(ENVELOPE_KEYS & ~BIT(K_OP)); /* op is the update's too */
+    return finish_update(&f, update_members, &out->u);
 }
 
 bool msg_fast_request(const char *buf, size_t len, struct msg_request *out)
