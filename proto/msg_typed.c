@@ -273,13 +273,20 @@ static bool read_update_member(struct typed *r, enum typed_key key, struct updat
     }
 }
 
+/* The string into dst (which has room, and is zeroed past it as the caller's memory is), its
+ * length into *len. */
+static void copy_span(struct span s, char *dst, size_t *len)
+{
+    memcpy(dst, s.s, s.n);
+    dst[s.n] = '\0';
+    *len = s.n;
+}
+
 static bool copy_name(struct span s, char *dst, size_t *len)
 {
     if (!msg_name_valid(s.s, s.n))
         return false;
-    memcpy(dst, s.s, s.n);
-    dst[s.n] = '\0';
-    *len = s.n;
+    copy_span(s, dst, len);
     return true;
 }
 
@@ -392,8 +399,7 @@ static bool read_envelope_member(struct typed *r, enum typed_key key, struct msg
     case K_COOKIE:
         if (!read_string(r, &s) || !msg_rule_cookie(s.s, s.n))
             return false;
-        memcpy(out->cookie, s.s, s.n);
-        out->cookie_len = s.n;
+        copy_span(s, out->cookie, &out->cookie_len);
         return true;
     case K_ID:
         skip_ws(r);
@@ -406,8 +412,7 @@ static bool read_envelope_member(struct typed *r, enum typed_key key, struct msg
     case K_KEY:
         if (!read_string(r, &s) || !msg_rule_key(s.s, s.n))
             return false;
-        memcpy(out->key, s.s, s.n);
-        out->key_len = s.n;
+        copy_span(s, out->key, &out->key_len);
         return true;
     case K_CTR:
         if (!read_number(r, &v) || !msg_rule_ctr(v))

@@ -201,14 +201,20 @@ static void eight_byte_scanners_agree_with_the_byte_rules(void **state)
 
 static struct fast_diff diff;
 
-static void agrees(const char *buf, size_t len, const char *what)
+/* Fails the test unless every path parses the len bytes at buf alike; what names them (NULL: the
+ * bytes themselves). Returns the reference's code. */
+static enum msg_err agrees(const char *buf, size_t len, const char *what)
 {
     enum msg_err code;
     const char *why;
     if (!fast_diff_agrees(&diff, buf, len, MALFORMED_MAX_REQUEST, &code, &why)) {
-        print_error("%s: %s\n", what, why);
+        if (what != NULL)
+            print_error("%s: %s\n", what, why);
+        else
+            print_error("%.*s: %s\n", (int)len, buf, why);
         fail();
     }
+    return code;
 }
 
 static void the_malformed_table_parses_the_same(void **state)
@@ -399,13 +405,7 @@ static void a_million_generated_requests_parse_the_same(void **state)
         if (below(3) == 0)
             n = mutate(buf, n, sizeof buf);
         fast += msg_fast_parse(buf, n, &arena) != NULL;
-        enum msg_err code;
-        const char *why;
-        if (!fast_diff_agrees(&diff, buf, n, MALFORMED_MAX_REQUEST, &code, &why)) {
-            print_error("%.*s: %s\n", (int)n, buf, why);
-            fail();
-        }
-        ok += code == MSG_OK;
+        ok += agrees(buf, n, NULL) == MSG_OK;
     }
     print_message("%zu requests: %zu through the fast path, %zu valid\n", total, fast, ok);
     assert_true(fast > total / 2 && ok > total / 10); /* both paths, both outcomes exercised */
@@ -616,15 +616,8 @@ static void a_million_typed_requests_parse_the_same(void **state)
         size_t n = typed_request(buf, sizeof buf);
         if (below(6) == 0)
             n = mutate(buf, n, sizeof buf);
-        bool took = typed_takes(buf, n);
-        typed += took;
-        enum msg_err code;
-        const char *why;
-        if (!fast_diff_agrees(&diff, buf, n, MALFORMED_MAX_REQUEST, &code, &why)) {
-            print_error("%.*s: %s\n", (int)n, buf, why);
-            fail();
-        }
-        ok += code == MSG_OK;
+        typed += typed_takes(buf, n);
+        ok += agrees(buf, n, NULL) == MSG_OK;
     }
     print_message("%zu requests: %zu through the typed reader, %zu valid\n", total, typed, ok);
     assert_true(typed > total / 8 && ok > typed); /* it takes many, and declines valid ones too */
