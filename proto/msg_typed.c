@@ -166,7 +166,7 @@ static bool span_is(struct span s, const char *text, size_t n)
     return s.n == n && memcmp(s.s, text, n) == 0;
 }
 
-#define SPAN_IS(s, literal) span_is(s, literal, sizeof literal - 1)
+#define SPAN_IS(s, literal) span_is(s, literal, sizeof(literal) - 1)
 
 /* The key's member, by its first byte and then whole. */
 static enum typed_key key_of(struct span k)
