@@ -8,7 +8,7 @@ import random
 import unittest
 
 import harness
-from harness import Daemon, axis_angle, pose_inv, pose_mul, qangle, qrotate
+from harness import Daemon, axis_angle, pose_inv, pose_mul, qangle
 
 LINKS = ["arm/%d" % i for i in range(7)]
 
@@ -164,17 +164,22 @@ class Velocity(unittest.TestCase):
                 d.client() as viewer:
             self.assertEqual(viewer.subscribe(velocity=True)["op"], "subscribed")
             rate, t0 = 1.5, harness.time.monotonic()
-            last = None
+            seen = []  # (time, entry) of every frame entry with omega
             while harness.time.monotonic() - t0 < 1.2:
                 t = harness.time.monotonic() - t0
                 c.send({"op": "set", "name": "spin", "q": axis_angle([0, 0, 1], rate * t)})
                 for f in viewer.frames(duration=0.01):
                     if "spin" in f.entries and "omega" in f.entries["spin"]:
-                        last = f.entries["spin"]
-            self.assertIsNotNone(last)
-            # the sender's pace is the test's own loop, so allow for its jitter
-            self.assertLess(abs(last["omega"][2] - rate), 0.25 * rate, last)
-            self.assertLess(math.hypot(last["omega"][0], last["omega"][1]), 1e-6)
+                        seen.append((harness.time.monotonic() - t0, f.entries["spin"]))
+            late = [e for at, e in seen if at > 0.6]  # past the smoothing's start
+            self.assertGreater(len(late), 5, seen[-3:])
+            # The sender's pace is the test's own loop, and a stall of it (a loaded machine, the
+            # sanitizer build) shows in the frames after it: the median over half a second
+            # says the rate, a single frame need not.
+            spin = sorted(e["omega"][2] for e in late)[len(late) // 2]
+            self.assertLess(abs(spin - rate), 0.25 * rate, late[-3:])
+            for e in late:
+                self.assertLess(math.hypot(e["omega"][0], e["omega"][1]), 1e-6, e)
 
 
 if __name__ == "__main__":
