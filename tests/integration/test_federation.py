@@ -61,13 +61,16 @@ def close(a, b, eps=1e-9):
 
 
 class World:
-    """A subscriber's view: frames applied as they come, on a thread of its own."""
+    """A subscriber's view: frames applied as they come, on a thread of its own. Given a state to
+    expect (expect), it notes when the first frame that makes the view match it arrived, so that
+    a convergence time is the daemons', not the test's polling."""
 
     def __init__(self, daemon):
         self.c = daemon.client()
         r = self.c.subscribe(hz=TICK_HZ)
         assert r is not None and r.get("op") == "subscribed", r
         self.objects = {}
+        self.want, self.matched_at = None, None
         self.lock = threading.Lock()
         self.running = True
         self.thread = threading.Thread(target=self._run, daemon=True)
@@ -77,6 +80,7 @@ class World:
         renewed = time.monotonic()
         while self.running:
             for f in self.c.frames(n=1, timeout=0.2):
+                arrived = time.monotonic()
                 with self.lock:
                     if f.full:
                         self.objects = dict(f.objects)
@@ -84,14 +88,24 @@ class World:
                         self.objects.update(f.objects)
                     for n in f.removed:
                         self.objects.pop(n, None)
+                    if self.want is not None and self.matched_at is None and \
+                            self._matches(self.want):
+                        self.matched_at = arrived
             if time.monotonic() - renewed > 3:
                 self.c.send({"op": "subscribe", "hz": TICK_HZ})  # renew (proven already)
                 renewed = time.monotonic()
 
+    def _matches(self, want):
+        return len(self.objects) == len(want) and all(
+            close(self.objects.get(n), q) for n, q in want.items())
+
     def matches(self, want):
         with self.lock:
-            return len(self.objects) == len(want) and all(
-                close(self.objects.get(n), q) for n, q in want.items())
+            return self._matches(want)
+
+    def expect(self, want):
+        with self.lock:
+            self.want, self.matched_at = dict(want), None
 
     def close(self):
         self.running = False
@@ -119,17 +133,19 @@ class ThreeDaemons(unittest.TestCase):
         worlds = [World(d) for d in self.daemons]
         clients = [d.client() for d in self.daemons]
         try:
-            want = {}
-            for round_ in range(3):  # every object through every daemon, in turn
+            rounds = 3
+            want = {n: q_of(i, rounds - 1) for i, n in enumerate(names)}  # the last round's
+            for w in worlds:
+                w.expect(want)  # only the last round's values match: no earlier state can
+            for round_ in range(rounds):  # every object through every daemon, in turn
                 for k, c in enumerate(clients):
                     part = {n: q_of(i, round_) for i, n in enumerate(names)
                             if i % 3 == (k + round_) % 3}
                     send_sets(c, part)
-                    want.update(part)
             last = time.monotonic()
-            self.assertTrue(wait_until(lambda: all(w.matches(want) for w in worlds), 10.0),
+            self.assertTrue(wait_until(lambda: all(w.matched_at for w in worlds), 10.0),
                             [fed_stats(d) for d in self.daemons])
-            took = time.monotonic() - last
+            took = max(w.matched_at for w in worlds) - last  # when the frames arrived
             sys.stderr.write("converged %.1f ms after the last update\n" % (took * 1000))
             self.assertLess(took, 0.1)
             # the same target everywhere, as the daemons hold it (not only as frames show it)
