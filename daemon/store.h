@@ -119,6 +119,10 @@ struct store {
     uint32_t free_count;
     struct store_object **slots; /* slot -> live object, or NULL while its memory is free */
     uint32_t nslots, slots_cap;
+    /* objects, live or recycled, that have a tree_node (tree.c allocates one the first time an
+     * object gets a parent or a child; it lives until store_close): 0 is a flat world, which
+     * tree_compose need not walk */
+    uint32_t tree_nodes;
 };
 
 /* ---- Lifecycle ------------------------------------------------------------------------ */

@@ -61,14 +61,15 @@ void tree_work_close(struct tree_work *w)
     w->n = w->cap = 0;
 }
 
-/* o's tree_node, allocated on first use with o's local pose as its world pose (o is a root
- * then); NULL if malloc fails. */
-static struct tree_node *node_of(struct store_object *o)
+/* o's tree_node, allocated on first use (and counted in s->tree_nodes) with o's local pose as its
+ * world pose (o is a root then); NULL if malloc fails. */
+static struct tree_node *node_of(struct store *s, struct store_object *o)
 {
     if (o->tree == NULL) {
         o->tree = malloc(sizeof *o->tree);
         if (o->tree == NULL)
             return NULL;
+        s->tree_nodes++;
         o->tree->owner = o;
         tree_node_reset(o->tree);
     }
@@ -261,10 +262,10 @@ int tree_set_parent(struct store *s, struct store_object *o, struct store_object
             *visited += seen;
         if (depth + below > MSG_DEPTH_MAX)
             return UV_EMLINK;
-        if (node_of(parent) == NULL)
+        if (node_of(s, parent) == NULL)
             return UV_ENOMEM;
     }
-    if (node_of(o) == NULL)
+    if (node_of(s, o) == NULL)
         return UV_ENOMEM;
     if (keep_world)
         re_express(o, compose(inverse(world_of(parent)), world_of(o->parent)));
@@ -369,9 +370,11 @@ static uint32_t compose_all(struct store *s, uint64_t tick)
 
 uint32_t tree_compose(struct store *s, struct tree_work *w, uint64_t tick)
 {
+    w->n = 0;
+    if (s->tree_nodes == 0)
+        return 0; /* a flat world: every frame pose is the local one, no walk of CHANGED */
     /* Collect first: compose_subtree moves descendants to the newest end of the CHANGED list,
      * which this walk is reading. */
-    w->n = 0;
     for (struct store_object *o = store_changed_newest(s); o != NULL && o->shown_tick == tick;
          o = store_changed_older(s, o)) {
         if (o->tree != NULL && !ancestor_changed(o, tick) && !push_root(w, o))

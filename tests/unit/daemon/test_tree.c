@@ -1206,9 +1206,47 @@ static void an_unknown_parent_is_unknown_name_and_creates_nothing(void **state)
     dt_free(t);
 }
 
+/* A flat world has no tree node, so tree_compose skips the CHANGED list; the first parent gives
+ * two nodes, after which the frame cache of a child is composed as before. */
+static void a_flat_world_is_not_walked_and_its_first_tree_is_composed(void **state)
+{
+    (void)state;
+    struct dt *t = dt_new(NULL);
+    double now = 0;
+    quat turn = quat_from_axis_angle((vec3){0, 0, 1}, 0.5);
+    set_pose(t, now, "flat/a", NULL, turn, (vec3){1, 0, 0}, "snap");
+    set_pose(t, now, "flat/b", NULL, quat_identity(), (vec3){0, 2, 0}, "snap");
+    settle(t, &now);
+    assert_int_equal(t->st.store.tree_nodes, 0);
+    assert_int_equal(tree_compose(&t->st.store, &t->st.tree_work, t->st.tick), 0);
+    struct store_object *b = store_find(&t->st.store, "flat/b", 6);
+    assert_non_null(b);
+    assert_true(tree_frame_p(b).y == 2 && tree_frame_q(b).w == 1); /* the local pose */
+
+    set_parent(t, now, "flat/b", "flat/a"); /* b keeps its world pose, under a */
+    settle(t, &now);
+    assert_int_equal(t->st.store.tree_nodes, 2);
+    quat q;
+    vec3 p;
+    tree_world_pose(b, &q, &p);
+    assert_true(fabs(p.x) < 1e-12 && fabs(p.y - 2) < 1e-12 && fabs(q.w - 1) < 1e-12);
+    set_pose(t, now, "flat/a", NULL, quat_identity(), (vec3){1, 0, 0}, NULL); /* a turns back */
+    settle(t, &now);
+    tree_world_pose(b, &q, &p);
+    vec3 fp = tree_frame_p(b);
+    quat fq = tree_frame_q(b);
+    assert_true(fabs(fp.x - p.x) < 1e-12 && fabs(fp.y - p.y) < 1e-12 && fabs(fq.w - q.w) < 1e-12);
+    /* b turned back with a by 0.5 rad about z around a's origin (1, 0, 0) */
+    double c = cos(0.5), sn = sin(0.5);
+    assert_true(fabs(p.x - (1 - c + 2 * sn)) < 1e-12 && fabs(p.y - (sn + 2 * c)) < 1e-12);
+    assert_true(fabs(q.w - cos(0.25)) < 1e-12 && fabs(q.z + sin(0.25)) < 1e-12);
+    dt_free(t);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(a_flat_world_is_not_walked_and_its_first_tree_is_composed),
         cmocka_unit_test(in_snap_mode_world_poses_get_the_frame_cache_and_lookup_match_scipy),
         cmocka_unit_test(in_follow_mode_world_poses_get_the_frame_cache_and_lookup_match_scipy),
         cmocka_unit_test(in_interp_mode_world_poses_get_the_frame_cache_and_lookup_match_scipy),
