@@ -25,6 +25,7 @@
 #include <netinet/in.h>
 #include <sodium.h>
 
+#include "bench_clock.h"
 #include "auth.h"
 #include "handle.h"
 #include "state.h"
@@ -41,13 +42,6 @@ struct ab_batch {
     size_t *off, *len;
     size_t count;
 };
-
-static uint64_t ab_now_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (uint64_t)ts.tv_sec * 1000000000u + (uint64_t)ts.tv_nsec;
-}
 
 static int ab_cmp(const void *a, const void *b)
 {
@@ -130,12 +124,12 @@ static void ab_free(struct ab_batch *b)
 static double ab_run(struct state *st, const struct reply_sink *sink, const struct netaddr *a,
                      const struct ab_batch *b, double *now)
 {
-    uint64_t t0 = ab_now_ns();
+    uint64_t t0 = bench_now_ns();
     for (size_t i = 0; i < b->count; i++) {
         *now += 1e-6;
         handle_datagram(st, sink, a, b->bytes + b->off[i], b->len[i], *now);
     }
-    return (double)(ab_now_ns() - t0) / (double)b->count;
+    return (double)(bench_now_ns() - t0) / (double)b->count;
 }
 
 /* ns per datagram of the BLAKE2b of each signed datagram alone: the reference. */
@@ -143,7 +137,7 @@ static double ab_hash(const struct ab_batch *b, const uint8_t secret[AUTH_SECRET
 {
     uint8_t tag[AUTH_TAG_BYTES];
     volatile uint8_t sum = 0; /* keeps the hashes from being optimized away */
-    uint64_t t0 = ab_now_ns();
+    uint64_t t0 = bench_now_ns();
     for (size_t i = 0; i < b->count; i++) {
         struct auth_tagged t;
         const char *p = b->bytes + b->off[i];
@@ -152,7 +146,7 @@ static double ab_hash(const struct ab_batch *b, const uint8_t secret[AUTH_SECRET
             sum ^= tag[0];
         }
     }
-    return (double)(ab_now_ns() - t0) / (double)b->count;
+    return (double)(bench_now_ns() - t0) / (double)b->count;
 }
 
 int main(int argc, char **argv)

@@ -1,6 +1,7 @@
 /* codec_bench: the frame encoder of proto/msg.h alone, next to cJSON building and printing the
  * same frame, and quat_slerp (the smoothing step) over the same objects: the per-object floor
  * under the daemon's tick. Each figure is the median of several timed batches. */
+#include "bench_clock.h"
 #include "msg.h"
 #include "quat.h"
 
@@ -28,9 +29,7 @@ typedef struct {
 
 static double cb_now_ns(void)
 {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
+    return (double)bench_now_ns();
 }
 
 static int cb_cmp(const void *a, const void *b)

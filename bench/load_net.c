@@ -1,5 +1,6 @@
 /* load_net: sockets bound to loopback, the monotonic clock, option parsing, a seeded generator. */
 #define _GNU_SOURCE
+#include "bench_clock.h"
 #include "load_net.h"
 
 #include <arpa/inet.h>
@@ -14,9 +15,7 @@
 
 uint64_t load_now_ns(void)
 {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (uint64_t)ts.tv_sec * 1000000000u + (uint64_t)ts.tv_nsec;
+    return bench_now_ns();
 }
 
 void load_sleep_until(uint64_t deadline_ns)

@@ -17,6 +17,8 @@
 #include <string.h>
 #include <time.h>
 
+#include "bench_clock.h"
+
 #define NB_MAX_SAMPLES 100000
 
 struct nb_opts {
@@ -24,13 +26,6 @@ struct nb_opts {
     double seconds;
     int size, subjects;
 };
-
-static uint64_t nb_now_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (uint64_t)ts.tv_sec * 1000000000u + (uint64_t)ts.tv_nsec;
-}
 
 static int nb_usage(void)
 {
@@ -93,15 +88,15 @@ static natsStatus nb_latency(natsConnection *pub, natsConnection *sub, const str
     if (st == NATS_OK)
         st = natsConnection_Flush(sub);
     size_t n = 0;
-    uint64_t end = nb_now_ns() + (uint64_t)(o->seconds * 1e9);
-    while (st == NATS_OK && n < NB_MAX_SAMPLES && nb_now_ns() < end) {
+    uint64_t end = bench_now_ns() + (uint64_t)(o->seconds * 1e9);
+    while (st == NATS_OK && n < NB_MAX_SAMPLES && bench_now_ns() < end) {
         natsMsg *m = NULL;
-        uint64_t t0 = nb_now_ns();
+        uint64_t t0 = bench_now_ns();
         st = natsConnection_Publish(pub, "bench.lat", payload, o->size);
         if (st == NATS_OK)
             st = natsSubscription_NextMsg(&m, s, 1000);
         if (st == NATS_OK)
-            samples[n++] = nb_now_ns() - t0;
+            samples[n++] = bench_now_ns() - t0;
         natsMsg_Destroy(m);
     }
     if (st == NATS_OK) {
@@ -134,9 +129,9 @@ static natsStatus nb_throughput(natsConnection *pub, natsConnection *sub, const 
         st = natsSubscription_SetPendingLimits(s, -1, -1);
     if (st == NATS_OK)
         st = natsConnection_Flush(sub);
-    uint64_t t0 = nb_now_ns(), end = t0 + (uint64_t)(o->seconds * 1e9);
+    uint64_t t0 = bench_now_ns(), end = t0 + (uint64_t)(o->seconds * 1e9);
     char subject[64];
-    while (st == NATS_OK && nb_now_ns() < end) {
+    while (st == NATS_OK && bench_now_ns() < end) {
         for (int k = 0; k < 256 && st == NATS_OK; k++, sent++) {
             snprintf(subject, sizeof subject, "bench.tp.obj.%d",
                      (int)(sent % (uint64_t)o->subjects));
@@ -151,7 +146,7 @@ static natsStatus nb_throughput(natsConnection *pub, natsConnection *sub, const 
         last = __atomic_load_n(&received, __ATOMIC_RELAXED);
         nats_Sleep(100);
     }
-    double secs = (double)(nb_now_ns() - t0) / 1e9 - 0.1;
+    double secs = (double)(bench_now_ns() - t0) / 1e9 - 0.1;
     if (st == NATS_OK)
         printf("sent=%llu received=%llu seconds=%.3f rate=%.0f\n", (unsigned long long)sent,
                (unsigned long long)last, secs, (double)last / secs);

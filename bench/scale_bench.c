@@ -20,6 +20,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "bench_clock.h"
 #include "config.h"
 #include "handle.h"
 #include "state.h"
@@ -35,13 +36,6 @@ struct sb_opts {
 struct sb_count {
     uint64_t datagrams, bytes;
 };
-
-static uint64_t sb_now_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (uint64_t)ts.tv_sec * 1000000000u + (uint64_t)ts.tv_nsec;
-}
 
 static long sb_rss(void)
 {
@@ -200,10 +194,10 @@ int main(int argc, char **argv)
         now += dt;
         if (t == SB_WARMUP)
             count = (struct sb_count){0};
-        uint64_t t0 = sb_now_ns();
+        uint64_t t0 = bench_now_ns();
         tick_run(&st, &arena, &frames, now, dt);
         if (t >= SB_WARMUP)
-            ns[t - SB_WARMUP] = sb_now_ns() - t0;
+            ns[t - SB_WARMUP] = bench_now_ns() - t0;
     }
     qsort(ns, (size_t)o.ticks, sizeof *ns, sb_cmp);
     double p50 = (double)ns[o.ticks / 2], p99 = (double)ns[(size_t)((double)o.ticks * 0.99)];

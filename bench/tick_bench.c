@@ -6,6 +6,7 @@
  * encoding + sending to one subscriber. It injects requests through handle_datagram with the
  * server's own UDP reply sink, the daemon's entry point for a received datagram. */
 #define _GNU_SOURCE
+#include "bench_clock.h"
 #include "config.h"
 #include "handle.h"
 #include "server.h"
@@ -36,13 +37,6 @@ typedef struct {
 
 /* Children per root in the tree shapes. */
 #define TB_CHILDREN 10
-
-static uint64_t tb_now_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (uint64_t)ts.tv_sec * 1000000000u + (uint64_t)ts.tv_nsec;
-}
 
 static void tb_sleep_until(uint64_t t)
 {
@@ -78,7 +72,7 @@ static void tb_inject(struct server *s, const struct sockaddr *sa, const char *b
 {
     struct netaddr from;
     if (netaddr_set(&from, sa) == 0) {
-        handle_datagram(&s->st, &s->sink, &from, buf, len, state_clock(&s->st, tb_now_ns()));
+        handle_datagram(&s->st, &s->sink, &from, buf, len, state_clock(&s->st, bench_now_ns()));
     }
 }
 
@@ -187,22 +181,22 @@ static int tb_run(struct server *s, const tb_opts *o, int fd)
     if (us == NULL) {
         return -1;
     }
-    uint64_t period = (uint64_t)(1e9 / o->hz), next = tb_now_ns() + period;
+    uint64_t period = (uint64_t)(1e9 / o->hz), next = bench_now_ns() + period;
     long datagrams = 0;
     double sum = 0;
     for (long t = -TB_WARMUP_TICKS; t < o->ticks; t++) {
         tb_sleep_until(next);
         next += period;
-        uint64_t t0 = tb_now_ns();
+        uint64_t t0 = bench_now_ns();
         ticker_tick(&s->ticker);
-        uint64_t t1 = tb_now_ns();
+        uint64_t t1 = bench_now_ns();
         long got = tb_drain(fd, buf, sizeof buf);
         if (t >= 0) {
             us[t] = t1 - t0;
             sum += (double)(t1 - t0);
             datagrams += got;
         }
-        uint64_t now = tb_now_ns();
+        uint64_t now = bench_now_ns();
         if (now > next) {
             next = now; /* late: never a burst of catch-up ticks, as the daemon */
         }
