@@ -159,7 +159,10 @@ class Renewal(unittest.TestCase):
 
 class Restart(unittest.TestCase):
     def test_a_daemon_restarted_on_the_same_port_is_followed_without_help(self):
-        d1 = support.Daemon("--keyframe-ms", "200")
+        # The new daemon's first keyframe counts as a restart only with a tick below the old
+        # one's newest: the old one ticks at 1000 Hz, so that however long the new one (60 Hz)
+        # takes to start and answer on a loaded machine, it cannot catch up within the test.
+        d1 = support.Daemon("--keyframe-ms", "200", "--tick-hz", "1000")
         self.addCleanup(d1.stop)            # stopped below; a failure before must not leak it
         port = d1.port
         c = support.client(d1)
@@ -169,7 +172,7 @@ class Restart(unittest.TestCase):
         sub = c.subscribe()
         self.addCleanup(sub.close)
         self.assertTrue(sub.wait_until(lambda s: len(s.world) == 2, 2))
-        list(sub.frames(duration=0.3))      # let its ticks grow past the new daemon's
+        list(sub.frames(duration=0.5))      # let its ticks grow past the new daemon's
         d1.stop()
         sub.poll(0.3)                       # reading while nobody listens is no error
         d2 = support.Daemon("--port", port, "--keyframe-ms", "200")
